@@ -1,0 +1,453 @@
+"""``SimWorld``: the iiwa 14 with a peg over a peg-in-hole fixture in PyBullet, torque controlled, no ROS.
+
+Units SI; poses are (position [m], quaternion (x, y, z, w)) in the world frame (robot base at the origin,
+z up). One ``step(tau)`` applies the joint torques for one physics step of ``SimConfig.timestep``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import struct
+import tempfile
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pybullet as pb
+from numpy.typing import ArrayLike, NDArray
+
+from eda_ros.core.validation import finite_array, finite_scalar, non_negative, positive
+from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_xyzw
+
+_REPO = Path(__file__).resolve().parent.parent
+JOINT_NAMES = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
+PEG_MARKER = "<!-- PEG_COLLISION -->"
+
+
+def default_config_path() -> Path:
+    """``config/sim_bridge.yaml`` of this source tree."""
+    return _REPO / "config" / "sim_bridge.yaml"
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Simulation settings (see ``config/sim_bridge.yaml`` for the meaning and units of each field)."""
+
+    timestep: float = 0.001
+    solver_iterations: int = 50
+    gravity: float = 9.81
+    urdf: str = "eda_ros/resources/urdf/iiwa14.urdf"
+    workpieces_file: str = "config/workpieces.yaml"
+    hole_position: tuple[float, float, float] = (0.58, 0.0, 0.15)
+    q_home: tuple[float, ...] = (0.0,) * 7
+    table_half_extents: tuple[float, float, float] = (0.3, 0.4, 0.025)
+    lateral_friction: float = 0.3
+    torque_noise_std: float = 0.0
+    track_penetration: bool = True
+    camera_distance: float = 0.45
+    camera_yaw: float = 50.0
+    camera_pitch: float = -25.0
+    cache_dir: str = ""
+    extra: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        positive("timestep", self.timestep)
+        if self.timestep > 0.01:
+            raise ValueError(f"timestep: at most 0.01 s for stable contact, got {self.timestep!r}")
+        if isinstance(self.solver_iterations, bool) or not isinstance(self.solver_iterations, int) \
+                or self.solver_iterations < 1:
+            raise ValueError(f"solver_iterations: expected an integer >= 1, got {self.solver_iterations!r}")
+        non_negative("gravity", self.gravity)
+        object.__setattr__(self, "hole_position", tuple(finite_array("hole_position", self.hole_position, (3,))))
+        object.__setattr__(self, "q_home", tuple(finite_array("q_home", self.q_home, (7,))))
+        th = finite_array("table_half_extents", self.table_half_extents, (3,))
+        if np.any(th <= 0):
+            raise ValueError(f"table_half_extents: must be > 0, got {self.table_half_extents!r}")
+        object.__setattr__(self, "table_half_extents", tuple(th))
+        non_negative("lateral_friction", self.lateral_friction)
+        non_negative("torque_noise_std", self.torque_noise_std)
+        positive("camera_distance", self.camera_distance)
+        finite_scalar("camera_yaw", self.camera_yaw)
+        finite_scalar("camera_pitch", self.camera_pitch)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path | None = None) -> SimConfig:
+        """Load ``config/sim_bridge.yaml`` (or ``path``); unknown keys raise ``ValueError``."""
+        import yaml
+
+        p = Path(path) if path is not None else default_config_path()
+        with p.open("r", encoding="utf-8") as fh:
+            data = yaml.safe_load(fh) or {}
+        return cls.from_dict(data)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SimConfig:
+        """Flatten the sections of the YAML layout (physics/robot/scene/contact/sensors/render) and build."""
+        if not isinstance(data, dict):
+            raise ValueError(f"sim_bridge config: expected a mapping, got {data!r}")
+        flat: dict[str, Any] = {}
+        for section, values in data.items():
+            if isinstance(values, dict):
+                flat.update(values)
+            else:
+                flat[section] = values
+        known = set(cls.__dataclass_fields__) - {"extra"}
+        unknown = set(flat) - known
+        if unknown:
+            raise ValueError(f"sim_bridge config: unknown key(s) {sorted(unknown)}")
+        for key in ("hole_position", "q_home", "table_half_extents"):
+            if key in flat:
+                flat[key] = tuple(flat[key])
+        return cls(**flat)
+
+    def resolve(self, rel: str) -> Path:
+        """Path relative to the source tree root unless absolute."""
+        p = Path(rel)
+        return p if p.is_absolute() else _REPO / p
+
+
+def _peg_xml(wp: Workpiece, mesh_path: Path | None) -> str:
+    """URDF collision + visual elements of the peg, in the peg link frame."""
+    if mesh_path is None:
+        s = wp.peg_inscribed_diameter
+        geom = f'<box size="{s:.9f} {s:.9f} {wp.peg_length:.9f}"/>'
+        origin = f'<origin rpy="0 0 0" xyz="0 0 {0.5 * wp.peg_length:.9f}"/>'
+    else:
+        geom = f'<mesh filename="{mesh_path}"/>'
+        origin = '<origin rpy="0 0 0" xyz="0 0 0"/>'
+    return (f"<collision>{origin}<geometry>{geom}</geometry></collision>\n"
+            f"    <visual>{origin}<geometry>{geom}</geometry>"
+            f'<material name="PegColor"><color rgba="0.85 0.65 0.2 1"/></material></visual>')
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_suffix(path.suffix + f".{os.getpid()}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def build_robot_urdf(urdf_path: Path, wp: Workpiece, cache_dir: Path) -> Path:
+    """Write the iiwa URDF with the peg geometry of ``wp`` into ``cache_dir``; returns its path.
+
+    Replaces the ``PEG_COLLISION`` marker and makes mesh paths absolute. File names carry a content hash,
+    so concurrent processes never see a half-written file.
+    """
+    src = urdf_path.read_text(encoding="utf-8")
+    if PEG_MARKER not in src:
+        raise ValueError(f"urdf: marker {PEG_MARKER!r} not found in {urdf_path}")
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    mesh_path: Path | None = None
+    if not wp.uses_box_peg:
+        obj = wp.peg_mesh_obj()
+        mesh_path = cache_dir / f"peg_{wp.name}_{hashlib.sha1(obj.encode()).hexdigest()[:12]}.obj"
+        if not mesh_path.exists():
+            _write_atomic(mesh_path, obj)
+    mesh_dir = (urdf_path.parent / "meshes").resolve()
+    text = src.replace(PEG_MARKER, _peg_xml(wp, mesh_path))
+    text = text.replace('filename="meshes/', f'filename="{mesh_dir}/')
+    out = cache_dir / f"iiwa14_{wp.name}_{hashlib.sha1(text.encode()).hexdigest()[:12]}.urdf"
+    if not out.exists():
+        _write_atomic(out, text)
+    return out
+
+
+def write_png(path: str | Path, rgb: NDArray[np.uint8]) -> None:
+    """Write an (H, W, 3) uint8 image as an 8-bit RGB PNG (zlib + struct, no imaging library)."""
+    img = np.ascontiguousarray(rgb, dtype=np.uint8)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise ValueError(f"rgb: expected shape (H, W, 3), got {img.shape}")
+    h, w, _ = img.shape
+    raw = b"".join(b"\x00" + img[r].tobytes() for r in range(h))
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+
+    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+           + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
+    Path(path).write_bytes(png)
+
+
+class SimWorld:
+    """PyBullet world: iiwa 14 (torque controlled, fixed base) with a peg, a table and a hole fixture.
+
+    Call ``reset(...)`` before stepping. Each instance owns its own PyBullet DIRECT client.
+    """
+
+    def __init__(self, config: SimConfig | None = None) -> None:
+        self.config = config if config is not None else SimConfig.from_yaml()
+        self.workpieces: dict[str, Workpiece] = load_workpieces(self.config.resolve(self.config.workpieces_file))
+        self._urdf_src = self.config.resolve(self.config.urdf)
+        cache = self.config.cache_dir or os.path.join(tempfile.gettempdir(), "eda_ros_sim_bridge")
+        self._cache_dir = Path(cache)
+        self._cid = pb.connect(pb.DIRECT)
+        if self._cid < 0:
+            raise RuntimeError("pybullet: could not connect a DIRECT client")
+        self._robot = -1
+        self._fixture_ids: list[int] = []
+        self._table = -1
+        self._wp: Workpiece | None = None
+        self._joint_ids: list[int] = []
+        self._effort = np.zeros(7)
+        self._tau_applied = np.zeros(7)
+        self._clamped = False
+        self._n_steps = 0
+        self._max_pen = 0.0
+        self._rng = np.random.default_rng(0)
+        self._hole_pos = np.zeros(3)
+        self._hole_rot = np.eye(3)
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client (idempotent)."""
+        if self._cid >= 0:
+            try:
+                pb.disconnect(physicsClientId=self._cid)
+            except pb.error:
+                pass
+            self._cid = -1
+
+    def __enter__(self) -> SimWorld:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    # ------------------------------------------------------------------ setup
+    def reset(self, workpiece: str = "square", hole_dx: float = 0.0, hole_dy: float = 0.0,
+              hole_yaw: float = 0.0, q0: ArrayLike | None = None, seed: int = 0) -> None:
+        """Rebuild the world: ``workpiece`` fixture with its entry centre at the configured hole position
+        shifted by (``hole_dx``, ``hole_dy``) [m] and turned by ``hole_yaw`` [rad] about z; robot at ``q0``
+        [rad] (default ``q_home``) at rest; time 0; ``seed`` seeds the torque sensor noise.
+        """
+        if workpiece not in self.workpieces:
+            raise ValueError(f"workpiece: unknown {workpiece!r}, expected one of {sorted(self.workpieces)}")
+        dx = finite_scalar("hole_dx", hole_dx)
+        dy = finite_scalar("hole_dy", hole_dy)
+        yaw = finite_scalar("hole_yaw", hole_yaw)
+        if abs(dx) > 0.1 or abs(dy) > 0.1:
+            raise ValueError(f"hole_dx/hole_dy: at most 0.1 m, got ({dx!r}, {dy!r})")
+        q_init = finite_array("q0", self.config.q_home if q0 is None else q0, (7,))
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+            raise ValueError(f"seed: expected an integer, got {seed!r}")
+        wp = self.workpieces[workpiece]
+        cfg = self.config
+        cid = self._cid
+        pb.resetSimulation(physicsClientId=cid)
+        pb.setPhysicsEngineParameter(fixedTimeStep=cfg.timestep, numSolverIterations=cfg.solver_iterations,
+                                     numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid)
+        pb.setGravity(0.0, 0.0, -cfg.gravity, physicsClientId=cid)
+
+        self._hole_pos = np.array(cfg.hole_position) + np.array([dx, dy, 0.0])
+        c, s = math.cos(yaw), math.sin(yaw)
+        self._hole_rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        hole_q = rotation_to_quat_xyzw(self._hole_rot)
+
+        th = np.array(cfg.table_half_extents)
+        table_top = self._hole_pos[2] - wp.fixture_height
+        table_pos = [cfg.hole_position[0], cfg.hole_position[1], table_top - th[2]]
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=th.tolist(), physicsClientId=cid)
+        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=th.tolist(), rgbaColor=[0.55, 0.45, 0.35, 1],
+                                   physicsClientId=cid)
+        self._table = pb.createMultiBody(0.0, col, vis, basePosition=table_pos, physicsClientId=cid)
+
+        self._fixture_ids = []
+        for group in wp.box_groups():
+            kw: dict[str, Any] = dict(
+                halfExtents=[b.half_extents.tolist() for b in group],
+                physicsClientId=cid,
+            )
+            poses = dict(
+                collisionFramePositions=[b.centre.tolist() for b in group],
+                collisionFrameOrientations=[b.quaternion_xyzw().tolist() for b in group],
+            )
+            col = pb.createCollisionShapeArray([pb.GEOM_BOX] * len(group), **kw, **poses)
+            vis = pb.createVisualShapeArray(
+                [pb.GEOM_BOX] * len(group), **kw,
+                visualFramePositions=poses["collisionFramePositions"],
+                visualFrameOrientations=poses["collisionFrameOrientations"],
+                rgbaColors=[[0.3, 0.45, 0.7, 1.0]] * len(group))
+            body = pb.createMultiBody(0.0, col, vis, basePosition=self._hole_pos.tolist(),
+                                      baseOrientation=hole_q.tolist(), physicsClientId=cid)
+            self._fixture_ids.append(body)
+        for body in [self._table, *self._fixture_ids]:
+            pb.changeDynamics(body, -1, collisionMargin=0.0, lateralFriction=cfg.lateral_friction,
+                              spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=cid)
+
+        urdf = build_robot_urdf(self._urdf_src, wp, self._cache_dir)
+        self._robot = pb.loadURDF(str(urdf), basePosition=[0, 0, 0], useFixedBase=True,
+                                  flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        names = {pb.getJointInfo(self._robot, j, physicsClientId=cid)[1].decode(): j
+                 for j in range(pb.getNumJoints(self._robot, physicsClientId=cid))}
+        self._joint_ids = [names[n] for n in JOINT_NAMES]
+        self._peg_link = names["peg_mount"]
+        self._tip_link = names["peg_tip_joint"]
+        self._effort = np.array([pb.getJointInfo(self._robot, j, physicsClientId=cid)[10]
+                                 for j in self._joint_ids])
+        for link in range(-1, pb.getNumJoints(self._robot, physicsClientId=cid)):
+            pb.changeDynamics(self._robot, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
+                              physicsClientId=cid)
+        pb.changeDynamics(self._robot, self._peg_link,
+                          collisionMargin=0.0 if wp.uses_box_peg else wp.peg_edge_radius,
+                          lateralFriction=cfg.lateral_friction, spinningFriction=0.0, rollingFriction=0.0,
+                          restitution=0.0, physicsClientId=cid)
+        for j, qj in zip(self._joint_ids, q_init):
+            pb.resetJointState(self._robot, j, float(qj), 0.0, physicsClientId=cid)
+        pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.VELOCITY_CONTROL,
+                                     forces=[0.0] * 7, physicsClientId=cid)
+
+        self._wp = wp
+        self._tau_applied = np.zeros(7)
+        self._tau_measured = np.zeros(7)
+        self._clamped = False
+        self._n_steps = 0
+        self._max_pen = 0.0
+        self._rng = np.random.default_rng(int(seed))
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, tau: ArrayLike) -> None:
+        """Apply joint torques ``tau`` (7,) [Nm] for one physics step.
+
+        Raises ``ValueError`` on wrong length, NaN or inf. Torques beyond the URDF effort limits are
+        clamped; ``torque_clamped`` tells whether this step clamped.
+        """
+        self._require_reset()
+        t = finite_array("tau", tau, (7,))
+        applied = np.clip(t, -self._effort, self._effort)
+        self._clamped = bool(np.any(applied != t))
+        pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.TORQUE_CONTROL, forces=applied.tolist(),
+                                     physicsClientId=self._cid)
+        pb.stepSimulation(physicsClientId=self._cid)
+        self._n_steps += 1
+        self._tau_applied = applied
+        if self.config.torque_noise_std > 0.0:
+            self._tau_measured = applied + self._rng.normal(0.0, self.config.torque_noise_std, 7)
+        else:
+            self._tau_measured = applied.copy()
+        if self.config.track_penetration:
+            pts = pb.getContactPoints(bodyA=self._robot, physicsClientId=self._cid)
+            if pts:
+                self._max_pen = max(self._max_pen, -min(pt[8] for pt in pts))
+
+    @property
+    def torque_clamped(self) -> bool:
+        """True if the last ``step`` clamped at least one torque to its effort limit."""
+        return self._clamped
+
+    @property
+    def effort_limits(self) -> NDArray[np.float64]:
+        """URDF joint effort limits (7,) [Nm]."""
+        return self._effort.copy()
+
+    @property
+    def time(self) -> float:
+        """Simulated time since reset [s]."""
+        return self._n_steps * self.config.timestep
+
+    @property
+    def workpiece(self) -> Workpiece:
+        """The mounted workpiece."""
+        self._require_reset()
+        assert self._wp is not None
+        return self._wp
+
+    # ------------------------------------------------------------------ state
+    def joint_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """(q [rad], dq [rad/s], tau_measured [Nm]) of the 7 joints; tau_measured is the applied motor
+        torque after clamping plus the configured sensor noise."""
+        self._require_reset()
+        st = pb.getJointStates(self._robot, self._joint_ids, physicsClientId=self._cid)
+        q = np.array([s[0] for s in st])
+        dq = np.array([s[1] for s in st])
+        return q, dq, self._tau_measured.copy()
+
+    def peg_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Pose of ``peg_tip`` in the world: (position [m], quaternion xyzw)."""
+        self._require_reset()
+        ls = pb.getLinkState(self._robot, self._tip_link, computeForwardKinematics=True,
+                             physicsClientId=self._cid)
+        return np.array(ls[4]), np.array(ls[5])
+
+    def hole_frame(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Pose of the hole entry centre on the top surface, +z out of the hole: (position [m], quat xyzw)."""
+        self._require_reset()
+        return self._hole_pos.copy(), rotation_to_quat_xyzw(self._hole_rot)
+
+    def insertion_depth(self) -> float:
+        """Depth of the peg tip below the hole's top surface along the hole axis [m] (negative above)."""
+        pos, _ = self.peg_pose()
+        return float(np.dot(self._hole_pos - pos, self._hole_rot[:, 2]))
+
+    def contact_points(self) -> list[tuple[Any, ...]]:
+        """Raw PyBullet contact points with the robot (the peg) as body A."""
+        self._require_reset()
+        return list(pb.getContactPoints(bodyA=self._robot, physicsClientId=self._cid))
+
+    def contact_wrench(self) -> NDArray[np.float64]:
+        """Ground-truth contact wrench on the peg [fx, fy, fz, mx, my, mz] [N, Nm], world axes, moments
+        about ``peg_tip``; sums normal and friction forces of every contact point of the last step."""
+        tip, _ = self.peg_pose()
+        w = np.zeros(6)
+        for pt in self.contact_points():
+            f = (pt[9] * np.array(pt[7]) - pt[10] * np.array(pt[11]) - pt[12] * np.array(pt[13]))
+            if pt[1] != self._robot:
+                f = -f
+            r = np.array(pt[5] if pt[1] == self._robot else pt[6]) - tip
+            w[:3] += f
+            w[3:] += np.cross(r, f)
+        return w
+
+    def max_penetration(self) -> float:
+        """Largest penetration depth [m] seen at any contact since ``reset`` (0 if none)."""
+        return self._max_pen
+
+    def contact_penetration(self) -> float:
+        """Largest penetration depth [m] among the current contact points (0 if none)."""
+        pts = self.contact_points()
+        return max(0.0, -min(pt[8] for pt in pts)) if pts else 0.0
+
+    # ------------------------------------------------------------------ rendering
+    def snapshot(self, width: int = 640, height: int = 480, target: ArrayLike | None = None) -> NDArray[np.uint8]:
+        """RGB image (height, width, 3) uint8 from the TinyRenderer (headless), looking at ``target``
+        [m] (default: the hole entry) from the configured camera distance/yaw/pitch [m, deg]."""
+        self._require_reset()
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 8 <= v <= 4096:
+                raise ValueError(f"{name}: expected an integer in [8, 4096], got {v!r}")
+        tgt = self._hole_pos if target is None else finite_array("target", target, (3,))
+        cfg = self.config
+        view = pb.computeViewMatrixFromYawPitchRoll(tgt.tolist(), cfg.camera_distance, cfg.camera_yaw,
+                                                    cfg.camera_pitch, 0.0, 2, physicsClientId=self._cid)
+        proj = pb.computeProjectionMatrixFOV(50.0, width / height, 0.02, 5.0, physicsClientId=self._cid)
+        img = pb.getCameraImage(int(width), int(height), view, proj, renderer=pb.ER_TINY_RENDERER,
+                                physicsClientId=self._cid)
+        rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (int(height), int(width), 4))
+        return np.ascontiguousarray(rgba[:, :, :3])
+
+    def save_png(self, path: str | Path, width: int = 640, height: int = 480) -> None:
+        """Render a snapshot and write it as PNG to ``path``."""
+        write_png(path, self.snapshot(width, height))
+
+    # ------------------------------------------------------------------ internals for tests and tools
+    @property
+    def client_id(self) -> int:
+        """PyBullet physics client id (for probes in tests and benchmarks)."""
+        return self._cid
+
+    @property
+    def body_ids(self) -> dict[str, Any]:
+        """PyBullet ids: robot, table, fixture bodies, peg and tip link indices."""
+        return {"robot": self._robot, "table": self._table, "fixtures": list(self._fixture_ids),
+                "peg_link": self._peg_link, "tip_link": self._tip_link}
+
+    def _require_reset(self) -> None:
+        if self._wp is None:
+            raise RuntimeError("SimWorld: call reset() first")
