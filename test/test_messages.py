@@ -1,0 +1,140 @@
+"""eda_ros_msgs: every interface constructs with defaults; messages survive a DDS round trip."""
+
+from __future__ import annotations
+
+import importlib
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from msg_samples import SAMPLES, message_fields
+from rclpy.node import Node
+
+import eda_ros_msgs.action
+import eda_ros_msgs.msg
+import eda_ros_msgs.srv
+
+TEST_DIR = Path(__file__).resolve().parent
+PKG_DIR = TEST_DIR.parent / "eda_ros_msgs"
+
+
+def _interface_names(kind: str) -> list[str]:
+    return sorted(p.stem for p in (PKG_DIR / kind).glob(f"*.{kind}"))
+
+
+def test_every_interface_file_is_generated() -> None:
+    assert _interface_names("msg") == [
+        "Cancel",
+        "CartesianImpedance",
+        "ControllerState",
+        "Oscillation",
+        "SequencerState",
+        "Submovement",
+        "TrialResult",
+    ]
+    assert _interface_names("srv") == ["ResetSim", "Snapshot"]
+    assert _interface_names("action") == ["Assemble"]
+
+
+@pytest.mark.parametrize("name", _interface_names("msg"))
+def test_message_constructs_with_defaults(name: str) -> None:
+    cls = getattr(eda_ros_msgs.msg, name)
+    msg = cls()
+    assert msg == cls()
+    for field in msg.get_fields_and_field_types():
+        getattr(msg, field)
+
+
+@pytest.mark.parametrize("name", _interface_names("srv"))
+def test_service_constructs_with_defaults(name: str) -> None:
+    srv = getattr(eda_ros_msgs.srv, name)
+    assert srv.Request() == srv.Request()
+    assert srv.Response() == srv.Response()
+    assert srv.Response().success is False
+
+
+def test_action_constructs_with_defaults() -> None:
+    action = eda_ros_msgs.action.Assemble
+    assert list(action.Goal().override_keys) == []
+    assert action.Result().success is False
+    assert action.Feedback().state == ""
+
+
+def test_constants_and_defaults() -> None:
+    sub = eda_ros_msgs.msg.Submovement()
+    assert (sub.MIN_JERK, sub.BUMP) == ("min_jerk", "bump")
+    assert (sub.FRAME_WORLD, sub.FRAME_TOOL) == ("world", "tool")
+    assert (sub.RELATIVE, sub.ABSOLUTE) == (0, 1)
+    assert (sub.basis, sub.frame, sub.mode) == ("min_jerk", "world", sub.RELATIVE)
+    assert sub.target.orientation.w == 1.0
+    osc = eda_ros_msgs.msg.Oscillation()
+    assert (osc.DISPLACEMENT, osc.FORCE) == (0, 1)
+    assert (osc.SINE, osc.LISSAJOUS, osc.SPIRAL) == ("sine", "lissajous", "spiral")
+    assert (osc.pattern, osc.frame, osc.amplitude_type) == ("sine", "world", osc.DISPLACEMENT)
+    imp = eda_ros_msgs.msg.CartesianImpedance()
+    assert len(imp.stiffness) == len(imp.damping_ratio) == len(imp.max_control_force) == 6
+    assert len(imp.max_path_deviation) == 6
+    assert list(imp.stiffness_matrix) == [] and list(imp.damping_matrix) == []
+
+
+def test_every_field_has_a_comment() -> None:
+    """Units / meaning are documented: every field has an inline comment or sits in a block of lines
+    (no blank line in between) that starts with a comment."""
+    files = [p for p in sorted(PKG_DIR.glob("*/*")) if p.suffix in (".msg", ".srv", ".action")]
+    assert len(files) == 10
+    for path in files:
+        documented = False
+        for number, raw in enumerate(path.read_text().splitlines(), 1):
+            line = raw.strip()
+            if not line or line == "---":
+                documented = False
+            elif line.startswith("#"):
+                documented = True
+            elif "=" not in line.split("#")[0]:  # a field (constants are self-describing)
+                assert documented or "#" in line, f"{path.name}:{number} has no comment: {line}"
+
+
+@pytest.mark.parametrize("module", ["eda_ros_msgs.msg", "eda_ros_msgs.srv", "eda_ros_msgs.action"])
+def test_typesupport_loads(module: str) -> None:
+    mod = importlib.import_module(module)
+    for name in dir(mod):
+        if name[0].isupper():
+            cls = getattr(mod, name)
+            # importing the C type support is what publish/subscribe needs
+            if hasattr(cls, "__class__") and hasattr(type(cls), "__import_type_support__"):
+                type(cls).__import_type_support__()
+
+
+def test_round_trip_between_two_processes(ros_process) -> None:
+    """A publisher subprocess and a subscriber here exchange the samples over DDS; all fields equal."""
+    publisher = ros_process([TEST_DIR / "sample_publisher.py"], name="sample_publisher")
+    publisher.wait_for_output("READY", timeout=30)
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    received: dict[str, object] = {}
+    try:
+        node = Node("eda_ros_test_subscriber", context=context)
+        for topic, (kind, _factory) in SAMPLES.items():
+            node.create_subscription(kind, topic, lambda msg, t=topic: received.setdefault(t, msg), 10)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        deadline = time.monotonic() + 30.0
+        while len(received) < len(SAMPLES) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        executor.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+    missing = sorted(set(SAMPLES) - set(received))
+    assert not missing, f"nothing received on {missing}\npublisher output:\n{publisher.output()}"
+    for topic, (kind, factory) in SAMPLES.items():
+        expected = factory()
+        got = received[topic]
+        assert isinstance(got, kind)
+        assert message_fields(got) == message_fields(expected), topic
+        assert got == expected, topic
+    assert publisher.stop() == 0, publisher.output()
+    assert "STOPPED" in publisher.output()
