@@ -1,0 +1,153 @@
+"""Robot model: a thin Pinocchio wrapper over one URDF, with a configurable TCP frame.
+
+Free functions take (model, data, ...) in Pinocchio style; :class:`RobotModel` bundles them for the
+control loop and returns a :class:`RobotState` with everything the law needs in one pass.
+Jacobians are LOCAL_WORLD_ALIGNED: rows [v_tcp (world axes), omega (world axes)].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import lapack
+
+from .validation import finite_array
+
+DEFAULT_TCP_FRAME = "peg_tip"
+LAMBDA_REGULARISATION = 1e-6  # added to J M^-1 J^T before inversion, [1/kg] / [1/(kg m^2)]
+
+
+def default_urdf_path() -> Path:
+    """The iiwa 14 URDF shipped with eda_ros (also loaded by sim_bridge)."""
+    return Path(str(resources.files("eda_ros") / "resources" / "urdf" / "iiwa14.urdf"))
+
+
+def frame_pose(model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int) -> pin.SE3:
+    """oMf: pose of frame ``frame_id`` in the world at configuration q."""
+    pin.framesForwardKinematics(model, data, q)
+    return data.oMf[frame_id].copy()
+
+
+def frame_jacobian(model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int) -> NDArray[np.float64]:
+    """J (6, nv) of frame ``frame_id``, LOCAL_WORLD_ALIGNED."""
+    return pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
+
+
+@dataclass
+class RobotState:
+    """Model quantities at (q, dq). Shapes: n = number of joints.
+
+    p (3,) [m] and R (3, 3): TCP pose in world (oMtcp); J (6, n) LOCAL_WORLD_ALIGNED; g (n,) gravity
+    torque [Nm]; nle (n,) = C(q, dq) dq + g [Nm]; M, Minv (n, n); Lambda (6, 6) task-space inertia.
+    """
+
+    q: NDArray[np.float64]
+    dq: NDArray[np.float64]
+    p: NDArray[np.float64]
+    R: NDArray[np.float64]
+    J: NDArray[np.float64]
+    g: NDArray[np.float64]
+    nle: NDArray[np.float64]
+    M: NDArray[np.float64]
+    Minv: NDArray[np.float64]
+    Lambda: NDArray[np.float64]
+
+    @property
+    def twist(self) -> NDArray[np.float64]:
+        """TCP twist J dq, shape (6,) [m/s, rad/s]."""
+        return self.J @ self.dq
+
+
+class RobotModel:
+    """A fixed-base serial robot with a TCP frame.
+
+    Args:
+        model: Pinocchio model.
+        tcp_frame: name of the TCP frame in the URDF.
+        tcp_offset: optional extra fixed transform from that frame to the TCP (a new frame ``tcp`` is added).
+    """
+
+    def __init__(self, model: pin.Model, tcp_frame: str = DEFAULT_TCP_FRAME, tcp_offset: pin.SE3 | None = None) -> None:
+        if not model.existFrame(tcp_frame):
+            names = ", ".join(f.name for f in model.frames)
+            raise ValueError(f"tcp_frame: {tcp_frame!r} is not a frame of the model (frames: {names})")
+        if model.nq != model.nv:
+            raise ValueError("model: only revolute/prismatic joints are supported (nq must equal nv)")
+        fid = model.getFrameId(tcp_frame)
+        if tcp_offset is not None:
+            parent = model.frames[fid]
+            fid = model.addFrame(
+                pin.Frame("tcp", parent.parentJoint, fid, parent.placement * tcp_offset, pin.FrameType.OP_FRAME)
+            )
+        self.model = model
+        self.data = model.createData()
+        self.tcp_id = fid
+        self.n = model.nv
+        self.joint_names = [model.names[i] for i in range(1, model.njoints)]
+        self.effort_limit = np.array(model.effortLimit, dtype=np.float64)
+        self.velocity_limit = np.array(model.velocityLimit, dtype=np.float64)
+        self.lower = np.array(model.lowerPositionLimit, dtype=np.float64)
+        self.upper = np.array(model.upperPositionLimit, dtype=np.float64)
+        self._il6 = np.tril_indices(6, -1)  # dpotri returns the upper triangle only
+        self._diag6 = np.diag_indices(6)
+
+    @classmethod
+    def from_urdf(
+        cls, path: str | Path | None = None, tcp_frame: str = DEFAULT_TCP_FRAME, tcp_offset: pin.SE3 | None = None
+    ) -> RobotModel:
+        """Load the URDF at ``path`` (default: the shipped iiwa 14) with a fixed base."""
+        urdf = Path(path) if path is not None else default_urdf_path()
+        if not urdf.is_file():
+            raise ValueError(f"urdf: no such file {urdf}")
+        return cls(pin.buildModelFromUrdf(str(urdf)), tcp_frame, tcp_offset)
+
+    def check_q(self, name: str, q: ArrayLike) -> NDArray[np.float64]:
+        """q as a finite (n,) array, else ValueError naming ``name``."""
+        return finite_array(name, q, (self.n,))
+
+    def tcp_pose(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(p [m], R) of the TCP in world."""
+        oMtcp = frame_pose(self.model, self.data, q, self.tcp_id)
+        return oMtcp.translation.copy(), oMtcp.rotation.copy()
+
+    def jacobian(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """TCP Jacobian (6, n), LOCAL_WORLD_ALIGNED."""
+        return frame_jacobian(self.model, self.data, q, self.tcp_id)
+
+    def gravity(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """g(q) [Nm]."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def mass_matrix(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """M(q) (n, n), symmetric."""
+        return pin.crba(self.model, self.data, q).copy()
+
+    def coriolis(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> NDArray[np.float64]:
+        """C(q, dq) dq [Nm]."""
+        return pin.nonLinearEffects(self.model, self.data, q, dq) - pin.computeGeneralizedGravity(self.model, self.data, q)
+
+    def update(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RobotState:
+        """Every quantity of :class:`RobotState` at (q, dq), inputs assumed finite with shape (n,)."""
+        m, d = self.model, self.data
+        pin.computeAllTerms(m, d, q, dq)
+        pin.updateFramePlacement(m, d, self.tcp_id)
+        oMtcp = d.oMf[self.tcp_id]
+        J = pin.getFrameJacobian(m, d, self.tcp_id, pin.LOCAL_WORLD_ALIGNED)
+        M = d.M.copy()
+        nle = d.nle.copy()
+        g = pin.computeGeneralizedGravity(m, d, q).copy()
+        Minv = pin.computeMinverse(m, d, q).copy()
+        Lambda_inv = J @ Minv @ J.T
+        Lambda_inv[self._diag6] += LAMBDA_REGULARISATION
+        c, info = lapack.dpotrf(Lambda_inv)
+        Lambda, info2 = lapack.dpotri(c)
+        if info != 0 or info2 != 0:
+            Lambda = np.linalg.pinv(Lambda_inv)
+        else:
+            Lambda[self._il6] = Lambda.T[self._il6]
+        return RobotState(q, dq, oMtcp.translation.copy(), oMtcp.rotation.copy(), J, g, nle, M, Minv, Lambda)

@@ -1,0 +1,113 @@
+"""SO(3) helpers in plain numpy: exp/log maps, their Jacobians, quaternions and KUKA A/B/C angles.
+
+Rotation vectors are axis * angle [rad]. Quaternions are ``(x, y, z, w)`` (ROS order).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+Vec3 = NDArray[np.float64]
+Mat3 = NDArray[np.float64]
+
+_SMALL = 1e-8
+
+
+def skew(w: Vec3) -> Mat3:
+    """The matrix [w]x with [w]x v = w x v."""
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def exp3(w: Vec3) -> Mat3:
+    """Rotation matrix of the rotation vector ``w`` [rad] (Rodrigues)."""
+    theta = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    W = skew(w)
+    if theta < _SMALL:
+        return np.eye(3) + W + 0.5 * (W @ W)
+    return np.eye(3) + (math.sin(theta) / theta) * W + ((1.0 - math.cos(theta)) / (theta * theta)) * (W @ W)
+
+
+def log3(R: Mat3) -> Vec3:
+    """Rotation vector [rad] of the rotation matrix ``R``; angle in [0, pi]."""
+    cos_t = max(-1.0, min(1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    theta = math.acos(cos_t)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if theta < 1e-6:
+        return 0.5 * v
+    if math.pi - theta < 1e-4:
+        # Near pi: axis from the symmetric part, sign from v.
+        B = 0.5 * (R + R.T) - cos_t * np.eye(3)
+        i = int(np.argmax(np.diag(B)))
+        axis = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
+        if float(axis @ v) < 0.0:
+            axis = -axis
+        return theta * axis / np.linalg.norm(axis)
+    return (theta / (2.0 * math.sin(theta))) * v
+
+
+def left_jacobian(w: Vec3) -> Mat3:
+    """J_l(w): d/dt exp(w) exp(w)^T = [J_l(w) w_dot]x."""
+    theta = math.sqrt(float(w @ w))
+    W = skew(w)
+    if theta < 1e-5:
+        return np.eye(3) + 0.5 * W + (W @ W) / 6.0
+    t2 = theta * theta
+    return np.eye(3) + ((1.0 - math.cos(theta)) / t2) * W + ((theta - math.sin(theta)) / (t2 * theta)) * (W @ W)
+
+
+def left_jacobian_inverse(w: Vec3) -> Mat3:
+    """J_l(w)^-1; equal to J_r(w)^-T, the map that makes torque the exact gradient of a rotational potential."""
+    theta = math.sqrt(float(w @ w))
+    W = skew(w)
+    if theta < 1e-5:
+        return np.eye(3) - 0.5 * W + (W @ W) / 12.0
+    coef = 1.0 / (theta * theta) - (1.0 + math.cos(theta)) / (2.0 * theta * math.sin(theta))
+    return np.eye(3) - 0.5 * W + coef * (W @ W)
+
+
+def quat_to_matrix(q: NDArray[np.float64]) -> Mat3:
+    """Rotation matrix of a unit quaternion ``(x, y, z, w)`` (normalised here)."""
+    x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quat(R: Mat3) -> NDArray[np.float64]:
+    """Unit quaternion ``(x, y, z, w)`` with w >= 0 of the rotation matrix ``R``."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = np.array([(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s])
+    else:
+        i = int(np.argmax([R[0, 0], R[1, 1], R[2, 2]]))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(max(1.0 + R[i, i] - R[j, j] - R[k, k], 1e-300))
+        q = np.empty(4)
+        q[i] = 0.25 * s
+        q[j] = (R[j, i] + R[i, j]) / s
+        q[k] = (R[k, i] + R[i, k]) / s
+        q[3] = (R[k, j] - R[j, k]) / s
+    if q[3] < 0.0:
+        q = -q
+    return q / np.linalg.norm(q)
+
+
+def kuka_abc_to_matrix(a: float, b: float, c: float) -> Mat3:
+    """KUKA A/B/C [rad] (rotations about Z, then Y, then X of the rotated frame) to a rotation matrix."""
+    return exp3(np.array([0.0, 0.0, a])) @ exp3(np.array([0.0, b, 0.0])) @ exp3(np.array([c, 0.0, 0.0]))
+
+
+def matrix_to_kuka_abc(R: Mat3) -> NDArray[np.float64]:
+    """Inverse of :func:`kuka_abc_to_matrix`: ``(A, B, C)`` [rad], B in [-pi/2, pi/2]."""
+    b = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
+    a = math.atan2(R[1, 0], R[0, 0])
+    c = math.atan2(R[2, 1], R[2, 2])
+    return np.array([a, b, c])

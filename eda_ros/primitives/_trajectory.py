@@ -1,0 +1,160 @@
+"""The virtual trajectory x0(t) = base pose (+) sum of submovements (+) sum of oscillations."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from eda_ros.core import so3
+from eda_ros.core.validation import finite_array
+
+from ._oscillation import Oscillation
+from ._submovement import Submovement
+
+
+@dataclass
+class TrajectoryPoint:
+    """x0 at one instant, world frame: position p (3,) [m], orientation R (3, 3), twist (6,) [m/s, rad/s],
+    acceleration (6,) [m/s^2, rad/s^2]; twists are LOCAL_WORLD_ALIGNED (at x0, world axes)."""
+
+    p: NDArray[np.float64]
+    R: NDArray[np.float64]
+    twist: NDArray[np.float64]
+    accel: NDArray[np.float64]
+
+
+class VirtualTrajectory:
+    """x0(t): a base pose, submovements that superpose, and oscillations overlaid on top.
+
+    Translations superpose by addition. Rotations compose in start-time order,
+    R = exp(s_n w_n) ... exp(s_1 w_1) R_base, so each submovement keeps its unimodal angular speed
+    and the whole composition is exact on SO(3); finished submovements are folded into the base once
+    every earlier-started one has finished, so the lists stay short. Oscillation offsets o(t) are then
+    applied: p += o_lin, R = exp(o_rot) R (tool-frame offsets are rotated by the submovement pose).
+
+    Evaluate with non-decreasing times after a submovement has finished (folding assumes it).
+    """
+
+    def __init__(self, p_base: ArrayLike, R_base: ArrayLike) -> None:
+        self.reset(p_base, R_base)
+
+    def reset(self, p_base: ArrayLike, R_base: ArrayLike) -> None:
+        """Set the base pose and drop every primitive (x0 holds still at the base)."""
+        self.p_base = finite_array("trajectory.base.position", p_base, (3,))
+        R = finite_array("trajectory.base.orientation", R_base, (3, 3))
+        if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0.0:
+            raise ValueError("trajectory.base.orientation: not a rotation matrix")
+        self.R_base = R
+        self.submovements: list[Submovement] = []
+        self.oscillations: list[Oscillation] = []
+
+    def add_submovement(self, sm: Submovement, t_now: float) -> Submovement:
+        """Add ``sm``; a tool-frame one is expressed in world axes of x0 at max(t_now, start). Returns it in world."""
+        if sm.frame == "tool":
+            sm = sm.in_world(self._sub_pose(max(t_now, sm.start_time))[1])
+        self.submovements.append(sm)
+        self.submovements.sort(key=lambda m: m.start_time)
+        return sm
+
+    def add_oscillation(self, osc: Oscillation) -> None:
+        """Overlay ``osc``."""
+        self.oscillations.append(osc)
+
+    def cancel(self, ids: set[int] | None, t: float) -> list[int]:
+        """Stop the primitives whose id is in ``ids`` (all when None) at ``t`` [s]; returns the ids stopped."""
+        stopped = []
+        for prim in (*self.submovements, *self.oscillations):
+            if (ids is None or prim.id in ids) and not prim.finished(t):
+                prim.cancel(t)
+                stopped.append(prim.id)
+        return stopped
+
+    def active_ids(self, t: float) -> tuple[list[int], list[int]]:
+        """Ids of the submovements and oscillations still changing x0 at ``t``."""
+        return (
+            [m.id for m in self.submovements if not m.finished(t)],
+            [o.id for o in self.oscillations if not o.finished(t)],
+        )
+
+    def pose_at(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(p, R) of x0 from the base and submovements only, at ``t`` (used to resolve targets)."""
+        p, R, _, _ = self._sub_pose(t)
+        return p, R
+
+    def evaluate(self, t: float) -> TrajectoryPoint:
+        """x0, its twist and acceleration at ``t`` [s].
+
+        Orientation and angular velocity are exact; for oscillations about more than one axis the angular
+        acceleration neglects the time derivative of the SO(3) Jacobian (it only feeds forward).
+        """
+        self._fold(t)
+        self.oscillations = [o for o in self.oscillations if not o.finished(t)]
+        p, R, twist, accel = self._sub_pose(t)
+        for osc in self.oscillations:
+            o, do, ddo = osc.evaluate(t)
+            if osc.frame == "tool":
+                o, do, ddo = _rotate_offset(R, twist[3:], accel[3:], o, do, ddo)
+            E = so3.exp3(o[3:])
+            Jl = so3.left_jacobian(o[3:])
+            w_osc = Jl @ do[3:]
+            w_rot = E @ twist[3:]
+            p = p + o[:3]
+            R = E @ R
+            accel = np.concatenate([accel[:3] + ddo[:3], Jl @ ddo[3:] + E @ accel[3:] + np.cross(w_osc, w_rot)])
+            twist = np.concatenate([twist[:3] + do[:3], w_osc + w_rot])
+        return TrajectoryPoint(p, R, twist, accel)
+
+    def _sub_pose(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        p = self.p_base.copy()
+        R = self.R_base.copy()
+        v = np.zeros(3)
+        a = np.zeros(3)
+        w = np.zeros(3)
+        alpha = np.zeros(3)
+        for sm in self.submovements:
+            s, ds, dds = sm.profile(t)
+            if s == 0.0 and ds == 0.0:
+                continue
+            p += s * sm.displacement
+            v += ds * sm.displacement
+            a += dds * sm.displacement
+            # Left-multiplying by E = exp(s w_i): previous angular velocity is rotated, the new one adds.
+            E = so3.exp3(s * sm.rotation)
+            R = E @ R
+            w_prev = E @ w
+            w_i = ds * sm.rotation
+            alpha = E @ alpha + np.cross(w_i, w_prev) + dds * sm.rotation
+            w = w_prev + w_i
+        return p, R, np.concatenate([v, w]), np.concatenate([a, alpha])
+
+    def _fold(self, t: float) -> None:
+        while self.submovements and self.submovements[0].finished(t):
+            sm = self.submovements.pop(0)
+            s = sm.profile(t)[0]
+            self.p_base = self.p_base + s * sm.displacement
+            self.R_base = so3.exp3(s * sm.rotation) @ self.R_base
+
+
+def _rotate_offset(
+    R: NDArray[np.float64],
+    w: NDArray[np.float64],
+    alpha: NDArray[np.float64],
+    o: NDArray[np.float64],
+    do: NDArray[np.float64],
+    ddo: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Express a tool-frame offset (and its derivatives) in world axes of a frame R turning at w, alpha."""
+    out = []
+    for sl in (slice(0, 3), slice(3, 6)):
+        ow, dow = R @ o[sl], R @ do[sl]
+        out.append(
+            (
+                ow,
+                dow + np.cross(w, ow),
+                R @ ddo[sl] + 2.0 * np.cross(w, dow) + np.cross(alpha, ow) + np.cross(w, np.cross(w, ow)),
+            )
+        )
+    (o_l, do_l, ddo_l), (o_r, do_r, ddo_r) = out
+    return np.concatenate([o_l, o_r]), np.concatenate([do_l, do_r]), np.concatenate([ddo_l, ddo_r])
