@@ -22,7 +22,7 @@ for arg in "$@"; do
   esac
 done
 
-log() { printf '[setup] %s\n' "$*" >&2; }
+log() { printf '[setup %3ds] %s\n' "$SECONDS" "$*" >&2; }
 die() { printf '[setup] ERROR: %s\n' "$*" >&2; exit 1; }
 
 # ---------------------------------------------------------------- 1. system tools
@@ -88,6 +88,7 @@ if [[ ! -f "$req_stamp" || "$(cat "$req_stamp")" != "$req_hash" ]]; then
     die "pip install -r requirements.txt failed"
   fi
   echo "$req_hash" >"$req_stamp"
+  log "pip install done"
   FORCE=1
 fi
 
