@@ -3,6 +3,10 @@ physics:
   timestep: 0.001            # [s] fixed physics step (1 kHz, as the iiwa FRI loop)
   solver_iterations: 50      # PGS iterations per step: box-box contact stable, peak penetration < 0.1 mm
   gravity: 9.81              # [m/s^2] along -z
+  # [m] Bullet keeps persistent contact points until they drift this far (default 0.02). With 0.02 stale
+  # points (e.g. with the 45 deg chamfer normal) survive while the peg slides down and jam mesh pegs at the
+  # chamfer; 0.001 (or 0.0002) lets all four pegs insert. Measured: test/test_sim_world.py.
+  contact_breaking_threshold: 0.001
 robot:
   urdf: eda_ros/resources/urdf/iiwa14.urdf   # relative to the source tree root; peg geometry inserted per workpiece
   # [rad] home: peg vertical (tip z = world -z, tip x = world -x), tip 40 mm above the nominal hole entry,

@@ -13,7 +13,7 @@ defaults:
   chamfer: 0.001             # [m] 45 deg entry chamfer, 1 mm x 1 mm (as on 3-D printed parts)
   wall_thickness: 0.025      # [m] material beyond the chamfer = width of the flat top surface
   floor_thickness: 0.005     # [m] below the hole floor
-  peg_edge_radius: 0.0005    # [m] collision margin of mesh pegs; mesh inset by it -> exact faces, rounded edges
+  peg_edge_radius: 0.001     # [m] = PyBullet's URDF collision margin (fixed, 1 mm); mesh pegs are inset by it -> exact faces, 1 mm edge radius
   max_children_per_body: 15  # boxes per fixture body (PyBullet compounds silently keep only 16 children)
 workpieces:
   square:

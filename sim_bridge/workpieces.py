@@ -63,8 +63,9 @@ class Workpiece:
             width of the flat top surface around the chamfered entry.
         floor_thickness: thickness of the hole floor below the hole [m].
         peg_length: flange to tip [m]; fixed by the URDF at 0.07.
-        peg_edge_radius: PyBullet collision margin of a mesh peg [m]; the mesh is inset by it, so the
-            faces are exact and the edges are rounded with this radius (ignored for the box peg, N=4).
+        peg_edge_radius: PyBullet collision margin of a mesh peg [m] (PyBullet fixes it at 0.001 for URDF
+            links; ``SimWorld`` checks); the mesh is inset by it, so the faces are exact and the edges
+            are rounded with this radius (ignored for the box peg, N=4: box-box contact is exact).
         max_children_per_body: boxes per PyBullet fixture body (compounds keep at most 16 children).
     """
 
@@ -77,7 +78,7 @@ class Workpiece:
     wall_thickness: float
     floor_thickness: float
     peg_length: float = PEG_LENGTH_URDF
-    peg_edge_radius: float = 0.0005
+    peg_edge_radius: float = 0.001
     max_children_per_body: int = 15
     description: str = field(default="", compare=False)
 
@@ -206,6 +207,30 @@ class Workpiece:
         boxes.append(Box(np.array([0.0, 0.0, -d - 0.5 * self.floor_thickness]), np.eye(3),
                          np.array([half_floor, half_floor, 0.5 * self.floor_thickness]), "floor", -1))
         return boxes
+
+    def side_prisms(self) -> list[NDArray[np.float64]]:
+        """One convex prism per hole side, vertices (10, 3) [m] in the hole frame.
+
+        Cross-section in (r along the outward normal, z): (a, -d), (a, -c), (a + c, 0), (a + c + w, 0),
+        (a + c + w, -d): wall face, 45 deg chamfer and flat top in one convex body, extruded along the
+        side's tangent far enough to overlap its neighbours (as in ``hole_boxes``).
+        """
+        a, c, w, d = self.hole_apothem, self.chamfer, self.wall_thickness, self.hole_depth
+        half_len = (a + c + w) * math.tan(math.pi / self.sides) + 1e-3
+        section = [(a, -d), (a, -c), (a + c, 0.0), (a + c + w, 0.0), (a + c + w, -d)]
+        if c == 0.0:
+            section = [section[0], section[2], section[3], section[4]]
+        out = []
+        for th in self.face_normal_angles:
+            nk = np.array([math.cos(th), math.sin(th), 0.0])
+            tk = np.array([-math.sin(th), math.cos(th), 0.0])
+            verts = [r * nk + s * half_len * tk + np.array([0.0, 0.0, z]) for s in (-1.0, 1.0) for r, z in section]
+            out.append(np.array(verts))
+        return out
+
+    def floor_box(self) -> Box:
+        """The floor box of the hole (last entry of ``hole_boxes``)."""
+        return self.hole_boxes()[-1]
 
     def box_groups(self) -> list[list[Box]]:
         """``hole_boxes()`` split into groups of at most ``max_children_per_body`` (one body each)."""

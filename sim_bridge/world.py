@@ -12,7 +12,7 @@ import os
 import struct
 import tempfile
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,9 @@ from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_x
 _REPO = Path(__file__).resolve().parent.parent
 JOINT_NAMES = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
 PEG_MARKER = "<!-- PEG_COLLISION -->"
+#: Collision margin of table and fixture boxes [m]: 10 um rounding; 0 would break rayTest, and the
+#: default 1 mm would round the chamfer edges. Box-box contacts ignore margins anyway.
+FIXTURE_MARGIN = 1e-5
 
 
 def default_config_path() -> Path:
@@ -39,6 +42,7 @@ class SimConfig:
 
     timestep: float = 0.001
     solver_iterations: int = 50
+    contact_breaking_threshold: float = 0.001
     gravity: float = 9.81
     urdf: str = "eda_ros/resources/urdf/iiwa14.urdf"
     workpieces_file: str = "config/workpieces.yaml"
@@ -52,7 +56,7 @@ class SimConfig:
     camera_yaw: float = 50.0
     camera_pitch: float = -25.0
     cache_dir: str = ""
-    extra: dict[str, Any] = field(default_factory=dict, compare=False)
+    fixture_shapes: str = "prisms"
 
     def __post_init__(self) -> None:
         positive("timestep", self.timestep)
@@ -62,6 +66,9 @@ class SimConfig:
                 or self.solver_iterations < 1:
             raise ValueError(f"solver_iterations: expected an integer >= 1, got {self.solver_iterations!r}")
         non_negative("gravity", self.gravity)
+        if not 1e-5 <= positive("contact_breaking_threshold", self.contact_breaking_threshold) <= 0.02:
+            raise ValueError("contact_breaking_threshold: must be in [1e-5, 0.02] m, "
+                             f"got {self.contact_breaking_threshold!r}")
         object.__setattr__(self, "hole_position", tuple(finite_array("hole_position", self.hole_position, (3,))))
         object.__setattr__(self, "q_home", tuple(finite_array("q_home", self.q_home, (7,))))
         th = finite_array("table_half_extents", self.table_half_extents, (3,))
@@ -69,6 +76,8 @@ class SimConfig:
             raise ValueError(f"table_half_extents: must be > 0, got {self.table_half_extents!r}")
         object.__setattr__(self, "table_half_extents", tuple(th))
         non_negative("lateral_friction", self.lateral_friction)
+        if self.fixture_shapes not in ("prisms", "boxes"):
+            raise ValueError(f"fixture_shapes: expected 'prisms' or 'boxes', got {self.fixture_shapes!r}")
         non_negative("torque_noise_std", self.torque_noise_std)
         positive("camera_distance", self.camera_distance)
         finite_scalar("camera_yaw", self.camera_yaw)
@@ -95,7 +104,7 @@ class SimConfig:
                 flat.update(values)
             else:
                 flat[section] = values
-        known = set(cls.__dataclass_fields__) - {"extra"}
+        known = set(cls.__dataclass_fields__)
         unknown = set(flat) - known
         if unknown:
             raise ValueError(f"sim_bridge config: unknown key(s) {sorted(unknown)}")
@@ -243,7 +252,8 @@ class SimWorld:
         cid = self._cid
         pb.resetSimulation(physicsClientId=cid)
         pb.setPhysicsEngineParameter(fixedTimeStep=cfg.timestep, numSolverIterations=cfg.solver_iterations,
-                                     numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid)
+                                     numSubSteps=0, deterministicOverlappingPairs=1,
+                                     contactBreakingThreshold=cfg.contact_breaking_threshold, physicsClientId=cid)
         pb.setGravity(0.0, 0.0, -cfg.gravity, physicsClientId=cid)
 
         self._hole_pos = np.array(cfg.hole_position) + np.array([dx, dy, 0.0])
@@ -260,7 +270,9 @@ class SimWorld:
         self._table = pb.createMultiBody(0.0, col, vis, basePosition=table_pos, physicsClientId=cid)
 
         self._fixture_ids = []
-        for group in wp.box_groups():
+        if cfg.fixture_shapes == "prisms":
+            self._build_prism_fixture(wp, hole_q)
+        for group in ([] if cfg.fixture_shapes == "prisms" else wp.box_groups()):
             kw: dict[str, Any] = dict(
                 halfExtents=[b.half_extents.tolist() for b in group],
                 physicsClientId=cid,
@@ -279,7 +291,7 @@ class SimWorld:
                                       baseOrientation=hole_q.tolist(), physicsClientId=cid)
             self._fixture_ids.append(body)
         for body in [self._table, *self._fixture_ids]:
-            pb.changeDynamics(body, -1, collisionMargin=0.0, lateralFriction=cfg.lateral_friction,
+            pb.changeDynamics(body, -1, collisionMargin=FIXTURE_MARGIN, lateralFriction=cfg.lateral_friction,
                               spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=cid)
 
         urdf = build_robot_urdf(self._urdf_src, wp, self._cache_dir)
@@ -295,10 +307,12 @@ class SimWorld:
         for link in range(-1, pb.getNumJoints(self._robot, physicsClientId=cid)):
             pb.changeDynamics(self._robot, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                               physicsClientId=cid)
-        pb.changeDynamics(self._robot, self._peg_link,
-                          collisionMargin=0.0 if wp.uses_box_peg else wp.peg_edge_radius,
-                          lateralFriction=cfg.lateral_friction, spinningFriction=0.0, rollingFriction=0.0,
-                          restitution=0.0, physicsClientId=cid)
+        pb.changeDynamics(self._robot, self._peg_link, lateralFriction=cfg.lateral_friction,
+                          spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=cid)
+        margin = pb.getDynamicsInfo(self._robot, self._peg_link, physicsClientId=cid)[-1]
+        if not wp.uses_box_peg and abs(margin - wp.peg_edge_radius) > 1e-9:
+            raise ValueError(f"{wp.name}.peg_edge_radius: must equal PyBullet's URDF collision margin "
+                             f"{margin} m (the peg mesh is inset by it), got {wp.peg_edge_radius!r}")
         for j, qj in zip(self._joint_ids, q_init):
             pb.resetJointState(self._robot, j, float(qj), 0.0, physicsClientId=cid)
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.VELOCITY_CONTROL,
@@ -311,6 +325,27 @@ class SimWorld:
         self._n_steps = 0
         self._max_pen = 0.0
         self._rng = np.random.default_rng(int(seed))
+
+    def _build_prism_fixture(self, wp: Workpiece, hole_q: NDArray[np.float64]) -> None:
+        """Fixture as one static convex-hull body per side (wall, chamfer and top in one) plus the floor box;
+        visuals are the equivalent boxes of ``hole_boxes`` on the floor body."""
+        cid = self._cid
+        pos = self._hole_pos.tolist()
+        for verts in wp.side_prisms():
+            col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts.tolist(), physicsClientId=cid)
+            self._fixture_ids.append(pb.createMultiBody(0.0, col, -1, basePosition=pos,
+                                                        baseOrientation=hole_q.tolist(), physicsClientId=cid))
+        floor = wp.floor_box()
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=floor.half_extents.tolist(),
+                                      collisionFramePosition=floor.centre.tolist(), physicsClientId=cid)
+        boxes = wp.hole_boxes()[:15]
+        vis = pb.createVisualShapeArray(
+            [pb.GEOM_BOX] * len(boxes), halfExtents=[b.half_extents.tolist() for b in boxes],
+            visualFramePositions=[b.centre.tolist() for b in boxes],
+            visualFrameOrientations=[b.quaternion_xyzw().tolist() for b in boxes],
+            rgbaColors=[[0.3, 0.45, 0.7, 1.0]] * len(boxes), physicsClientId=cid)
+        self._fixture_ids.append(pb.createMultiBody(0.0, col, vis, basePosition=pos,
+                                                    baseOrientation=hole_q.tolist(), physicsClientId=cid))
 
     # ------------------------------------------------------------------ stepping
     def step(self, tau: ArrayLike) -> None:
@@ -380,6 +415,11 @@ class SimWorld:
         """Pose of the hole entry centre on the top surface, +z out of the hole: (position [m], quat xyzw)."""
         self._require_reset()
         return self._hole_pos.copy(), rotation_to_quat_xyzw(self._hole_rot)
+
+    def hole_rotation(self) -> NDArray[np.float64]:
+        """Rotation matrix of the hole frame in the world (column 2 = hole axis, out of the hole)."""
+        self._require_reset()
+        return self._hole_rot.copy()
 
     def insertion_depth(self) -> float:
         """Depth of the peg tip below the hole's top surface along the hole axis [m] (negative above)."""
