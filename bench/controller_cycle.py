@@ -1,0 +1,65 @@
+"""Benchmark: one evaluation of the EDA law (model update + Jacobian + law), median and p99 in microseconds.
+
+Run: python bench/controller_cycle.py [--cycles N]
+The robot state follows a real closed loop (the law integrated on the Pinocchio model during a
+submovement with an oscillation), so the figures include the same branches as in a trial.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from eda_ros.core.control_law import ImpedanceLaw, LawConfig
+from eda_ros.core.impedance import CartesianImpedance, JointImpedance
+from eda_ros.core.realtime import single_threaded_blas
+from eda_ros.core.robot_model import RobotModel
+from eda_ros.primitives import Oscillation, Submovement, VirtualTrajectory
+
+Q_HOME = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 1.2, 0.0])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=20000)
+    args = parser.parse_args()
+    single_threaded_blas()
+    robot = RobotModel.from_urdf()
+    law = ImpedanceLaw(robot, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
+    q, dq = Q_HOME.copy(), np.zeros(7)
+    law.reset(q)
+    p, R = robot.tcp_pose(q)
+    traj = VirtualTrajectory(p, R)
+    traj.add_submovement(Submovement(0.0, 5.0, [0.05, -0.03, -0.05], [0.0, 0.0, 0.3]), 0.0)
+    traj.add_oscillation(Oscillation(0.0, [0, 0, 0, 0, 0, 0.05], 4.5, rise_time=0.2, hold_time=100.0, frame="tool"))
+    Z = CartesianImpedance([400, 400, 400, 5, 100, 100], [0.7] * 6)
+    data = robot.model.createData()
+    law_ns = np.empty(args.cycles)
+    traj_ns = np.empty(args.cycles)
+    gc.collect()
+    gc.freeze()
+    for k in range(args.cycles):
+        t0 = time.perf_counter_ns()
+        x0 = traj.evaluate(k * 1e-3)
+        t1 = time.perf_counter_ns()
+        out, _ = law.compute(q, dq, x0.p, x0.R, x0.twist, Z)
+        t2 = time.perf_counter_ns()
+        traj_ns[k] = t1 - t0
+        law_ns[k] = t2 - t1
+        dq = dq + 1e-3 * pin.aba(robot.model, data, q, dq, out.tau)
+        q = q + 1e-3 * dq
+    law_us, traj_us = law_ns / 1e3, traj_ns / 1e3
+    print(f"cycles: {args.cycles}")
+    print(f"{'':28} {'median':>8} {'p99':>8} {'max':>8}  [us]")
+    for name, v in (("law (update + J + law)", law_us), ("x0(t) evaluation", traj_us), ("both", law_us + traj_us)):
+        print(f"{name:28} {np.median(v):8.1f} {np.percentile(v, 99):8.1f} {v.max():8.1f}")
+    print(f"ratio p99/median (law): {np.percentile(law_us, 99) / np.median(law_us):.2f}")
+    print("goal: law median <= 30 us, p99 <= 100 us")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,49 @@
+"""The ``eda-ros`` command: one entry point for users, one module per subcommand in ``eda_ros.commands``.
+
+Bad arguments exit with code 2 and a message naming the argument; nothing runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# subcommand -> (module in eda_ros.commands, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("demo", "run the main demo"),
+    "trajectory": ("trajectory", "print an EDA virtual trajectory and the torques its impedance produces on the iiwa 14"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand registered by its module's ``add_arguments``."""
+    parser = argparse.ArgumentParser(
+        prog="eda-ros",
+        description="Elementary Dynamic Actions for the KUKA LBR iiwa 14: primitives, impedance, peg-in-hole.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, (module_name, help_text) in COMMANDS.items():
+        module = importlib.import_module(f"eda_ros.commands.{module_name}")
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv`` and run the subcommand; returns the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except ValueError as exc:
+        print(f"eda-ros {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,97 @@
+"""External wrench at the TCP estimated from joint torques, the way the robot itself does it.
+
+The external joint torque comes from a generalized-momentum observer (De Luca et al.),
+``r = K_O (M q_dot - integral(tau_msr - g + C^T q_dot + r) dt)``, which needs no joint acceleration;
+``r`` converges to tau_ext with time constant 1/K_O, where M q_ddot + C q_dot + g = tau_msr + tau_ext.
+A robot that reports external torques itself (KUKA FRI's external torque) skips the observer:
+:meth:`ExternalWrenchEstimator.update_from_external_torque`.
+
+The wrench is F_ext = (J J^T + lambda^2 I)^-1 J tau_ext (damped pseudo-inverse of J^T), low-pass filtered
+(first order). It is the wrench the environment applies to the robot at the TCP, world axes
+(LOCAL_WORLD_ALIGNED), [N, Nm].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .robot_model import RobotModel
+from .validation import finite_array, non_negative, positive
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """observer_gain K_O [1/s]; cutoff_hz of the wrench low-pass [Hz] (0 = unfiltered); pinv_damping lambda."""
+
+    observer_gain: float = 200.0
+    cutoff_hz: float = 20.0
+    pinv_damping: float = 0.01
+
+    def __post_init__(self) -> None:
+        positive("observer_gain", self.observer_gain)
+        non_negative("cutoff_hz", self.cutoff_hz)
+        non_negative("pinv_damping", self.pinv_damping)
+
+
+class ExternalWrenchEstimator:
+    """Stateful estimator: call :meth:`reset` once, then one update per control step."""
+
+    def __init__(self, robot: RobotModel, config: EstimatorConfig | None = None) -> None:
+        self.robot = robot
+        self.config = config or EstimatorConfig()
+        self.data = robot.model.createData()
+        self.tau_ext = np.zeros(robot.n)
+        self.wrench = np.zeros(6)
+        self._integral = np.zeros(robot.n)
+        self._p0 = np.zeros(robot.n)
+
+    def reset(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> None:
+        """Start observing at (q [rad], dq [rad/s]) with zero external torque."""
+        q = self.robot.check_q("q", q)
+        dq = finite_array("dq", dq, (self.robot.n,))
+        self._p0 = pin.crba(self.robot.model, self.data, q) @ dq
+        self._integral = np.zeros(self.robot.n)
+        self.tau_ext = np.zeros(self.robot.n)
+        self.wrench = np.zeros(6)
+
+    def update(self, q: NDArray[np.float64], dq: NDArray[np.float64], tau_measured: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """Advance the observer by ``dt`` [s] with measured joint torques [Nm]; returns F_ext (6,).
+
+        Non-finite inputs leave the estimate unchanged and raise ValueError naming the field.
+        """
+        n = self.robot.n
+        q = finite_array("q", q, (n,))
+        dq = finite_array("dq", dq, (n,))
+        tau = finite_array("tau_measured", tau_measured, (n,))
+        m, d = self.robot.model, self.data
+        M = pin.crba(m, d, q)
+        C = pin.computeCoriolisMatrix(m, d, q, dq)
+        g = pin.computeGeneralizedGravity(m, d, q)
+        momentum = M @ dq
+        # integrate with the previous residual (explicit), then update the residual
+        self._integral += (tau - g + C.T @ dq + self.tau_ext) * dt
+        self.tau_ext = self.config.observer_gain * (momentum - self._integral - self._p0)
+        return self._map(q, self.tau_ext, dt)
+
+    def update_from_external_torque(self, q: NDArray[np.float64], tau_ext: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """Use an external joint torque the robot already estimated [Nm] (e.g. FRI); returns F_ext (6,)."""
+        q = finite_array("q", q, (self.robot.n,))
+        self.tau_ext = finite_array("tau_ext", tau_ext, (self.robot.n,))
+        return self._map(q, self.tau_ext, dt)
+
+    def _map(self, q: NDArray[np.float64], tau_ext: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        J = pin.computeFrameJacobian(self.robot.model, self.data, q, self.robot.tcp_id, pin.LOCAL_WORLD_ALIGNED)
+        lam2 = self.config.pinv_damping**2
+        raw = np.linalg.solve(J @ J.T + lam2 * np.eye(6), J @ tau_ext)
+        fc = self.config.cutoff_hz
+        if fc <= 0.0:
+            self.wrench = raw
+        else:
+            alpha = 1.0 - math.exp(-2.0 * math.pi * fc * positive("dt", dt))
+            self.wrench = self.wrench + alpha * (raw - self.wrench)
+        return self.wrench.copy()
