@@ -30,7 +30,7 @@ class EstimatorConfig:
 
     observer_gain: float = 200.0
     cutoff_hz: float = 20.0
-    pinv_damping: float = 0.01
+    pinv_damping: float = 0.001
 
     def __post_init__(self) -> None:
         positive("observer_gain", self.observer_gain)
