@@ -108,3 +108,7 @@ class Submovement:
         """Peak linear speed [m/s] (the v in v * sigma-hat)."""
         return float(np.linalg.norm(self.displacement)) * self._basis.peak_speed / self.duration
 
+    def peak_angular_speed(self) -> float:
+        """Peak angular speed [rad/s]."""
+        return float(np.linalg.norm(self.rotation)) * self._basis.peak_speed / self.duration
+

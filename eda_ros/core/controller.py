@@ -1,0 +1,216 @@
+"""The EDA controller: the Norton network at run time, ROS-free.
+
+Holds the virtual trajectory x0(t), the active (blended) impedance Z and the law, and enforces the
+Sunrise-style safety limits. The ``impedance_controller`` node and the in-process trial runner both
+drive this one class: :meth:`EdaController.step` once per joint state.
+
+Safety (all optional, 0 = off):
+- max path deviation per DOF (x0 axes, [m, rad]): beyond it x0 is frozen at the measured pose, every
+  primitive is dropped and ``path_deviation_stop`` is reported (as Sunrise stops the motion); the flag
+  stays set until the next :meth:`EdaController.activate`, new primitives are accepted meanwhile;
+- max Cartesian speed [m/s, rad/s]: a submovement whose peak speed exceeds it is rejected; a measured
+  TCP speed beyond it freezes x0 at the measured pose and reports ``velocity_limited``;
+- max control force per DOF, torque and torque-rate limits, joint-limit avoidance: in the law.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from eda_ros.primitives import Oscillation, Submovement, VirtualTrajectory, force_amplitude_to_displacement
+from eda_ros.primitives._basis import min_jerk
+
+from . import so3
+from .control_law import ImpedanceLaw, LawConfig, LawOutput
+from .impedance import CartesianImpedance, interpolate
+from .robot_model import RobotModel
+from .validation import finite_array, non_negative, non_negative_array
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """max_path_deviation (6,) [m x3, rad x3] in x0 axes; max_cartesian_velocity [m/s];
+    max_cartesian_angular_velocity [rad/s]. Zero disables a limit."""
+
+    max_path_deviation: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))
+    max_cartesian_velocity: float = 0.0
+    max_cartesian_angular_velocity: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "max_path_deviation", non_negative_array("max_path_deviation", self.max_path_deviation, (6,))
+        )
+        non_negative("max_cartesian_velocity", self.max_cartesian_velocity)
+        non_negative("max_cartesian_angular_velocity", self.max_cartesian_angular_velocity)
+
+
+@dataclass
+class ControllerOutput:
+    """One step: the law's output plus the poses it acted on (world frame)."""
+
+    law: LawOutput
+    p: NDArray[np.float64]
+    R: NDArray[np.float64]
+    twist: NDArray[np.float64]
+    p0: NDArray[np.float64]
+    R0: NDArray[np.float64]
+    impedance: CartesianImpedance
+    path_deviation_stop: bool = False
+    velocity_limited: bool = False
+
+
+class EdaController:
+    """x0(t) from primitives, Z blended over transition times, tau from the law.
+
+    Times are in seconds on the caller's clock (sim time or wall time), non-decreasing.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        impedance: CartesianImpedance,
+        law_config: LawConfig | None = None,
+        limits: SafetyLimits | None = None,
+    ) -> None:
+        self.robot = robot
+        self.law = ImpedanceLaw(robot, law_config)
+        self.limits = limits or SafetyLimits()
+        self._z_from = impedance
+        self._z_to = impedance
+        self._z_t0 = 0.0
+        self._z_T = 0.0
+        self.trajectory: VirtualTrajectory | None = None
+        self.events: list[str] = []
+        self.path_deviation_stop = False
+        self.velocity_limited = False
+
+    @property
+    def active(self) -> bool:
+        """True between :meth:`activate` and :meth:`deactivate`."""
+        return self.trajectory is not None
+
+    def activate(self, q: NDArray[np.float64], t: float) -> None:
+        """Start at the measured configuration: x0 = current TCP pose (no jump), torque = g(q)."""
+        q = self.robot.check_q("q", q)
+        p, R = self.robot.tcp_pose(q)
+        self.trajectory = VirtualTrajectory(p, R)
+        self.law.reset(q)
+        self._z_t0 = t
+        self.path_deviation_stop = False
+        self.velocity_limited = False
+
+    def deactivate(self) -> None:
+        """Stop commanding; primitives are dropped."""
+        self.trajectory = None
+
+    def impedance_at(self, t: float) -> CartesianImpedance:
+        """The blended impedance at ``t`` [s] (minimum-jerk blend over the transition time)."""
+        if self._z_T <= 0.0 or t >= self._z_t0 + self._z_T:
+            return self._z_to
+        return interpolate(self._z_from, self._z_to, min_jerk((t - self._z_t0) / self._z_T)[0])
+
+    def set_impedance(self, impedance: CartesianImpedance, transition_time: float, t: float) -> None:
+        """Blend from the impedance in force at ``t`` to ``impedance`` over ``transition_time`` [s]."""
+        T = non_negative("transition_time", transition_time)
+        current = self.impedance_at(t)
+        if current.frame != impedance.frame:
+            raise ValueError(f"impedance.frame: cannot blend {current.frame!r} into {impedance.frame!r}")
+        self._z_from, self._z_to, self._z_t0, self._z_T = current, impedance, t, T
+
+    def set_limits(self, limits: SafetyLimits) -> None:
+        """Replace the safety limits."""
+        self.limits = limits
+
+    def add_submovement(self, sm: Submovement, t: float) -> Submovement:
+        """Queue a submovement (start time on this clock; a start in the past means now). Returns it in world."""
+        traj = self._require_active()
+        if sm.start_time < t:
+            sm = replace(sm, start_time=t)
+        v_max = self.limits.max_cartesian_velocity
+        if v_max > 0.0 and sm.peak_speed() > v_max:
+            raise ValueError(f"submovement.duration: peak speed {sm.peak_speed():.3f} m/s exceeds max_cartesian_velocity {v_max} m/s")
+        w_max = self.limits.max_cartesian_angular_velocity
+        peak_w = sm.peak_angular_speed()
+        if w_max > 0.0 and peak_w > w_max:
+            raise ValueError(f"submovement.duration: peak angular speed {peak_w:.3f} rad/s exceeds {w_max} rad/s")
+        return traj.add_submovement(sm, t)
+
+    def add_target(self, start_time: float, duration: float, p_target: NDArray[np.float64], R_target: NDArray[np.float64],
+                   basis: str, id: int, t: float) -> Submovement:
+        """Queue a submovement to an absolute pose, from x0 as it will be at its start."""
+        traj = self._require_active()
+        start = max(start_time, t)
+        p_from, R_from = traj.pose_at(start)
+        return self.add_submovement(Submovement.to_target(start, duration, p_from, R_from, p_target, R_target, basis, id), t)
+
+    def add_oscillation(self, osc: Oscillation, t: float) -> Oscillation:
+        """Overlay an oscillation (displacement amplitudes; see :meth:`displacement_amplitude`)."""
+        traj = self._require_active()
+        if osc.start_time < t:
+            osc = replace(osc, start_time=t)
+        traj.add_oscillation(osc)
+        return osc
+
+    def displacement_amplitude(self, force_amplitude: NDArray[np.float64]) -> NDArray[np.float64]:
+        """A force-type amplitude (6,) [N, Nm] as displacement [m, rad] through the target stiffness (Sunrise)."""
+        return force_amplitude_to_displacement(force_amplitude, self._z_to.stiffness)
+
+    def cancel(self, ids: set[int] | None, t: float) -> list[int]:
+        """Stop primitives by id (None = all)."""
+        return self._require_active().cancel(ids, t)
+
+    def set_virtual_pose(self, p0: NDArray[np.float64], R0: NDArray[np.float64]) -> None:
+        """Drive x0 directly (external generator): the base becomes (p0, R0), queued primitives are dropped."""
+        self._require_active().reset(finite_array("virtual_trajectory.position", p0, (3,)), R0)
+
+    def step(self, q: NDArray[np.float64], dq: NDArray[np.float64], t: float) -> ControllerOutput:
+        """One control step at measured (q [rad], dq [rad/s]) and time ``t`` [s]."""
+        traj = self._require_active()
+        x0 = traj.evaluate(t)
+        Z = self.impedance_at(t)
+        out, st = self.law.compute(q, dq, x0.p, x0.R, x0.twist, Z)
+        if st is None:
+            z = np.zeros(3)
+            return ControllerOutput(out, z, np.eye(3), np.zeros(6), x0.p, x0.R, Z)
+        twist = st.J @ dq
+        res = ControllerOutput(out, st.p, st.R, twist, x0.p, x0.R, Z)
+        if self._check_path_deviation(st.p, st.R, x0.p, x0.R) or self._check_velocity(twist):
+            # Freeze x0 at the measured pose, drop primitives, and command from there this very step.
+            traj.reset(st.p, st.R)
+            out, _ = self.law.compute(q, dq, st.p, st.R, np.zeros(6), Z)
+            res.law, res.p0, res.R0 = out, st.p, st.R
+        res.path_deviation_stop = self.path_deviation_stop
+        res.velocity_limited = self.velocity_limited
+        return res
+
+    def _check_path_deviation(
+        self, p: NDArray[np.float64], R: NDArray[np.float64], p0: NDArray[np.float64], R0: NDArray[np.float64]
+    ) -> bool:
+        lim = self.limits.max_path_deviation
+        if not np.any(lim > 0.0):
+            return False
+        dev = np.abs(np.concatenate((R0.T @ (p0 - p), R0.T @ so3.log3(R0 @ R.T))))
+        over = (lim > 0.0) & (dev > lim)
+        if np.any(over):
+            i = int(np.flatnonzero(over)[0])
+            self.path_deviation_stop = True
+            self.events.append(f"path deviation stop: DOF {i} deviates {dev[i]:.4g} > {lim[i]:.4g}")
+            return True
+        return False
+
+    def _check_velocity(self, twist: NDArray[np.float64]) -> bool:
+        v_max, w_max = self.limits.max_cartesian_velocity, self.limits.max_cartesian_angular_velocity
+        v, w = float(np.linalg.norm(twist[:3])), float(np.linalg.norm(twist[3:]))
+        if (v_max > 0.0 and v > v_max) or (w_max > 0.0 and w > w_max):
+            self.velocity_limited = True
+            self.events.append(f"Cartesian velocity limit: {v:.3f} m/s, {w:.3f} rad/s")
+            return True
+        return False
+
+    def _require_active(self) -> VirtualTrajectory:
+        if self.trajectory is None:
+            raise RuntimeError("controller is not active: call activate() first")
+        return self.trajectory

@@ -1,0 +1,108 @@
+"""EdaController (ROS-free): activation without a jump, blending, safety stops, force-type amplitudes."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from eda_ros.core.control_law import LawConfig
+from eda_ros.core.controller import EdaController, SafetyLimits
+from eda_ros.core.impedance import CartesianImpedance, JointImpedance
+from eda_ros.core.robot_model import RobotModel
+from eda_ros.primitives import Oscillation, Submovement
+
+Q_HOME = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 1.2, 0.0])
+Z = CartesianImpedance([800] * 3 + [80] * 3, [0.7] * 6)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return RobotModel.from_urdf()
+
+
+def _controller(robot, limits=None):
+    c = EdaController(robot, Z, LawConfig(nullspace=JointImpedance(5.0, 0.7)), limits)
+    c.activate(Q_HOME, 0.0)
+    return c
+
+
+def _loop(robot, ctrl, seconds, q=None, dt=1e-3, t0=0.0, hook=None):
+    data = robot.model.createData()
+    q = Q_HOME.copy() if q is None else q
+    dq = np.zeros(7)
+    outs = []
+    for k in range(int(round(seconds / dt))):
+        t = t0 + k * dt
+        out = ctrl.step(q, dq, t)
+        outs.append(out)
+        ext = hook(q, t) if hook else np.zeros(7)
+        dq = dq + dt * pin.aba(robot.model, data, q, dq, out.law.tau + ext)
+        q = q + dt * dq
+    return q, outs
+
+
+def test_activation_holds_the_current_pose(robot):
+    ctrl = _controller(robot)
+    out = ctrl.step(Q_HOME, np.zeros(7), 0.0)
+    assert np.allclose(out.law.tau, robot.gravity(Q_HOME), atol=1e-9)
+    assert np.allclose(out.p0, out.p)
+
+
+def test_impedance_change_blends_over_its_transition_time(robot):
+    ctrl = _controller(robot)
+    soft = CartesianImpedance([100] * 3 + [10] * 3, [0.7] * 6)
+    ctrl.set_impedance(soft, 0.5, 1.0)
+    assert np.allclose(ctrl.impedance_at(1.0).stiffness, Z.stiffness)
+    mid = ctrl.impedance_at(1.25).stiffness[0]
+    assert 100 < mid < 800 and mid == pytest.approx(450.0)
+    assert ctrl.impedance_at(1.5) is soft
+
+
+def test_force_type_oscillation_amplitude_goes_through_stiffness(robot):
+    ctrl = _controller(robot)
+    amp = ctrl.displacement_amplitude(np.array([0, 0, 0, 0, 0, 8.0]))
+    assert amp[5] == pytest.approx(0.1)
+    osc = ctrl.add_oscillation(Oscillation(0.0, amp, 4.5, hold_time=1.0), 0.0)
+    assert osc.amplitude[5] == pytest.approx(0.1)
+
+
+def test_path_deviation_stop_freezes_x0_at_the_measured_pose(robot):
+    limits = SafetyLimits(max_path_deviation=np.array([0.01, 0.01, 0.01, 0.0, 0.0, 0.0]))
+    ctrl = _controller(robot, limits)
+    ctrl.add_submovement(Submovement(0.0, 1.0, [0.0, 0.0, -0.1]), 0.0)
+    p_start = robot.tcp_pose(Q_HOME)[0]
+    blocked_z = p_start[2] - 0.02
+
+    def wall(q, t):
+        """A stiff floor 20 mm below the start blocks the TCP."""
+        p = robot.tcp_pose(q)[0]
+        if p[2] < blocked_z:
+            return robot.jacobian(q).T @ np.array([0, 0, 2e5 * (blocked_z - p[2]), 0, 0, 0])
+        return np.zeros(7)
+
+    q, outs = _loop(robot, ctrl, 1.5, hook=wall)
+    assert ctrl.path_deviation_stop and any("path deviation" in e for e in ctrl.events)
+    last = outs[-1]
+    assert np.linalg.norm(last.p0 - last.p) < 0.005
+    assert ctrl.trajectory is not None and ctrl.trajectory.submovements == []
+
+
+def test_submovement_faster_than_the_velocity_limit_is_rejected(robot):
+    ctrl = _controller(robot, SafetyLimits(max_cartesian_velocity=0.1))
+    with pytest.raises(ValueError, match="max_cartesian_velocity"):
+        ctrl.add_submovement(Submovement(0.0, 0.5, [0.1, 0.0, 0.0]), 0.0)
+    ctrl.add_submovement(Submovement(0.0, 2.0, [0.1, 0.0, 0.0]), 0.0)
+
+
+def test_absolute_target_and_cancel(robot):
+    ctrl = _controller(robot)
+    p, R = robot.tcp_pose(Q_HOME)
+    ctrl.add_target(0.0, 1.0, p + np.array([0.02, 0.0, 0.0]), R, "min_jerk", 4, 0.0)
+    assert ctrl.cancel({4}, 0.5) == [4]
+    x_mid = ctrl.trajectory.evaluate(0.5).p
+    assert np.allclose(ctrl.trajectory.evaluate(2.0).p, x_mid)
+
+
+def test_step_before_activation_is_an_error(robot):
+    ctrl = EdaController(robot, Z)
+    with pytest.raises(RuntimeError, match="activate"):
+        ctrl.step(Q_HOME, np.zeros(7), 0.0)
