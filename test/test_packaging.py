@@ -40,9 +40,12 @@ def test_ament_index_registers_both_packages() -> None:
     assert prefix == Path(get_package_prefix("eda_ros_msgs"))
     assert (prefix / "lib" / "eda_ros").is_dir()
     share = Path(get_package_share_directory("eda_ros"))
-    assert (share / "package.xml").read_text() == (REPO_ROOT / "package.xml").read_text()
+    assert (share / "package.xml").read_text() == (REPO_ROOT / "package.xml").read_text(), "stale build"
     for config in sorted((REPO_ROOT / "config").glob("*.yaml")):
-        assert (share / "config" / config.name).read_text() == config.read_text(), config.name
+        installed = share / "config" / config.name
+        assert installed.is_file() and installed.read_text() == config.read_text(), (
+            f"{installed} differs from the source: run scripts/setup.sh"
+        )
     msgs_share = Path(get_package_share_directory("eda_ros_msgs"))
     assert (msgs_share / "msg" / "CartesianImpedance.msg").is_file()
 
