@@ -19,7 +19,8 @@ scene:
 workpieces:
   workpieces_file: config/workpieces.yaml
 contact:
-  lateral_friction: 0.3      # [-] Coulomb friction coefficient of peg, fixture and table (PLA on PLA ~0.3)
+  lateral_friction: 0.3      # [-] Coulomb coefficient peg-fixture/table (PLA on PLA ~0.3); set on the peg, fixture = 1
+                             #     (Bullet multiplies the pair's coefficients)
 sensors:
   torque_noise_std: 0.0      # [Nm] std of Gaussian joint torque sensor noise (seeded by reset(seed)); 0 = none
   track_penetration: true    # record max penetration at every step (one getContactPoints call per step)
@@ -28,3 +29,7 @@ render:
   camera_yaw: 50.0           # [deg]
   camera_pitch: -25.0        # [deg]
   cache_dir: ""              # generated URDF/OBJ files; "" = <tmp>/eda_ros_sim_bridge
+fixture:
+  # "prisms": one convex hull per hole side (wall + chamfer + top), fastest for mesh pegs;
+  # "boxes": wall, chamfer and top boxes per side (<= 15 per body). Costs: bench/sim_step.py.
+  fixture_shapes: prisms

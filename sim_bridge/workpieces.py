@@ -208,18 +208,21 @@ class Workpiece:
                          np.array([half_floor, half_floor, 0.5 * self.floor_thickness]), "floor", -1))
         return boxes
 
-    def side_prisms(self) -> list[NDArray[np.float64]]:
+    def side_prisms(self, inset: float = 0.0) -> list[NDArray[np.float64]]:
         """One convex prism per hole side, vertices (10, 3) [m] in the hole frame.
 
         Cross-section in (r along the outward normal, z): (a, -d), (a, -c), (a + c, 0), (a + c + w, 0),
         (a + c + w, -d): wall face, 45 deg chamfer and flat top in one convex body, extruded along the
-        side's tangent far enough to overlap its neighbours (as in ``hole_boxes``).
+        side's tangent far enough to overlap its neighbours (as in ``hole_boxes``). ``inset`` [m] moves
+        every face of the cross-section inwards (to compensate a collision margin that inflates hulls).
         """
         a, c, w, d = self.hole_apothem, self.chamfer, self.wall_thickness, self.hole_depth
         half_len = (a + c + w) * math.tan(math.pi / self.sides) + 1e-3
         section = [(a, -d), (a, -c), (a + c, 0.0), (a + c + w, 0.0), (a + c + w, -d)]
         if c == 0.0:
             section = [section[0], section[2], section[3], section[4]]
+        if inset > 0.0:
+            section = [tuple(p) for p in offset_convex_polygon(np.array(section), inset)]
         out = []
         for th in self.face_normal_angles:
             nk = np.array([math.cos(th), math.sin(th), 0.0])
@@ -267,6 +270,24 @@ def rotation_to_quat_xyzw(rot: NDArray[np.float64]) -> NDArray[np.float64]:
         q[3] = (r[k, j] - r[j, k]) / s
     q /= np.linalg.norm(q)
     return -q if q[3] < 0.0 else q
+
+
+def offset_convex_polygon(points: NDArray[np.float64], inset: float) -> NDArray[np.float64]:
+    """Move every edge of a convex 2-D polygon (M, 2), either winding, inwards by ``inset`` [m]."""
+    pts = np.asarray(points, dtype=np.float64)
+    m = len(pts)
+    area2 = sum(pts[i, 0] * pts[(i + 1) % m, 1] - pts[(i + 1) % m, 0] * pts[i, 1] for i in range(m))
+    sign = 1.0 if area2 > 0 else -1.0
+    lines = []
+    for i in range(m):
+        e = pts[(i + 1) % m] - pts[i]
+        n_in = sign * np.array([-e[1], e[0]]) / np.linalg.norm(e)
+        lines.append((n_in, float(n_in @ pts[i]) + inset))
+    out = []
+    for i in range(m):
+        (n1, c1), (n2, c2) = lines[i - 1], lines[i]
+        out.append(np.linalg.solve(np.stack([n1, n2]), np.array([c1, c2])))
+    return np.array(out)
 
 
 _REQUIRED = ("sides", "peg_inscribed_diameter", "clearance")

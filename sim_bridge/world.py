@@ -26,8 +26,9 @@ from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_x
 _REPO = Path(__file__).resolve().parent.parent
 JOINT_NAMES = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
 PEG_MARKER = "<!-- PEG_COLLISION -->"
-#: Collision margin of table and fixture boxes [m]: 10 um rounding; 0 would break rayTest, and the
-#: default 1 mm would round the chamfer edges. Box-box contacts ignore margins anyway.
+#: Collision margin of table and fixture shapes [m]: 10 um rounding; 0 would break rayTest, and the
+#: default 1 mm would round the chamfer edges. Boxes keep their size (margin inside), convex hulls grow by
+#: it, so the prisms are built inset by it. Box-box contacts ignore margins anyway.
 FIXTURE_MARGIN = 1e-5
 
 
@@ -291,7 +292,7 @@ class SimWorld:
                                       baseOrientation=hole_q.tolist(), physicsClientId=cid)
             self._fixture_ids.append(body)
         for body in [self._table, *self._fixture_ids]:
-            pb.changeDynamics(body, -1, collisionMargin=FIXTURE_MARGIN, lateralFriction=cfg.lateral_friction,
+            pb.changeDynamics(body, -1, collisionMargin=FIXTURE_MARGIN, lateralFriction=1.0,
                               spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=cid)
 
         urdf = build_robot_urdf(self._urdf_src, wp, self._cache_dir)
@@ -307,6 +308,7 @@ class SimWorld:
         for link in range(-1, pb.getNumJoints(self._robot, physicsClientId=cid)):
             pb.changeDynamics(self._robot, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                               physicsClientId=cid)
+        # Bullet multiplies the two bodies' coefficients: fixture 1.0 x peg mu = mu.
         pb.changeDynamics(self._robot, self._peg_link, lateralFriction=cfg.lateral_friction,
                           spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=cid)
         margin = pb.getDynamicsInfo(self._robot, self._peg_link, physicsClientId=cid)[-1]
@@ -331,7 +333,7 @@ class SimWorld:
         visuals are the equivalent boxes of ``hole_boxes`` on the floor body."""
         cid = self._cid
         pos = self._hole_pos.tolist()
-        for verts in wp.side_prisms():
+        for verts in wp.side_prisms(inset=FIXTURE_MARGIN):
             col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts.tolist(), physicsClientId=cid)
             self._fixture_ids.append(pb.createMultiBody(0.0, col, -1, basePosition=pos,
                                                         baseOrientation=hole_q.tolist(), physicsClientId=cid))
