@@ -5,8 +5,9 @@ physics:
   gravity: 9.81              # [m/s^2] along -z
   # [m] Bullet keeps persistent contact points until they drift this far (default 0.02). With 0.02 stale
   # points (e.g. with the 45 deg chamfer normal) survive while the peg slides down and jam mesh pegs at the
-  # chamfer; 0.001 (or 0.0002) lets all four pegs insert. Measured: test/test_sim_world.py.
-  contact_breaking_threshold: 0.001
+  # chamfer; 0.001 and 0.0001 let all four pegs insert (test/test_sim_world.py). 0.0001 also keeps the
+  # walls 0.07-0.1 mm away out of the manifold: circle 62 -> 4 contacts, 394 -> 115 us/step (bench/sim_step.py).
+  contact_breaking_threshold: 0.0001
 robot:
   urdf: eda_ros/resources/urdf/iiwa14.urdf   # relative to the source tree root; peg geometry inserted per workpiece
   # [rad] home: peg vertical (tip z = world -z, tip x = world -x), tip 40 mm above the nominal hole entry,
