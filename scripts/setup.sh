@@ -22,6 +22,16 @@ for arg in "$@"; do
   esac
 done
 
+# One setup at a time per checkout: engineers sharing a tree may run ./run concurrently.
+if command -v flock >/dev/null 2>&1; then
+  lock="${TMPDIR:-/tmp}/eda_ros_setup_$(printf '%s' "$ROOT" | sha256sum | cut -c1-16).lock"
+  exec 9>"$lock"
+  if ! flock -n 9; then
+    printf '[setup] waiting for another scripts/setup.sh on %s\n' "$ROOT" >&2
+    flock 9
+  fi
+fi
+
 log() { printf '[setup %3ds] %s\n' "$SECONDS" "$*" >&2; }
 die() { printf '[setup] ERROR: %s\n' "$*" >&2; exit 1; }
 
