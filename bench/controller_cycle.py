@@ -35,7 +35,9 @@ def main() -> None:
     p, R = robot.tcp_pose(q)
     traj = VirtualTrajectory(p, R)
     traj.add_submovement(Submovement(0.0, 5.0, [0.05, -0.03, -0.05], [0.0, 0.0, 0.3]), 0.0)
-    traj.add_oscillation(Oscillation(0.0, [0, 0, 0, 0, 0, 0.05], 4.5, rise_time=0.2, hold_time=100.0, frame="tool"))
+    traj.add_oscillation(
+        Oscillation(0.0, [0, 0, 0, 0, 0, 0.05], 4.5, rise_time=0.2, hold_time=100.0, frame="tool")
+    )
     Z = CartesianImpedance([400, 400, 400, 5, 100, 100], [0.7] * 6)
     data = robot.model.createData()
     law_ns = np.empty(args.cycles)
@@ -55,7 +57,11 @@ def main() -> None:
     law_us, traj_us = law_ns / 1e3, traj_ns / 1e3
     print(f"cycles: {args.cycles}")
     print(f"{'':28} {'median':>8} {'p99':>8} {'max':>8}  [us]")
-    for name, v in (("law (update + J + law)", law_us), ("x0(t) evaluation", traj_us), ("both", law_us + traj_us)):
+    for name, v in (
+        ("law (update + J + law)", law_us),
+        ("x0(t) evaluation", traj_us),
+        ("both", law_us + traj_us),
+    ):
         print(f"{name:28} {np.median(v):8.1f} {np.percentile(v, 99):8.1f} {v.max():8.1f}")
     print(f"ratio p99/median (law): {np.percentile(law_us, 99) / np.median(law_us):.2f}")
     print("goal: law median <= 30 us, p99 <= 100 us")

@@ -13,7 +13,10 @@ from collections.abc import Sequence
 # subcommand -> (module in eda_ros.commands, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("demo", "run the main demo"),
-    "trajectory": ("trajectory", "print an EDA virtual trajectory and the torques its impedance produces on the iiwa 14"),
+    "trajectory": (
+        "trajectory",
+        "print an EDA virtual trajectory and the torques its impedance produces on the iiwa 14",
+    ),
 }
 
 
@@ -21,7 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered by its module's ``add_arguments``."""
     parser = argparse.ArgumentParser(
         prog="eda-ros",
-        description="Elementary Dynamic Actions for the KUKA LBR iiwa 14: primitives, impedance, peg-in-hole.",
+        description="Elementary Dynamic Actions for the KUKA LBR iiwa 14: primitives, impedance, assembly.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module_name, help_text) in COMMANDS.items():

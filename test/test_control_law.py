@@ -152,12 +152,20 @@ def test_same_law_runs_the_panda_from_example_robot_data():
     robot = RobotModel(model, tcp_frame="panda_hand")
     assert robot.n == 7
     q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
-    law = ImpedanceLaw(robot, LawConfig(torque_limit=np.array([87, 87, 87, 87, 12, 12, 12.0]),
-                                        torque_rate_limit=np.full(7, 1000.0), nullspace=JointImpedance(2.0, 0.7)))
+    law = ImpedanceLaw(
+        robot,
+        LawConfig(
+            torque_limit=np.array([87, 87, 87, 87, 12, 12, 12.0]),
+            torque_rate_limit=np.full(7, 1000.0),
+            nullspace=JointImpedance(2.0, 0.7),
+        ),
+    )
     law.reset(q0)
     p, R = robot.tcp_pose(q0)
     traj = VirtualTrajectory(p, R)
     traj.add_submovement(Submovement(0.0, 1.0, [0.03, 0.02, -0.04]), 0.0)
-    q, _, out = _simulate(robot, law, q0.copy(), traj, CartesianImpedance([600] * 3 + [30] * 3, [0.7] * 6), 2.0)
+    q, _, out = _simulate(
+        robot, law, q0.copy(), traj, CartesianImpedance([600] * 3 + [30] * 3, [0.7] * 6), 2.0
+    )
     assert np.linalg.norm(robot.tcp_pose(q)[0] - traj.evaluate(2.0).p) < 5e-4
     assert not out.error

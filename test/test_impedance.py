@@ -46,14 +46,17 @@ def test_torque_is_negative_gradient_of_potential(robot, frame, full):
         p0 = p + rng.uniform(-0.05, 0.05, 3)
         R0 = so3.exp3(rng.uniform(-0.6, 0.6, 3)) @ R
         k = np.array([800.0, 500.0, 300.0, 40.0, 25.0, 5.0])
-        Z = CartesianImpedance(k, np.zeros(6), stiffness_matrix=_full_stiffness(rng) if full else None, frame=frame)
+        Z = CartesianImpedance(
+            k, np.zeros(6), stiffness_matrix=_full_stiffness(rng) if full else None, frame=frame
+        )
         st = robot.update(q, np.zeros(7))
         F, V = Z.wrench(pose_error(p0, R0, st.p, st.R), np.zeros(6), R0, st.Lambda)
         tau = st.J.T @ F
 
-        def V_of(qq):
+        K_world, _ = Z.matrices(R0, st.Lambda)
+
+        def V_of(qq, K=K_world, p0=p0, R0=R0):
             pp, RR = robot.tcp_pose(qq)
-            K, _ = Z.matrices(R0, st.Lambda)
             return potential_energy(K, pose_error(p0, R0, pp, RR).e)
 
         assert V == pytest.approx(V_of(q), rel=1e-12)
@@ -73,7 +76,9 @@ def test_diagonal_fast_path_equals_matrix_path(robot):
     for frame in ("tool", "world"):
         fast = CartesianImpedance(k, [0.7] * 6, frame=frame)
         full = CartesianImpedance(k, [0.7] * 6, stiffness_matrix=np.diag(k), frame=frame)
-        assert np.allclose(fast.wrench(err, te, R0, st.Lambda)[0], full.wrench(err, te, R0, st.Lambda)[0], atol=1e-10)
+        assert np.allclose(
+            fast.wrench(err, te, R0, st.Lambda)[0], full.wrench(err, te, R0, st.Lambda)[0], atol=1e-10
+        )
 
 
 def test_damping_rule_per_dof_in_stiffness_frame(robot):

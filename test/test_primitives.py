@@ -38,8 +38,12 @@ def test_basis_derivatives_consistent(name):
     prof = get_basis(name).profile
     for tau in (0.1, 0.33, 0.5, 0.77, 0.95):
         h = 1e-6
-        assert (prof(tau + h)[0] - prof(tau - h)[0]) / (2 * h) == pytest.approx(prof(tau)[1], rel=1e-6, abs=1e-9)
-        assert (prof(tau + h)[1] - prof(tau - h)[1]) / (2 * h) == pytest.approx(prof(tau)[2], rel=1e-5, abs=1e-7)
+        assert (prof(tau + h)[0] - prof(tau - h)[0]) / (2 * h) == pytest.approx(
+            prof(tau)[1], rel=1e-6, abs=1e-9
+        )
+        assert (prof(tau + h)[1] - prof(tau - h)[1]) / (2 * h) == pytest.approx(
+            prof(tau)[2], rel=1e-5, abs=1e-7
+        )
 
 
 @pytest.mark.parametrize("name", sorted(BASES))
@@ -81,7 +85,9 @@ def test_rotations_about_one_axis_add_and_others_compose_on_so3():
     traj2.add_submovement(Submovement(0.0, 1.0, rotation=[0.3, 0.0, 0.0]), 0.0)
     traj2.add_submovement(Submovement(0.2, 1.0, rotation=[0.0, 0.4, 0.0]), 0.0)
     R = traj2.evaluate(3.0).R
-    assert np.allclose(R, so3.exp3(np.array([0.0, 0.4, 0.0])) @ so3.exp3(np.array([0.3, 0.0, 0.0])), atol=1e-12)
+    assert np.allclose(
+        R, so3.exp3(np.array([0.0, 0.4, 0.0])) @ so3.exp3(np.array([0.3, 0.0, 0.0])), atol=1e-12
+    )
     assert np.allclose(R @ R.T, np.eye(3), atol=1e-12)
 
 
@@ -149,8 +155,16 @@ def test_oscillation_is_periodic_during_hold():
 def test_oscillation_envelope_is_smooth_and_derivatives_consistent():
     for pattern in ("sine", "lissajous", "spiral"):
         osc = Oscillation(
-            0.1, [0.002, 0.001, 0, 0, 0, 0.05], 2.0, pattern=pattern, axes=(0, 1), ratio=2.0, growth=0.5,
-            rise_time=0.3, fall_time=0.3, duration=2.0,
+            0.1,
+            [0.002, 0.001, 0, 0, 0, 0.05],
+            2.0,
+            pattern=pattern,
+            axes=(0, 1),
+            ratio=2.0,
+            growth=0.5,
+            rise_time=0.3,
+            fall_time=0.3,
+            duration=2.0,
         )
         h = 1e-6
         for t in (0.2, 0.35, 1.0, 1.9, 2.05):
@@ -161,7 +175,9 @@ def test_oscillation_envelope_is_smooth_and_derivatives_consistent():
 
 
 def test_spiral_radius_grows():
-    osc = Oscillation(0.0, [0.001, 0.001, 0, 0, 0, 0], 1.0, pattern="spiral", axes=(0, 1), growth=1.0, hold_time=10.0)
+    osc = Oscillation(
+        0.0, [0.001, 0.001, 0, 0, 0, 0], 1.0, pattern="spiral", axes=(0, 1), growth=1.0, hold_time=10.0
+    )
     r = [np.hypot(*osc.evaluate(t)[0][:2]) for t in (0.5, 1.5, 2.5)]
     assert r[0] < r[1] < r[2]
     assert r[2] == pytest.approx(0.001 * 3.5, rel=1e-9)
@@ -180,7 +196,9 @@ def test_tool_frame_oscillation_in_trajectory_matches_finite_difference():
     def make():
         traj = VirtualTrajectory(np.array([0.5, 0.0, 0.3]), so3.exp3(np.array([math.pi, 0.0, 0.0])))
         traj.add_submovement(Submovement(0.0, 2.0, [0.0, 0.0, -0.02], [0.0, 0.0, 0.3]), 0.0)
-        traj.add_oscillation(Oscillation(0.1, [0.001, 0, 0, 0, 0, 0.1], 4.5, rise_time=0.2, hold_time=3.0, frame="tool"))
+        traj.add_oscillation(
+            Oscillation(0.1, [0.001, 0, 0, 0, 0, 0.1], 4.5, rise_time=0.2, hold_time=3.0, frame="tool")
+        )
         return traj
 
     for t in (0.15, 0.6, 1.3):
@@ -191,7 +209,9 @@ def test_tool_frame_oscillation_in_trajectory_matches_finite_difference():
 
 
 def test_force_amplitude_converts_through_stiffness():
-    amp = force_amplitude_to_displacement(np.array([0, 0, 0, 0, 0, 0.6]), np.array([400, 400, 400, 100, 100, 5.0]))
+    amp = force_amplitude_to_displacement(
+        np.array([0, 0, 0, 0, 0, 0.6]), np.array([400, 400, 400, 100, 100, 5.0])
+    )
     assert amp[5] == pytest.approx(0.12)
     with pytest.raises(ValueError, match=r"amplitude\[5\]"):
         force_amplitude_to_displacement(np.array([0, 0, 0, 0, 0, 0.6]), np.zeros(6))

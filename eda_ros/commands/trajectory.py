@@ -38,10 +38,20 @@ def run(args: argparse.Namespace) -> int:
     law.reset(q)
     p, R = robot.tcp_pose(q)
     traj = VirtualTrajectory(p, R)
-    traj.add_submovement(Submovement(0.2, 1.0, [0.0, 0.05, -0.04], frame="world", id=1), 0.0)
-    traj.add_oscillation(Oscillation(0.2, [0.0, 0.0, 0.0, 0.0, 0.0, 0.05], 4.5, rise_time=0.2, fall_time=0.2,
-                                     duration=1.2, frame="tool", id=2))
-    Z = CartesianImpedance([k, k, k, 100.0, 100.0, 100.0], [0.7] * 6)
+    traj.add_submovement(Submovement(0.2, 1.0, np.array([0.0, 0.05, -0.04]), frame="world", id=1), 0.0)
+    traj.add_oscillation(
+        Oscillation(
+            0.2,
+            np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.05]),
+            4.5,
+            rise_time=0.2,
+            fall_time=0.2,
+            duration=1.2,
+            frame="tool",
+            id=2,
+        )
+    )
+    Z = CartesianImpedance(np.array([k, k, k, 100.0, 100.0, 100.0]), np.full(6, 0.7))
     data = robot.model.createData()
     dt = law.config.dt
     stride = max(1, int(round(every / dt)))
@@ -57,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
             tcp, _ = robot.tcp_pose(q)
             print(
                 f"{t:6.2f} {1e3 * (x0.p[1] - p[1]):8.2f}{1e3 * (x0.p[2] - p[2]):8.2f} "
-                f"{1e3 * (tcp[1] - p[1]):8.2f}{1e3 * (tcp[2] - p[2]):8.2f} {np.linalg.norm(out.wrench[:3]):8.2f}  "
+                f"{1e3 * (tcp[1] - p[1]):8.2f}{1e3 * (tcp[2] - p[2]):8.2f} "
+                f"{np.linalg.norm(out.wrench[:3]):8.2f}  "
                 + " ".join(f"{v:7.2f}" for v in out.tau)
             )
         dq = dq + dt * pin.aba(robot.model, data, q, dq, out.tau)

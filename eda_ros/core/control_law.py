@@ -8,7 +8,7 @@ yields the safe torque (gravity compensation plus joint damping, or the last saf
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,7 +58,9 @@ class LawConfig:
         if np.any(rate <= 0.0):
             raise ValueError(f"torque_rate_limit: values must be > 0, got {self.torque_rate_limit!r}")
         object.__setattr__(self, "torque_rate_limit", rate)
-        object.__setattr__(self, "max_control_force", non_negative_array("max_control_force", self.max_control_force, (6,)))
+        object.__setattr__(
+            self, "max_control_force", non_negative_array("max_control_force", self.max_control_force, (6,))
+        )
         if self.q_nullspace is not None:
             object.__setattr__(self, "q_nullspace", finite_array("q_nullspace", self.q_nullspace, n))
         non_negative("joint_limit_margin", self.joint_limit_margin)
@@ -84,14 +86,22 @@ class ImpedanceLaw:
 
     def __init__(self, robot: RobotModel, config: LawConfig | None = None) -> None:
         self.robot = robot
-        self.config = config or LawConfig(torque_limit=robot.effort_limit, torque_rate_limit=np.full(robot.n, 20000.0))
+        self.config = config or LawConfig(
+            torque_limit=robot.effort_limit, torque_rate_limit=np.full(robot.n, 20000.0)
+        )
         if self.config.torque_limit.shape != (robot.n,):
-            raise ValueError(f"torque_limit: expected {robot.n} values, got {self.config.torque_limit.shape[0]}")
+            raise ValueError(
+                f"torque_limit: expected {robot.n} values, got {self.config.torque_limit.shape[0]}"
+            )
         self.tau_prev: NDArray[np.float64] | None = None
         self.q_nullspace = self.config.q_nullspace
 
+    def set_max_control_force(self, max_control_force: NDArray[np.float64]) -> None:
+        """Replace the per-DOF force limit (6,) [N, Nm] in x0 axes, 0 = no limit."""
+        self.config = replace(self.config, max_control_force=max_control_force)
+
     def reset(self, q: NDArray[np.float64], tau: NDArray[np.float64] | None = None) -> None:
-        """Start from configuration q (the null-space posture unless configured) and torque tau (default g(q))."""
+        """Start from q (the null-space posture unless configured) and torque tau (default g(q))."""
         q = self.robot.check_q("q", q)
         if self.config.q_nullspace is None:
             self.q_nullspace = q.copy()
@@ -128,7 +138,9 @@ class ImpedanceLaw:
         out.tau = self._limit(tau, out)
         return out, st
 
-    def _limit_force(self, F: NDArray[np.float64], R0: NDArray[np.float64], out: LawOutput) -> NDArray[np.float64]:
+    def _limit_force(
+        self, F: NDArray[np.float64], R0: NDArray[np.float64], out: LawOutput
+    ) -> NDArray[np.float64]:
         lim = self.config.max_control_force
         f_l, m_l = R0.T @ F[:3], R0.T @ F[3:]
         local = np.concatenate([f_l, m_l])
@@ -140,7 +152,9 @@ class ImpedanceLaw:
             out.wrench = F
         return F
 
-    def _joint_limit_torque(self, q: NDArray[np.float64], dq: NDArray[np.float64], st: RobotState, out: LawOutput) -> NDArray[np.float64]:
+    def _joint_limit_torque(
+        self, q: NDArray[np.float64], dq: NDArray[np.float64], st: RobotState, out: LawOutput
+    ) -> NDArray[np.float64]:
         m = self.config.joint_limit_margin
         k = self.config.joint_limit_stiffness
         lo = self.robot.lower + m - q
@@ -168,7 +182,7 @@ class ImpedanceLaw:
         return tau
 
     def safe_torque(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Gravity compensation plus joint damping if q and dq are usable, else the last safe torque (or zero)."""
+        """g(q) minus joint damping if q and dq are usable, else the last safe torque (or zero)."""
         n = self.robot.n
         if q.shape == (n,) and _finite(q):
             tau = self.robot.gravity(q)
@@ -179,7 +193,9 @@ class ImpedanceLaw:
 
     def _safe(self, q: NDArray[np.float64], dq: NDArray[np.float64], error: str) -> LawOutput:
         out = LawOutput(np.zeros(self.robot.n), np.zeros(6), 0.0, error=error)
-        out.tau = self._limit(self.safe_torque(np.asarray(q, dtype=np.float64), np.asarray(dq, dtype=np.float64)), out)
+        out.tau = self._limit(
+            self.safe_torque(np.asarray(q, dtype=np.float64), np.asarray(dq, dtype=np.float64)), out
+        )
         return out
 
 

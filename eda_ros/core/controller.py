@@ -41,7 +41,9 @@ class SafetyLimits:
 
     def __post_init__(self) -> None:
         object.__setattr__(
-            self, "max_path_deviation", non_negative_array("max_path_deviation", self.max_path_deviation, (6,))
+            self,
+            "max_path_deviation",
+            non_negative_array("max_path_deviation", self.max_path_deviation, (6,)),
         )
         non_negative("max_cartesian_velocity", self.max_cartesian_velocity)
         non_negative("max_cartesian_angular_velocity", self.max_cartesian_angular_velocity)
@@ -125,26 +127,41 @@ class EdaController:
         self.limits = limits
 
     def add_submovement(self, sm: Submovement, t: float) -> Submovement:
-        """Queue a submovement (start time on this clock; a start in the past means now). Returns it in world."""
+        """Queue a submovement (a start in the past means now); returns it in world axes."""
         traj = self._require_active()
         if sm.start_time < t:
             sm = replace(sm, start_time=t)
         v_max = self.limits.max_cartesian_velocity
         if v_max > 0.0 and sm.peak_speed() > v_max:
-            raise ValueError(f"submovement.duration: peak speed {sm.peak_speed():.3f} m/s exceeds max_cartesian_velocity {v_max} m/s")
+            raise ValueError(
+                f"submovement.duration: peak speed {sm.peak_speed():.3f} m/s exceeds "
+                f"max_cartesian_velocity {v_max} m/s"
+            )
         w_max = self.limits.max_cartesian_angular_velocity
         peak_w = sm.peak_angular_speed()
         if w_max > 0.0 and peak_w > w_max:
-            raise ValueError(f"submovement.duration: peak angular speed {peak_w:.3f} rad/s exceeds {w_max} rad/s")
+            raise ValueError(
+                f"submovement.duration: peak angular speed {peak_w:.3f} rad/s exceeds {w_max} rad/s"
+            )
         return traj.add_submovement(sm, t)
 
-    def add_target(self, start_time: float, duration: float, p_target: NDArray[np.float64], R_target: NDArray[np.float64],
-                   basis: str, id: int, t: float) -> Submovement:
+    def add_target(
+        self,
+        start_time: float,
+        duration: float,
+        p_target: NDArray[np.float64],
+        R_target: NDArray[np.float64],
+        basis: str,
+        id: int,
+        t: float,
+    ) -> Submovement:
         """Queue a submovement to an absolute pose, from x0 as it will be at its start."""
         traj = self._require_active()
         start = max(start_time, t)
         p_from, R_from = traj.pose_at(start)
-        return self.add_submovement(Submovement.to_target(start, duration, p_from, R_from, p_target, R_target, basis, id), t)
+        return self.add_submovement(
+            Submovement.to_target(start, duration, p_from, R_from, p_target, R_target, basis, id), t
+        )
 
     def add_oscillation(self, osc: Oscillation, t: float) -> Oscillation:
         """Overlay an oscillation (displacement amplitudes; see :meth:`displacement_amplitude`)."""
@@ -155,7 +172,7 @@ class EdaController:
         return osc
 
     def displacement_amplitude(self, force_amplitude: NDArray[np.float64]) -> NDArray[np.float64]:
-        """A force-type amplitude (6,) [N, Nm] as displacement [m, rad] through the target stiffness (Sunrise)."""
+        """Force-type amplitude (6,) [N, Nm] as displacement [m, rad] through the target stiffness."""
         return force_amplitude_to_displacement(force_amplitude, self._z_to.stiffness)
 
     def cancel(self, ids: set[int] | None, t: float) -> list[int]:
@@ -163,7 +180,7 @@ class EdaController:
         return self._require_active().cancel(ids, t)
 
     def set_virtual_pose(self, p0: NDArray[np.float64], R0: NDArray[np.float64]) -> None:
-        """Drive x0 directly (external generator): the base becomes (p0, R0), queued primitives are dropped."""
+        """Drive x0 directly (external generator): base = (p0, R0), queued primitives dropped."""
         self._require_active().reset(finite_array("virtual_trajectory.position", p0, (3,)), R0)
 
     def step(self, q: NDArray[np.float64], dq: NDArray[np.float64], t: float) -> ControllerOutput:

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+
 from .validation import array_in_range, in_range, non_negative_array, one_of, spd_matrix
 
 DAMPING_RATIO_RANGE = (0.0, 2.0)
@@ -37,7 +38,9 @@ class PoseError:
     G: NDArray[np.float64]
 
 
-def pose_error(p0: NDArray[np.float64], R0: NDArray[np.float64], p: NDArray[np.float64], R: NDArray[np.float64]) -> PoseError:
+def pose_error(
+    p0: NDArray[np.float64], R0: NDArray[np.float64], p: NDArray[np.float64], R: NDArray[np.float64]
+) -> PoseError:
     """The pose error of the TCP (p, R) with respect to x0 (p0, R0)."""
     R_err = R0 @ R.T
     return PoseError(np.concatenate((p0 - p, pin.log3(R_err))), pin.Jlog3(R_err).T)
@@ -89,12 +92,18 @@ class CartesianImpedance:
             raise ValueError(f"impedance.stiffness[{i}]: must be <= {limits[i]}, got {k[i]}")
         object.__setattr__(self, "stiffness", k)
         object.__setattr__(
-            self, "damping_ratio", array_in_range("impedance.damping_ratio", self.damping_ratio, (6,), *DAMPING_RATIO_RANGE)
+            self,
+            "damping_ratio",
+            array_in_range("impedance.damping_ratio", self.damping_ratio, (6,), *DAMPING_RATIO_RANGE),
         )
         if self.stiffness_matrix is not None:
-            object.__setattr__(self, "stiffness_matrix", spd_matrix("impedance.stiffness_matrix", self.stiffness_matrix, 6))
+            object.__setattr__(
+                self, "stiffness_matrix", spd_matrix("impedance.stiffness_matrix", self.stiffness_matrix, 6)
+            )
         if self.damping_matrix is not None:
-            object.__setattr__(self, "damping_matrix", spd_matrix("impedance.damping_matrix", self.damping_matrix, 6))
+            object.__setattr__(
+                self, "damping_matrix", spd_matrix("impedance.damping_matrix", self.damping_matrix, 6)
+            )
         object.__setattr__(self, "frame", one_of("impedance.frame", self.frame, STIFFNESS_FRAMES))
 
     @property
@@ -111,12 +120,16 @@ class CartesianImpedance:
             if self.damping_matrix is not None:
                 return K_w, A @ self.damping_matrix @ A.T
             lam_f = np.einsum("ji,jk,ki->i", A, Lambda, A)
-            return K_w, A @ np.diag(2.0 * self.damping_ratio * np.sqrt(np.diag(K) * np.maximum(lam_f, 0.0))) @ A.T
+            return K_w, A @ np.diag(
+                2.0 * self.damping_ratio * np.sqrt(np.diag(K) * np.maximum(lam_f, 0.0))
+            ) @ A.T
         if self.damping_matrix is not None:
             return K, self.damping_matrix
         return K, np.diag(2.0 * self.damping_ratio * np.sqrt(np.diag(K) * np.maximum(np.diag(Lambda), 0.0)))
 
-    def wrench(self, err: PoseError, twist_error: Vec6, R0: NDArray[np.float64], Lambda: Mat6) -> tuple[Vec6, float]:
+    def wrench(
+        self, err: PoseError, twist_error: Vec6, R0: NDArray[np.float64], Lambda: Mat6
+    ) -> tuple[Vec6, float]:
         """(F, V): wrench K e (gradient-exact) + D twist_error [N, Nm], world axes, and stored energy [J]."""
         if self.stiffness_matrix is not None or self.damping_matrix is not None:
             K, D = self.matrices(R0, Lambda)
@@ -157,7 +170,9 @@ class ImpedanceSum:
             D += d
         return K, D
 
-    def wrench(self, err: PoseError, twist_error: Vec6, R0: NDArray[np.float64], Lambda: Mat6) -> tuple[Vec6, float]:
+    def wrench(
+        self, err: PoseError, twist_error: Vec6, R0: NDArray[np.float64], Lambda: Mat6
+    ) -> tuple[Vec6, float]:
         """(F, V): the sums of the terms' wrenches [N, Nm] and energies [J]."""
         F = np.zeros(6)
         V = 0.0
@@ -195,7 +210,9 @@ def interpolate(a: CartesianImpedance, b: CartesianImpedance, s: float) -> Carte
 
 def _explicit_d(z: CartesianImpedance) -> Mat6:
     if z.damping_matrix is None:
-        raise ValueError("impedance.damping_matrix: cannot blend an explicit damping matrix with a damping ratio")
+        raise ValueError(
+            "impedance.damping_matrix: cannot blend an explicit damping matrix with a damping ratio"
+        )
     return z.damping_matrix
 
 
@@ -217,14 +234,19 @@ class JointImpedance:
             raise ValueError(f"nullspace_stiffness: a scalar or a vector, got shape {k.shape}")
         object.__setattr__(self, "stiffness", non_negative_array("nullspace_stiffness", k, k.shape))
         object.__setattr__(
-            self, "damping_ratio", in_range("nullspace_damping_ratio", self.damping_ratio, *DAMPING_RATIO_RANGE)
+            self,
+            "damping_ratio",
+            in_range("nullspace_damping_ratio", self.damping_ratio, *DAMPING_RATIO_RANGE),
         )
 
     def torque(
-        self, q_ref: NDArray[np.float64], q: NDArray[np.float64], dq: NDArray[np.float64], M: NDArray[np.float64]
+        self,
+        q_ref: NDArray[np.float64],
+        q: NDArray[np.float64],
+        dq: NDArray[np.float64],
+        M: NDArray[np.float64],
     ) -> NDArray[np.float64]:
         """K (q_ref - q) - D dq [Nm], shape (n,)."""
         k = np.broadcast_to(np.asarray(self.stiffness, dtype=np.float64), q.shape)
         d = 2.0 * self.damping_ratio * np.sqrt(k * np.diag(M))
         return k * (q_ref - q) - d * dq
-

@@ -33,7 +33,9 @@ def frame_pose(model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_i
     return data.oMf[frame_id].copy()
 
 
-def frame_jacobian(model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int) -> NDArray[np.float64]:
+def frame_jacobian(
+    model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int
+) -> NDArray[np.float64]:
     """J (6, nv) of frame ``frame_id``, LOCAL_WORLD_ALIGNED."""
     return pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
 
@@ -72,7 +74,9 @@ class RobotModel:
         tcp_offset: optional extra fixed transform from that frame to the TCP (a new frame ``tcp`` is added).
     """
 
-    def __init__(self, model: pin.Model, tcp_frame: str = DEFAULT_TCP_FRAME, tcp_offset: pin.SE3 | None = None) -> None:
+    def __init__(
+        self, model: pin.Model, tcp_frame: str = DEFAULT_TCP_FRAME, tcp_offset: pin.SE3 | None = None
+    ) -> None:
         if not model.existFrame(tcp_frame):
             names = ", ".join(f.name for f in model.frames)
             raise ValueError(f"tcp_frame: {tcp_frame!r} is not a frame of the model (frames: {names})")
@@ -82,7 +86,9 @@ class RobotModel:
         if tcp_offset is not None:
             parent = model.frames[fid]
             fid = model.addFrame(
-                pin.Frame("tcp", parent.parentJoint, fid, parent.placement * tcp_offset, pin.FrameType.OP_FRAME)
+                pin.Frame(
+                    "tcp", parent.parentJoint, fid, parent.placement * tcp_offset, pin.FrameType.OP_FRAME
+                )
             )
         self.model = model
         self.data = model.createData()
@@ -98,7 +104,10 @@ class RobotModel:
 
     @classmethod
     def from_urdf(
-        cls, path: str | Path | None = None, tcp_frame: str = DEFAULT_TCP_FRAME, tcp_offset: pin.SE3 | None = None
+        cls,
+        path: str | Path | None = None,
+        tcp_frame: str = DEFAULT_TCP_FRAME,
+        tcp_offset: pin.SE3 | None = None,
     ) -> RobotModel:
         """Load the URDF at ``path`` (default: the shipped iiwa 14) with a fixed base."""
         urdf = Path(path) if path is not None else default_urdf_path()
@@ -129,7 +138,9 @@ class RobotModel:
 
     def coriolis(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> NDArray[np.float64]:
         """C(q, dq) dq [Nm]."""
-        return pin.nonLinearEffects(self.model, self.data, q, dq) - pin.computeGeneralizedGravity(self.model, self.data, q)
+        return pin.nonLinearEffects(self.model, self.data, q, dq) - pin.computeGeneralizedGravity(
+            self.model, self.data, q
+        )
 
     def update(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RobotState:
         """Every quantity of :class:`RobotState` at (q, dq), inputs assumed finite with shape (n,)."""

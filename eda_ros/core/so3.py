@@ -55,11 +55,13 @@ def left_jacobian(w: Vec3) -> Mat3:
     if theta < 1e-5:
         return np.eye(3) + 0.5 * W + (W @ W) / 6.0
     t2 = theta * theta
-    return np.eye(3) + ((1.0 - math.cos(theta)) / t2) * W + ((theta - math.sin(theta)) / (t2 * theta)) * (W @ W)
+    return (
+        np.eye(3) + ((1.0 - math.cos(theta)) / t2) * W + ((theta - math.sin(theta)) / (t2 * theta)) * (W @ W)
+    )
 
 
 def left_jacobian_inverse(w: Vec3) -> Mat3:
-    """J_l(w)^-1; equal to J_r(w)^-T, the map that makes torque the exact gradient of a rotational potential."""
+    """J_l(w)^-1 = J_r(w)^-T: makes torque the exact gradient of a rotational potential."""
     theta = math.sqrt(float(w @ w))
     W = skew(w)
     if theta < 1e-5:

@@ -61,7 +61,9 @@ def in_range(name: str, value: Any, low: float, high: float) -> float:
     return out
 
 
-def array_in_range(name: str, value: ArrayLike, shape: tuple[int, ...], low: float, high: float) -> NDArray[np.float64]:
+def array_in_range(
+    name: str, value: ArrayLike, shape: tuple[int, ...], low: float, high: float
+) -> NDArray[np.float64]:
     """A finite array of ``shape`` whose every element lies in [low, high]."""
     arr = finite_array(name, value, shape)
     bad = np.flatnonzero((arr < low) | (arr > high))

@@ -26,7 +26,7 @@ from .validation import finite_array, non_negative, positive
 
 @dataclass(frozen=True)
 class EstimatorConfig:
-    """observer_gain K_O [1/s]; cutoff_hz of the wrench low-pass [Hz] (0 = unfiltered); pinv_damping lambda."""
+    """observer_gain K_O [1/s]; cutoff_hz of the low-pass [Hz] (0 = none); pinv_damping lambda."""
 
     observer_gain: float = 200.0
     cutoff_hz: float = 20.0
@@ -59,7 +59,9 @@ class ExternalWrenchEstimator:
         self.tau_ext = np.zeros(self.robot.n)
         self.wrench = np.zeros(6)
 
-    def update(self, q: NDArray[np.float64], dq: NDArray[np.float64], tau_measured: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    def update(
+        self, q: NDArray[np.float64], dq: NDArray[np.float64], tau_measured: NDArray[np.float64], dt: float
+    ) -> NDArray[np.float64]:
         """Advance the observer by ``dt`` [s] with measured joint torques [Nm]; returns F_ext (6,).
 
         Non-finite inputs leave the estimate unchanged and raise ValueError naming the field.
@@ -78,14 +80,18 @@ class ExternalWrenchEstimator:
         self.tau_ext = self.config.observer_gain * (momentum - self._integral - self._p0)
         return self._map(q, self.tau_ext, dt)
 
-    def update_from_external_torque(self, q: NDArray[np.float64], tau_ext: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    def update_from_external_torque(
+        self, q: NDArray[np.float64], tau_ext: NDArray[np.float64], dt: float
+    ) -> NDArray[np.float64]:
         """Use an external joint torque the robot already estimated [Nm] (e.g. FRI); returns F_ext (6,)."""
         q = finite_array("q", q, (self.robot.n,))
         self.tau_ext = finite_array("tau_ext", tau_ext, (self.robot.n,))
         return self._map(q, self.tau_ext, dt)
 
     def _map(self, q: NDArray[np.float64], tau_ext: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-        J = pin.computeFrameJacobian(self.robot.model, self.data, q, self.robot.tcp_id, pin.LOCAL_WORLD_ALIGNED)
+        J = pin.computeFrameJacobian(
+            self.robot.model, self.data, q, self.robot.tcp_id, pin.LOCAL_WORLD_ALIGNED
+        )
         lam2 = self.config.pinv_damping**2
         raw = np.linalg.solve(J @ J.T + lam2 * np.eye(6), J @ tau_ext)
         fc = self.config.cutoff_hz

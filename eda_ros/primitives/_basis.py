@@ -8,8 +8,8 @@ return derivatives with respect to tau; divide by T, T**2 for time derivatives.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray

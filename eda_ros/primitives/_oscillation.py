@@ -140,7 +140,11 @@ class Oscillation:
         if self.pattern == "lissajous":
             for i, w in ((a, om), (b, om * self.ratio)):
                 arg = w * tau + ph[i]
-                p[i], dp[i], ddp[i] = A[i] * math.sin(arg), A[i] * w * math.cos(arg), -A[i] * w * w * math.sin(arg)
+                p[i], dp[i], ddp[i] = (
+                    A[i] * math.sin(arg),
+                    A[i] * w * math.cos(arg),
+                    -A[i] * w * w * math.sin(arg),
+                )
             return p, dp, ddp
         g = 1.0 + self.growth * tau
         arg = om * tau + ph[a]
@@ -160,8 +164,10 @@ def _fall(dt: float, fall_time: float, start_value: float) -> tuple[float, float
     return start_value * (1.0 - s), -start_value * ds / fall_time, -start_value * dds / fall_time**2
 
 
-def force_amplitude_to_displacement(amplitude: NDArray[np.float64], stiffness: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Convert a force-type amplitude [N, Nm] to displacement [m, rad] through diagonal stiffness [N/m, Nm/rad].
+def force_amplitude_to_displacement(
+    amplitude: NDArray[np.float64], stiffness: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Convert a force-type amplitude [N, Nm] to displacement [m, rad] through stiffness [N/m, Nm/rad].
 
     This is how Sunrise's sine overlay interprets its amplitude; a DOF with zero stiffness and a non-zero
     force amplitude cannot be converted and raises ValueError.

@@ -44,7 +44,9 @@ class Submovement:
         self.displacement = finite_array("submovement.displacement", self.displacement, (3,))
         self.rotation = finite_array("submovement.rotation", self.rotation, (3,))
         if float(np.linalg.norm(self.rotation)) >= np.pi:
-            raise ValueError(f"submovement.rotation: angle must be < pi rad, got {np.linalg.norm(self.rotation):.6g}")
+            raise ValueError(
+                f"submovement.rotation: angle must be < pi rad, got {np.linalg.norm(self.rotation):.6g}"
+            )
         self.basis = one_of("submovement.basis", self.basis, BASES)
         self.frame = one_of("submovement.frame", self.frame, FRAMES)
         self._basis = get_basis(self.basis)
@@ -78,8 +80,14 @@ class Submovement:
         if self.frame == "world":
             return self
         return Submovement(
-            self.start_time, self.duration, R_x0 @ self.displacement, R_x0 @ self.rotation, self.basis, "world",
-            self.id, self.cancel_time,
+            self.start_time,
+            self.duration,
+            R_x0 @ self.displacement,
+            R_x0 @ self.rotation,
+            self.basis,
+            "world",
+            self.id,
+            self.cancel_time,
         )
 
     def cancel(self, t: float) -> None:
@@ -99,10 +107,14 @@ class Submovement:
         return t >= self.end_time or (self.cancel_time is not None and t >= self.cancel_time)
 
     def evaluate(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Offset of x0 at ``t``: (pose, twist, accel), each shape (6,) = [linear, rotation vector], frame as given."""
+        """Offset of x0 at ``t``: (pose, twist, accel), each (6,) = [linear, rotation vector]."""
         s, ds, dds = self.profile(t)
         d, w = self.displacement, self.rotation
-        return np.concatenate([s * d, s * w]), np.concatenate([ds * d, ds * w]), np.concatenate([dds * d, dds * w])
+        return (
+            np.concatenate([s * d, s * w]),
+            np.concatenate([ds * d, ds * w]),
+            np.concatenate([dds * d, dds * w]),
+        )
 
     def peak_speed(self) -> float:
         """Peak linear speed [m/s] (the v in v * sigma-hat)."""
@@ -111,4 +123,3 @@ class Submovement:
     def peak_angular_speed(self) -> float:
         """Peak angular speed [rad/s]."""
         return float(np.linalg.norm(self.rotation)) * self._basis.peak_speed / self.duration
-

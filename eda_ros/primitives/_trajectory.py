@@ -51,7 +51,7 @@ class VirtualTrajectory:
         self.oscillations: list[Oscillation] = []
 
     def add_submovement(self, sm: Submovement, t_now: float) -> Submovement:
-        """Add ``sm``; a tool-frame one is expressed in world axes of x0 at max(t_now, start). Returns it in world."""
+        """Add ``sm`` (a tool-frame one in x0 axes at max(t_now, start)); returns it in world axes."""
         if sm.frame == "tool":
             sm = sm.in_world(self._sub_pose(max(t_now, sm.start_time))[1])
         self.submovements.append(sm)
@@ -63,9 +63,10 @@ class VirtualTrajectory:
         self.oscillations.append(osc)
 
     def cancel(self, ids: set[int] | None, t: float) -> list[int]:
-        """Stop the primitives whose id is in ``ids`` (all when None) at ``t`` [s]; returns the ids stopped."""
+        """Stop primitives whose id is in ``ids`` (None = all) at ``t`` [s]; returns the ids stopped."""
         stopped = []
-        for prim in (*self.submovements, *self.oscillations):
+        prims: list[Submovement | Oscillation] = [*self.submovements, *self.oscillations]
+        for prim in prims:
             if (ids is None or prim.id in ids) and not prim.finished(t):
                 prim.cancel(t)
                 stopped.append(prim.id)
@@ -102,11 +103,15 @@ class VirtualTrajectory:
             w_rot = E @ twist[3:]
             p = p + o[:3]
             R = E @ R
-            accel = np.concatenate([accel[:3] + ddo[:3], Jl @ ddo[3:] + E @ accel[3:] + np.cross(w_osc, w_rot)])
+            accel = np.concatenate(
+                [accel[:3] + ddo[:3], Jl @ ddo[3:] + E @ accel[3:] + np.cross(w_osc, w_rot)]
+            )
             twist = np.concatenate([twist[:3] + do[:3], w_osc + w_rot])
         return TrajectoryPoint(p, R, twist, accel)
 
-    def _sub_pose(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    def _sub_pose(
+        self, t: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         p = self.p_base.copy()
         R = self.R_base.copy()
         v = np.zeros(3)

@@ -1,0 +1,216 @@
+"""Message <-> core conversion. Every ``*_from_msg`` validates all fields and raises ValueError naming one.
+
+User-facing 6-vectors are X, Y, Z, A, B, C; quaternions (x, y, z, w); times in ROS time [s].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Pose, Twist, Vector3, Wrench
+from numpy.typing import NDArray
+
+from eda_ros.core import so3
+from eda_ros.core.controller import EdaController, SafetyLimits
+from eda_ros.core.impedance import CartesianImpedance
+from eda_ros.core.kuka import core_to_xyzabc, xyzabc_index_to_core, xyzabc_to_core
+from eda_ros.core.validation import finite_array, finite_scalar, non_negative
+from eda_ros.primitives import Oscillation, Submovement
+from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
+from eda_ros_msgs.msg import Oscillation as OscillationMsg
+from eda_ros_msgs.msg import Submovement as SubmovementMsg
+
+FRAME_ALIASES = {"": "tool", "tool": "tool", "world": "world"}
+
+
+def stamp_to_seconds(stamp: Time) -> float:
+    """builtin_interfaces/Time as seconds."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def seconds_to_stamp(t: float) -> Time:
+    """Seconds as builtin_interfaces/Time."""
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def vector3(name: str, v: Vector3) -> NDArray[np.float64]:
+    """A finite (3,) array from a Vector3."""
+    return finite_array(name, [v.x, v.y, v.z], (3,))
+
+
+def pose_from_msg(name: str, pose: Pose) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(p [m], R) from a Pose; the quaternion must be finite and of norm 1 +- 1e-3."""
+    p = finite_array(f"{name}.position", [pose.position.x, pose.position.y, pose.position.z], (3,))
+    o = pose.orientation
+    q = finite_array(f"{name}.orientation", [o.x, o.y, o.z, o.w], (4,))
+    if abs(float(np.linalg.norm(q)) - 1.0) > 1e-3:
+        raise ValueError(f"{name}.orientation: quaternion norm must be 1, got {np.linalg.norm(q):.6g}")
+    return p, so3.quat_to_matrix(q)
+
+
+def pose_to_msg(p: NDArray[np.float64], R: NDArray[np.float64]) -> Pose:
+    """Pose from (p [m], R)."""
+    msg = Pose()
+    msg.position.x, msg.position.y, msg.position.z = (float(v) for v in p)
+    qx, qy, qz, qw = so3.matrix_to_quat(R)
+    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (
+        float(qx),
+        float(qy),
+        float(qz),
+        float(qw),
+    )
+    return msg
+
+
+def twist_to_msg(twist: NDArray[np.float64]) -> Twist:
+    """Twist from (6,) [m/s, rad/s]."""
+    msg = Twist()
+    msg.linear.x, msg.linear.y, msg.linear.z = (float(v) for v in twist[:3])
+    msg.angular.x, msg.angular.y, msg.angular.z = (float(v) for v in twist[3:])
+    return msg
+
+
+def wrench_to_msg(w: NDArray[np.float64]) -> Wrench:
+    """Wrench from (6,) [N, Nm]."""
+    msg = Wrench()
+    msg.force.x, msg.force.y, msg.force.z = (float(v) for v in w[:3])
+    msg.torque.x, msg.torque.y, msg.torque.z = (float(v) for v in w[3:])
+    return msg
+
+
+def wrench_from_msg(name: str, w: Wrench) -> NDArray[np.float64]:
+    """(6,) [N, Nm] from a Wrench."""
+    return finite_array(name, [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z], (6,))
+
+
+def impedance_from_msg(
+    msg: ImpedanceMsg,
+) -> tuple[CartesianImpedance, float, SafetyLimits, NDArray[np.float64]]:
+    """(impedance, transition_time [s], limits, max_control_force (6,) core order) from the message."""
+    frame = FRAME_ALIASES.get(msg.header.frame_id)
+    if frame is None:
+        raise ValueError(
+            f"impedance.header.frame_id: must be '', 'tool' or 'world', got {msg.header.frame_id!r}"
+        )
+    k = finite_array("impedance.stiffness", list(msg.stiffness), (6,))
+    full_k = _matrix("impedance.stiffness_matrix", list(msg.stiffness_matrix))
+    full_d = _matrix("impedance.damping_matrix", list(msg.damping_matrix))
+    z = CartesianImpedance(
+        xyzabc_to_core(k),
+        xyzabc_to_core(finite_array("impedance.damping_ratio", list(msg.damping_ratio), (6,))),
+        stiffness_matrix=full_k,
+        damping_matrix=full_d,
+        frame=frame,
+    )
+    limits = SafetyLimits(
+        xyzabc_to_core(finite_array("impedance.max_path_deviation", list(msg.max_path_deviation), (6,))),
+        msg.max_cartesian_velocity,
+        msg.max_cartesian_angular_velocity,
+    )
+    force = xyzabc_to_core(finite_array("impedance.max_control_force", list(msg.max_control_force), (6,)))
+    if np.any(force < 0.0):
+        raise ValueError("impedance.max_control_force: values must be >= 0 (0 = no limit)")
+    return z, non_negative("impedance.transition_time", msg.transition_time), limits, force
+
+
+def _matrix(name: str, values: list[float]) -> NDArray[np.float64] | None:
+    if not values:
+        return None
+    if len(values) != 36:
+        raise ValueError(
+            f"{name}: expected 36 values (6x6 row-major, X Y Z A B C) or none, got {len(values)}"
+        )
+    M = finite_array(name, values, (36,)).reshape(6, 6)
+    perm = xyzabc_to_core(np.arange(6)).astype(int)
+    return M[np.ix_(perm, perm)]
+
+
+def impedance_to_msg(z: CartesianImpedance) -> ImpedanceMsg:
+    """The message of an impedance (diagonal or full), frame in header.frame_id."""
+    msg = ImpedanceMsg()
+    msg.header.frame_id = z.frame
+    msg.stiffness = [float(v) for v in core_to_xyzabc(z.stiffness)]
+    msg.damping_ratio = [float(v) for v in core_to_xyzabc(z.damping_ratio)]
+    perm = xyzabc_to_core(np.arange(6)).astype(int)
+    if z.stiffness_matrix is not None:
+        msg.stiffness_matrix = [float(v) for v in z.stiffness_matrix[np.ix_(perm, perm)].ravel()]
+    if z.damping_matrix is not None:
+        msg.damping_matrix = [float(v) for v in z.damping_matrix[np.ix_(perm, perm)].ravel()]
+    return msg
+
+
+def _start(name: str, stamp: Time, t_now: float, tolerance: float) -> float:
+    t = stamp_to_seconds(stamp)
+    if t == 0.0:
+        return t_now
+    finite_scalar(name, t)
+    if t < t_now - tolerance:
+        raise ValueError(f"{name}: stale, {t_now - t:.3f} s in the past (tolerance {tolerance} s)")
+    return max(t, t_now)
+
+
+def add_submovement_msg(
+    ctrl: EdaController, msg: SubmovementMsg, t_now: float, tolerance: float
+) -> Submovement:
+    """Validate a Submovement message and queue it on the controller; returns the world-frame submovement."""
+    start = _start("submovement.start_time", msg.start_time, t_now, tolerance)
+    basis = msg.basis or "min_jerk"
+    if msg.mode == SubmovementMsg.ABSOLUTE:
+        p, R = pose_from_msg("submovement.target", msg.target)
+        if msg.duration <= 0.0 or not math.isfinite(msg.duration):
+            raise ValueError(f"submovement.duration: must be > 0, got {msg.duration!r}")
+        return ctrl.add_target(start, msg.duration, p, R, basis, msg.id, t_now)
+    if msg.mode != SubmovementMsg.RELATIVE:
+        raise ValueError(f"submovement.mode: must be RELATIVE (0) or ABSOLUTE (1), got {msg.mode}")
+    sm = Submovement(
+        start,
+        msg.duration,
+        vector3("submovement.displacement", msg.displacement),
+        vector3("submovement.rotation", msg.rotation),
+        basis,
+        msg.frame,
+        msg.id,
+    )
+    return ctrl.add_submovement(sm, t_now)
+
+
+def add_oscillation_msg(
+    ctrl: EdaController, msg: OscillationMsg, t_now: float, tolerance: float
+) -> Oscillation:
+    """Validate an Oscillation message (force-type amplitudes through the stiffness) and overlay it."""
+    start = _start("oscillation.start_time", msg.start_time, t_now, tolerance)
+    amp = xyzabc_to_core(finite_array("oscillation.amplitude", list(msg.amplitude), (6,)))
+    if msg.amplitude_type == OscillationMsg.FORCE:
+        amp = ctrl.displacement_amplitude(amp)
+    elif msg.amplitude_type != OscillationMsg.DISPLACEMENT:
+        raise ValueError(
+            f"oscillation.amplitude_type: must be DISPLACEMENT (0) or FORCE (1), got {msg.amplitude_type}"
+        )
+    pattern = msg.pattern or "sine"
+    axes = (0, 1)
+    ratio = 1.0
+    if pattern in ("lissajous", "spiral"):
+        a, b = (int(v) for v in msg.lissajous_axes)
+        axes = (xyzabc_index_to_core(a), xyzabc_index_to_core(b))
+        if pattern == "lissajous":
+            ratio = msg.lissajous_ratio
+    osc = Oscillation(
+        start,
+        amp,
+        msg.frequency,
+        xyzabc_to_core(finite_array("oscillation.phase", list(msg.phase), (6,))),
+        pattern,
+        axes,
+        ratio,
+        msg.spiral_growth,
+        msg.rise_time,
+        msg.hold_time,
+        msg.fall_time,
+        msg.duration,
+        msg.frame,
+        msg.id,
+    )
+    return ctrl.add_oscillation(osc, t_now)

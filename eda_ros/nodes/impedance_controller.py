@@ -1,0 +1,358 @@
+"""``impedance_controller`` node: EDA primitives on topics -> joint torques at 1 kHz (shell over the core).
+
+Subscribes ``/joint_states`` (sensor QoS), ``/eda/submovement``, ``/eda/oscillation``, ``/eda/impedance``,
+``/eda/virtual_trajectory`` (PoseStamped in world), ``/eda/cancel``; publishes
+``/eda/joint_torque_command`` (std_msgs/Float64MultiArray, Nm, in ``joint_names`` order) and
+``/eda/controller_state``. A managed (lifecycle) node: configure loads the model and parameters,
+activate sets x0 to the measured pose, deactivate stops commanding. With ``autostart`` (default) it
+configures and activates itself. Time is the stamp of the joint states (sim time or robot time).
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from numpy.typing import NDArray
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.subscription import Subscription
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from eda_ros.core.controller import ControllerOutput, EdaController
+from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
+from eda_ros.core.realtime import prepare_control_process
+from eda_ros.nodes import convert
+from eda_ros.nodes.ros_params import declare_schema, read_schema
+from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
+from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
+
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+SPIN_BEFORE_DEADLINE = 150e-6  # [s] the loop sleeps until this close to its deadline, then spins
+
+
+@dataclass
+class _Sample:
+    q: NDArray[np.float64]
+    dq: NDArray[np.float64]
+    t: float  # stamp [s]
+    received: float  # monotonic [s]
+    seq: int
+
+
+class ImpedanceControllerNode(LifecycleNode):
+    """The node; all control math lives in :class:`EdaController`."""
+
+    def __init__(self) -> None:
+        super().__init__("impedance_controller")
+        declare_schema(self, CONTROLLER_SCHEMA)
+        self.ctrl: EdaController | None = None
+        self.values: dict[str, Any] = {}
+        self._lock = threading.Lock()
+        self._sample: _Sample | None = None
+        self._seq = 0
+        self._index: NDArray[np.int64] | None = None
+        self._cmd_order: NDArray[np.int64] | None = None
+        self._commanding = False
+        self._pending_activation = False
+        self._watchdog_tripped = False
+        self._rejected = 0
+        self._last_error = ""
+        self._thread: threading.Thread | None = None
+        self._running = False
+        self._last_out: ControllerOutput | None = None
+        self._last_state_pub = 0.0
+        self._subs: list[Subscription] = []
+        self._pub_cmd: Publisher | None = None
+        self._pub_state: Publisher | None = None
+
+    # ----- lifecycle
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.values = read_schema(self, CONTROLLER_SCHEMA)
+            self.ctrl = build_controller(self.values)
+        except ValueError as exc:
+            self.get_logger().error(f"configure failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        robot = self.ctrl.robot
+        self._cmd_order = np.array([robot.joint_names.index(n) for n in self.values["joint_names"]])
+        self._pub_cmd = self.create_publisher(Float64MultiArray, "/eda/joint_torque_command", COMMAND_QOS)
+        self._pub_state = self.create_publisher(ControllerState, "/eda/controller_state", 10)
+        self._subs = [
+            self.create_subscription(
+                JointState, "/joint_states", self._on_joint_state, qos_profile_sensor_data
+            ),
+            self.create_subscription(
+                Submovement, "/eda/submovement", self._guard(self._on_submovement), COMMAND_QOS
+            ),
+            self.create_subscription(
+                Oscillation, "/eda/oscillation", self._guard(self._on_oscillation), COMMAND_QOS
+            ),
+            self.create_subscription(
+                ImpedanceMsg, "/eda/impedance", self._guard(self._on_impedance), COMMAND_QOS
+            ),
+            self.create_subscription(
+                PoseStamped, "/eda/virtual_trajectory", self._guard(self._on_pose), COMMAND_QOS
+            ),
+            self.create_subscription(Cancel, "/eda/cancel", self._guard(self._on_cancel), COMMAND_QOS),
+        ]
+        self.get_logger().info(
+            f"configured: mode {self.values['mode']}, {self.values['rate_hz']:g} Hz, "
+            f"TCP {self.values['tcp_frame']}"
+        )
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        with self._lock:
+            if self._sample is not None:
+                self._start_commanding(self._sample)
+            else:
+                self._pending_activation = True
+                self.get_logger().info("activated: waiting for the first /joint_states to set x0")
+        if self.values["mode"] == "realtime":
+            self._running = True
+            self._thread = threading.Thread(target=self._loop, name="eda_control_loop", daemon=True)
+            self._thread.start()
+        prepare_control_process()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop_loop()
+        with self._lock:
+            self._commanding = False
+            self._pending_activation = False
+            if self.ctrl is not None:
+                self.ctrl.deactivate()
+        self.get_logger().info("deactivated: not commanding")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop_loop()
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        self._subs = []
+        for pub in (self._pub_cmd, self._pub_state):
+            if pub is not None:
+                self.destroy_publisher(pub)
+        self._pub_cmd = self._pub_state = None
+        self.ctrl = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop_loop()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop_loop(self) -> None:
+        self._running = False
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=1.0)
+        self._thread = None
+
+    # ----- inputs
+    def _reject(self, what: str, exc: Exception) -> None:
+        self._rejected += 1
+        self._last_error = f"{what}: {exc}"
+        self.get_logger().warning(f"rejected {self._last_error}", throttle_duration_sec=1.0)
+
+    def _guard(self, handler: Callable[[Any, float], None]) -> Callable[[Any], None]:
+        """Wrap a primitive handler: a bad message is logged (rate-limited), counted and has no effect."""
+
+        def callback(msg: Any) -> None:
+            with self._lock:
+                if self.ctrl is None or not self.ctrl.active or self._sample is None:
+                    self._reject(type(msg).__name__, RuntimeError("controller is not active"))
+                    return
+                try:
+                    handler(msg, self._sample.t)
+                except ValueError as exc:
+                    self._reject(type(msg).__name__, exc)
+
+        return callback
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        try:
+            q, dq = self._parse_joint_state(msg)
+        except ValueError as exc:
+            with self._lock:
+                self._reject("JointState", exc)
+            return
+        t = convert.stamp_to_seconds(msg.header.stamp)
+        with self._lock:
+            if self._sample is not None and t < self._sample.t:
+                self._reject(
+                    "JointState", ValueError(f"header.stamp: goes back in time by {self._sample.t - t:.6f} s")
+                )
+                return
+            self._seq += 1
+            self._sample = _Sample(q, dq, t, time.monotonic(), self._seq)
+            if self._pending_activation:
+                self._start_commanding(self._sample)
+            if self.values.get("mode") == "lockstep" and self._commanding:
+                self._control_step(self._sample)
+
+    def _parse_joint_state(self, msg: JointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        assert self.ctrl is not None
+        names = self.ctrl.robot.joint_names
+        if self._index is None or len(msg.name) != len(self._index):
+            try:
+                self._index = np.array([list(msg.name).index(n) for n in names])
+            except ValueError:
+                self._index = None
+                raise ValueError(f"name: must contain {names}, got {list(msg.name)}") from None
+        if len(msg.position) != len(msg.name) or len(msg.velocity) != len(msg.name):
+            raise ValueError("position/velocity: must have one value per name")
+        q = np.asarray(msg.position, dtype=np.float64)[self._index]
+        dq = np.asarray(msg.velocity, dtype=np.float64)[self._index]
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+            raise ValueError("position/velocity: must be finite")
+        return q, dq
+
+    def _on_submovement(self, msg: Submovement, t: float) -> None:
+        assert self.ctrl is not None
+        convert.add_submovement_msg(self.ctrl, msg, t, self.values["stale_stamp_tolerance"])
+
+    def _on_oscillation(self, msg: Oscillation, t: float) -> None:
+        assert self.ctrl is not None
+        convert.add_oscillation_msg(self.ctrl, msg, t, self.values["stale_stamp_tolerance"])
+
+    def _on_impedance(self, msg: ImpedanceMsg, t: float) -> None:
+        assert self.ctrl is not None
+        z, transition, limits, max_force = convert.impedance_from_msg(msg)
+        self.ctrl.set_impedance(z, transition, t)
+        self.ctrl.set_limits(limits)
+        self.ctrl.law.set_max_control_force(max_force)
+
+    def _on_pose(self, msg: PoseStamped, t: float) -> None:
+        assert self.ctrl is not None
+        if msg.header.frame_id not in ("", "world"):
+            raise ValueError(f"header.frame_id: must be 'world', got {msg.header.frame_id!r}")
+        p, R = convert.pose_from_msg("pose", msg.pose)
+        self.ctrl.set_virtual_pose(p, R)
+
+    def _on_cancel(self, msg: Cancel, t: float) -> None:
+        assert self.ctrl is not None
+        ids = None if msg.all or not msg.ids else {int(i) for i in msg.ids}
+        self.ctrl.cancel(ids, t)
+
+    # ----- control
+    def _start_commanding(self, sample: _Sample) -> None:
+        assert self.ctrl is not None
+        self.ctrl.activate(sample.q, sample.t)
+        self._commanding = True
+        self._pending_activation = False
+        self._watchdog_tripped = False
+        self.get_logger().info("commanding: x0 set to the measured TCP pose")
+
+    def _control_step(self, sample: _Sample) -> None:
+        assert self.ctrl is not None and self._pub_cmd is not None and self._cmd_order is not None
+        out = self.ctrl.step(sample.q, sample.dq, sample.t)
+        if out.law.error:
+            self._last_error = out.law.error
+        self._last_out = out
+        cmd = Float64MultiArray()
+        cmd.layout.dim = [
+            MultiArrayDimension(label="joints", size=len(self._cmd_order), stride=len(self._cmd_order))
+        ]
+        cmd.data = out.law.tau[self._cmd_order].tolist()
+        self._pub_cmd.publish(cmd)
+        now = time.monotonic()
+        if now - self._last_state_pub >= 1.0 / self.values["state_publish_rate"]:
+            self._last_state_pub = now
+            self._publish_state(sample.t)
+
+    def _loop(self) -> None:
+        period = 1.0 / self.values["rate_hz"]
+        timeout = self.values["watchdog_timeout"]
+        deadline = time.monotonic()
+        while self._running:
+            deadline += period
+            now = time.monotonic()
+            if deadline - now > SPIN_BEFORE_DEADLINE:
+                time.sleep(deadline - now - SPIN_BEFORE_DEADLINE)
+            while time.monotonic() < deadline:
+                pass
+            if time.monotonic() - deadline > 10 * period:
+                deadline = time.monotonic()  # we were descheduled: do not try to catch up
+            with self._lock:
+                sample = self._sample
+                if not self._commanding or sample is None:
+                    continue
+                if time.monotonic() - sample.received > timeout:
+                    if not self._watchdog_tripped:
+                        self._watchdog_tripped = True
+                        self._last_error = f"watchdog: no /joint_states for more than {timeout * 1e3:.0f} ms"
+                        self.get_logger().error(f"{self._last_error}; stopped commanding")
+                        self._publish_state(sample.t)
+                    continue
+                if self._watchdog_tripped:
+                    self.get_logger().warning("joint states are back: re-arming from the measured pose")
+                    self._start_commanding(sample)
+                self._control_step(sample)
+
+    def _publish_state(self, t: float) -> None:
+        out = self._last_out
+        if out is None or self._pub_state is None:
+            return
+        assert self.ctrl is not None
+        msg = ControllerState()
+        msg.header.stamp = convert.seconds_to_stamp(t)
+        msg.header.frame_id = "world"
+        msg.x = convert.pose_to_msg(out.p, out.R)
+        msg.x0 = convert.pose_to_msg(out.p0, out.R0)
+        msg.twist = convert.twist_to_msg(out.twist)
+        msg.wrench = convert.wrench_to_msg(out.law.wrench)
+        msg.impedance = convert.impedance_to_msg(out.impedance)
+        msg.stored_energy = float(out.law.energy)
+        subs, oscs = self.ctrl.trajectory.active_ids(t) if self.ctrl.trajectory is not None else ([], [])
+        msg.active_submovements = subs
+        msg.active_oscillations = oscs
+        msg.torque_limited = out.law.torque_limited
+        msg.torque_rate_limited = out.law.torque_rate_limited
+        msg.force_limited = out.law.force_limited
+        msg.path_deviation_stop = out.path_deviation_stop
+        msg.velocity_limited = out.velocity_limited
+        msg.joint_limit_active = out.law.joint_limit_active
+        msg.watchdog_tripped = self._watchdog_tripped
+        msg.rejected_inputs = self._rejected
+        msg.last_error = self._last_error
+        msg.joint_torque_command = (
+            out.law.tau[self._cmd_order].tolist() if self._cmd_order is not None else []
+        )
+        self._pub_state.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until SIGINT/SIGTERM."""
+    rclpy.init(args=args)
+    node = ImpedanceControllerNode()
+    executor = EventsExecutor()
+    executor.add_node(node)
+    try:
+        if node.get_parameter("autostart").value:
+            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                return 1
+            node.trigger_activate()
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node._stop_loop()
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
