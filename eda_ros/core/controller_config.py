@@ -71,7 +71,7 @@ CONTROLLER_SCHEMA = Schema(
         Param(
             "max_cartesian_angular_velocity",
             "float",
-            2.0,
+            5.0,
             "TCP angular speed limit, 0 = off",
             "rad/s",
             0.0,

@@ -21,8 +21,6 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from numpy.typing import NDArray
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -33,7 +31,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
 from eda_ros.core.realtime import prepare_control_process
-from eda_ros.nodes import convert
+from eda_ros.nodes import convert, spin
 from eda_ros.nodes.ros_params import declare_schema, read_schema
 from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
@@ -272,21 +270,26 @@ class ImpedanceControllerNode(LifecycleNode):
             self._publish_state(sample.t)
 
     def _loop(self) -> None:
+        """1 kHz loop with absolute deadlines: sleep, then spin the last SPIN_BEFORE_DEADLINE seconds."""
         period = 1.0 / self.values["rate_hz"]
         timeout = self.values["watchdog_timeout"]
         deadline = time.monotonic()
         while self._running:
+            if not self._commanding:
+                time.sleep(period)
+                deadline = time.monotonic()
+                continue
             deadline += period
             now = time.monotonic()
-            if deadline - now > SPIN_BEFORE_DEADLINE:
+            if now - deadline > 10 * period:
+                deadline = now  # descheduled for long: do not try to catch up
+            elif deadline - now > SPIN_BEFORE_DEADLINE:
                 time.sleep(deadline - now - SPIN_BEFORE_DEADLINE)
             while time.monotonic() < deadline:
                 pass
-            if time.monotonic() - deadline > 10 * period:
-                deadline = time.monotonic()  # we were descheduled: do not try to catch up
             with self._lock:
                 sample = self._sample
-                if not self._commanding or sample is None:
+                if sample is None or not self._commanding:
                     continue
                 if time.monotonic() - sample.received > timeout:
                     if not self._watchdog_tripped:
@@ -333,24 +336,16 @@ class ImpedanceControllerNode(LifecycleNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the node until SIGINT/SIGTERM."""
-    rclpy.init(args=args)
+    """Run the node until SIGINT/SIGTERM; exit code 1 if configuration fails."""
+    stop = spin.init(args)
     node = ImpedanceControllerNode()
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        if node.get_parameter("autostart").value:
-            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-                return 1
-            node.trigger_activate()
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node._stop_loop()
-        node.destroy_node()
-        if rclpy.ok():
+    if node.get_parameter("autostart").value:
+        if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            node.destroy_node()
             rclpy.shutdown()
+            return 1
+        node.trigger_activate()
+    spin.spin_until_stopped([node], stop, node._stop_loop)
     return 0
 
 

@@ -7,7 +7,7 @@
      - joint damping removed (the controller owns damping);
      - robot link collision meshes removed: only the peg touches the world (fixture, table);
      - added lbr_iiwa_link_ee (media flange, 0.045 m beyond joint 7), the peg link and the TCP frame peg_tip.
-     Inertial parameters are those of the original file (approximate, 17.5 kg arm + 0.2 kg peg); the same values
+     Inertial parameters are those of the original file, except link 7's izz (see there) (approximate, 17.5 kg arm + 0.2 kg peg); the same values
      feed the simulated robot and the controller model, so gravity compensation is exact in simulation.
      The marker PEG_COLLISION is replaced by sim_bridge with the collision geometry of the mounted peg. -->
 <!--LICENSE:                                                                 -->
@@ -217,7 +217,10 @@
     <inertial>
       <origin rpy="0 0 0" xyz="0 0 0.02"/>
       <mass value="0.3"/>
-      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/>
+      <!-- izz includes 0.03 kg m^2 standing for the reflected rotor inertia of drive 7 (PyBullet has no
+           armature; ixx, iyy raised so the tensor stays physical); without it the wrist follows a 4.5 Hz
+           oscillation of x0 about A almost fully -->
+      <inertia ixx="0.016" ixy="0" ixz="0" iyy="0.016" iyz="0" izz="0.031"/>
     </inertial>
     <visual>
       <origin rpy="0 0 0" xyz="0 0 0"/>

@@ -1,0 +1,486 @@
+"""Algorithm 1 of the EDA peg-in-hole paper as a state machine driven only by primitives and the wrench.
+
+States and transitions (``TRANSITIONS`` is the table a reader can check against the algorithm):
+
+| state    | lines | what it commands                                               | leaves when                      |
+|----------|-------|----------------------------------------------------------------|----------------------------------|
+| APPROACH | 1     | submovement to the nominal hole centre, peg inclined           | submovement done + settle -> SEARCH |
+| SEARCH   | 2-5   | linRel along tool -x and +y while |F| < F_max                    | |F| >= F_max -> ALIGN; distance exhausted -> FAILED |
+| ALIGN    | 6-13  | Z_align (TRANSL 400, A 5, B C 100, xi 0.7); rotate to final pose | rotation done + settle -> INSERT |
+| INSERT   | 14-20 | linRel along tool -z while |F| < F_max, oscillation about A     | |F| >= F_max or distance done -> JUDGE |
+| JUDGE    | -     | nothing                                                        | depth >= success depth -> RETRACT (success) else RETRACT (failure) |
+| RETRACT  | -     | oscillation cancelled, linRel +z                               | done -> SUCCEEDED / FAILED       |
+
+Every state has a timeout that ends the trial as a failure naming the state. The force condition uses
+the external wrench *estimated from joint torques*; the depth is the TCP below the nominal hole surface
+along the hole axis, from the measured TCP pose (no simulator ground truth).
+Parameters: :data:`ALGORITHM1_SCHEMA` (``config/algorithm1.yaml`` cites the line of each one).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from eda_ros.core import so3
+from eda_ros.core.impedance import CartesianImpedance
+from eda_ros.core.kuka import xyzabc_to_core
+from eda_ros.params import Param, Schema
+
+
+class State(str, Enum):
+    """States of Algorithm 1."""
+
+    IDLE = "IDLE"
+    APPROACH = "APPROACH"
+    SEARCH = "SEARCH"
+    ALIGN = "ALIGN"
+    INSERT = "INSERT"
+    JUDGE = "JUDGE"
+    RETRACT = "RETRACT"
+    SUCCEEDED = "SUCCEEDED"
+    FAILED = "FAILED"
+
+
+# (from, guard, to, Algorithm 1 lines)
+TRANSITIONS: tuple[tuple[State, str, State, str], ...] = (
+    (State.IDLE, "start", State.APPROACH, "1"),
+    (State.APPROACH, "approach submovement finished and settled", State.SEARCH, "1 -> 2"),
+    (State.SEARCH, "|F| >= force_threshold", State.ALIGN, "2-5 -> 6"),
+    (State.SEARCH, "search distance exhausted without contact", State.FAILED, "2-5"),
+    (State.ALIGN, "rotation finished and settled", State.INSERT, "6-13 -> 14"),
+    (State.INSERT, "|F| >= force_threshold", State.JUDGE, "14-20"),
+    (State.INSERT, "insertion distance travelled", State.JUDGE, "14-20"),
+    (State.JUDGE, "depth >= success_depth", State.RETRACT, "judge: success"),
+    (State.JUDGE, "depth < success_depth", State.RETRACT, "judge: failure"),
+    (State.RETRACT, "retract finished", State.SUCCEEDED, "retract (success)"),
+    (State.RETRACT, "retract finished", State.FAILED, "retract (failure)"),
+    (State.APPROACH, "timeout", State.FAILED, "-"),
+    (State.SEARCH, "timeout", State.FAILED, "-"),
+    (State.ALIGN, "timeout", State.FAILED, "-"),
+    (State.INSERT, "timeout", State.FAILED, "-"),
+    (State.RETRACT, "timeout", State.FAILED, "-"),
+)
+
+
+def _stiffness(name: str, default: list[float], doc: str) -> Param:
+    return Param(name, "float_list", default, doc, "N/m, Nm/rad", 0.0, 20000.0, 6)
+
+
+def _damping(name: str, doc: str) -> Param:
+    return Param(name, "float_list", [0.7] * 6, doc, "", 0.0, 2.0, 6)
+
+
+ALGORITHM1_SCHEMA = Schema(
+    "algorithm1",
+    [
+        Param(
+            "force_threshold",
+            "float",
+            15.0,
+            "spatial force condition |F_TCP| < F (lines 2, 14)",
+            "N",
+            1.0,
+            100.0,
+        ),
+        Param("incline_angle", "float", 0.2, "peg inclination at the approach (line 1)", "rad", 0.0, 0.6),
+        Param(
+            "approach_depth",
+            "float",
+            0.003,
+            "leading peg edge below the surface after the approach, inside the hole (line 1)",
+            "m",
+            -0.02,
+            0.02,
+        ),
+        Param(
+            "peg_half_width",
+            "float",
+            0.015,
+            "nominal peg half width toward the search direction (line 1)",
+            "m",
+            0.001,
+            0.05,
+        ),
+        Param(
+            "approach_duration", "float", 1.5, "duration of the approach submovement (line 1)", "s", 0.1, 20.0
+        ),
+        Param(
+            "approach_offset",
+            "float",
+            0.012,
+            "TCP offset against the search direction (line 1)",
+            "m",
+            0.0,
+            0.03,
+        ),
+        Param(
+            "search_step",
+            "float",
+            0.006,
+            "length of one linRel search submovement (lines 3-4)",
+            "m",
+            1e-4,
+            0.05,
+        ),
+        Param(
+            "search_speed", "float", 0.01, "speed of the search submovements (lines 3-4)", "m/s", 1e-3, 0.2
+        ),
+        Param(
+            "search_distance",
+            "float",
+            0.045,
+            "search gives up after this distance (lines 2-5)",
+            "m",
+            1e-3,
+            0.2,
+        ),
+        Param(
+            "search_depth_ratio",
+            "float",
+            0.0,
+            "vertical/lateral ratio of the search motion (lines 3-4)",
+            "",
+            0.0,
+            5.0,
+        ),
+        _stiffness(
+            "approach_stiffness", [800.0, 800.0, 800.0, 150.0, 150.0, 150.0], "X Y Z A B C during lines 1-5"
+        ),
+        _damping("approach_damping", "damping ratio during lines 1-5"),
+        _stiffness(
+            "align_stiffness",
+            [400.0, 400.0, 400.0, 5.0, 100.0, 100.0],
+            "X Y Z A B C, lines 6-20 (TRANSL 400, A 5, B/C 100)",
+        ),
+        _damping("align_damping", "damping ratio 0.7 on all (lines 6-20)"),
+        Param("impedance_transition", "float", 0.1, "blend time of impedance changes", "s", 0.0, 2.0),
+        Param("align_duration", "float", 1.0, "rotation to the final pose (lines 6-13)", "s", 0.05, 20.0),
+        Param(
+            "align_press",
+            "float",
+            0.002,
+            "x0 this far into the hole beyond the TCP while aligning (lines 6-13)",
+            "m",
+            0.0,
+            0.02,
+        ),
+        Param("settle_time", "float", 0.2, "wait after approach and alignment", "s", 0.0, 5.0),
+        Param("insert_distance", "float", 0.045, "linRel along -z (lines 14-20)", "m", 0.001, 0.2),
+        Param("insert_speed", "float", 0.01, "speed of the insertion submovement", "m/s", 1e-3, 0.2),
+        Param(
+            "oscillation_amplitude",
+            "float",
+            0.15,
+            "force-type amplitude about A (line 17: 0.6 on the real robot; 0.15 here, see config)",
+            "Nm",
+            0.0,
+            20.0,
+        ),
+        Param("oscillation_frequency", "float", 4.5, "oscillation about A (line 17)", "Hz", 0.1, 20.0),
+        Param("oscillation_rise_time", "float", 0.2, "oscillation envelope rise", "s", 0.0, 5.0),
+        Param("success_depth", "float", 0.030, "tip depth below the surface for success", "m", 0.001, 0.1),
+        Param(
+            "partial_depth", "float", 0.010, "tip depth below the surface for partial success", "m", 0.0, 0.1
+        ),
+        Param("retract_distance", "float", 0.0, "linRel +z after judging (0 = stay)", "m", 0.0, 0.2),
+        Param("retract_speed", "float", 0.02, "retract speed", "m/s", 1e-3, 0.5),
+        Param("timeout_approach", "float", 5.0, "state timeout", "s", 0.1, 120.0),
+        Param("timeout_search", "float", 8.0, "state timeout", "s", 0.1, 120.0),
+        Param("timeout_align", "float", 4.0, "state timeout", "s", 0.1, 120.0),
+        Param("timeout_insert", "float", 10.0, "state timeout", "s", 0.1, 120.0),
+        Param("timeout_retract", "float", 6.0, "state timeout", "s", 0.1, 120.0),
+    ],
+)
+
+
+@dataclass(frozen=True)
+class Algorithm1Params:
+    """Validated parameters (see :data:`ALGORITHM1_SCHEMA`); 6-vectors here are in core order."""
+
+    values: dict[str, Any]
+
+    @classmethod
+    def from_values(cls, values: dict[str, Any]) -> Algorithm1Params:
+        """Check cross-field constraints on validated values."""
+        v = ALGORITHM1_SCHEMA.validate(values)
+        if v["partial_depth"] > v["success_depth"]:
+            raise ValueError(
+                f"partial_depth: must be <= success_depth ({v['success_depth']}), got {v['partial_depth']}"
+            )
+        return cls(v)
+
+    def __getitem__(self, key: str) -> Any:
+        return self.values[key]
+
+    def impedance(self, which: str) -> CartesianImpedance:
+        """``approach`` or ``align`` impedance (tool frame)."""
+        return CartesianImpedance(
+            xyzabc_to_core(self.values[f"{which}_stiffness"]),
+            xyzabc_to_core(self.values[f"{which}_damping"]),
+            frame="tool",
+        )
+
+
+@dataclass(frozen=True)
+class TaskFrame:
+    """The nominal hole (taught, not measured): entry centre p [m] on the top surface, and R_final, the TCP
+    orientation of a peg aligned with the nominal hole (tool z pointing into the hole)."""
+
+    p: NDArray[np.float64]
+    R_final: NDArray[np.float64]
+
+    @property
+    def axis_in(self) -> NDArray[np.float64]:
+        """Unit vector pointing into the hole (tool z of the final pose), world."""
+        return self.R_final[:, 2]
+
+
+@dataclass
+class Observation:
+    """What the sequencer sees at time t [s]: TCP pose (p [m], R) and estimated external wrench (6,)
+    [N, Nm] (world axes)."""
+
+    t: float
+    p: NDArray[np.float64]
+    R: NDArray[np.float64]
+    wrench: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SetImpedance:
+    """Change Z, blended over transition [s]."""
+
+    impedance: CartesianImpedance
+    transition: float
+
+
+@dataclass(frozen=True)
+class SendSubmovement:
+    """A submovement: displacement (3,) [m] and rotation (3,) [rad] in ``frame``, or an absolute target."""
+
+    id: int
+    duration: float
+    displacement: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    rotation: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    frame: str = "tool"
+    target: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+
+
+@dataclass(frozen=True)
+class SendOscillation:
+    """A force-type oscillation: amplitude (6,) [N, Nm] in core order (tool frame), frequency [Hz]."""
+
+    id: int
+    amplitude: NDArray[np.float64]
+    frequency: float
+    rise_time: float
+
+
+@dataclass(frozen=True)
+class Cancel:
+    """Stop primitives by id."""
+
+    ids: tuple[int, ...]
+
+
+Command = SetImpedance | SendSubmovement | SendOscillation | Cancel
+
+
+class Algorithm1:
+    """The state machine. Call :meth:`start` once, then :meth:`update` with every observation; both
+    return the commands to send. ``state``, ``reason`` and ``timeline`` describe the trial."""
+
+    def __init__(self, params: Algorithm1Params, task: TaskFrame) -> None:
+        self.p = params
+        self.task = task
+        self.state = State.IDLE
+        self.reason = ""
+        self.success = False
+        self.partial_success = False
+        self.timeline: list[tuple[float, str]] = []
+        self.max_force = 0.0
+        self.depth = 0.0
+        self.final_depth = 0.0
+        self._t_state = 0.0
+        self._busy_until = 0.0
+        self._next_id = 1
+        self._active_sub: int | None = None
+        self._osc_id: int | None = None
+        self._searched = 0.0
+        # search direction: tool -x and +y of the final pose, in world axes
+        d = self.task.R_final @ np.array([-1.0, 1.0, 0.0])
+        self._search_dir = d / np.linalg.norm(d)
+
+    @property
+    def done(self) -> bool:
+        """True once SUCCEEDED or FAILED."""
+        return self.state in (State.SUCCEEDED, State.FAILED)
+
+    def _enter(self, state: State, t: float) -> None:
+        self.state = state
+        self._t_state = t
+        self.timeline.append((t, state.value))
+
+    def _fail(self, reason: str, t: float) -> list[Command]:
+        self.reason = reason
+        self.success = False
+        self._enter(State.FAILED, t)
+        return self._stop_all()
+
+    def _stop_all(self) -> list[Command]:
+        ids = tuple(i for i in (self._active_sub, self._osc_id) if i is not None)
+        self._active_sub = self._osc_id = None
+        return [Cancel(ids)] if ids else []
+
+    def _submovement(self, t: float, duration: float, **kw: Any) -> SendSubmovement:
+        cmd = SendSubmovement(self._next_id, duration, **kw)
+        self._active_sub = self._next_id
+        self._next_id += 1
+        self._busy_until = t + duration
+        return cmd
+
+    def depth_of(self, p: NDArray[np.float64]) -> float:
+        """TCP depth below the nominal surface along the hole axis [m] (negative above)."""
+        return float(np.dot(p - self.task.p, self.task.axis_in))
+
+    def incline_rotation(self) -> NDArray[np.float64]:
+        """R of the inclined peg: the final orientation tilted by incline_angle about the tool axis
+        perpendicular to the search direction, so the leading edge (in the search direction) is lowest."""
+        axis_world = np.cross(self.task.axis_in, self._search_dir)
+        return (
+            so3.exp3(-self.p["incline_angle"] * axis_world / np.linalg.norm(axis_world)) @ self.task.R_final
+        )
+
+    def start(self, obs: Observation) -> list[Command]:
+        """Line 1: approach the nominal hole centre with the peg inclined."""
+        if self.state is not State.IDLE:
+            raise RuntimeError("Algorithm1.start: already started")
+        self._enter(State.APPROACH, obs.t)
+        R_inc = self.incline_rotation()
+        # the leading edge ends approach_depth below the surface: the tip sits higher by the incline's drop
+        lift = self.p["peg_half_width"] * math.sin(self.p["incline_angle"]) - self.p["approach_depth"]
+        p_target = self.task.p - lift * self.task.axis_in - self.p["approach_offset"] * self._search_dir
+        return [
+            SetImpedance(self.p.impedance("approach"), self.p["impedance_transition"]),
+            self._submovement(obs.t, self.p["approach_duration"], frame="world", target=(p_target, R_inc)),
+        ]
+
+    def update(self, obs: Observation) -> list[Command]:
+        """Advance with one observation; returns the commands to send now."""
+        if self.state in (State.IDLE, State.SUCCEEDED, State.FAILED):
+            return []
+        force = float(np.linalg.norm(obs.wrench[:3]))
+        self.max_force = max(self.max_force, force)
+        self.depth = self.depth_of(obs.p)
+        timeout = self.p.values.get(f"timeout_{self.state.value.lower()}")
+        if timeout is not None and obs.t - self._t_state > timeout:
+            return self._fail(f"timeout in {self.state.value} after {timeout:g} s", obs.t)
+        handler = getattr(self, f"_on_{self.state.value.lower()}")
+        out: list[Command] = handler(obs, force)
+        return out
+
+    def _on_approach(self, obs: Observation, force: float) -> list[Command]:
+        if force >= self.p["force_threshold"]:
+            return self._fail(f"unexpected contact during APPROACH (|F| = {force:.1f} N)", obs.t)
+        if obs.t < self._busy_until + self.p["settle_time"]:
+            return []
+        self._enter(State.SEARCH, obs.t)
+        return [self._search_step(obs.t)]
+
+    def _search_step(self, t: float) -> SendSubmovement:
+        step = self.p["search_step"]
+        self._searched += step
+        lateral = self._search_dir * step
+        down = self.task.axis_in * step * self.p["search_depth_ratio"]
+        return self._submovement(t, step / self.p["search_speed"], displacement=lateral + down, frame="world")
+
+    def _on_search(self, obs: Observation, force: float) -> list[Command]:
+        if force >= self.p["force_threshold"]:
+            cmds = self._stop_all()
+            self._enter(State.ALIGN, obs.t)
+            return cmds + self._align(obs)
+        if obs.t < self._busy_until:
+            return []
+        if self._searched >= self.p["search_distance"] - 1e-12:
+            return self._fail(f"no contact within the search distance {self.p['search_distance']:g} m", obs.t)
+        return [self._search_step(obs.t)]
+
+    def _align(self, obs: Observation) -> list[Command]:
+        """Lines 6-13: x0 goes from where it is to the current TCP pose (pressed align_press into the hole)
+        while rotating to the final orientation, under the compliant impedance."""
+        p_target = obs.p + self.p["align_press"] * self.task.axis_in
+        return [
+            SetImpedance(self.p.impedance("align"), self.p["impedance_transition"]),
+            self._submovement(
+                obs.t, self.p["align_duration"], frame="world", target=(p_target, self.task.R_final)
+            ),
+        ]
+
+    def _on_align(self, obs: Observation, force: float) -> list[Command]:
+        if obs.t < self._busy_until + self.p["settle_time"]:
+            return []
+        self._enter(State.INSERT, obs.t)
+        dist = self.p["insert_distance"]
+        cmds: list[Command] = [
+            self._submovement(
+                obs.t, dist / self.p["insert_speed"], displacement=self.task.axis_in * dist, frame="world"
+            )
+        ]
+        amp = self.p["oscillation_amplitude"]
+        if amp > 0.0:
+            self._osc_id = self._next_id
+            self._next_id += 1
+            cmds.append(
+                SendOscillation(
+                    self._osc_id,
+                    np.array([0, 0, 0, 0, 0, amp]),
+                    self.p["oscillation_frequency"],
+                    self.p["oscillation_rise_time"],
+                )
+            )
+        return cmds
+
+    def _on_insert(self, obs: Observation, force: float) -> list[Command]:
+        if force < self.p["force_threshold"] and obs.t < self._busy_until:
+            return []
+        cmds = self._stop_all()
+        self._enter(State.JUDGE, obs.t)
+        return cmds + self._judge(obs)
+
+    def _judge(self, obs: Observation) -> list[Command]:
+        self.final_depth = self.depth_of(obs.p)
+        self.success = self.final_depth >= self.p["success_depth"]
+        self.partial_success = self.final_depth >= self.p["partial_depth"]
+        if self.success:
+            self.reason = f"inserted to {1e3 * self.final_depth:.1f} mm"
+        else:
+            self.reason = (
+                f"stopped at {1e3 * self.final_depth:.1f} mm depth "
+                f"(success needs {1e3 * self.p['success_depth']:.1f} mm)"
+            )
+        self._enter(State.RETRACT, obs.t)
+        dist = self.p["retract_distance"]
+        if dist <= 0.0:
+            self._busy_until = obs.t
+            return []
+        return [
+            self._submovement(
+                obs.t, dist / self.p["retract_speed"], displacement=-self.task.axis_in * dist, frame="world"
+            )
+        ]
+
+    def _on_judge(self, obs: Observation, force: float) -> list[Command]:
+        return []
+
+    def _on_retract(self, obs: Observation, force: float) -> list[Command]:
+        if obs.t < self._busy_until:
+            return []
+        self._active_sub = None
+        self._enter(State.SUCCEEDED if self.success else State.FAILED, obs.t)
+        return []

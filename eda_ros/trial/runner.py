@@ -1,0 +1,195 @@
+"""The in-process lockstep trial: the same core code as the nodes, one physics step per control step.
+
+Per step (dt = the physics step): read the simulated joint state, estimate the external wrench from
+the measured joint torques, run the controller, let Algorithm 1 react to what it observes, step the
+physics with the commanded torque. Same seed => same result.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from eda_ros.core.controller import EdaController
+from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
+from eda_ros.core.realtime import single_threaded_blas
+from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
+from eda_ros.primitives import Oscillation, Submovement
+from eda_ros.sequencer import (
+    Algorithm1,
+    Algorithm1Params,
+    Cancel,
+    Observation,
+    SendOscillation,
+    SendSubmovement,
+    SetImpedance,
+    TaskFrame,
+)
+from eda_ros.sequencer._algorithm1 import Command
+from sim_bridge.world import SimConfig, SimWorld
+
+SHAPES = ("square", "hexagon", "circle", "triangle")
+MAX_HOLE_OFFSET = 0.005  # [m] per axis; the fixture and the search are built for +-5 mm
+MAX_HOLE_YAW = 0.2  # [rad]
+
+
+@dataclass
+class TrialSpec:
+    """What to run: workpiece, hole displacement (dx, dy) [m] and yaw [rad], seed, Algorithm 1 overrides."""
+
+    shape: str = "square"
+    hole_dx: float = 0.0
+    hole_dy: float = 0.0
+    hole_yaw: float = 0.0
+    seed: int = 0
+    overrides: dict[str, Any] = field(default_factory=dict)
+    max_sim_time: float = 40.0
+
+    def validate(self) -> None:
+        """Raise ValueError naming the bad field."""
+        if self.shape not in SHAPES:
+            raise ValueError(f"shape: must be one of {', '.join(SHAPES)}; got {self.shape!r}")
+        for name, v, lim in (
+            ("hole_dx", self.hole_dx, MAX_HOLE_OFFSET),
+            ("hole_dy", self.hole_dy, MAX_HOLE_OFFSET),
+            ("hole_yaw", self.hole_yaw, MAX_HOLE_YAW),
+        ):
+            if not np.isfinite(v) or abs(v) > lim:
+                raise ValueError(f"{name}: must be within +-{lim:g}, got {v!r}")
+        Algorithm1Params.from_values(self.overrides)
+
+
+@dataclass
+class TrialResult:
+    """Outcome of one trial (depths in mm, forces in N, times in s); ``true_depth_mm`` is ground truth."""
+
+    success: bool
+    partial_success: bool
+    reason: str
+    sim_time_s: float
+    wall_time_s: float
+    final_depth_mm: float
+    true_depth_mm: float
+    max_force_n: float
+    max_penetration_mm: float
+    shape: str
+    hole_offset_mm: tuple[float, float]
+    hole_yaw_deg: float
+    seed: int
+    parameters: dict[str, Any]
+    timeline: list[tuple[float, str]]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return asdict(self)
+
+
+StepHook = Callable[[float, SimWorld, EdaController, Algorithm1, np.ndarray], None]
+
+
+def apply_commands(ctrl: EdaController, cmds: list[Command], t: float) -> None:
+    """Carry out the sequencer's commands on the controller (the in-process twin of publishing them)."""
+    for cmd in cmds:
+        if isinstance(cmd, SetImpedance):
+            ctrl.set_impedance(cmd.impedance, cmd.transition, t)
+        elif isinstance(cmd, SendSubmovement):
+            if cmd.target is not None:
+                ctrl.add_target(t, cmd.duration, cmd.target[0], cmd.target[1], "min_jerk", cmd.id, t)
+            else:
+                ctrl.add_submovement(
+                    Submovement(t, cmd.duration, cmd.displacement, cmd.rotation, frame=cmd.frame, id=cmd.id),
+                    t,
+                )
+        elif isinstance(cmd, SendOscillation):
+            amp = ctrl.displacement_amplitude(cmd.amplitude)
+            ctrl.add_oscillation(
+                Oscillation(t, amp, cmd.frequency, rise_time=cmd.rise_time, frame="tool", id=cmd.id), t
+            )
+        elif isinstance(cmd, Cancel):
+            ctrl.cancel(set(cmd.ids), t)
+
+
+def task_frame(world: SimWorld, ctrl: EdaController) -> TaskFrame:
+    """The nominal (taught) hole: the configured hole position and the TCP orientation at home."""
+    _, R_home = ctrl.robot.tcp_pose(np.asarray(world.config.q_home, dtype=np.float64))
+    return TaskFrame(np.asarray(world.config.hole_position, dtype=np.float64), R_home)
+
+
+def run_trial(
+    spec: TrialSpec,
+    world: SimWorld | None = None,
+    controller_values: dict[str, Any] | None = None,
+    on_step: StepHook | None = None,
+) -> TrialResult:
+    """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step (e.g. a bag writer)."""
+    spec.validate()
+    single_threaded_blas()
+    wall0 = time.perf_counter()
+    own_world = world is None
+    world = world or SimWorld(SimConfig.from_yaml())
+    try:
+        return _run(spec, world, controller_values, on_step, wall0)
+    finally:
+        if own_world:
+            world.close()
+
+
+def _run(
+    spec: TrialSpec,
+    world: SimWorld,
+    controller_values: dict[str, Any] | None,
+    on_step: StepHook | None,
+    wall0: float,
+) -> TrialResult:
+    params = Algorithm1Params.from_values(spec.overrides)
+    values = CONTROLLER_SCHEMA.validate(controller_values or {})
+    dt = world.config.timestep
+    values["rate_hz"] = 1.0 / dt
+    ctrl = build_controller(values)
+    world.reset(spec.shape, spec.hole_dx, spec.hole_dy, spec.hole_yaw, seed=spec.seed)
+    estimator = ExternalWrenchEstimator(ctrl.robot)
+    q, dq, _ = world.joint_state()
+    ctrl.activate(q, 0.0)
+    estimator.reset(q, dq)
+    seq = Algorithm1(params, task_frame(world, ctrl))
+    p, R = ctrl.robot.tcp_pose(q)
+    apply_commands(ctrl, seq.start(Observation(0.0, p, R, np.zeros(6))), 0.0)
+    t = 0.0
+    n_max = int(round(spec.max_sim_time / dt))
+    for _ in range(n_max):
+        q, dq, tau_meas = world.joint_state()
+        wrench = estimator.update(q, dq, tau_meas, dt)
+        out = ctrl.step(q, dq, t)
+        apply_commands(ctrl, seq.update(Observation(t, out.p, out.R, wrench)), t)
+        if on_step is not None:
+            on_step(t, world, ctrl, seq, wrench)
+        if seq.done:
+            break
+        world.step(out.law.tau)
+        t += dt
+    if not seq.done:
+        seq.reason = (
+            f"trial did not finish within {spec.max_sim_time:g} s of sim time (state {seq.state.value})"
+        )
+        seq.success = False
+    return TrialResult(
+        success=bool(seq.success and seq.done),
+        partial_success=bool(seq.partial_success),
+        reason=seq.reason,
+        sim_time_s=round(t, 6),
+        wall_time_s=round(time.perf_counter() - wall0, 3),
+        final_depth_mm=round(1e3 * seq.final_depth, 3),
+        true_depth_mm=round(1e3 * world.insertion_depth(), 3),
+        max_force_n=round(seq.max_force, 3),
+        max_penetration_mm=round(1e3 * world.max_penetration(), 4),
+        shape=spec.shape,
+        hole_offset_mm=(1e3 * spec.hole_dx, 1e3 * spec.hole_dy),
+        hole_yaw_deg=float(np.degrees(spec.hole_yaw)),
+        seed=spec.seed,
+        parameters=params.values,
+        timeline=[(round(tt, 4), s) for tt, s in seq.timeline],
+    )
