@@ -1,15 +1,17 @@
 """Algorithm 1 of the EDA peg-in-hole paper as a state machine driven only by primitives and the wrench.
 
-States and transitions (``TRANSITIONS`` is the table a reader can check against the algorithm):
+States (``TRANSITIONS`` is the table a reader can check against the algorithm, line by line):
 
-| state    | lines | what it commands                                               | leaves when                      |
-|----------|-------|----------------------------------------------------------------|----------------------------------|
-| APPROACH | 1     | submovement to the nominal hole centre, peg inclined           | submovement done + settle -> SEARCH |
-| SEARCH   | 2-5   | linRel along tool -x and +y while |F| < F_max                    | |F| >= F_max -> ALIGN; distance exhausted -> FAILED |
-| ALIGN    | 6-13  | Z_align (TRANSL 400, A 5, B C 100, xi 0.7); rotate to final pose | rotation done + settle -> INSERT |
-| INSERT   | 14-20 | linRel along tool -z while |F| < F_max, oscillation about A     | |F| >= F_max or distance done -> JUDGE |
-| JUDGE    | -     | nothing                                                        | depth >= success depth -> RETRACT (success) else RETRACT (failure) |
-| RETRACT  | -     | oscillation cancelled, linRel +z                               | done -> SUCCEEDED / FAILED       |
+- APPROACH (line 1): submovement to the nominal hole centre with the peg inclined; when it is done
+  and settled -> SEARCH.
+- SEARCH (lines 2-5): linRel along tool -x and +y while |F| < F_max; |F| >= F_max -> ALIGN; search
+  distance exhausted -> FAILED.
+- ALIGN (lines 6-13): Z_align (TRANSL 400, A 5, B/C 100, xi 0.7), rotate from the current TCP pose to
+  the final pose; done and settled -> INSERT.
+- INSERT (lines 14-20): linRel along tool -z while |F| < F_max, oscillation about A; |F| >= F_max or
+  distance travelled -> JUDGE.
+- JUDGE: depth >= success_depth is a success, else a failure; -> RETRACT.
+- RETRACT: oscillation cancelled, linRel +z (optional); done -> SUCCEEDED or FAILED.
 
 Every state has a timeout that ends the trial as a failure naming the state. The force condition uses
 the external wrench *estimated from joint torques*; the depth is the TCP below the nominal hole surface
@@ -21,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -33,7 +35,7 @@ from eda_ros.core.kuka import xyzabc_to_core
 from eda_ros.params import Param, Schema
 
 
-class State(str, Enum):
+class State(StrEnum):
     """States of Algorithm 1."""
 
     IDLE = "IDLE"
