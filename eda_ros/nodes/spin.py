@@ -21,7 +21,7 @@ SPIN_SLICE = 0.1  # [s] longest wait between two checks of the stop flag
 
 def init(args: Sequence[str] | None = None) -> threading.Event:
     """rclpy.init without rclpy's signal handlers; returns the event set by SIGINT/SIGTERM."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
 
     def handler(signum: int, frame: object) -> None:
