@@ -14,27 +14,32 @@ Vec3 = NDArray[np.float64]
 Mat3 = NDArray[np.float64]
 
 _SMALL = 1e-8
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
 
 
 def skew(w: Vec3) -> Mat3:
     """The matrix [w]x with [w]x v = w x v."""
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    w0, w1, w2 = w.tolist() if isinstance(w, np.ndarray) else w
+    return np.array([[0.0, -w2, w1], [w2, 0.0, -w0], [-w1, w0, 0.0]])
 
 
 def exp3(w: Vec3) -> Mat3:
     """Rotation matrix of the rotation vector ``w`` [rad] (Rodrigues)."""
-    theta = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-    W = skew(w)
+    w0, w1, w2 = w.tolist() if isinstance(w, np.ndarray) else w
+    theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    W = np.array([[0.0, -w2, w1], [w2, 0.0, -w0], [-w1, w0, 0.0]])
     if theta < _SMALL:
-        return np.eye(3) + W + 0.5 * (W @ W)
-    return np.eye(3) + (math.sin(theta) / theta) * W + ((1.0 - math.cos(theta)) / (theta * theta)) * (W @ W)
+        return _EYE3 + W + 0.5 * (W @ W)
+    return _EYE3 + (math.sin(theta) / theta) * W + ((1.0 - math.cos(theta)) / (theta * theta)) * (W @ W)
 
 
 def log3(R: Mat3) -> Vec3:
     """Rotation vector [rad] of the rotation matrix ``R``; angle in [0, pi]."""
-    cos_t = max(-1.0, min(1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    cos_t = max(-1.0, min(1.0, 0.5 * (r00 + r11 + r22 - 1.0)))
     theta = math.acos(cos_t)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    v = np.array([r21 - r12, r02 - r20, r10 - r01])
     if theta < 1e-6:
         return 0.5 * v
     if math.pi - theta < 1e-4:
@@ -53,10 +58,10 @@ def left_jacobian(w: Vec3) -> Mat3:
     theta = math.sqrt(float(w @ w))
     W = skew(w)
     if theta < 1e-5:
-        return np.eye(3) + 0.5 * W + (W @ W) / 6.0
+        return _EYE3 + 0.5 * W + (W @ W) / 6.0
     t2 = theta * theta
     return (
-        np.eye(3) + ((1.0 - math.cos(theta)) / t2) * W + ((theta - math.sin(theta)) / (t2 * theta)) * (W @ W)
+        _EYE3 + ((1.0 - math.cos(theta)) / t2) * W + ((theta - math.sin(theta)) / (t2 * theta)) * (W @ W)
     )
 
 
@@ -65,9 +70,9 @@ def left_jacobian_inverse(w: Vec3) -> Mat3:
     theta = math.sqrt(float(w @ w))
     W = skew(w)
     if theta < 1e-5:
-        return np.eye(3) - 0.5 * W + (W @ W) / 12.0
+        return _EYE3 - 0.5 * W + (W @ W) / 12.0
     coef = 1.0 / (theta * theta) - (1.0 + math.cos(theta)) / (2.0 * theta * math.sin(theta))
-    return np.eye(3) - 0.5 * W + coef * (W @ W)
+    return _EYE3 - 0.5 * W + coef * (W @ W)
 
 
 def quat_to_matrix(q: NDArray[np.float64]) -> Mat3:

@@ -90,8 +90,13 @@ class VirtualTrajectory:
         Orientation and angular velocity are exact; for oscillations about more than one axis the angular
         acceleration neglects the time derivative of the SO(3) Jacobian (it only feeds forward).
         """
-        self._fold(t)
-        self.oscillations = [o for o in self.oscillations if not o.finished(t)]
+        if self.submovements:
+            self._fold(t)
+        if self.oscillations:
+            self.oscillations = [o for o in self.oscillations if not o.finished(t)]
+        if not self.submovements and not self.oscillations:
+            # x0 holds still at the base: nothing to compose
+            return TrajectoryPoint(self.p_base.copy(), self.R_base.copy(), np.zeros(6), np.zeros(6))
         p, R, twist, accel = self._sub_pose(t)
         for osc in self.oscillations:
             o, do, ddo = osc.evaluate(t)
@@ -104,7 +109,7 @@ class VirtualTrajectory:
             p = p + o[:3]
             R = E @ R
             accel = np.concatenate(
-                [accel[:3] + ddo[:3], Jl @ ddo[3:] + E @ accel[3:] + np.cross(w_osc, w_rot)]
+                [accel[:3] + ddo[:3], Jl @ ddo[3:] + E @ accel[3:] + _cross(w_osc, w_rot)]
             )
             twist = np.concatenate([twist[:3] + do[:3], w_osc + w_rot])
         return TrajectoryPoint(p, R, twist, accel)
@@ -130,7 +135,7 @@ class VirtualTrajectory:
             R = E @ R
             w_prev = E @ w
             w_i = ds * sm.rotation
-            alpha = E @ alpha + np.cross(w_i, w_prev) + dds * sm.rotation
+            alpha = E @ alpha + _cross(w_i, w_prev) + dds * sm.rotation
             w = w_prev + w_i
         return p, R, np.concatenate([v, w]), np.concatenate([a, alpha])
 
@@ -140,6 +145,13 @@ class VirtualTrajectory:
             s = sm.profile(t)[0]
             self.p_base = self.p_base + s * sm.displacement
             self.R_base = so3.exp3(s * sm.rotation) @ self.R_base
+
+
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """a x b of two 3-vectors, the same arithmetic as ``np.cross`` without its ~10 us of overhead."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _rotate_offset(
@@ -157,8 +169,8 @@ def _rotate_offset(
         out.append(
             (
                 ow,
-                dow + np.cross(w, ow),
-                R @ ddo[sl] + 2.0 * np.cross(w, dow) + np.cross(alpha, ow) + np.cross(w, np.cross(w, ow)),
+                dow + _cross(w, ow),
+                R @ ddo[sl] + 2.0 * _cross(w, dow) + _cross(alpha, ow) + _cross(w, _cross(w, ow)),
             )
         )
     (o_l, do_l, ddo_l), (o_r, do_r, ddo_r) = out
