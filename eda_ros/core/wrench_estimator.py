@@ -19,9 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 
-from .robot_model import RobotModel
+from .robot_model import RobotModel, RobotState
 from .validation import finite_array, non_negative, positive
+
+_EYE6 = np.eye(6)
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,9 @@ class ExternalWrenchEstimator:
         self.wrench = np.zeros(6)
         self._integral = np.zeros(robot.n)
         self._p0 = np.zeros(robot.n)
+        self._cached_for: tuple[EstimatorConfig, float] | None = None  # (config, dt) of the two below
+        self._damping_eye = _EYE6
+        self._alpha = 1.0
 
     def reset(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> None:
         """Start observing at (q [rad], dq [rad/s]) with zero external torque."""
@@ -67,18 +73,40 @@ class ExternalWrenchEstimator:
         Non-finite inputs leave the estimate unchanged and raise ValueError naming the field.
         """
         n = self.robot.n
-        q = finite_array("q", q, (n,))
-        dq = finite_array("dq", dq, (n,))
-        tau = finite_array("tau_measured", tau_measured, (n,))
+        q = _checked("q", q, n)
+        dq = _checked("dq", dq, n)
+        tau = _checked("tau_measured", tau_measured, n)
         m, d = self.robot.model, self.data
         M = pin.crba(m, d, q)
         C = pin.computeCoriolisMatrix(m, d, q, dq)
         g = pin.computeGeneralizedGravity(m, d, q)
-        momentum = M @ dq
-        # integrate with the previous residual (explicit), then update the residual
-        self._integral += (tau - g + C.T @ dq + self.tau_ext) * dt
-        self.tau_ext = self.config.observer_gain * (momentum - self._integral - self._p0)
+        self._observe(M @ dq, C.T @ dq, g, tau, dt)
         return self._map(q, self.tau_ext, dt)
+
+    def update_from_state(
+        self, state: RobotState, tau_measured: NDArray[np.float64], dt: float
+    ) -> NDArray[np.float64]:
+        """:meth:`update` reusing the model quantities the controller computed at the same (q, dq).
+
+        ``state`` is what :meth:`RobotModel.update` returned (M, g and J are taken from it; only
+        C(q, dq)^T dq is computed here). Same result as :meth:`update` up to floating-point rounding.
+        """
+        tau = _checked("tau_measured", tau_measured, self.robot.n)
+        C = pin.computeCoriolisMatrix(self.robot.model, self.data, state.q, state.dq)
+        self._observe(state.M @ state.dq, C.T @ state.dq, state.g, tau, dt)
+        return self._map(state.q, self.tau_ext, dt, state.J)
+
+    def _observe(
+        self,
+        momentum: NDArray[np.float64],
+        coriolis_t_dq: NDArray[np.float64],
+        g: NDArray[np.float64],
+        tau: NDArray[np.float64],
+        dt: float,
+    ) -> None:
+        # integrate with the previous residual (explicit), then update the residual
+        self._integral += (tau - g + coriolis_t_dq + self.tau_ext) * dt
+        self.tau_ext = self.config.observer_gain * (momentum - self._integral - self._p0)
 
     def update_from_external_torque(
         self, q: NDArray[np.float64], tau_ext: NDArray[np.float64], dt: float
@@ -88,16 +116,48 @@ class ExternalWrenchEstimator:
         self.tau_ext = finite_array("tau_ext", tau_ext, (self.robot.n,))
         return self._map(q, self.tau_ext, dt)
 
-    def _map(self, q: NDArray[np.float64], tau_ext: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-        J = pin.computeFrameJacobian(
-            self.robot.model, self.data, q, self.robot.tcp_id, pin.LOCAL_WORLD_ALIGNED
-        )
-        lam2 = self.config.pinv_damping**2
-        raw = np.linalg.solve(J @ J.T + lam2 * np.eye(6), J @ tau_ext)
-        fc = self.config.cutoff_hz
-        if fc <= 0.0:
+    def _map(
+        self,
+        q: NDArray[np.float64],
+        tau_ext: NDArray[np.float64],
+        dt: float,
+        J: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        if J is None:
+            J = pin.computeFrameJacobian(
+                self.robot.model, self.data, q, self.robot.tcp_id, pin.LOCAL_WORLD_ALIGNED
+            )
+        damping_eye, alpha = self._constants(dt)
+        A = J @ J.T + damping_eye
+        b = J @ tau_ext
+        _, raw, info = lapack.dposv(A, b)  # J J^T + lambda^2 I is symmetric positive (semi-)definite
+        if info != 0:
+            raw = np.linalg.solve(A, b)
+        if alpha >= 1.0:
             self.wrench = raw
         else:
-            alpha = 1.0 - math.exp(-2.0 * math.pi * fc * positive("dt", dt))
             self.wrench = self.wrench + alpha * (raw - self.wrench)
         return self.wrench.copy()
+
+    def _constants(self, dt: float) -> tuple[NDArray[np.float64], float]:
+        """lambda^2 I and the low-pass coefficient, recomputed when the config or dt changes."""
+        key = (self.config, dt)
+        if self._cached_for is None or key[0] is not self._cached_for[0] or key[1] != self._cached_for[1]:
+            fc = self.config.cutoff_hz
+            alpha = 1.0 if fc <= 0.0 else 1.0 - math.exp(-2.0 * math.pi * fc * positive("dt", dt))
+            self._damping_eye = self.config.pinv_damping**2 * _EYE6
+            self._alpha = alpha
+            self._cached_for = key
+        return self._damping_eye, self._alpha
+
+
+def _checked(name: str, value: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    """``value`` itself when it already is a finite float64 (n,) array (cheap check), else finite_array."""
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.shape == (n,)
+        and math.isfinite(np.add.reduce(value))
+    ):
+        return value
+    return finite_array(name, value, (n,))
