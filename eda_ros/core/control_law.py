@@ -95,6 +95,26 @@ class ImpedanceLaw:
             )
         self.tau_prev: NDArray[np.float64] | None = None
         self.q_nullspace = self.config.q_nullspace
+        self._derived_for: LawConfig | None = None
+        self._derived: _Derived = self._constants()
+
+    def _constants(self) -> _Derived:
+        """Per-config constants of the hot path, recomputed whenever ``config`` is replaced."""
+        cfg = self.config
+        if cfg is not self._derived_for:
+            m = cfg.joint_limit_margin
+            lim = cfg.max_control_force
+            self._derived = _Derived(
+                bool(np.any(lim > 0.0)),
+                lim > 0.0,
+                -lim,
+                lim.copy(),
+                cfg.torque_rate_limit * cfg.dt,
+                self.robot.lower + m,
+                self.robot.upper - m,
+            )
+            self._derived_for = cfg
+        return self._derived
 
     def set_max_control_force(self, max_control_force: NDArray[np.float64]) -> None:
         """Replace the per-DOF force limit (6,) [N, Nm] in x0 axes, 0 = no limit."""
@@ -125,14 +145,18 @@ class ImpedanceLaw:
         F, energy = impedance.wrench(pose_error(p0, R0, st.p, st.R), twist0 - st.J @ dq, R0, st.Lambda)
         out = LawOutput(np.zeros(self.robot.n), F, energy)
         cfg = self.config
-        if np.any(cfg.max_control_force > 0.0):
+        const = self._constants()
+        if const.force_limit_on:
             F = self._limit_force(F, R0, out)
-        tau = st.J.T @ F + (st.nle if cfg.compensate_coriolis else st.g)
+        JT = st.J.T
+        tau = JT @ F + (st.nle if cfg.compensate_coriolis else st.g)
         if cfg.nullspace is not None and self.q_nullspace is not None:
             tau0 = cfg.nullspace.torque(self.q_nullspace, q, dq, st.M)
-            tau += tau0 - st.J.T @ (st.Lambda @ (st.J @ (st.Minv @ tau0)))
+            tau += tau0 - JT @ (st.Lambda @ (st.J @ (st.Minv @ tau0)))
         if cfg.joint_limit_margin > 0.0:
-            tau += self._joint_limit_torque(q, dq, st, out)
+            tau_jl = self._joint_limit_torque(q, dq, st, out)
+            if tau_jl is not None:
+                tau += tau_jl
         if not _finite(tau):
             return self._safe(q, dq, "non-finite torque from the law (check the impedance and x0)"), st
         out.tau = self._limit(tau, out)
@@ -141,12 +165,13 @@ class ImpedanceLaw:
     def _limit_force(
         self, F: NDArray[np.float64], R0: NDArray[np.float64], out: LawOutput
     ) -> NDArray[np.float64]:
-        lim = self.config.max_control_force
+        const = self._constants()
         f_l, m_l = R0.T @ F[:3], R0.T @ F[3:]
         local = np.concatenate([f_l, m_l])
-        active = lim > 0.0
-        clipped = np.where(active, np.clip(local, -lim, lim), local)
-        if np.any(clipped != local):
+        # np.clip(local, -lim, lim) on the limited DOF, the others untouched
+        bounded = np.minimum(np.maximum(local, const.force_low), const.force_high)
+        clipped = np.where(const.force_active, bounded, local)
+        if (clipped != local).any():
             out.force_limited = True
             F = np.concatenate([R0 @ clipped[:3], R0 @ clipped[3:]])
             out.wrench = F
@@ -154,30 +179,33 @@ class ImpedanceLaw:
 
     def _joint_limit_torque(
         self, q: NDArray[np.float64], dq: NDArray[np.float64], st: RobotState, out: LawOutput
-    ) -> NDArray[np.float64]:
-        m = self.config.joint_limit_margin
+    ) -> NDArray[np.float64] | None:
+        """The avoidance torque, or None when every joint is outside its margin (nothing to add)."""
+        const = self._constants()
+        lo = const.lower_margin - q
+        hi = q - const.upper_margin
+        if not (lo.max() > 0.0 or hi.max() > 0.0):
+            return None
         k = self.config.joint_limit_stiffness
-        lo = self.robot.lower + m - q
-        hi = q - (self.robot.upper - m)
         push = np.where(lo > 0.0, k * lo, 0.0) - np.where(hi > 0.0, k * hi, 0.0)
-        if not np.any(push):
-            return np.zeros_like(q)
+        if not push.any():
+            return None
         out.joint_limit_active = True
         inside = (lo > 0.0) | (hi > 0.0)
-        damping = 2.0 * 0.7 * np.sqrt(k * np.diag(st.M))
+        damping = 2.0 * 0.7 * np.sqrt(k * st.M.diagonal())
         return push - np.where(inside, damping * dq, 0.0)
 
     def _limit(self, tau: NDArray[np.float64], out: LawOutput) -> NDArray[np.float64]:
         lim = self.config.torque_limit
         if self.tau_prev is not None:
-            step = self.config.torque_rate_limit * self.config.dt
+            step = self._constants().rate_step
             lo, hi = self.tau_prev - step, self.tau_prev + step
-            if np.any(tau < lo) or np.any(tau > hi):
+            if (tau < lo).any() or (tau > hi).any():
                 out.torque_rate_limited = True
-                tau = np.clip(tau, lo, hi)
-        if np.any(np.abs(tau) > lim):
+                tau = np.minimum(np.maximum(tau, lo), hi)  # np.clip without its overhead
+        if (np.abs(tau) > lim).any():
             out.torque_limited = True
-            tau = np.clip(tau, -lim, lim)
+            tau = np.minimum(np.maximum(tau, -lim), lim)
         self.tau_prev = tau
         return tau
 
@@ -199,6 +227,20 @@ class ImpedanceLaw:
         return out
 
 
+@dataclass(frozen=True)
+class _Derived:
+    """Constants derived from a LawConfig: any force limit set, the limited DOF and their bounds, the torque
+    step per cycle [Nm], and the joint positions [rad] where limit avoidance starts."""
+
+    force_limit_on: bool
+    force_active: NDArray[np.bool_]
+    force_low: NDArray[np.float64]
+    force_high: NDArray[np.float64]
+    rate_step: NDArray[np.float64]
+    lower_margin: NDArray[np.float64]
+    upper_margin: NDArray[np.float64]
+
+
 def _finite(a: NDArray[np.float64]) -> bool:
-    s = float(np.sum(a))
-    return math.isfinite(s)
+    # np.add.reduce is what np.sum runs, without its Python-level dispatch
+    return math.isfinite(np.add.reduce(a, axis=None))

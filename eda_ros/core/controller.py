@@ -15,6 +15,7 @@ Safety (all optional, 0 = off):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -207,11 +208,11 @@ class EdaController:
         self, p: NDArray[np.float64], R: NDArray[np.float64], p0: NDArray[np.float64], R0: NDArray[np.float64]
     ) -> bool:
         lim = self.limits.max_path_deviation
-        if not np.any(lim > 0.0):
+        if not lim.any():  # values are >= 0: any() is "some limit > 0"
             return False
         dev = np.abs(np.concatenate((R0.T @ (p0 - p), R0.T @ so3.log3(R0 @ R.T))))
         over = (lim > 0.0) & (dev > lim)
-        if np.any(over):
+        if over.any():
             i = int(np.flatnonzero(over)[0])
             self.path_deviation_stop = True
             self.events.append(f"path deviation stop: DOF {i} deviates {dev[i]:.4g} > {lim[i]:.4g}")
@@ -220,7 +221,10 @@ class EdaController:
 
     def _check_velocity(self, twist: NDArray[np.float64]) -> bool:
         v_max, w_max = self.limits.max_cartesian_velocity, self.limits.max_cartesian_angular_velocity
-        v, w = float(np.linalg.norm(twist[:3])), float(np.linalg.norm(twist[3:]))
+        if v_max <= 0.0 and w_max <= 0.0:
+            return False
+        lin, ang = twist[:3], twist[3:]
+        v, w = math.sqrt(lin.dot(lin)), math.sqrt(ang.dot(ang))  # what np.linalg.norm computes
         if (v_max > 0.0 and v > v_max) or (w_max > 0.0 and w > w_max):
             self.velocity_limited = True
             self.events.append(f"Cartesian velocity limit: {v:.3f} m/s, {w:.3f} rad/s")

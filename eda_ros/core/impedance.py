@@ -28,6 +28,9 @@ MAX_ROTATIONAL_STIFFNESS = 2000.0  # [Nm/rad], iiwa's accepts up to 300
 Mat6 = NDArray[np.float64]
 Vec6 = NDArray[np.float64]
 
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
+
 
 @dataclass
 class PoseError:
@@ -143,11 +146,11 @@ class CartesianImpedance:
             lam = np.concatenate(((R0 * (Lambda[:3, :3] @ R0)).sum(0), (R0 * (Lambda[3:, 3:] @ R0)).sum(0)))
             spring = k * e_f
             f_f = spring + 2.0 * self.damping_ratio * np.sqrt(k * np.maximum(lam, 0.0)) * v_f
-            f = np.concatenate((R0 @ f_f[:3], R0 @ f_f[3:] + (err.G - np.eye(3)) @ (R0 @ spring[3:])))
+            f = np.concatenate((R0 @ f_f[:3], R0 @ f_f[3:] + (err.G - _EYE3) @ (R0 @ spring[3:])))
             return f, 0.5 * float(spring @ e_f)
         spring = k * err.e
         f = spring + 2.0 * self.damping_ratio * np.sqrt(k * np.maximum(np.diag(Lambda), 0.0)) * twist_error
-        f[3:] += (err.G - np.eye(3)) @ spring[3:]
+        f[3:] += (err.G - _EYE3) @ spring[3:]
         return f, 0.5 * float(spring @ err.e)
 
     def __add__(self, other: CartesianImpedance | ImpedanceSum) -> ImpedanceSum:
@@ -247,6 +250,8 @@ class JointImpedance:
         M: NDArray[np.float64],
     ) -> NDArray[np.float64]:
         """K (q_ref - q) - D dq [Nm], shape (n,)."""
-        k = np.broadcast_to(np.asarray(self.stiffness, dtype=np.float64), q.shape)
-        d = 2.0 * self.damping_ratio * np.sqrt(k * np.diag(M))
+        k = np.asarray(self.stiffness)  # already a float64 array (__post_init__): no copy
+        if k.ndim != 0 and k.shape != q.shape:
+            k = np.broadcast_to(k, q.shape)  # a scalar broadcasts by itself
+        d = 2.0 * self.damping_ratio * np.sqrt(k * M.diagonal())
         return k * (q_ref - q) - d * dq

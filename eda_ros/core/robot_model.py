@@ -20,6 +20,8 @@ from .validation import finite_array
 
 DEFAULT_TCP_FRAME = "peg_tip"
 LAMBDA_REGULARISATION = 1e-6  # added to J M^-1 J^T before inversion, [1/kg] / [1/(kg m^2)]
+_REG6 = LAMBDA_REGULARISATION * np.eye(6)
+_REG6.setflags(write=False)
 
 
 def default_urdf_path() -> Path:
@@ -100,7 +102,6 @@ class RobotModel:
         self.lower = np.array(model.lowerPositionLimit, dtype=np.float64)
         self.upper = np.array(model.upperPositionLimit, dtype=np.float64)
         self._il6 = np.tril_indices(6, -1)  # dpotri returns the upper triangle only
-        self._diag6 = np.diag_indices(6)
 
     @classmethod
     def from_urdf(
@@ -146,15 +147,14 @@ class RobotModel:
         """Every quantity of :class:`RobotState` at (q, dq), inputs assumed finite with shape (n,)."""
         m, d = self.model, self.data
         pin.computeAllTerms(m, d, q, dq)
-        pin.updateFramePlacement(m, d, self.tcp_id)
-        oMtcp = d.oMf[self.tcp_id]
+        oMtcp = pin.updateFramePlacement(m, d, self.tcp_id)
         J = pin.getFrameJacobian(m, d, self.tcp_id, pin.LOCAL_WORLD_ALIGNED)
         M = d.M.copy()
         nle = d.nle.copy()
         g = pin.computeGeneralizedGravity(m, d, q).copy()
         Minv = pin.computeMinverse(m, d, q).copy()
         Lambda_inv = J @ Minv @ J.T
-        Lambda_inv[self._diag6] += LAMBDA_REGULARISATION
+        Lambda_inv += _REG6  # + 0.0 off the diagonal: the same values as adding on the diagonal only
         c, info = lapack.dpotrf(Lambda_inv)
         Lambda, info2 = lapack.dpotri(c)
         if info != 0 or info2 != 0:
