@@ -1,0 +1,106 @@
+"""Benchmark: real-time factor (sim time / wall time) of the in-process lockstep trial, per workpiece.
+
+Run: python bench/trial_speed.py [--shapes square hexagon ...] [--no-breakdown]
+Each shape runs ``run_trial(TrialSpec(shape))`` with default parameters once. The per-step breakdown
+wraps the runner's calls (physics step, joint-state read, estimator, controller, sequencer) with
+perf_counter in this process only; the wrappers themselves cost well under 1 us per call, and
+``--no-breakdown`` runs without them. The machine may be shared: the load average is printed with
+the figures, and ratios are only comparable within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import eda_ros.trial.runner as runner
+from eda_ros.core.controller import EdaController
+from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
+from eda_ros.sequencer import Algorithm1
+from eda_ros.trial.runner import SHAPES, TrialSpec, run_trial
+from sim_bridge.world import SimWorld
+
+# (label, owner, attribute): the calls the runner makes once per step
+PARTS: tuple[tuple[str, Any, str], ...] = (
+    ("physics", SimWorld, "step"),
+    ("joint_state", SimWorld, "joint_state"),
+    ("estimator", ExternalWrenchEstimator, "update"),
+    ("controller", EdaController, "step"),
+    ("sequencer", Algorithm1, "update"),
+    ("commands", runner, "apply_commands"),
+)
+
+
+@contextmanager
+def timed_parts(totals: dict[str, float]) -> Iterator[None]:
+    """Wrap every entry of PARTS so that its cumulative wall time [s] lands in ``totals``."""
+    saved = [(owner, attr, getattr(owner, attr)) for _, owner, attr in PARTS]
+
+    def wrap(label: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                totals[label] += time.perf_counter() - t0
+
+        return timed
+
+    for label, owner, attr in PARTS:
+        totals[label] = 0.0
+        setattr(owner, attr, wrap(label, getattr(owner, attr)))
+    try:
+        yield
+    finally:
+        for owner, attr, fn in saved:
+            setattr(owner, attr, fn)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--shapes", nargs="+", default=list(SHAPES), choices=SHAPES)
+    parser.add_argument("--no-breakdown", action="store_true", help="run without the per-call timers")
+    args = parser.parse_args()
+    print(f"load average before (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    rows = []
+    for shape in args.shapes:
+        totals: dict[str, float] = {}
+        t0 = time.perf_counter()
+        if args.no_breakdown:
+            res = run_trial(TrialSpec(shape))
+        else:
+            with timed_parts(totals):
+                res = run_trial(TrialSpec(shape))
+        wall = time.perf_counter() - t0
+        rows.append((shape, res, wall, totals))
+    print()
+    header = f"{'shape':10} {'sim_time_s':>10} {'wall_time_s':>11} {'ratio':>7} {'steps':>7} {'us/step':>8}"
+    print(header + "  outcome")
+    for shape, res, wall, _ in rows:
+        steps = max(1, round(res.sim_time_s * 1000.0))
+        outcome = f"{'success' if res.success else 'failure'}, depth {res.final_depth_mm:.3f} mm"
+        print(
+            f"{shape:10} {res.sim_time_s:10.3f} {wall:11.3f} {res.sim_time_s / wall:7.2f} {steps:7d} "
+            f"{1e6 * wall / steps:8.1f}  {outcome}"
+        )
+    if not args.no_breakdown:
+        labels = [label for label, _, _ in PARTS] + ["other"]
+        print()
+        print("per-step breakdown [us/step] (wall time including trial set-up in 'other'):")
+        print(f"{'shape':10} " + " ".join(f"{label:>11}" for label in labels))
+        for shape, res, wall, totals in rows:
+            steps = max(1, round(res.sim_time_s * 1000.0))
+            other = wall - sum(totals.values())
+            vals = [totals[label] for label, _, _ in PARTS] + [other]
+            print(f"{shape:10} " + " ".join(f"{1e6 * v / steps:11.1f}" for v in vals))
+    print()
+    print(f"load average after (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print("goal: ratio >= 10 for square and hexagon, >= 4 for circle")
+
+
+if __name__ == "__main__":
+    main()
