@@ -13,6 +13,8 @@ from collections.abc import Sequence
 # subcommand -> (module in eda_ros.commands, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("demo", "run the main demo"),
+    "trial": ("trial", "run one peg-in-hole trial (Algorithm 1)"),
+    "sweep": ("sweep", "success over a grid of hole displacements (PNG + JSON)"),
     "trajectory": (
         "trajectory",
         "print an EDA virtual trajectory and the torques its impedance produces on the iiwa 14",

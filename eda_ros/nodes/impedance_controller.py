@@ -247,6 +247,7 @@ class ImpedanceControllerNode(LifecycleNode):
     def _start_commanding(self, sample: _Sample) -> None:
         assert self.ctrl is not None
         self.ctrl.activate(sample.q, sample.t)
+        self._last_state_pub = -1e9
         self._commanding = True
         self._pending_activation = False
         self._watchdog_tripped = False
@@ -264,9 +265,9 @@ class ImpedanceControllerNode(LifecycleNode):
         ]
         cmd.data = out.law.tau[self._cmd_order].tolist()
         self._pub_cmd.publish(cmd)
-        now = time.monotonic()
-        if now - self._last_state_pub >= 1.0 / self.values["state_publish_rate"]:
-            self._last_state_pub = now
+        # decimated on the joint-state clock, so lockstep runs publish at the same sim-time rate
+        if sample.t - self._last_state_pub >= 1.0 / self.values["state_publish_rate"] - 1e-9:
+            self._last_state_pub = sample.t
             self._publish_state(sample.t)
 
     def _loop(self) -> None:

@@ -59,7 +59,7 @@ class TrialSpec:
             ("hole_yaw", self.hole_yaw, MAX_HOLE_YAW),
         ):
             if not np.isfinite(v) or abs(v) > lim:
-                raise ValueError(f"{name}: must be within +-{lim:g}, got {v!r}")
+                raise ValueError(f"{name}: must be within +-{lim:g}, got {v:.6g}")
         Algorithm1Params.from_values(self.overrides)
 
 

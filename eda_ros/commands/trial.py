@@ -1,0 +1,70 @@
+"""``eda-ros trial``: one peg-in-hole trial (Algorithm 1), in-process lockstep by default."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from eda_ros.commands._trial_args import add_shape_and_overrides, parse_overrides
+from eda_ros.trial import TrialResult, TrialSpec, run_trial
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of one trial."""
+    add_shape_and_overrides(parser)
+    parser.add_argument(
+        "--hole-offset-mm",
+        nargs=2,
+        type=float,
+        default=[0.0, 0.0],
+        metavar=("DX", "DY"),
+        help="hole displacement from its nominal position [mm]",
+    )
+    parser.add_argument("--hole-yaw-deg", type=float, default=0.0, help="hole yaw error [deg]")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the simulated sensor noise")
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON object instead of a summary"
+    )
+
+
+def spec_from_args(args: argparse.Namespace) -> TrialSpec:
+    """The validated trial specification (ValueError names the argument)."""
+    dx, dy = args.hole_offset_mm
+    spec = TrialSpec(
+        args.shape,
+        dx * 1e-3,
+        dy * 1e-3,
+        math.radians(args.hole_yaw_deg),
+        args.seed,
+        parse_overrides(args.overrides),
+    )
+    try:
+        spec.validate()
+    except ValueError as exc:
+        raise ValueError(f"--hole-offset-mm/--hole-yaw-deg: {exc}") from None
+    return spec
+
+
+def print_summary(r: TrialResult) -> None:
+    """A short human-readable result."""
+    verdict = "SUCCESS" if r.success else ("PARTIAL" if r.partial_success else "FAILURE")
+    dx, dy = r.hole_offset_mm
+    ratio = r.sim_time_s / max(r.wall_time_s, 1e-9)
+    print(f"{r.shape}: {verdict} - {r.reason}")
+    print(f"  hole offset ({dx:+.1f}, {dy:+.1f}) mm, yaw {r.hole_yaw_deg:+.1f} deg")
+    print(f"  depth {r.final_depth_mm:.1f} mm (ground truth {r.true_depth_mm:.1f} mm)")
+    print(f"  max |F| {r.max_force_n:.1f} N (estimated from joint torques)")
+    print(f"  sim {r.sim_time_s:.2f} s in {r.wall_time_s:.2f} s wall ({ratio:.1f}x real time)")
+    print("  states: " + " -> ".join(f"{s}@{t:.2f}" for t, s in r.timeline))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the trial; exit 0 on success, 1 on failure."""
+    spec = spec_from_args(args)
+    result = run_trial(spec)
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        print_summary(result)
+    return 0 if result.success else 1

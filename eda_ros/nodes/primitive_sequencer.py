@@ -1,0 +1,318 @@
+"""``primitive_sequencer`` node: Algorithm 1 over ROS, driven only by primitives, impedance and the wrench.
+
+Action server ``/eda/assemble`` (eda_ros_msgs/Assemble; goal overrides are ``key`` or ``key[i]`` with a
+value; an invalid goal is rejected before anything moves). Subscribes ``/eda/controller_state`` (TCP
+pose and clock) and ``/eda/external_wrench`` (estimated from joint torques); publishes
+``/eda/submovement``, ``/eda/oscillation``, ``/eda/impedance``, ``/eda/cancel``,
+``/eda/sequencer/state`` and ``/eda/trial_result``. The state machine is the same
+:class:`eda_ros.sequencer.Algorithm1` the in-process runner uses.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from typing import Any
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.task import Future
+
+from eda_ros.core import so3
+from eda_ros.core.kuka import core_to_xyzabc
+from eda_ros.nodes import convert, spin
+from eda_ros.nodes.ros_params import declare_schema, read_schema
+from eda_ros.params import Param, Schema
+from eda_ros.sequencer import (
+    ALGORITHM1_SCHEMA,
+    Algorithm1,
+    Algorithm1Params,
+    Cancel,
+    Observation,
+    SendOscillation,
+    SendSubmovement,
+    SetImpedance,
+    TaskFrame,
+)
+from eda_ros.sequencer._algorithm1 import Command
+from eda_ros_msgs.action import Assemble
+from eda_ros_msgs.msg import Cancel as CancelMsg
+from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
+from eda_ros_msgs.msg import ControllerState, SequencerState, TrialResult
+from eda_ros_msgs.msg import Oscillation as OscillationMsg
+from eda_ros_msgs.msg import Submovement as SubmovementMsg
+
+RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+
+NODE_SCHEMA = Schema(
+    "primitive_sequencer",
+    [
+        Param(
+            "hole_position",
+            "float_list",
+            [0.58, 0.0, 0.15],
+            "nominal hole entry centre in world",
+            "m",
+            -5.0,
+            5.0,
+            3,
+        ),
+        Param(
+            "final_orientation",
+            "float_list",
+            [],
+            "TCP quaternion x y z w of the aligned peg; empty = the TCP orientation when the goal arrives",
+        ),
+        Param("shape", "str", "", "workpiece name recorded in the trial result"),
+        Param(
+            "wrench_timeout",
+            "float",
+            0.1,
+            "a goal fails if the wrench estimate is older than this",
+            "s",
+            0.001,
+            10.0,
+        ),
+    ],
+)
+
+
+def overrides_from_goal(keys: list[str], values: list[float]) -> dict[str, Any]:
+    """Algorithm 1 overrides from the goal's parallel arrays; ``key[i]`` sets one element of a list."""
+    if len(keys) != len(values):
+        raise ValueError(f"override_keys/override_values: {len(keys)} keys but {len(values)} values")
+    base = ALGORITHM1_SCHEMA.defaults()
+    out: dict[str, Any] = {}
+    for key, value in zip(keys, values, strict=True):
+        name, _, index = key.partition("[")
+        if name not in ALGORITHM1_SCHEMA.params:
+            raise ValueError(f"{key}: unknown parameter of algorithm1")
+        if index:
+            if not index.endswith("]") or not index[:-1].isdigit():
+                raise ValueError(f"{key}: expected name[index]")
+            seq = list(out.get(name, base[name]))
+            i = int(index[:-1])
+            if not isinstance(seq, list) or i >= len(seq):
+                raise ValueError(f"{key}: index out of range")
+            seq[i] = value
+            out[name] = seq
+        else:
+            out[name] = value
+    Algorithm1Params.from_values(out)
+    return out
+
+
+class PrimitiveSequencerNode(Node):
+    """The ROS shell around :class:`Algorithm1`."""
+
+    def __init__(self) -> None:
+        super().__init__("primitive_sequencer")
+        declare_schema(self, NODE_SCHEMA)
+        self.values = read_schema(self, NODE_SCHEMA)
+        self._lock = threading.Lock()
+        self._seq: Algorithm1 | None = None
+        self._goal_handle: ServerGoalHandle | None = None
+        self._done: Future | None = None
+        self._wrench = np.zeros(6)
+        self._wrench_t = -1.0
+        self._last_obs: Observation | None = None
+        self._prev_state = ""
+        self._t_start = 0.0
+        self._overrides: dict[str, Any] = {}
+        self.pub_sub = self.create_publisher(SubmovementMsg, "/eda/submovement", RELIABLE)
+        self.pub_osc = self.create_publisher(OscillationMsg, "/eda/oscillation", RELIABLE)
+        self.pub_imp = self.create_publisher(ImpedanceMsg, "/eda/impedance", RELIABLE)
+        self.pub_cancel = self.create_publisher(CancelMsg, "/eda/cancel", RELIABLE)
+        self.pub_state = self.create_publisher(SequencerState, "/eda/sequencer/state", 10)
+        self.pub_result = self.create_publisher(TrialResult, "/eda/trial_result", RELIABLE)
+        self.create_subscription(
+            WrenchStamped, "/eda/external_wrench", self._on_wrench, qos_profile_sensor_data
+        )
+        self.create_subscription(ControllerState, "/eda/controller_state", self._on_state, 10)
+        self._server = ActionServer(
+            self,
+            Assemble,
+            "/eda/assemble",
+            execute_callback=self._execute,
+            goal_callback=self._on_goal,
+            cancel_callback=lambda _: CancelResponse.ACCEPT,
+        )
+
+    def _on_goal(self, goal: Assemble.Goal) -> GoalResponse:
+        try:
+            overrides_from_goal(list(goal.override_keys), list(goal.override_values))
+        except ValueError as exc:
+            self.get_logger().error(f"rejected /eda/assemble goal: {exc}")
+            return GoalResponse.REJECT
+        with self._lock:
+            if self._seq is not None and not self._seq.done:
+                self.get_logger().error("rejected /eda/assemble goal: a trial is running")
+                return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        try:
+            w = convert.wrench_from_msg("wrench", msg.wrench)
+        except ValueError as exc:
+            self.get_logger().warning(f"rejected WrenchStamped: {exc}", throttle_duration_sec=1.0)
+            return
+        with self._lock:
+            self._wrench = w
+            self._wrench_t = convert.stamp_to_seconds(msg.header.stamp)
+
+    def _on_state(self, msg: ControllerState) -> None:
+        try:
+            p, R = convert.pose_from_msg("x", msg.x)
+        except ValueError as exc:
+            self.get_logger().warning(f"rejected ControllerState: {exc}", throttle_duration_sec=1.0)
+            return
+        t = convert.stamp_to_seconds(msg.header.stamp)
+        with self._lock:
+            obs = Observation(t, p, R, self._wrench.copy())
+            self._last_obs = obs
+            seq = self._seq
+            if seq is None or seq.done:
+                return
+            gh = self._goal_handle
+            if gh is not None and gh.is_cancel_requested:
+                cmds = seq._fail("cancelled by the client", t)
+            elif t - self._wrench_t > self.values["wrench_timeout"]:
+                cmds = seq._fail(f"no /eda/external_wrench for {t - self._wrench_t:.3f} s", t)
+            else:
+                cmds = seq.update(obs)
+            self._send(cmds, t)
+            self._publish_state(seq, t)
+            if gh is not None:
+                gh.publish_feedback(
+                    Assemble.Feedback(
+                        state=seq.state.value, depth=seq.depth, force=float(np.linalg.norm(self._wrench[:3]))
+                    )
+                )
+            if seq.done:
+                self._finish(seq, t)
+
+    def _send(self, cmds: list[Command], t: float) -> None:
+        stamp = convert.seconds_to_stamp(t)
+        for cmd in cmds:
+            if isinstance(cmd, SetImpedance):
+                m = convert.impedance_to_msg(cmd.impedance)
+                m.transition_time = cmd.transition
+                m.max_path_deviation = [0.05, 0.05, 0.05, 0.5, 0.5, 0.5]
+                m.max_cartesian_velocity = 0.5
+                m.max_cartesian_angular_velocity = 5.0
+                m.max_control_force = [100.0, 100.0, 100.0, 20.0, 20.0, 20.0]
+                self.pub_imp.publish(m)
+            elif isinstance(cmd, SendSubmovement):
+                s = SubmovementMsg(id=cmd.id, duration=cmd.duration, frame=cmd.frame, start_time=stamp)
+                if cmd.target is not None:
+                    s.mode = SubmovementMsg.ABSOLUTE
+                    s.target = convert.pose_to_msg(*cmd.target)
+                else:
+                    s.mode = SubmovementMsg.RELATIVE
+                    s.displacement.x, s.displacement.y, s.displacement.z = (
+                        float(v) for v in cmd.displacement
+                    )
+                    s.rotation.x, s.rotation.y, s.rotation.z = (float(v) for v in cmd.rotation)
+                self.pub_sub.publish(s)
+            elif isinstance(cmd, SendOscillation):
+                o = OscillationMsg(
+                    id=cmd.id,
+                    frequency=cmd.frequency,
+                    rise_time=cmd.rise_time,
+                    frame="tool",
+                    start_time=stamp,
+                    amplitude_type=OscillationMsg.FORCE,
+                )
+                o.amplitude = [float(v) for v in core_to_xyzabc(cmd.amplitude)]
+                self.pub_osc.publish(o)
+            elif isinstance(cmd, Cancel):
+                self.pub_cancel.publish(CancelMsg(ids=list(cmd.ids)))
+
+    def _publish_state(self, seq: Algorithm1, t: float) -> None:
+        msg = SequencerState(
+            state=seq.state.value,
+            previous_state=self._prev_state,
+            time_in_state=t - seq._t_state,
+            depth=seq.depth,
+            force=float(np.linalg.norm(self._wrench[:3])),
+        )
+        msg.header.stamp = convert.seconds_to_stamp(t)
+        if seq.timeline and len(seq.timeline) > 1:
+            self._prev_state = seq.timeline[-2][1]
+        self.pub_state.publish(msg)
+
+    def _finish(self, seq: Algorithm1, t: float) -> None:
+        res = TrialResult(
+            shape=self.values["shape"],
+            success=seq.success,
+            partial_success=seq.partial_success,
+            reason=seq.reason,
+            duration=t - self._t_start,
+            final_depth=seq.final_depth,
+            max_force=seq.max_force,
+            parameters_json=json.dumps(seq.p.values),
+        )
+        res.header.stamp = convert.seconds_to_stamp(t)
+        self.pub_result.publish(res)
+        if self._done is not None and not self._done.done():
+            self._done.set_result(True)
+
+    async def _execute(self, goal_handle: ServerGoalHandle) -> Assemble.Result:
+        """Start Algorithm 1 and wait (without blocking the executor) until it ends or is cancelled."""
+        goal = goal_handle.request
+        overrides = overrides_from_goal(list(goal.override_keys), list(goal.override_values))
+        with self._lock:
+            obs = self._last_obs
+            if obs is None:
+                goal_handle.abort()
+                return Assemble.Result(success=False, reason="no /eda/controller_state received yet")
+            q = self.values["final_orientation"]
+            R_final = so3.quat_to_matrix(np.array(q)) if len(q) == 4 else obs.R
+            task = TaskFrame(np.array(self.values["hole_position"]), R_final)
+            seq = Algorithm1(Algorithm1Params.from_values(overrides), task)
+            self._seq = seq
+            self._t_start = obs.t
+            self._goal_handle = goal_handle
+            self._done = done = Future()
+            self._send(seq.start(Observation(obs.t, obs.p, obs.R, self._wrench.copy())), obs.t)
+        self.get_logger().info(f"assemble: started with overrides {overrides}")
+        await done
+        with self._lock:
+            self._goal_handle = None
+        result = Assemble.Result(
+            success=seq.success,
+            reason=seq.reason,
+            duration=seq.timeline[-1][0] - self._t_start,
+            final_depth=seq.final_depth,
+            max_force=seq.max_force,
+        )
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif seq.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        self.get_logger().info(f"assemble: {'success' if seq.success else 'failure'} - {seq.reason}")
+        return result
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until SIGINT/SIGTERM."""
+    stop = spin.init(args)
+    try:
+        node = PrimitiveSequencerNode()
+    except ValueError as exc:
+        rclpy.logging.get_logger("primitive_sequencer").error(f"bad parameter: {exc}")
+        rclpy.shutdown()
+        return 1
+    spin.spin_until_stopped([node], stop)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
