@@ -1,0 +1,215 @@
+"""``trial_recorder`` node: every message of the trial topics into one rosbag2 (MCAP) per trial.
+
+Topics are subscribed generically once a publisher appears (type taken from the graph, like
+``ros2 bag record``), with a QoS that matches every publisher: reliable only if all publishers offer
+reliable, transient-local only if all do; the offered profiles are recorded in the bag. Messages are
+written as received (CDR bytes, no re-serialization) with the receive time of the node clock [ns].
+
+Trials: with ``split_on_result`` (default) a message on ``/eda/trial_result`` (eda_ros_msgs/TrialResult)
+is written, sets the result and closes the bag; the next message opens the next bag. Bags are named
+``<trial_id>`` (parameter, default a UTC timestamp), then ``<trial_id>_1``, ``<trial_id>_2``, ... in
+``output_dir``. SIGINT/SIGTERM close the open bag with its metadata. An error of the bag (disk full, ...)
+is logged and ends the node with exit code 1.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
+
+from eda_ros.recording.bag import RecordingError, TrialBagWriter, bag_dir
+from eda_ros.recording.qos import QosProfile
+from eda_ros.recording.reader import message_class
+from eda_ros.recording.types import TypeRegistry
+
+TRIAL_RESULT_TOPIC = "/eda/trial_result"
+TRIAL_TOPICS = [
+    "/joint_states",
+    "/eda/joint_torque_command",
+    "/eda/external_wrench",
+    "/sim/contact_wrench",
+    "/sim/peg_pose",
+    "/sim/insertion_depth",
+    "/eda/controller_state",
+    "/eda/sequencer/state",
+    "/eda/submovement",
+    "/eda/oscillation",
+    "/eda/impedance",
+    "/eda/cancel",
+    TRIAL_RESULT_TOPIC,
+    "/clock",
+]
+SUBSCRIPTION_DEPTH = 1000  # [-] history of each subscription: > 1 s of a 1 kHz stream
+
+
+def result_from_msg(msg: Any) -> dict[str, Any]:
+    """A TrialResult message as a JSON-able dict (``parameters_json`` parsed)."""
+    try:
+        parameters = json.loads(msg.parameters_json) if msg.parameters_json else {}
+    except ValueError:
+        parameters = {"unparsed": msg.parameters_json}
+    return {
+        "trial_id": msg.trial_id,
+        "shape": msg.shape,
+        "hole_offset": [float(v) for v in msg.hole_offset],
+        "hole_yaw": float(msg.hole_yaw),
+        "success": bool(msg.success),
+        "partial_success": bool(msg.partial_success),
+        "reason": msg.reason,
+        "duration": float(msg.duration),
+        "final_depth": float(msg.final_depth),
+        "max_force": float(msg.max_force),
+        "parameters": parameters,
+        "stamp_ns": msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+    }
+
+
+class TrialRecorderNode(Node):
+    """Discovers the trial topics, subscribes to them and writes them into trial bags."""
+
+    def __init__(self) -> None:
+        super().__init__("trial_recorder")
+        self.output_dir = Path(str(self.declare_parameter("output_dir", "bags").value))
+        default_id = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+        self.base_id = str(self.declare_parameter("trial_id", "").value) or default_id
+        self.topics = list(self.declare_parameter("topics", TRIAL_TOPICS).value or [])
+        self.split_on_result = bool(self.declare_parameter("split_on_result", True).value)
+        self.flush_period = float(self.declare_parameter("flush_period", 0.5).value)
+        self.min_free_mb = float(self.declare_parameter("min_free_mb", 50.0).value)
+        discovery_period = float(self.declare_parameter("discovery_period", 0.1).value)
+        self.registry = TypeRegistry()
+        self.writer: TrialBagWriter | None = None
+        self.bag_index = 0
+        self.closed_bags: list[Path] = []
+        self.failure: str | None = None
+        self._subs: dict[str, Subscription] = {}
+        self._unrecordable: set[str] = set()
+        self._types: dict[str, str] = {}
+        self._offered: dict[str, list[QosProfile]] = {}
+        self._result_cls = message_class("eda_ros_msgs/msg/TrialResult")
+        self.create_timer(discovery_period, self._discover)
+        self.get_logger().info(f"recording {len(self.topics)} topics into {self.output_dir}/{self.base_id}")
+
+    # ----- discovery and subscriptions
+    def _discover(self) -> None:
+        for topic in self.topics:
+            if topic in self._subs or topic in self._unrecordable:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            msgtype = infos[0].topic_type
+            try:
+                cls = message_class(msgtype)
+                self.registry.ensure(msgtype)
+            except ValueError as exc:
+                self.get_logger().error(f"{topic}: cannot record {msgtype}: {exc}")
+                self._unrecordable.add(topic)
+                continue
+            offered = [QosProfile.from_rclpy(info.qos_profile) for info in infos]
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=SUBSCRIPTION_DEPTH,
+                reliability=ReliabilityPolicy.RELIABLE
+                if all(p.reliability == "reliable" for p in offered) else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL
+                if all(p.durability == "transient_local" for p in offered) else DurabilityPolicy.VOLATILE,
+            )
+            self._types[topic] = msgtype
+            self._offered[topic] = offered
+            self._subs[topic] = self.create_subscription(
+                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True
+            )
+            if self.writer is not None:
+                self._register(self.writer, topic)
+            print(f"SUBSCRIBED {topic} {msgtype} {qos.reliability.name.lower()}", flush=True)
+
+    def _register(self, writer: TrialBagWriter, topic: str) -> None:
+        writer.add_topic(topic, self._types[topic], self._offered[topic])
+
+    # ----- bags
+    def _open(self) -> TrialBagWriter:
+        name = self.base_id if self.bag_index == 0 else f"{self.base_id}_{self.bag_index}"
+        self.bag_index += 1
+        writer = TrialBagWriter(
+            bag_dir(self.output_dir, name),
+            {"trial_id": name, "recorder": "trial_recorder", "topics": self.topics},
+            flush_period=self.flush_period,
+            min_free_bytes=int(self.min_free_mb * 2**20),
+            registry=self.registry,
+        )
+        for topic in self._types:
+            self._register(writer, topic)
+        print(f"OPENED {writer.path}", flush=True)
+        return writer
+
+    def close_bag(self) -> None:
+        """Close the open bag (if any) with its metadata."""
+        writer, self.writer = self.writer, None
+        if writer is None:
+            return
+        writer.close()
+        self.closed_bags.append(writer.path)
+        print(f"CLOSED {writer.path} {json.dumps(writer.counts, sort_keys=True)}", flush=True)
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        if self.failure is not None:
+            return
+        t_ns = self.get_clock().now().nanoseconds
+        try:
+            if self.writer is None:
+                self.writer = self._open()
+            self.writer.write(topic, self._types[topic], data, t_ns)
+            if topic == TRIAL_RESULT_TOPIC and self.split_on_result:
+                self.writer.set_result(result_from_msg(deserialize_message(data, self._result_cls)))
+                self.close_bag()
+        except RecordingError as exc:
+            self.failure = str(exc)
+            self.get_logger().error(f"recording stopped: {exc}")
+            self.context.try_shutdown()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the node until SIGINT/SIGTERM; 0 on a clean stop, 1 if a bag could not be written."""
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    node = TrialRecorderNode()
+    executor = EventsExecutor()
+    executor.add_node(node)
+    print("READY", flush=True)
+    try:
+        # spin_once in a loop: a bare EventsExecutor.spin() stalled here (no timer fired, no SIGINT)
+        while rclpy.ok(context=node.context):
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        started = time.monotonic()
+        try:
+            node.close_bag()
+        except RecordingError as exc:
+            node.failure = node.failure or str(exc)
+            print(f"ERROR {exc}", file=sys.stderr, flush=True)
+        print(f"STOPPED in {time.monotonic() - started:.3f} s", flush=True)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if node.failure:
+        print(f"ERROR {node.failure}", file=sys.stderr, flush=True)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
