@@ -1,0 +1,132 @@
+"""Algorithm 1 state machine on synthetic observations: every guard and every timeout."""
+
+import numpy as np
+import pytest
+
+from eda_ros.sequencer import (
+    ALGORITHM1_SCHEMA,
+    TRANSITIONS,
+    Algorithm1,
+    Algorithm1Params,
+    Cancel,
+    Observation,
+    SendOscillation,
+    SendSubmovement,
+    SetImpedance,
+    State,
+    TaskFrame,
+)
+
+R_DOWN = np.diag([-1.0, 1.0, -1.0])  # tool z pointing down (world -z)
+HOLE = np.array([0.58, 0.0, 0.15])
+
+
+def _seq(**overrides):
+    return Algorithm1(Algorithm1Params.from_values(overrides), TaskFrame(HOLE, R_DOWN))
+
+
+def _obs(t, p=None, R=None, f=0.0):
+    return Observation(t, HOLE + np.array([0, 0, 0.04]) if p is None else p, R_DOWN if R is None else R,
+                       np.array([0.0, 0.0, f, 0.0, 0.0, 0.0]))
+
+
+def _run_until(seq, state, t0, dt=0.01, **kw):
+    t = t0
+    cmds = []
+    while seq.state is not state and t < t0 + 100:
+        cmds = seq.update(_obs(t, **kw))
+        t += dt
+    assert seq.state is state
+    return t, cmds
+
+
+def test_transition_table_covers_every_state_and_cites_lines():
+    states = {s for s, *_ in TRANSITIONS} | {s for _, _, s, _ in TRANSITIONS}
+    assert states == set(State)
+    assert all(line for *_, line in TRANSITIONS)
+
+
+def test_start_commands_approach_impedance_and_inclined_target():
+    seq = _seq()
+    cmds = seq.start(_obs(0.0))
+    assert seq.state is State.APPROACH
+    assert isinstance(cmds[0], SetImpedance) and isinstance(cmds[1], SendSubmovement)
+    p, R = cmds[1].target
+    tilt = np.degrees(np.arccos(np.clip(R[:, 2] @ R_DOWN[:, 2], -1, 1)))
+    assert tilt == pytest.approx(np.degrees(0.2), abs=1e-6)
+    with pytest.raises(RuntimeError):
+        seq.start(_obs(0.0))
+
+
+def test_full_success_path_through_every_guard():
+    seq = _seq(retract_distance=0.01)
+    seq.start(_obs(0.0))
+    t, cmds = _run_until(seq, State.SEARCH, 0.0)  # approach done + settle
+    assert isinstance(cmds[0], SendSubmovement)
+    t, cmds = _run_until(seq, State.ALIGN, t, f=20.0)  # |F| >= 15 N
+    assert any(isinstance(c, Cancel) for c in cmds)
+    imp = next(c for c in cmds if isinstance(c, SetImpedance)).impedance
+    assert np.allclose(imp.stiffness, [400, 400, 400, 100, 100, 5])  # core order rx ry rz = C B A
+    t, cmds = _run_until(seq, State.INSERT, t)
+    assert any(isinstance(c, SendOscillation) for c in cmds)
+    deep = HOLE + np.array([0, 0, -0.033])
+    t, cmds = _run_until(seq, State.RETRACT, t, p=deep, f=20.0)
+    assert seq.success and seq.final_depth == pytest.approx(0.033)
+    assert any(isinstance(c, Cancel) for c in cmds) and any(isinstance(c, SendSubmovement) for c in cmds)
+    _run_until(seq, State.SUCCEEDED, t, p=deep)
+    assert seq.done and [s for _, s in seq.timeline][-1] == "SUCCEEDED"
+
+
+def test_shallow_insertion_is_a_failure_with_partial_success():
+    seq = _seq()
+    seq.start(_obs(0.0))
+    t, _ = _run_until(seq, State.SEARCH, 0.0)
+    t, _ = _run_until(seq, State.ALIGN, t, f=20.0)
+    t, _ = _run_until(seq, State.INSERT, t)
+    t, _ = _run_until(seq, State.FAILED, t, p=HOLE + np.array([0, 0, -0.012]), f=20.0)
+    assert not seq.success and seq.partial_success
+    assert "12.0 mm" in seq.reason
+
+
+def test_search_without_contact_fails_after_the_search_distance():
+    seq = _seq(search_distance=0.012, search_step=0.006)
+    seq.start(_obs(0.0))
+    t, _ = _run_until(seq, State.SEARCH, 0.0)
+    _run_until(seq, State.FAILED, t)
+    assert "no contact within the search distance" in seq.reason
+
+
+def test_contact_during_approach_fails():
+    seq = _seq()
+    seq.start(_obs(0.0))
+    seq.update(_obs(0.1, f=30.0))
+    assert seq.state is State.FAILED and "APPROACH" in seq.reason
+
+
+@pytest.mark.parametrize("state", ["APPROACH", "SEARCH", "ALIGN", "INSERT"])
+def test_every_state_has_a_timeout(state):
+    seq = _seq(**{f"timeout_{state.lower()}": 0.5, "approach_duration": 5.0, "align_duration": 5.0,
+                  "insert_distance": 0.1, "search_distance": 0.2, "search_speed": 0.001})
+    seq.start(_obs(0.0))
+    t = 0.0
+    if state != "APPROACH":
+        seq.p.values["timeout_approach"] = 100.0
+        t, _ = _run_until(seq, State.SEARCH, t)
+    if state in ("ALIGN", "INSERT"):
+        t, _ = _run_until(seq, State.ALIGN, t, f=20.0)
+    if state == "INSERT":
+        seq.p.values["timeout_align"] = 100.0
+        t, _ = _run_until(seq, State.INSERT, t)
+    _run_until(seq, State.FAILED, t)
+    assert f"timeout in {state}" in seq.reason
+
+
+def test_parameters_are_validated_with_the_key_named():
+    with pytest.raises(ValueError, match="incline_angle"):
+        Algorithm1Params.from_values({"incline_angle": 2.0})
+    with pytest.raises(ValueError, match="partial_depth"):
+        Algorithm1Params.from_values({"partial_depth": 0.05, "success_depth": 0.03})
+    with pytest.raises(ValueError, match="nonsense"):
+        ALGORITHM1_SCHEMA.parse_overrides(["nonsense=1"])
+    with pytest.raises(ValueError, match=r"align_stiffness\[3\]"):
+        ALGORITHM1_SCHEMA.parse_overrides(["align_stiffness=[1, 2, 3, -4, 5, 6]"])
