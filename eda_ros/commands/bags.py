@@ -1,0 +1,68 @@
+"""``eda-ros bags DIR``: a table of the trial bags in DIR with their results.
+
+Reads each bag's ``trial.json`` (or ``metadata.yaml`` custom_data when the sidecar is missing); no
+messages are read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of the table."""
+    parser.add_argument("dir", type=Path, help="directory holding one bag directory per trial")
+
+
+def trial_info(bag: Path) -> dict[str, Any] | None:
+    """Id, result, counts and completeness of one bag directory, None if it is not a bag."""
+    sidecar = bag / "trial.json"
+    if sidecar.is_file():
+        try:
+            data = json.loads(sidecar.read_text(encoding="utf-8"))
+            return {"name": bag.name, "result": data.get("result"), "complete": data.get("complete"),
+                    "messages": data.get("message_count"), "duration_s": data.get("duration_ns", 0) * 1e-9}
+        except ValueError:
+            pass
+    meta = bag / "metadata.yaml"
+    if not meta.is_file():
+        return None
+    info = (yaml.safe_load(meta.read_text(encoding="utf-8")) or {}).get("rosbag2_bagfile_information", {})
+    raw = (info.get("custom_data") or {}).get("result", "null")
+    try:
+        result = json.loads(raw)
+    except ValueError:
+        result = None
+    return {"name": bag.name, "result": result, "complete": None, "messages": info.get("message_count"),
+            "duration_s": info.get("duration", {}).get("nanoseconds", 0) * 1e-9}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the table; 1 if DIR does not exist."""
+    if not args.dir.is_dir():
+        print(f"eda-ros bags: {args.dir}: not a directory")
+        return 1
+    rows = [info for bag in sorted(args.dir.iterdir()) if bag.is_dir() and (info := trial_info(bag))]
+    if not rows:
+        print(f"no bags in {args.dir}")
+        return 0
+    print(f"{'bag':28s} {'trial':14s} {'shape':9s} {'outcome':10s} {'reason':14s} {'dur [s]':>8s} "
+          f"{'max F [N]':>9s} {'msgs':>8s}")
+    for row in rows:
+        r = row["result"] or {}
+        outcome = "success" if r.get("success") else "partial" if r.get("partial_success") else (
+            "failure" if r else "no result")
+        if row["complete"] is False:
+            outcome += "*"
+        max_f = f"{r['max_force']:.1f}" if isinstance(r.get("max_force"), int | float) else "-"
+        print(f"{row['name']:28s} {str(r.get('trial_id', '-')):14s} {str(r.get('shape', '-')):9s} "
+              f"{outcome:10s} {str(r.get('reason', '-'))[:14]:14s} {row['duration_s']:8.2f} {max_f:>9s} "
+              f"{row['messages'] if row['messages'] is not None else '-':>8}")
+    if any(row["complete"] is False for row in rows):
+        print("* bag not closed cleanly (recorder killed or still running)")
+    return 0
