@@ -12,6 +12,8 @@ from collections.abc import Sequence
 
 # subcommand -> (module in eda_ros.commands, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
+    "report": ("report", "plots and a summary of one recorded trial bag"),
+    "bags": ("bags", "a table of the recorded trials in a directory with their results"),
     "demo": ("demo", "run the main demo"),
     "trial": ("trial", "run one peg-in-hole trial (Algorithm 1)"),
     "sweep": ("sweep", "success over a grid of hole displacements (PNG + JSON)"),
