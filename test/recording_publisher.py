@@ -14,11 +14,12 @@ import sys
 import time
 
 import rclpy
-from eda_ros_msgs.msg import ControllerState, Submovement, TrialResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+
+from eda_ros_msgs.msg import ControllerState, Submovement, TrialResult
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
