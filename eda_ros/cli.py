@@ -14,7 +14,7 @@ from collections.abc import Sequence
 COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("report", "plots and a summary of one recorded trial bag"),
     "bags": ("bags", "a table of the recorded trials in a directory with their results"),
-    "demo": ("demo", "run the main demo"),
+    "demo": ("demo", "Algorithm 1 on three pegs: summary table, scene snapshots, force/depth plots"),
     "trial": ("trial", "run one peg-in-hole trial (Algorithm 1)"),
     "sweep": ("sweep", "success over a grid of hole displacements (PNG + JSON)"),
     "trajectory": (

@@ -10,7 +10,7 @@ import pytest
 from eda_ros.core import so3
 from eda_ros.core.control_law import ImpedanceLaw, LawConfig
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
-from eda_ros.core.robot_model import RobotModel
+from eda_ros.core.robot_model import LAMBDA_REGULARISATION, RobotModel
 from eda_ros.primitives import Submovement, VirtualTrajectory
 
 Q_HOME = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 1.2, 0.0])
@@ -112,8 +112,10 @@ def test_nullspace_torque_does_not_change_the_tcp_wrench(robot):
     tau_ns = a.tau - b.tau
     assert np.linalg.norm(tau_ns) > 1.0
     tau0 = 50.0 * (Q_HOME - q)
-    # zero up to the 1e-6 regularisation of Lambda: relative to the unprojected TCP acceleration
-    assert np.linalg.norm(st.J @ st.Minv @ tau_ns) < 1e-7 * np.linalg.norm(st.J @ st.Minv @ tau0)
+    # zero up to the regularisation eps of Lambda = (J M^-1 J^T + eps I)^-1: the residual J M^-1 tau_ns is
+    # eps Lambda J M^-1 tau0, so bounded by eps |Lambda| |J M^-1 tau0|
+    bound = LAMBDA_REGULARISATION * np.linalg.norm(st.Lambda, 2) * np.linalg.norm(st.J @ st.Minv @ tau0)
+    assert np.linalg.norm(st.J @ st.Minv @ tau_ns) <= bound
 
 
 def test_joint_limit_avoidance_pushes_away_from_the_limit(robot):
