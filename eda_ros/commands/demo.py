@@ -1,7 +1,7 @@
 """``eda-ros demo``: the main demo - Algorithm 1 on the square, hexagonal and circular pegs at zero offset.
 
 Runs the three in-process trials in parallel, prints a summary table and writes, per shape, a scene
-snapshot PNG (PyBullet TinyRenderer) and a force/depth-vs-time plot into ``--out``.
+snapshot PNG (PyBullet TinyRenderer), a force/depth-vs-time plot and a rosbag2 bag into ``--out``.
 """
 
 from __future__ import annotations
@@ -10,13 +10,15 @@ import argparse
 import json
 import multiprocessing as mp
 import os
+import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from eda_ros.core.controller import EdaController
+from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.sequencer import Algorithm1
+from eda_ros.sequencer._algorithm1 import Command
 from eda_ros.trial import TrialSpec, run_trial
 from sim_bridge.world import SimWorld
 
@@ -28,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Demo options."""
     parser.add_argument("--out", type=Path, default=Path("eda_ros_demo"), help="output directory")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel trials")
+    parser.add_argument("--force", action="store_true", help="replace the bags of an earlier demo in --out")
 
 
 def _trial(job: tuple[str, str]) -> dict[str, Any]:
@@ -36,7 +39,15 @@ def _trial(job: tuple[str, str]) -> dict[str, Any]:
     count = [0]
     snap: dict[str, Any] = {}
 
-    def on_step(t: float, world: SimWorld, ctrl: EdaController, seq: Algorithm1, wrench: np.ndarray) -> None:
+    def on_step(
+        t: float,
+        world: SimWorld,
+        ctrl: EdaController,
+        seq: Algorithm1,
+        wrench: np.ndarray,
+        step: ControllerOutput,
+        cmds: list[Command],
+    ) -> None:
         count[0] += 1
         if count[0] % SAMPLE_EVERY == 0:
             series.append(
@@ -47,8 +58,13 @@ def _trial(job: tuple[str, str]) -> dict[str, Any]:
             world.save_png(path, 640, 480)
             snap["png"] = str(path)
 
-    r = run_trial(TrialSpec(shape), on_step=on_step)
-    return {"result": r.to_dict(), "series": series, "snapshot": snap.get("png", "")}
+    r = run_trial(TrialSpec(shape), on_step=on_step, bag=Path(out) / "bags" / f"demo_{shape}")
+    return {
+        "result": r.to_dict(),
+        "series": series,
+        "snapshot": snap.get("png", ""),
+        "bag": str(Path(out) / "bags" / f"demo_{shape}"),
+    }
 
 
 def _plot(shape: str, series: list[tuple[float, float, float, str]], threshold: float, path: Path) -> None:
@@ -83,6 +99,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--workers: must be >= 1, got {args.workers}")
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
+    old_bags = [out / "bags" / f"demo_{s}" for s in SHAPES if (out / "bags" / f"demo_{s}").exists()]
+    if old_bags and not args.force:
+        raise ValueError(f"--out: {old_bags[0]} exists from an earlier demo (use --force to replace)")
+    for path in old_bags:
+        shutil.rmtree(path)
     print(f"Algorithm 1 (peg-in-hole, no vision) on {', '.join(SHAPES)} at zero offset; output in {out}/")
     with mp.get_context("spawn").Pool(min(args.workers, len(SHAPES))) as pool:
         runs = pool.map(_trial, [(s, str(out)) for s in SHAPES])
@@ -100,5 +121,5 @@ def run(args: argparse.Namespace) -> int:
         plot_path = out / f"{shape}_force_depth.png"
         _plot(shape, res["series"], r["parameters"]["force_threshold"], plot_path)
         (out / f"{shape}_result.json").write_text(json.dumps(r, indent=1))
-        print(f"{'':8} scene {res['snapshot']}, plot {plot_path}")
+        print(f"{'':8} scene {res['snapshot']}, plot {plot_path}, bag {res['bag']}")
     return 0 if ok else 1

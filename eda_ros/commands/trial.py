@@ -7,6 +7,7 @@ import json
 import math
 
 from eda_ros.commands._trial_args import add_shape_and_overrides, parse_overrides
+from eda_ros.recording import bag_dir
 from eda_ros.trial import TrialResult, TrialSpec, run_trial
 
 
@@ -23,9 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--hole-yaw-deg", type=float, default=0.0, help="hole yaw error [deg]")
     parser.add_argument("--seed", type=int, default=0, help="seed of the simulated sensor noise")
-    parser.add_argument(
-        "--json", action="store_true", help="print one JSON object instead of a summary"
-    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
 
 
 def spec_from_args(args: argparse.Namespace) -> TrialSpec:
@@ -62,7 +61,15 @@ def print_summary(r: TrialResult) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the trial; exit 0 on success, 1 on failure."""
     spec = spec_from_args(args)
-    result = run_trial(spec)
+    bag = None
+    if args.bag is not None:
+        dx, dy = args.hole_offset_mm
+        bag = bag_dir(args.bag, f"{spec.shape}_{dx:+.1f}_{dy:+.1f}_seed{spec.seed}")
+        if bag.exists():
+            raise ValueError(f"--bag: {bag} exists already")
+    result = run_trial(spec, bag=bag)
+    if bag is not None and not args.json:
+        print(f"bag: {bag}")
     if args.json:
         print(json.dumps(result.to_dict()))
     else:

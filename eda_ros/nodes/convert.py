@@ -13,16 +13,33 @@ from geometry_msgs.msg import Pose, Twist, Vector3, Wrench
 from numpy.typing import NDArray
 
 from eda_ros.core import so3
-from eda_ros.core.controller import EdaController, SafetyLimits
+from eda_ros.core.controller import ControllerOutput, EdaController, SafetyLimits
+from eda_ros.core.controller_config import CONTROLLER_SCHEMA
 from eda_ros.core.impedance import CartesianImpedance
 from eda_ros.core.kuka import core_to_xyzabc, xyzabc_index_to_core, xyzabc_to_core
 from eda_ros.core.validation import finite_array, finite_scalar, non_negative
 from eda_ros.primitives import Oscillation, Submovement
+from eda_ros.sequencer import Algorithm1, Cancel, SendOscillation, SendSubmovement, SetImpedance
+from eda_ros.sequencer._algorithm1 import Command
+from eda_ros_msgs.msg import Cancel as CancelMsg
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
+from eda_ros_msgs.msg import ControllerState, SequencerState
 from eda_ros_msgs.msg import Oscillation as OscillationMsg
 from eda_ros_msgs.msg import Submovement as SubmovementMsg
 
 FRAME_ALIASES = {"": "tool", "tool": "tool", "world": "world"}
+
+# The limits the sequencer sends with every impedance: the controller's defaults
+_DEFAULTS = CONTROLLER_SCHEMA.defaults()
+SEQUENCER_LIMITS = {
+    key: _DEFAULTS[key]
+    for key in (
+        "max_path_deviation",
+        "max_cartesian_velocity",
+        "max_cartesian_angular_velocity",
+        "max_control_force",
+    )
+}
 
 
 def stamp_to_seconds(stamp: Time) -> float:
@@ -214,3 +231,92 @@ def add_oscillation_msg(
         msg.id,
     )
     return ctrl.add_oscillation(osc, t_now)
+
+
+def controller_state_msg(
+    out: ControllerOutput,
+    t: float,
+    ctrl: EdaController,
+    watchdog_tripped: bool = False,
+    rejected: int = 0,
+    last_error: str = "",
+    cmd_order: NDArray[np.int64] | None = None,
+) -> ControllerState:
+    """The ControllerState of one controller step at time ``t`` [s]."""
+    msg = ControllerState()
+    msg.header.stamp = seconds_to_stamp(t)
+    msg.header.frame_id = "world"
+    msg.x = pose_to_msg(out.p, out.R)
+    msg.x0 = pose_to_msg(out.p0, out.R0)
+    msg.twist = twist_to_msg(out.twist)
+    msg.wrench = wrench_to_msg(out.law.wrench)
+    msg.impedance = impedance_to_msg(out.impedance)
+    msg.stored_energy = float(out.law.energy)
+    subs, oscs = ctrl.trajectory.active_ids(t) if ctrl.trajectory is not None else ([], [])
+    msg.active_submovements = subs
+    msg.active_oscillations = oscs
+    msg.torque_limited = out.law.torque_limited
+    msg.torque_rate_limited = out.law.torque_rate_limited
+    msg.force_limited = out.law.force_limited
+    msg.path_deviation_stop = out.path_deviation_stop
+    msg.velocity_limited = out.velocity_limited
+    msg.joint_limit_active = out.law.joint_limit_active
+    msg.watchdog_tripped = watchdog_tripped
+    msg.rejected_inputs = rejected
+    msg.last_error = last_error
+    tau = out.law.tau if cmd_order is None else out.law.tau[cmd_order]
+    msg.joint_torque_command = [float(v) for v in tau]
+    return msg
+
+
+def command_messages(cmds: list[Command], t: float) -> list[tuple[str, object]]:
+    """(topic, message) for each sequencer command at time ``t`` [s] - what primitive_sequencer publishes."""
+    stamp = seconds_to_stamp(t)
+    out: list[tuple[str, object]] = []
+    for cmd in cmds:
+        if isinstance(cmd, SetImpedance):
+            m = impedance_to_msg(cmd.impedance)
+            m.transition_time = cmd.transition
+            m.max_path_deviation = SEQUENCER_LIMITS["max_path_deviation"]
+            m.max_cartesian_velocity = SEQUENCER_LIMITS["max_cartesian_velocity"]
+            m.max_cartesian_angular_velocity = SEQUENCER_LIMITS["max_cartesian_angular_velocity"]
+            m.max_control_force = SEQUENCER_LIMITS["max_control_force"]
+            out.append(("/eda/impedance", m))
+        elif isinstance(cmd, SendSubmovement):
+            s = SubmovementMsg(id=cmd.id, duration=cmd.duration, frame=cmd.frame, start_time=stamp)
+            if cmd.target is not None:
+                s.mode = SubmovementMsg.ABSOLUTE
+                s.target = pose_to_msg(*cmd.target)
+            else:
+                s.mode = SubmovementMsg.RELATIVE
+                s.displacement.x, s.displacement.y, s.displacement.z = (float(v) for v in cmd.displacement)
+                s.rotation.x, s.rotation.y, s.rotation.z = (float(v) for v in cmd.rotation)
+            out.append(("/eda/submovement", s))
+        elif isinstance(cmd, SendOscillation):
+            o = OscillationMsg(
+                id=cmd.id,
+                frequency=cmd.frequency,
+                rise_time=cmd.rise_time,
+                frame="tool",
+                start_time=stamp,
+                amplitude_type=OscillationMsg.FORCE,
+            )
+            o.amplitude = [float(v) for v in core_to_xyzabc(cmd.amplitude)]
+            out.append(("/eda/oscillation", o))
+        elif isinstance(cmd, Cancel):
+            out.append(("/eda/cancel", CancelMsg(ids=list(cmd.ids))))
+    return out
+
+
+def sequencer_state_msg(seq: Algorithm1, t: float, force: float) -> SequencerState:
+    """The SequencerState of ``seq`` at time ``t`` [s]; ``force`` = |F| [N] it judged on."""
+    previous = seq.timeline[-2][1] if len(seq.timeline) > 1 else ""
+    msg = SequencerState(
+        state=seq.state.value,
+        previous_state=previous,
+        time_in_state=t - seq.timeline[-1][0] if seq.timeline else 0.0,
+        depth=seq.depth,
+        force=force,
+    )
+    msg.header.stamp = seconds_to_stamp(t)
+    return msg

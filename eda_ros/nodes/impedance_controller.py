@@ -33,7 +33,7 @@ from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
 from eda_ros.core.realtime import prepare_control_process
 from eda_ros.nodes import convert, spin
 from eda_ros.nodes.ros_params import declare_schema, read_schema
-from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
+from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement  # noqa: F401
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -306,34 +306,13 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _publish_state(self, t: float) -> None:
         out = self._last_out
-        if out is None or self._pub_state is None:
+        if out is None or self._pub_state is None or self.ctrl is None:
             return
-        assert self.ctrl is not None
-        msg = ControllerState()
-        msg.header.stamp = convert.seconds_to_stamp(t)
-        msg.header.frame_id = "world"
-        msg.x = convert.pose_to_msg(out.p, out.R)
-        msg.x0 = convert.pose_to_msg(out.p0, out.R0)
-        msg.twist = convert.twist_to_msg(out.twist)
-        msg.wrench = convert.wrench_to_msg(out.law.wrench)
-        msg.impedance = convert.impedance_to_msg(out.impedance)
-        msg.stored_energy = float(out.law.energy)
-        subs, oscs = self.ctrl.trajectory.active_ids(t) if self.ctrl.trajectory is not None else ([], [])
-        msg.active_submovements = subs
-        msg.active_oscillations = oscs
-        msg.torque_limited = out.law.torque_limited
-        msg.torque_rate_limited = out.law.torque_rate_limited
-        msg.force_limited = out.law.force_limited
-        msg.path_deviation_stop = out.path_deviation_stop
-        msg.velocity_limited = out.velocity_limited
-        msg.joint_limit_active = out.law.joint_limit_active
-        msg.watchdog_tripped = self._watchdog_tripped
-        msg.rejected_inputs = self._rejected
-        msg.last_error = self._last_error
-        msg.joint_torque_command = (
-            out.law.tau[self._cmd_order].tolist() if self._cmd_order is not None else []
+        self._pub_state.publish(
+            convert.controller_state_msg(
+                out, t, self.ctrl, self._watchdog_tripped, self._rejected, self._last_error, self._cmd_order
+            )
         )
-        self._pub_state.publish(msg)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -24,7 +24,6 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.task import Future
 
 from eda_ros.core import so3
-from eda_ros.core.kuka import core_to_xyzabc
 from eda_ros.nodes import convert, spin
 from eda_ros.nodes.ros_params import declare_schema, read_schema
 from eda_ros.params import Param, Schema
@@ -32,11 +31,7 @@ from eda_ros.sequencer import (
     ALGORITHM1_SCHEMA,
     Algorithm1,
     Algorithm1Params,
-    Cancel,
     Observation,
-    SendOscillation,
-    SendSubmovement,
-    SetImpedance,
     TaskFrame,
 )
 from eda_ros.sequencer._algorithm1 import Command
@@ -121,13 +116,14 @@ class PrimitiveSequencerNode(Node):
         self._wrench = np.zeros(6)
         self._wrench_t = -1.0
         self._last_obs: Observation | None = None
-        self._prev_state = ""
         self._t_start = 0.0
         self._overrides: dict[str, Any] = {}
-        self.pub_sub = self.create_publisher(SubmovementMsg, "/eda/submovement", RELIABLE)
-        self.pub_osc = self.create_publisher(OscillationMsg, "/eda/oscillation", RELIABLE)
-        self.pub_imp = self.create_publisher(ImpedanceMsg, "/eda/impedance", RELIABLE)
-        self.pub_cancel = self.create_publisher(CancelMsg, "/eda/cancel", RELIABLE)
+        self._pubs = {
+            "/eda/submovement": self.create_publisher(SubmovementMsg, "/eda/submovement", RELIABLE),
+            "/eda/oscillation": self.create_publisher(OscillationMsg, "/eda/oscillation", RELIABLE),
+            "/eda/impedance": self.create_publisher(ImpedanceMsg, "/eda/impedance", RELIABLE),
+            "/eda/cancel": self.create_publisher(CancelMsg, "/eda/cancel", RELIABLE),
+        }
         self.pub_state = self.create_publisher(SequencerState, "/eda/sequencer/state", 10)
         self.pub_result = self.create_publisher(TrialResult, "/eda/trial_result", RELIABLE)
         self.create_subscription(
@@ -197,54 +193,11 @@ class PrimitiveSequencerNode(Node):
                 self._finish(seq, t)
 
     def _send(self, cmds: list[Command], t: float) -> None:
-        stamp = convert.seconds_to_stamp(t)
-        for cmd in cmds:
-            if isinstance(cmd, SetImpedance):
-                m = convert.impedance_to_msg(cmd.impedance)
-                m.transition_time = cmd.transition
-                m.max_path_deviation = [0.05, 0.05, 0.05, 0.5, 0.5, 0.5]
-                m.max_cartesian_velocity = 0.5
-                m.max_cartesian_angular_velocity = 5.0
-                m.max_control_force = [100.0, 100.0, 100.0, 20.0, 20.0, 20.0]
-                self.pub_imp.publish(m)
-            elif isinstance(cmd, SendSubmovement):
-                s = SubmovementMsg(id=cmd.id, duration=cmd.duration, frame=cmd.frame, start_time=stamp)
-                if cmd.target is not None:
-                    s.mode = SubmovementMsg.ABSOLUTE
-                    s.target = convert.pose_to_msg(*cmd.target)
-                else:
-                    s.mode = SubmovementMsg.RELATIVE
-                    s.displacement.x, s.displacement.y, s.displacement.z = (
-                        float(v) for v in cmd.displacement
-                    )
-                    s.rotation.x, s.rotation.y, s.rotation.z = (float(v) for v in cmd.rotation)
-                self.pub_sub.publish(s)
-            elif isinstance(cmd, SendOscillation):
-                o = OscillationMsg(
-                    id=cmd.id,
-                    frequency=cmd.frequency,
-                    rise_time=cmd.rise_time,
-                    frame="tool",
-                    start_time=stamp,
-                    amplitude_type=OscillationMsg.FORCE,
-                )
-                o.amplitude = [float(v) for v in core_to_xyzabc(cmd.amplitude)]
-                self.pub_osc.publish(o)
-            elif isinstance(cmd, Cancel):
-                self.pub_cancel.publish(CancelMsg(ids=list(cmd.ids)))
+        for topic, msg in convert.command_messages(cmds, t):
+            self._pubs[topic].publish(msg)
 
     def _publish_state(self, seq: Algorithm1, t: float) -> None:
-        msg = SequencerState(
-            state=seq.state.value,
-            previous_state=self._prev_state,
-            time_in_state=t - seq._t_state,
-            depth=seq.depth,
-            force=float(np.linalg.norm(self._wrench[:3])),
-        )
-        msg.header.stamp = convert.seconds_to_stamp(t)
-        if seq.timeline and len(seq.timeline) > 1:
-            self._prev_state = seq.timeline[-2][1]
-        self.pub_state.publish(msg)
+        self.pub_state.publish(convert.sequencer_state_msg(seq, t, float(np.linalg.norm(self._wrench[:3]))))
 
     def _finish(self, seq: Algorithm1, t: float) -> None:
         res = TrialResult(

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -123,18 +124,24 @@ class TrialRecorderNode(Node):
                 history=HistoryPolicy.KEEP_LAST,
                 depth=SUBSCRIPTION_DEPTH,
                 reliability=ReliabilityPolicy.RELIABLE
-                if all(p.reliability == "reliable" for p in offered) else ReliabilityPolicy.BEST_EFFORT,
+                if all(p.reliability == "reliable" for p in offered)
+                else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL
-                if all(p.durability == "transient_local" for p in offered) else DurabilityPolicy.VOLATILE,
+                if all(p.durability == "transient_local" for p in offered)
+                else DurabilityPolicy.VOLATILE,
             )
             self._types[topic] = msgtype
             self._offered[topic] = offered
-            self._subs[topic] = self.create_subscription(
-                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True
-            )
+            self._subs[topic] = self.create_subscription(cls, topic, self._callback_for(topic), qos, raw=True)
             if self.writer is not None:
                 self._register(self.writer, topic)
             print(f"SUBSCRIBED {topic} {msgtype} {qos.reliability.name.lower()}", flush=True)
+
+    def _callback_for(self, topic: str) -> Callable[[bytes], None]:
+        def callback(data: bytes) -> None:
+            self._on_message(topic, data)
+
+        return callback
 
     def _register(self, writer: TrialBagWriter, topic: str) -> None:
         writer.add_topic(topic, self._types[topic], self._offered[topic])

@@ -145,7 +145,7 @@ ALGORITHM1_SCHEMA = Schema(
         Param(
             "search_depth_ratio",
             "float",
-            0.0,
+            0.3,
             "vertical/lateral ratio of the search motion (lines 3-4)",
             "",
             0.0,

@@ -10,11 +10,12 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from eda_ros.core.controller import EdaController
+from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
 from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
@@ -88,7 +89,10 @@ class TrialResult:
         return asdict(self)
 
 
-StepHook = Callable[[float, SimWorld, EdaController, Algorithm1, np.ndarray], None]
+# on_step(t, world, controller, sequencer, estimated wrench, controller output, commands issued)
+StepHook = Callable[
+    [float, SimWorld, EdaController, Algorithm1, np.ndarray, ControllerOutput, list[Command]], None
+]
 
 
 def apply_commands(ctrl: EdaController, cmds: list[Command], t: float) -> None:
@@ -124,18 +128,50 @@ def run_trial(
     world: SimWorld | None = None,
     controller_values: dict[str, Any] | None = None,
     on_step: StepHook | None = None,
+    bag: Path | None = None,
 ) -> TrialResult:
-    """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step (e.g. a bag writer)."""
+    """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step; ``bag`` is the directory
+    of a rosbag2 bag to write with every step's topics (it must not exist)."""
     spec.validate()
     single_threaded_blas()
     wall0 = time.perf_counter()
+    recorder = None
+    if bag is not None:
+        from eda_ros.recording import TrialBagWriter
+        from eda_ros.trial.recording import InProcessRecorder
+
+        meta = {
+            "trial_id": bag.name,
+            "shape": spec.shape,
+            "hole_offset": [spec.hole_dx, spec.hole_dy],
+            "hole_yaw": spec.hole_yaw,
+            "seed": spec.seed,
+            "parameters": Algorithm1Params.from_values(spec.overrides).values,
+            "runner": "in-process lockstep",
+        }
+        recorder = InProcessRecorder(TrialBagWriter(bag, meta), [f"lbr_iiwa_joint_{i}" for i in range(1, 8)])
+        user_hook = on_step
+
+        def both(*a: Any) -> None:
+            recorder(*a)
+            if user_hook is not None:
+                user_hook(*a)
+
+        on_step = both
     own_world = world is None
     world = world or SimWorld(SimConfig.from_yaml())
     try:
-        return _run(spec, world, controller_values, on_step, wall0)
+        result = _run(spec, world, controller_values, on_step, wall0)
+    except BaseException:
+        if recorder is not None:
+            recorder.writer.close()
+        raise
     finally:
         if own_world:
             world.close()
+    if recorder is not None:
+        recorder.finish(result, bag.name if bag is not None else "")
+    return result
 
 
 def _run(
@@ -157,16 +193,20 @@ def _run(
     estimator.reset(q, dq)
     seq = Algorithm1(params, task_frame(world, ctrl))
     p, R = ctrl.robot.tcp_pose(q)
-    apply_commands(ctrl, seq.start(Observation(0.0, p, R, np.zeros(6))), 0.0)
+    pending = seq.start(Observation(0.0, p, R, np.zeros(6)))
+    apply_commands(ctrl, pending, 0.0)
     t = 0.0
     n_max = int(round(spec.max_sim_time / dt))
     for _ in range(n_max):
         q, dq, tau_meas = world.joint_state()
         wrench = estimator.update(q, dq, tau_meas, dt)
         out = ctrl.step(q, dq, t)
-        apply_commands(ctrl, seq.update(Observation(t, out.p, out.R, wrench)), t)
+        cmds = seq.update(Observation(t, out.p, out.R, wrench))
+        apply_commands(ctrl, cmds, t)
+        if pending:
+            cmds, pending = pending + cmds, []
         if on_step is not None:
-            on_step(t, world, ctrl, seq, wrench)
+            on_step(t, world, ctrl, seq, wrench, out, cmds)
         if seq.done:
             break
         world.step(out.law.tau)
