@@ -130,3 +130,9 @@ def test_parameters_are_validated_with_the_key_named():
         ALGORITHM1_SCHEMA.parse_overrides(["nonsense=1"])
     with pytest.raises(ValueError, match=r"align_stiffness\[3\]"):
         ALGORITHM1_SCHEMA.parse_overrides(["align_stiffness=[1, 2, 3, -4, 5, 6]"])
+
+
+def test_shipped_config_file_holds_every_parameter_at_its_documented_default():
+    from eda_ros.sequencer._algorithm1 import configured_defaults
+
+    assert configured_defaults() == ALGORITHM1_SCHEMA.defaults()

@@ -24,15 +24,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from eda_ros.config_paths import config_file
 from eda_ros.core import so3
 from eda_ros.core.impedance import CartesianImpedance
 from eda_ros.core.kuka import xyzabc_to_core
 from eda_ros.params import Param, Schema
+
+CONFIG_FILE = "algorithm1.yaml"
 
 
 class State(StrEnum):
@@ -201,6 +205,16 @@ ALGORITHM1_SCHEMA = Schema(
 )
 
 
+@lru_cache(maxsize=1)
+def _load_configured() -> dict[str, Any]:
+    return ALGORITHM1_SCHEMA.load_yaml(config_file(CONFIG_FILE))
+
+
+def configured_defaults() -> dict[str, Any]:
+    """The parameters of ``config/algorithm1.yaml`` (source tree or installed share dir), validated."""
+    return dict(_load_configured())
+
+
 @dataclass(frozen=True)
 class Algorithm1Params:
     """Validated parameters (see :data:`ALGORITHM1_SCHEMA`); 6-vectors here are in core order."""
@@ -208,9 +222,9 @@ class Algorithm1Params:
     values: dict[str, Any]
 
     @classmethod
-    def from_values(cls, values: dict[str, Any]) -> Algorithm1Params:
-        """Check cross-field constraints on validated values."""
-        v = ALGORITHM1_SCHEMA.validate(values)
+    def from_values(cls, values: dict[str, Any], base: dict[str, Any] | None = None) -> Algorithm1Params:
+        """``values`` over ``base`` (default: ``config/algorithm1.yaml``), validated, cross-field checks."""
+        v = ALGORITHM1_SCHEMA.validate(values, base if base is not None else configured_defaults())
         if v["partial_depth"] > v["success_depth"]:
             raise ValueError(
                 f"partial_depth: must be <= success_depth ({v['success_depth']}), got {v['partial_depth']}"
