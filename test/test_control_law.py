@@ -171,3 +171,12 @@ def test_same_law_runs_the_panda_from_example_robot_data():
     )
     assert np.linalg.norm(robot.tcp_pose(q)[0] - traj.evaluate(2.0).p) < 5e-4
     assert not out.error
+
+
+def test_without_gravity_compensation_the_hold_torque_is_zero(robot):
+    """FRI torque mode: the robot compensates its weight; the law then adds no g(q)."""
+    law = ImpedanceLaw(robot, LawConfig(compensate_gravity=False))
+    law.reset(Q_HOME, np.zeros(7))
+    p, R = robot.tcp_pose(Q_HOME)
+    out, _ = law.compute(Q_HOME, np.zeros(7), p, R, np.zeros(6), Z)
+    assert np.allclose(out.tau, 0.0, atol=1e-9)

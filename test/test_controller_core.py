@@ -106,3 +106,11 @@ def test_step_before_activation_is_an_error(robot):
     ctrl = EdaController(robot, Z)
     with pytest.raises(RuntimeError, match="activate"):
         ctrl.step(Q_HOME, np.zeros(7), 0.0)
+
+
+def test_shipped_controller_config_file_matches_the_schema_defaults():
+    from eda_ros.config_paths import config_file
+    from eda_ros.core.controller_config import CONTROLLER_SCHEMA
+
+    shipped = CONTROLLER_SCHEMA.load_yaml(config_file("impedance_controller.yaml"))
+    assert shipped == CONTROLLER_SCHEMA.defaults()

@@ -31,6 +31,7 @@ class LawConfig:
         torque_rate_limit: (n,) [Nm/s] > 0.
         max_control_force: (6,) [N, Nm] per DOF in x0 axes; 0 = no limit.
         compensate_coriolis: add C(q, dq) dq.
+        compensate_gravity: add g(q) (off when the robot compensates its own weight, as in FRI torque mode).
         nullspace: posture impedance projected into the null space of the TCP task (None = off).
         q_nullspace: (n,) posture [rad] for the null-space term (None = the posture at activation).
         joint_limit_margin: [rad] distance from a limit where avoidance starts (0 = off).
@@ -42,6 +43,7 @@ class LawConfig:
     torque_rate_limit: NDArray[np.float64] = field(default_factory=lambda: np.full(7, 20000.0))
     max_control_force: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))
     compensate_coriolis: bool = True
+    compensate_gravity: bool = True
     nullspace: JointImpedance | None = None
     q_nullspace: NDArray[np.float64] | None = None
     joint_limit_margin: float = 0.1
@@ -150,6 +152,8 @@ class ImpedanceLaw:
             F = self._limit_force(F, R0, out)
         JT = st.J.T
         tau = JT @ F + (st.nle if cfg.compensate_coriolis else st.g)
+        if not cfg.compensate_gravity:
+            tau = tau - st.g
         if cfg.nullspace is not None and self.q_nullspace is not None:
             tau0 = cfg.nullspace.torque(self.q_nullspace, q, dq, st.M)
             tau += tau0 - JT @ (st.Lambda @ (st.J @ (st.Minv @ tau0)))
@@ -210,10 +214,10 @@ class ImpedanceLaw:
         return tau
 
     def safe_torque(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> NDArray[np.float64]:
-        """g(q) minus joint damping if q and dq are usable, else the last safe torque (or zero)."""
+        """g(q) (if compensated) minus joint damping when q and dq are usable, else the last safe torque."""
         n = self.robot.n
         if q.shape == (n,) and _finite(q):
-            tau = self.robot.gravity(q)
+            tau = self.robot.gravity(q) if self.config.compensate_gravity else np.zeros(n)
             if dq.shape == (n,) and _finite(dq):
                 tau = tau - SAFE_JOINT_DAMPING * dq
             return tau

@@ -80,6 +80,7 @@ CONTROLLER_SCHEMA = Schema(
         Param("torque_limit", "float_list", IIWA14_TORQUE_LIMIT.tolist(), "per joint", "Nm", 0.0, 1e4),
         Param("torque_rate_limit", "float_list", [10000.0] * 7, "per joint", "Nm/s", 1.0, 1e7),
         Param("compensate_coriolis", "bool", True, "add C(q, dq) dq"),
+        Param("compensate_gravity", "bool", True, "add g(q); false when the robot compensates itself (FRI)"),
         Param(
             "joint_limit_margin",
             "float",
@@ -144,6 +145,7 @@ def law_config_from_params(values: dict[str, Any], n: int) -> LawConfig:
         torque_rate_limit=np.array(values["torque_rate_limit"]),
         max_control_force=xyzabc_to_core(values["max_control_force"]),
         compensate_coriolis=values["compensate_coriolis"],
+        compensate_gravity=values["compensate_gravity"],
         nullspace=JointImpedance(ns, values["nullspace_damping_ratio"]) if ns > 0.0 else None,
         joint_limit_margin=values["joint_limit_margin"],
         joint_limit_stiffness=values["joint_limit_stiffness"],
