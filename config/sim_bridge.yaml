@@ -9,7 +9,8 @@ physics:
   # walls 0.07-0.1 mm away out of the manifold: circle 62 -> 4 contacts, 394 -> 115 us/step (bench/sim_step.py).
   contact_breaking_threshold: 0.0001
 robot:
-  urdf: eda_ros/resources/urdf/iiwa14.urdf   # relative to the source tree root; peg geometry inserted per workpiece
+  urdf: ""   # "" = the shipped iiwa 14 (eda_ros.core.robot_model.default_urdf_path); else absolute or relative
+             # to this config directory. The peg geometry is inserted per workpiece.
   # [rad] home: peg vertical (tip z = world -z, tip x = world -x), tip 40 mm above the nominal hole entry,
   # arm in the x-z plane, elbow up, cond(J_tip) = 8.3, joint 4 at -90 deg (0.53 rad from its limit).
   # Obtained offline with `python -m sim_bridge.home_pose` (Pinocchio Gauss-Newton IK on joints 2, 4, 6, 7).
@@ -18,7 +19,7 @@ scene:
   hole_position: [0.58, 0.0, 0.15]   # [m] nominal hole entry centre (top surface) in the world / robot base frame
   table_half_extents: [0.3, 0.4, 0.025]  # [m] table box; its top carries the fixture
 workpieces:
-  workpieces_file: config/workpieces.yaml
+  workpieces_file: workpieces.yaml   # absolute, or relative to this config directory (eda_ros.config_paths)
 contact:
   lateral_friction: 0.3      # [-] Coulomb coefficient peg-fixture/table (PLA on PLA ~0.3); set on the peg, fixture = 1
                              #     (Bullet multiplies the pair's coefficients)
@@ -34,3 +35,18 @@ fixture:
   # "prisms": one convex hull per hole side (wall + chamfer + top), fastest for mesh pegs;
   # "boxes": wall, chamfer and top boxes per side (<= 15 per body). Costs: bench/sim_step.py.
   fixture_shapes: prisms
+node:
+  # Parameters of the sim_bridge ROS node (sim_bridge/node.py); ignored by SimConfig. Every key here and
+  # above is a ROS parameter of the node (flat name), overridable with --ros-args -p name:=value.
+  mode: realtime             # realtime: wall-clock paced 1 kHz thread; lockstep: one step per torque command
+  command_timeout: 0.05      # [s] realtime: older command => gravity compensation only (drop-out, logged)
+  idle_publish_rate: 10.0    # [Hz] lockstep: state rate before the first command (and after a reset)
+  aux_publish_rate: 250.0    # [Hz] (<= 1/timestep) rate of /eda/external_wrench, /sim/contact_wrench, /sim/peg_pose, depth
+  gui: false                 # PyBullet GUI window (needs a display)
+  workpiece: square          # initial world (same fields as /sim/reset)
+  hole_dx: 0.0               # [m]
+  hole_dy: 0.0               # [m]
+  hole_yaw: 0.0              # [rad]
+  seed: 0                    # torque sensor noise seed
+  observer_gain: 200.0       # [1/s] momentum observer of the external wrench estimate
+  wrench_cutoff_hz: 20.0     # [Hz] low-pass of the external wrench estimate (0 = off)

@@ -18,7 +18,7 @@ R_HOME = np.diag([-1.0, 1.0, -1.0])
 
 def solve_home_q(urdf: str, hole_position: ArrayLike, height: float,
                  seed: ArrayLike = (0.0, 0.6, 0.0, -1.3, 0.0, 1.2, 0.0)) -> NDArray[np.float64]:
-    """Joint angles [rad] putting ``peg_tip`` ``height`` [m] above ``hole_position`` [m], peg pointing down."""
+    """Joint angles [rad] putting ``peg_tip`` ``height`` [m] above ``hole_position`` [m], peg down."""
     model = pin.buildModelFromUrdf(urdf)
     data = model.createData()
     fid = model.getFrameId("peg_tip")
@@ -40,7 +40,7 @@ def main() -> None:
     from sim_bridge.world import SimConfig
 
     cfg = SimConfig.from_yaml()
-    urdf = str(cfg.resolve(cfg.urdf))
+    urdf = str(cfg.urdf_path())
     q = solve_home_q(urdf, cfg.hole_position, 0.04)
     model = pin.buildModelFromUrdf(urdf)
     data = model.createData()

@@ -40,7 +40,7 @@ class StraightPush:
     def __init__(self, world: SimWorld, robot: RobotModel | None = None, gains: PushGains | None = None,
                  speed: float = 0.025, overshoot: float = 0.005) -> None:
         self.world = world
-        self.robot = robot if robot is not None else RobotModel.from_urdf(world.config.resolve(world.config.urdf))
+        self.robot = robot if robot is not None else RobotModel.from_urdf(world.config.urdf_path())
         self.gains = gains if gains is not None else PushGains()
         q, dq, _ = world.joint_state()
         st = self.robot.update(q, dq)

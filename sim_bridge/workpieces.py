@@ -227,7 +227,8 @@ class Workpiece:
         for th in self.face_normal_angles:
             nk = np.array([math.cos(th), math.sin(th), 0.0])
             tk = np.array([-math.sin(th), math.cos(th), 0.0])
-            verts = [r * nk + s * half_len * tk + np.array([0.0, 0.0, z]) for s in (-1.0, 1.0) for r, z in section]
+            verts = [r * nk + s * half_len * tk + np.array([0.0, 0.0, z])
+                     for s in (-1.0, 1.0) for r, z in section]
             out.append(np.array(verts))
         return out
 

@@ -17,24 +17,29 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet as pb
+from sim_bridge._pybullet import pb
 from numpy.typing import ArrayLike, NDArray
 
+from eda_ros.config_paths import config_dir, config_file
+from eda_ros.core.robot_model import default_urdf_path
 from eda_ros.core.validation import finite_array, finite_scalar, non_negative, positive
 from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_xyzw
 
-_REPO = Path(__file__).resolve().parent.parent
 JOINT_NAMES = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
 PEG_MARKER = "<!-- PEG_COLLISION -->"
 #: Collision margin of table and fixture shapes [m]: 10 um rounding; 0 would break rayTest, and the
 #: default 1 mm would round the chamfer edges. Boxes keep their size (margin inside), convex hulls grow by
 #: it, so the prisms are built inset by it. Box-box contacts ignore margins anyway.
 FIXTURE_MARGIN = 1e-5
+#: Section of ``sim_bridge.yaml`` with the ROS node's own parameters (not part of ``SimConfig``).
+NODE_SECTION = "node"
+#: Largest hole offset from the nominal position along x and y accepted by ``reset`` [m].
+MAX_HOLE_OFFSET = 0.1
 
 
 def default_config_path() -> Path:
-    """``config/sim_bridge.yaml`` of this source tree."""
-    return _REPO / "config" / "sim_bridge.yaml"
+    """``sim_bridge.yaml`` in the config directory (source tree or share dir, ``eda_ros.config_paths``)."""
+    return config_file("sim_bridge.yaml")
 
 
 @dataclass(frozen=True)
@@ -45,8 +50,8 @@ class SimConfig:
     solver_iterations: int = 50
     contact_breaking_threshold: float = 0.001
     gravity: float = 9.81
-    urdf: str = "eda_ros/resources/urdf/iiwa14.urdf"
-    workpieces_file: str = "config/workpieces.yaml"
+    urdf: str = ""
+    workpieces_file: str = "workpieces.yaml"
     hole_position: tuple[float, float, float] = (0.58, 0.0, 0.15)
     q_home: tuple[float, ...] = (0.0,) * 7
     table_half_extents: tuple[float, float, float] = (0.3, 0.4, 0.025)
@@ -70,7 +75,8 @@ class SimConfig:
         if not 1e-5 <= positive("contact_breaking_threshold", self.contact_breaking_threshold) <= 0.02:
             raise ValueError("contact_breaking_threshold: must be in [1e-5, 0.02] m, "
                              f"got {self.contact_breaking_threshold!r}")
-        object.__setattr__(self, "hole_position", tuple(finite_array("hole_position", self.hole_position, (3,))))
+        hole = finite_array("hole_position", self.hole_position, (3,))
+        object.__setattr__(self, "hole_position", tuple(hole))
         object.__setattr__(self, "q_home", tuple(finite_array("q_home", self.q_home, (7,))))
         th = finite_array("table_half_extents", self.table_half_extents, (3,))
         if np.any(th <= 0):
@@ -96,11 +102,14 @@ class SimConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SimConfig:
-        """Flatten the sections of the YAML layout (physics/robot/scene/contact/sensors/render) and build."""
+        """Flatten the sections of the YAML layout (physics/robot/scene/contact/sensors/render) and build;
+        the ``node`` section belongs to the ``sim_bridge`` node (``sim_bridge/node.py``) and is skipped."""
         if not isinstance(data, dict):
             raise ValueError(f"sim_bridge config: expected a mapping, got {data!r}")
         flat: dict[str, Any] = {}
         for section, values in data.items():
+            if section == NODE_SECTION:
+                continue
             if isinstance(values, dict):
                 flat.update(values)
             else:
@@ -115,9 +124,13 @@ class SimConfig:
         return cls(**flat)
 
     def resolve(self, rel: str) -> Path:
-        """Path relative to the source tree root unless absolute."""
+        """``rel`` unless absolute, else relative to the config directory (``eda_ros.config_paths``)."""
         p = Path(rel)
-        return p if p.is_absolute() else _REPO / p
+        return p if p.is_absolute() else config_dir() / p
+
+    def urdf_path(self) -> Path:
+        """The robot URDF: ``urdf`` resolved like :meth:`resolve`, or the shipped iiwa 14 when empty."""
+        return default_urdf_path() if not self.urdf else self.resolve(self.urdf)
 
 
 def _peg_xml(wp: Workpiece, mesh_path: Path | None) -> str:
@@ -174,7 +187,8 @@ def write_png(path: str | Path, rgb: NDArray[np.uint8]) -> None:
     raw = b"".join(b"\x00" + img[r].tobytes() for r in range(h))
 
     def chunk(tag: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+        crc = zlib.crc32(tag + data) & 0xFFFFFFFF
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", crc)
 
     png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
            + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
@@ -184,18 +198,22 @@ def write_png(path: str | Path, rgb: NDArray[np.uint8]) -> None:
 class SimWorld:
     """PyBullet world: iiwa 14 (torque controlled, fixed base) with a peg, a table and a hole fixture.
 
-    Call ``reset(...)`` before stepping. Each instance owns its own PyBullet DIRECT client.
+    Call ``reset(...)`` before stepping. Each instance owns its own PyBullet client: DIRECT (headless), or
+    with ``gui=True`` a GUI window (needs a display; at most one per process).
     """
 
-    def __init__(self, config: SimConfig | None = None) -> None:
+    def __init__(self, config: SimConfig | None = None, gui: bool = False) -> None:
         self.config = config if config is not None else SimConfig.from_yaml()
-        self.workpieces: dict[str, Workpiece] = load_workpieces(self.config.resolve(self.config.workpieces_file))
-        self._urdf_src = self.config.resolve(self.config.urdf)
+        self.workpieces: dict[str, Workpiece] = load_workpieces(
+            self.config.resolve(self.config.workpieces_file))
+        self._urdf_src = self.config.urdf_path()
         cache = self.config.cache_dir or os.path.join(tempfile.gettempdir(), "eda_ros_sim_bridge")
         self._cache_dir = Path(cache)
-        self._cid = pb.connect(pb.DIRECT)
+        if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise RuntimeError("gui: no display (DISPLAY/WAYLAND_DISPLAY unset); run headless (gui false)")
+        self._cid = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._cid < 0:
-            raise RuntimeError("pybullet: could not connect a DIRECT client")
+            raise RuntimeError(f"pybullet: could not connect a {'GUI' if gui else 'DIRECT'} client")
         self._robot = -1
         self._fixture_ids: list[int] = []
         self._table = -1
@@ -243,8 +261,9 @@ class SimWorld:
         dx = finite_scalar("hole_dx", hole_dx)
         dy = finite_scalar("hole_dy", hole_dy)
         yaw = finite_scalar("hole_yaw", hole_yaw)
-        if abs(dx) > 0.1 or abs(dy) > 0.1:
-            raise ValueError(f"hole_dx/hole_dy: at most 0.1 m, got ({dx!r}, {dy!r})")
+        for name, v in (("hole_dx", dx), ("hole_dy", dy)):
+            if abs(v) > MAX_HOLE_OFFSET:
+                raise ValueError(f"{name}: at most {MAX_HOLE_OFFSET} m from the nominal hole, got {v!r}")
         q_init = finite_array("q0", self.config.q_home if q0 is None else q0, (7,))
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise ValueError(f"seed: expected an integer, got {seed!r}")
@@ -254,7 +273,8 @@ class SimWorld:
         pb.resetSimulation(physicsClientId=cid)
         pb.setPhysicsEngineParameter(fixedTimeStep=cfg.timestep, numSolverIterations=cfg.solver_iterations,
                                      numSubSteps=0, deterministicOverlappingPairs=1,
-                                     contactBreakingThreshold=cfg.contact_breaking_threshold, physicsClientId=cid)
+                                     contactBreakingThreshold=cfg.contact_breaking_threshold,
+                                     physicsClientId=cid)
         pb.setGravity(0.0, 0.0, -cfg.gravity, physicsClientId=cid)
 
         self._hole_pos = np.array(cfg.hole_position) + np.array([dx, dy, 0.0])
@@ -315,7 +335,7 @@ class SimWorld:
         if not wp.uses_box_peg and abs(margin - wp.peg_edge_radius) > 1e-9:
             raise ValueError(f"{wp.name}.peg_edge_radius: must equal PyBullet's URDF collision margin "
                              f"{margin} m (the peg mesh is inset by it), got {wp.peg_edge_radius!r}")
-        for j, qj in zip(self._joint_ids, q_init):
+        for j, qj in zip(self._joint_ids, q_init, strict=True):
             pb.resetJointState(self._robot, j, float(qj), 0.0, physicsClientId=cid)
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.VELOCITY_CONTROL,
                                      forces=[0.0] * 7, physicsClientId=cid)
@@ -457,7 +477,8 @@ class SimWorld:
         return max(0.0, -min(pt[8] for pt in pts)) if pts else 0.0
 
     # ------------------------------------------------------------------ rendering
-    def snapshot(self, width: int = 640, height: int = 480, target: ArrayLike | None = None) -> NDArray[np.uint8]:
+    def snapshot(self, width: int = 640, height: int = 480,
+                 target: ArrayLike | None = None) -> NDArray[np.uint8]:
         """RGB image (height, width, 3) uint8 from the TinyRenderer (headless), looking at ``target``
         [m] (default: the hole entry) from the configured camera distance/yaw/pitch [m, deg]."""
         self._require_reset()
@@ -479,6 +500,16 @@ class SimWorld:
         write_png(path, self.snapshot(width, height))
 
     # ------------------------------------------------------------------ internals for tests and tools
+    @property
+    def is_reset(self) -> bool:
+        """True once ``reset`` has built a world."""
+        return self._wp is not None
+
+    @property
+    def cache_dir(self) -> Path:
+        """Directory of the generated URDF/OBJ files (also the default place for snapshots)."""
+        return self._cache_dir
+
     @property
     def client_id(self) -> int:
         """PyBullet physics client id (for probes in tests and benchmarks)."""

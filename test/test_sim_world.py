@@ -20,7 +20,8 @@ from sim_bridge.workpieces import rotation_to_quat_xyzw
 NAMES = ("square", "hexagon", "circle", "triangle")
 STYLES = ("prisms", "boxes")
 PROBE_HALF = np.array([1e-4, 1e-3, 1e-4])  # [m] thin probe box: x along the face normal
-PROBE_MARGIN = 1e-5  # [m] rounds the probe corners: the corner reaches (sqrt(2) - 1) * margin less far at 45 deg
+# [m] rounds the probe corners: the corner reaches (sqrt(2) - 1) * margin less far at 45 deg
+PROBE_MARGIN = 1e-5
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +76,8 @@ def test_hole_geometry_probed(config: SimConfig, name: str, style: str) -> None:
             assert float(normal @ n) > 0.999
         # chamfer: probe centred on the hole edge line at mid-chamfer height
         dist, normal = _probe_distance(w, hp + a * n - 0.5 * c * ez, rot)
-        expected = (0.5 * c - PROBE_HALF[0] - PROBE_HALF[2]) / math.sqrt(2.0) + (math.sqrt(2.0) - 1) * PROBE_MARGIN
+        expected = ((0.5 * c - PROBE_HALF[0] - PROBE_HALF[2]) / math.sqrt(2.0)
+                    + (math.sqrt(2.0) - 1) * PROBE_MARGIN)
         # presence and placement only: Bullet's closest-point query between the probe corner and the 45 deg
         # face lands up to ~0.1 mm off on some faces (GJK on edge-face), so 0.15 mm / 15 deg here
         assert abs(dist - expected) < 1.5e-4, f"{name} side {k}: chamfer distance {dist}, expected {expected}"
@@ -171,7 +173,7 @@ def test_home_pose_and_frames(world: SimWorld) -> None:
     assert np.allclose(tip[:2], hp[:2], atol=1e-6)
     assert 0.03 <= tip[2] - hp[2] <= 0.05
     assert world.insertion_depth() == pytest.approx(-(tip[2] - hp[2]))
-    model = pin.buildModelFromUrdf(str(world.config.resolve(world.config.urdf)))
+    model = pin.buildModelFromUrdf(str(world.config.urdf_path()))
     data = model.createData()
     q, dq, tau = world.joint_state()
     assert np.allclose(q, world.config.q_home) and np.all(dq == 0) and np.all(tau == 0)
@@ -186,7 +188,7 @@ def test_home_pose_and_frames(world: SimWorld) -> None:
 
 def test_gravity_compensation_holds_still(world: SimWorld) -> None:
     world.reset("square")
-    model = pin.buildModelFromUrdf(str(world.config.resolve(world.config.urdf)))
+    model = pin.buildModelFromUrdf(str(world.config.urdf_path()))
     data = model.createData()
     tip0, _ = world.peg_pose()
     for _ in range(500):

@@ -1,0 +1,442 @@
+"""``sim_bridge`` node: the PyBullet iiwa 14 world (``SimWorld``) on ROS 2 topics and services.
+
+Run: ``ros2 run eda_ros sim_bridge`` or ``python -m sim_bridge.node [--gui] [--ros-args -p name:=value]``.
+Parameters: every key of ``sim_bridge.yaml`` (flat names; defaults from that file, found through
+``eda_ros.config_paths``), e.g. ``mode``, ``command_timeout``, ``timestep``, ``torque_noise_std``.
+
+Publishes (stamps are sim time [s], monotonic across resets; frame ``world``):
+- ``/joint_states`` sensor_msgs/JointState, sensor-data QoS: position [rad], velocity [rad/s],
+  effort = measured joint torque [Nm] (applied torque after clamping, plus configured sensor noise);
+- ``/eda/external_wrench`` geometry_msgs/WrenchStamped [N, Nm]: the wrench the environment applies to
+  the peg, **estimated from the measured joint torques** (momentum observer, ``ExternalWrenchEstimator``),
+  world axes, reference point the TCP ``peg_tip`` (LOCAL_WORLD_ALIGNED);
+- ``/sim/contact_wrench`` WrenchStamped: ground truth of the same wrench (PyBullet contact forces);
+- ``/sim/peg_pose`` PoseStamped (pose of ``peg_tip``), ``/sim/insertion_depth`` std_msgs/Float64 [m];
+- ``/clock`` rosgraph_msgs/Clock (sim time), ``/sim/command_dropout`` std_msgs/Bool (latched, realtime).
+
+Subscribes ``/eda/joint_torque_command`` std_msgs/Float64MultiArray (7 values [Nm], URDF joint order,
+reliable QoS). Commands with NaN/inf or the wrong length are rejected (rate-limited log) and not applied;
+torques beyond the URDF effort limits are clamped (counted, rate-limited log).
+
+Services: ``/sim/reset`` (eda_ros_msgs/ResetSim) and ``/sim/snapshot`` (eda_ros_msgs/Snapshot).
+
+Modes (parameter ``mode``):
+- ``realtime``: a thread steps the physics at 1/timestep (1 kHz) on absolute wall-clock deadlines with
+  the latest command. A command older than ``command_timeout`` [s] (or none yet) means gravity
+  compensation g(q) only, like a robot that drops out of command mode; the drop-out is logged and
+  published on ``/sim/command_dropout``, and commanding resumes when commands return.
+- ``lockstep``: every accepted command advances exactly one physics step, then the new state is
+  published. Until the first command (and after a reset, or when no command came for 1 s) the current
+  state is re-published at ``idle_publish_rate`` [Hz] so a controller can start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rclpy
+import yaml
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from numpy.typing import NDArray
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64, Float64MultiArray
+
+from eda_ros.config_paths import config_file
+from eda_ros.core.realtime import prepare_control_process
+from eda_ros.core.robot_model import RobotModel
+from eda_ros.core.wrench_estimator import EstimatorConfig, ExternalWrenchEstimator
+from eda_ros.nodes import convert
+from eda_ros.nodes.ros_params import declare_schema, read_schema
+from eda_ros.params import Param, Schema
+from eda_ros_msgs.srv import ResetSim, Snapshot
+from sim_bridge.world import JOINT_NAMES, MAX_HOLE_OFFSET, NODE_SECTION, SimConfig, SimWorld
+
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+LOCKSTEP_STALL = 1.0  # [s] lockstep: no command for this long re-publishes the state
+BEHIND_RESYNC_STEPS = 10  # realtime: this many periods late => skip ahead instead of catching up
+LOG_THROTTLE = 1.0  # [s]
+SPIN_TIMEOUT = 0.1  # [s] longest wait of one executor.spin_once (bounds the reaction to SIGINT/SIGTERM)
+
+NODE_PARAMS = (
+    Param("mode", "str", "realtime", "realtime: paced 1 kHz thread; lockstep: one step per command",
+          choices=("realtime", "lockstep")),
+    Param("command_timeout", "float", 0.05, "realtime: an older command => gravity compensation", "s",
+          0.001, 10.0),
+    Param("idle_publish_rate", "float", 10.0, "lockstep: state rate while waiting for commands", "Hz",
+          0.1, 1000.0),
+    Param("aux_publish_rate", "float", 250.0, "rate of wrench, pose and depth topics", "Hz", 0.1, 10000.0),
+    Param("gui", "bool", False, "PyBullet GUI window (needs a display)"),
+    Param("workpiece", "str", "square", "initial workpiece"),
+    Param("hole_dx", "float", 0.0, "initial hole offset x", "m", -MAX_HOLE_OFFSET, MAX_HOLE_OFFSET),
+    Param("hole_dy", "float", 0.0, "initial hole offset y", "m", -MAX_HOLE_OFFSET, MAX_HOLE_OFFSET),
+    Param("hole_yaw", "float", 0.0, "initial hole yaw offset", "rad", -math.pi, math.pi),
+    Param("seed", "int", 0, "torque sensor noise seed", "", 0, 2**32 - 1),
+    Param("observer_gain", "float", 200.0, "momentum observer gain of the wrench estimate", "1/s", 1.0, 1e4),
+    Param("wrench_cutoff_hz", "float", 20.0, "low-pass of the wrench estimate, 0 = off", "Hz", 0.0, 1e4),
+)
+
+
+def _sim_param(name: str, default: Any, value: Any) -> Param:
+    """A schema entry for a ``SimConfig`` field; the kind follows the dataclass default's type."""
+    if isinstance(default, bool):
+        kind = "bool"
+    elif isinstance(default, int):
+        kind = "int"
+    elif isinstance(default, float):
+        kind = "float"
+    elif isinstance(default, str):
+        kind = "str"
+    else:
+        kind = "float_list"
+    length = len(default) if kind == "float_list" else None
+    p = Param(name, kind, value, f"SimConfig.{name} (see sim_bridge.yaml)", length=length)
+    return dataclasses.replace(p, default=p.validate(value))
+
+
+def build_schema(path: str | Path | None = None) -> Schema:
+    """The node's schema: ``NODE_PARAMS`` and every ``SimConfig`` field, defaults from ``sim_bridge.yaml``."""
+    file = Path(path) if path is not None else config_file("sim_bridge.yaml")
+    data = yaml.safe_load(file.read_text(encoding="utf-8")) or {}
+    node_values = data.get(NODE_SECTION) or {}
+    sim = SimConfig.from_dict(data)
+    base = SimConfig()
+    params = []
+    for p in NODE_PARAMS:
+        default = node_values.get(p.name, p.default)
+        params.append(dataclasses.replace(p, default=p.validate(default)))
+    unknown = set(node_values) - {p.name for p in NODE_PARAMS}
+    if unknown:
+        raise ValueError(f"{file}: unknown key(s) in section {NODE_SECTION!r}: {sorted(unknown)}")
+    for f in dataclasses.fields(SimConfig):
+        value = getattr(sim, f.name)
+        value = list(value) if isinstance(value, tuple) else value
+        params.append(_sim_param(f.name, getattr(base, f.name), value))
+    return Schema("sim_bridge", params)
+
+
+def parse_torque_command(data: Any, n: int = 7) -> NDArray[np.float64]:
+    """The torque command (n,) [Nm] from ``Float64MultiArray.data``; ValueError names the problem."""
+    tau = np.asarray(data, dtype=np.float64)
+    if tau.shape != (n,):
+        raise ValueError(f"data: expected {n} joint torques, got {tau.size}")
+    if not np.all(np.isfinite(tau)):
+        raise ValueError(f"data: torques must be finite, got {tau.tolist()}")
+    return tau
+
+
+class SimBridgeNode(Node):
+    """ROS shell around one :class:`SimWorld`; all physics is in ``SimWorld``."""
+
+    def __init__(self, gui: bool = False) -> None:
+        super().__init__("sim_bridge")
+        self.schema = build_schema()
+        declare_schema(self, self.schema)
+        self.values = read_schema(self, self.schema)
+        sim_fields = {f.name for f in dataclasses.fields(SimConfig)}
+        self.sim_config = SimConfig.from_dict({k: v for k, v in self.values.items() if k in sim_fields})
+        self.mode: str = self.values["mode"]
+        self.dt = self.sim_config.timestep
+        self.world = SimWorld(self.sim_config, gui=gui or self.values["gui"])
+        self.robot = RobotModel.from_urdf(self.sim_config.urdf_path())
+        self.estimator = ExternalWrenchEstimator(
+            self.robot,
+            EstimatorConfig(observer_gain=self.values["observer_gain"],
+                            cutoff_hz=self.values["wrench_cutoff_hz"]),
+        )
+        self._lock = threading.RLock()
+        self._time_offset = 0.0  # [s] published time = offset + world.time (monotonic across resets)
+        self._cmd: NDArray[np.float64] | None = None
+        self._cmd_received = -math.inf  # monotonic [s]
+        self._dropout: bool | None = None
+        self._waiting = True  # lockstep: no command since start or reset
+        self._last_activity = time.monotonic()
+        self._aux_period = 1.0 / self.values["aux_publish_rate"]
+        self._last_aux = -math.inf  # sim time [s]
+        self.steps = 0
+        self.rejected = 0
+        self.clamped_steps = 0
+        self.dropouts = 0
+        self.overruns = 0
+        self._running = False
+        self._thread: threading.Thread | None = None
+
+        self._reset_world(self.values["workpiece"], self.values["hole_dx"], self.values["hole_dy"],
+                          self.values["hole_yaw"], None, self.values["seed"])
+        self._pub_js = self.create_publisher(JointState, "/joint_states", qos_profile_sensor_data)
+        self._pub_ext = self.create_publisher(WrenchStamped, "/eda/external_wrench", 10)
+        self._pub_contact = self.create_publisher(WrenchStamped, "/sim/contact_wrench", 10)
+        self._pub_pose = self.create_publisher(PoseStamped, "/sim/peg_pose", 10)
+        self._pub_depth = self.create_publisher(Float64, "/sim/insertion_depth", 10)
+        self._pub_clock = self.create_publisher(Clock, "/clock", 10)
+        self._pub_dropout = self.create_publisher(Bool, "/sim/command_dropout", LATCHED_QOS)
+        self.create_subscription(Float64MultiArray, "/eda/joint_torque_command", self._on_command,
+                                 COMMAND_QOS)
+        self.create_service(ResetSim, "/sim/reset", self._on_reset)
+        self.create_service(Snapshot, "/sim/snapshot", self._on_snapshot)
+        if self.mode == "lockstep":
+            self.create_timer(1.0 / self.values["idle_publish_rate"], self._on_idle)
+        self._publish_state(force_aux=True)
+        self.get_logger().info(
+            f"ready: mode {self.mode}, workpiece {self.values['workpiece']}, dt {self.dt * 1e3:g} ms, "
+            f"{'GUI' if gui or self.values['gui'] else 'headless'}"
+        )
+
+    # ----- lifecycle of the physics thread
+    def start(self) -> None:
+        """Start the realtime physics thread (no-op in lockstep)."""
+        if self.mode == "realtime" and self._thread is None:
+            self._running = True
+            self._thread = threading.Thread(target=self._loop, name="sim_bridge_physics", daemon=True)
+            self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the physics thread (idempotent)."""
+        self._running = False
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self._thread = None
+
+    def close(self) -> None:
+        """Stop, then release the PyBullet client."""
+        self.stop()
+        self.world.close()
+
+    # ----- world
+    def _reset_world(self, workpiece: str, dx: float, dy: float, yaw: float,
+                     q0: NDArray[np.float64] | None, seed: int) -> None:
+        """Validate (ValueError naming the field; nothing changes then) and rebuild the world."""
+        if workpiece not in self.world.workpieces:
+            raise ValueError(f"workpiece: unknown {workpiece!r}, "
+                             f"expected one of {sorted(self.world.workpieces)}")
+        for name, v in (("hole_dx", dx), ("hole_dy", dy), ("hole_yaw", yaw)):
+            if not math.isfinite(v):
+                raise ValueError(f"{name}: must be finite, got {v!r}")
+        for name, v in (("hole_dx", dx), ("hole_dy", dy)):
+            if abs(v) > MAX_HOLE_OFFSET:
+                raise ValueError(f"{name}: the fixture allows at most {MAX_HOLE_OFFSET} m offset, got {v!r}")
+        if q0 is not None:
+            if q0.shape != (self.robot.n,):
+                raise ValueError(f"joint_positions: expected {self.robot.n} values or none, got {q0.size}")
+            bad = ~np.isfinite(q0) | (q0 < self.robot.lower) | (q0 > self.robot.upper)
+            if np.any(bad):
+                i = int(np.flatnonzero(bad)[0])
+                raise ValueError(f"joint_positions[{i}]: {q0[i]!r} outside the joint limits "
+                                 f"[{self.robot.lower[i]:.4f}, {self.robot.upper[i]:.4f}] rad")
+        with self._lock:
+            self._time_offset += self.world.time if self.world.is_reset else 0.0
+            self.world.reset(workpiece, dx, dy, yaw, q0, int(seed))
+            q, dq, _ = self.world.joint_state()
+            self.estimator.reset(q, dq)
+            self._cmd = None
+            self._cmd_received = -math.inf
+            self._waiting = True
+            self._last_aux = -math.inf
+
+    def _on_reset(self, req: ResetSim.Request, res: ResetSim.Response) -> ResetSim.Response:
+        q0 = np.asarray(req.joint_positions, dtype=np.float64) if len(req.joint_positions) else None
+        try:
+            self._reset_world(req.workpiece, req.hole_dx, req.hole_dy, req.hole_yaw, q0, int(req.seed))
+        except ValueError as exc:
+            res.success = False
+            res.message = str(exc)
+            self.get_logger().warning(f"/sim/reset rejected: {exc}")
+            return res
+        with self._lock:
+            self._publish_state(force_aux=True)
+        res.success = True
+        res.message = (f"reset: {req.workpiece}, hole offset ({req.hole_dx:g}, {req.hole_dy:g}) m, "
+                       f"yaw {req.hole_yaw:g} rad, seed {req.seed}, t = {self._time_offset:.3f} s")
+        self.get_logger().info(res.message)
+        return res
+
+    def _on_snapshot(self, req: Snapshot.Request, res: Snapshot.Response) -> Snapshot.Response:
+        width, height = int(req.width) or 640, int(req.height) or 480
+        path = Path(req.path) if req.path else self.world.cache_dir / f"snapshot_{time.time_ns()}.png"
+        try:
+            if not path.parent.is_dir():
+                raise ValueError(f"path: directory {path.parent} does not exist")
+            with self._lock:
+                self.world.save_png(path, width, height)
+        except (ValueError, OSError) as exc:
+            res.success, res.message = False, str(exc)
+            return res
+        res.success, res.message, res.path = True, f"wrote {width}x{height} PNG", str(path)
+        return res
+
+    # ----- commands
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        try:
+            tau = parse_torque_command(msg.data, self.robot.n)
+        except ValueError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"torque command rejected ({self.rejected} so far), not applied: {exc}",
+                                      throttle_duration_sec=LOG_THROTTLE)
+            return
+        with self._lock:
+            self._last_activity = time.monotonic()
+            if self.mode == "realtime":
+                self._cmd = tau
+                self._cmd_received = self._last_activity
+                return
+            self._waiting = False
+            self._step(tau)
+
+    def _on_idle(self) -> None:
+        with self._lock:
+            stalled = time.monotonic() - self._last_activity > LOCKSTEP_STALL
+            if self._waiting or stalled:
+                self._publish_state(force_aux=True)
+                if stalled and not self._waiting:
+                    self.get_logger().warning(f"lockstep: no torque command for {LOCKSTEP_STALL:g} s; "
+                                              "re-publishing the state", throttle_duration_sec=5.0)
+
+    # ----- stepping
+    def _step(self, tau: NDArray[np.float64]) -> None:
+        """One physics step with ``tau`` [Nm], estimator update and publication (lock held)."""
+        self.world.step(tau)
+        self.steps += 1
+        if self.world.torque_clamped:
+            self.clamped_steps += 1
+            self.get_logger().warning(
+                f"torque command beyond the effort limits clamped ({self.clamped_steps} steps so far)",
+                throttle_duration_sec=LOG_THROTTLE)
+        q, dq, tau_m = self.world.joint_state()
+        self.estimator.update(q, dq, tau_m, self.dt)
+        self._publish_state(q, dq, tau_m)
+
+    def _set_dropout(self, dropout: bool, age: float) -> None:
+        if dropout == self._dropout:
+            return
+        if dropout:
+            self.dropouts += 1
+            why = "no torque command yet" if math.isinf(age) else f"last command {age * 1e3:.0f} ms old"
+            self.get_logger().error(f"command drop-out #{self.dropouts}: {why} (timeout "
+                                    f"{self.values['command_timeout'] * 1e3:.0f} ms); "
+                                    "gravity compensation only")
+        elif self._dropout is not None:
+            self.get_logger().info("torque commands are back: commanding resumed")
+        self._dropout = dropout
+        self._pub_dropout.publish(Bool(data=dropout))
+
+    def _loop(self) -> None:
+        """Realtime physics: one step per period on absolute monotonic deadlines."""
+        period = self.dt
+        timeout = self.values["command_timeout"]
+        deadline = time.monotonic()
+        while self._running:
+            deadline += period
+            delay = deadline - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
+            elif -delay > BEHIND_RESYNC_STEPS * period:
+                self.overruns += 1
+                self.get_logger().warning(f"physics {-delay * 1e3:.1f} ms behind wall clock, skipping ahead "
+                                          f"({self.overruns} times)", throttle_duration_sec=LOG_THROTTLE)
+                deadline = time.monotonic()
+            if not rclpy.ok():
+                break  # shutting down: the publishers' context is gone
+            with self._lock:
+                age = time.monotonic() - self._cmd_received
+                dropout = self._cmd is None or age > timeout
+                self._set_dropout(dropout, age)
+                if dropout or self._cmd is None:
+                    q, _, _ = self.world.joint_state()
+                    tau = self.robot.gravity(q)
+                else:
+                    tau = self._cmd
+                try:
+                    self._step(tau)
+                except RCLError:
+                    if rclpy.ok():
+                        raise
+                    break
+
+    # ----- publication
+    def _publish_state(self, q: NDArray[np.float64] | None = None, dq: NDArray[np.float64] | None = None,
+                       tau_m: NDArray[np.float64] | None = None, force_aux: bool = False) -> None:
+        if q is None or dq is None or tau_m is None:
+            q, dq, tau_m = self.world.joint_state()
+        t_sim = self.world.time
+        stamp = convert.seconds_to_stamp(self._time_offset + t_sim)
+        self._pub_clock.publish(Clock(clock=stamp))
+        js = JointState()
+        js.header.stamp = stamp
+        js.name = list(JOINT_NAMES)
+        js.position, js.velocity, js.effort = q.tolist(), dq.tolist(), tau_m.tolist()
+        self._pub_js.publish(js)
+        if not force_aux and t_sim - self._last_aux < self._aux_period - 1e-9:
+            return
+        self._last_aux = t_sim
+        ext = WrenchStamped()
+        ext.header.stamp, ext.header.frame_id = stamp, "world"
+        ext.wrench = convert.wrench_to_msg(self.estimator.wrench)
+        self._pub_ext.publish(ext)
+        contact = WrenchStamped()
+        contact.header = ext.header
+        contact.wrench = convert.wrench_to_msg(self.world.contact_wrench())
+        self._pub_contact.publish(contact)
+        p, quat = self.world.peg_pose()
+        pose = PoseStamped()
+        pose.header = ext.header
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
+        o = pose.pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in quat)
+        self._pub_pose.publish(pose)
+        self._pub_depth.publish(Float64(data=self.world.insertion_depth()))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until SIGINT/SIGTERM; ``--gui`` opens the PyBullet GUI."""
+    argv = list(sys.argv if args is None else args)
+    ros_argv = remove_ros_args(argv)
+    parser = argparse.ArgumentParser(prog="sim_bridge", description=__doc__.split("\n")[0])
+    parser.add_argument("--gui", action="store_true", help="PyBullet GUI window (needs a display)")
+    opts = parser.parse_args(ros_argv[1:])
+    rclpy.init(args=argv)
+    try:
+        node = SimBridgeNode(gui=opts.gui)
+    except (ValueError, RuntimeError, FileNotFoundError) as exc:
+        print(f"sim_bridge: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
+    executor = EventsExecutor()
+    executor.add_node(node)
+    prepare_control_process()
+    node.start()
+    try:
+        # EventsExecutor.spin() of this rclpy busy-waits (60-85 % of a core, measured) and never returns on
+        # SIGINT/SIGTERM; spin_once with a timeout idles and lets the signal handlers run.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.close()
+        node.get_logger().info(
+            f"stopped: {node.steps} steps, {node.rejected} rejected commands, "
+            f"{node.clamped_steps} clamped steps, {node.dropouts} drop-outs, {node.overruns} overruns")
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
