@@ -2,11 +2,15 @@
 
 Each (style, workpiece) world is first driven to the hole floor by the straight-push impedance law, then
 timed in interleaved rounds (so machine load hits all alike); prints the median us per ``step()`` and
-ratios measured in this run. Also sweeps the circle's polygon side count. Run: python bench/sim_step.py
+ratios measured in this run. Also sweeps the circle's polygon side count. Then the in-process closed loop:
+one 1 ms cycle = ``joint_state()`` + ``EdaController.step`` (the real law) + ``step()``, with the peg
+pressed on the hole floor, per workpiece, and its real-time factor (1 ms / cycle time).
+Run: python bench/sim_step.py [--closed-loop]   (``--closed-loop``: only that part)
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 import sys
@@ -17,6 +21,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from eda_ros.core.control_law import LawConfig  # noqa: E402
+from eda_ros.core.controller import EdaController  # noqa: E402
+from eda_ros.core.impedance import CartesianImpedance, JointImpedance  # noqa: E402
+from eda_ros.core.realtime import single_threaded_blas  # noqa: E402
+from eda_ros.core.robot_model import RobotModel  # noqa: E402
 from sim_bridge import SimConfig, SimWorld  # noqa: E402
 from sim_bridge.push import StraightPush  # noqa: E402
 
@@ -49,8 +58,58 @@ def timed(worlds: dict[str, tuple[SimWorld, np.ndarray]]) -> dict[str, float]:
     return {k: float(np.median(v)) for k, v in samples.items()}
 
 
+def closed_loop(base: SimConfig, names: tuple[str, ...]) -> None:
+    """Median us per closed-loop 1 ms cycle (controller + physics) per workpiece, interleaved rounds."""
+    robot = RobotModel.from_urdf(base.urdf_path())
+    loops = {}
+    for name in names:
+        w, _ = settled(base, name)
+        q, _, _ = w.joint_state()
+        z = CartesianImpedance([2000.0] * 3 + [100.0] * 3, [0.7] * 6)
+        ctrl = EdaController(robot, z, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
+        ctrl.activate(q, w.time)
+        p, R = robot.tcp_pose(q)
+        ctrl.set_virtual_pose(p - np.array([0.0, 0.0, 0.005]), R)  # press 10 N on the floor
+        loops[name] = (w, ctrl)
+    samples: dict[str, list[float]] = {k: [] for k in loops}
+    phys: dict[str, list[float]] = {k: [] for k in loops}
+    for _ in range(ROUNDS):
+        for name, (w, ctrl) in loops.items():
+            t0 = time.perf_counter()
+            for _ in range(STEPS):
+                q, dq, _ = w.joint_state()
+                w.step(ctrl.step(q, dq, w.time).law.tau)
+            samples[name].append((time.perf_counter() - t0) / STEPS * 1e6)
+            tau = ctrl.step(*w.joint_state()[:2], w.time).law.tau
+            t0 = time.perf_counter()
+            for _ in range(STEPS):
+                w.step(tau)
+            phys[name].append((time.perf_counter() - t0) / STEPS * 1e6)
+    dt_us = base.timestep * 1e6
+    print(f"\nclosed loop in process (joint_state + EdaController.step + SimWorld.step), peg pressed on the "
+          f"hole floor, median of {ROUNDS} x {STEPS} cycles of {dt_us:.0f} us")
+    print(f"{'workpiece':10s} {'us/cycle':>9s} {'physics us':>10s} {'real-time x':>11s} {'depth [mm]':>10s}")
+    us = {k: float(np.median(v)) for k, v in samples.items()}
+    for name, (w, _) in loops.items():
+        print(f"{name:10s} {us[name]:9.1f} {float(np.median(phys[name])):10.1f} {dt_us / us[name]:11.1f} "
+              f"{w.insertion_depth() * 1e3:10.2f}")
+    print("ratios (same run): " + ", ".join(f"{n}/square = {us[n] / us['square']:.2f}" for n in names[1:]))
+    for name in ("square", "hexagon"):
+        print(f"goal {name} <= 100 us/cycle (>= 10x real time): {us[name]:.1f} us, "
+              f"{dt_us / us[name]:.1f}x {'met' if us[name] <= 100.0 else 'MISSED'}")
+    for w, _ in loops.values():
+        w.close()
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--closed-loop", action="store_true", help="only the closed-loop benchmark")
+    args = parser.parse_args()
+    single_threaded_blas()
     base = SimConfig.from_yaml()
+    if args.closed_loop:
+        closed_loop(base, ("square", "hexagon", "circle", "triangle"))
+        return
     names = ("square", "hexagon", "circle", "triangle")
     worlds = {}
     for style in ("prisms", "boxes"):
@@ -84,6 +143,7 @@ def main() -> None:
         print(f"goal {name} <= {goal:.0f} us: {val:.1f} us {'met' if val <= goal else 'MISSED'}")
     for w, _ in worlds.values():
         w.close()
+    closed_loop(base, names)
 
 
 if __name__ == "__main__":
