@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 
 from eda_ros.commands._trial_args import add_shape_and_overrides, parse_overrides
 from eda_ros.recording import bag_dir
@@ -25,6 +26,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hole-yaw-deg", type=float, default=0.0, help="hole yaw error [deg]")
     parser.add_argument("--seed", type=int, default=0, help="seed of the simulated sensor noise")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+    parser.add_argument(
+        "--bag",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write a rosbag2 (MCAP) bag of the trial into DIR/<trial id>",
+    )
+    parser.add_argument(
+        "--ros",
+        action="store_true",
+        help="run the real nodes as separate processes over DDS (lockstep) instead of in-process",
+    )
 
 
 def spec_from_args(args: argparse.Namespace) -> TrialSpec:
@@ -61,6 +74,22 @@ def print_summary(r: TrialResult) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the trial; exit 0 on success, 1 on failure."""
     spec = spec_from_args(args)
+    if args.ros:
+        if args.bag is not None:
+            raise ValueError("--bag: with --ros, record with `ros2 run eda_ros trial_recorder` alongside")
+        from eda_ros.trial.ros_runner import run_ros_trial
+
+        res = run_ros_trial(spec)
+        if args.json:
+            print(json.dumps(res))
+        else:
+            verdict = "SUCCESS" if res["success"] else "FAILURE"
+            print(f"{res['shape']} (ROS nodes over DDS): {verdict} - {res['reason']}")
+            print(
+                f"  depth {res['final_depth_mm']:.1f} mm (ground truth {res['true_depth_mm']:.1f} mm), "
+                f"sim {res['sim_time_s']:.2f} s in {res['wall_time_s']:.1f} s wall; logs {res['logs']}"
+            )
+        return 0 if res["success"] else 1
     bag = None
     if args.bag is not None:
         dx, dy = args.hole_offset_mm

@@ -1,0 +1,177 @@
+"""``eda-ros trial --ros``: the same trial with the real nodes as separate processes over DDS.
+
+Starts ``sim_bridge`` and ``impedance_controller`` in lockstep and ``primitive_sequencer`` on a private
+ROS_DOMAIN_ID, sends the ``/eda/assemble`` goal and waits for its result.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from eda_ros.trial.runner import TrialSpec
+
+NODES = {
+    "sim_bridge": "sim_bridge.node",
+    "impedance_controller": "eda_ros.nodes.impedance_controller",
+    "primitive_sequencer": "eda_ros.nodes.primitive_sequencer",
+}
+
+
+def _start(module: str, params: dict[str, Any], env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
+    argv = [sys.executable, "-m", module, "--ros-args"]
+    for key, value in params.items():
+        argv += ["-p", f"{key}:={value}"]
+    handle = open(log, "wb")  # noqa: SIM115 (closed with the process)
+    return subprocess.Popen(argv, stdout=handle, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+
+
+def _stop(procs: list[subprocess.Popen[bytes]]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
+    deadline = time.monotonic() + 10.0
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def free_domain_id(rng: random.Random, probe_seconds: float = 1.0, tries: int = 8) -> int:
+    """A ROS_DOMAIN_ID in 1..229 on which no node is seen for ``probe_seconds`` (other trials, test runs)."""
+    import rclpy
+    from rclpy.context import Context
+
+    for _ in range(tries):
+        domain = rng.randrange(1, 230)
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            probe = rclpy.create_node("eda_ros_domain_probe", context=ctx)
+            end = time.monotonic() + probe_seconds
+            busy = False
+            while time.monotonic() < end and not busy:
+                time.sleep(0.1)
+                busy = len(probe.get_node_names_and_namespaces()) > 1
+            probe.destroy_node()
+        finally:
+            rclpy.shutdown(context=ctx)
+        if not busy:
+            return domain
+    raise RuntimeError(f"--ros: no free ROS_DOMAIN_ID found in {tries} tries")
+
+
+def run_ros_trial(spec: TrialSpec, timeout: float = 600.0, domain_id: int | None = None) -> dict[str, Any]:
+    """Run ``spec`` over DDS; returns the result fields of ``eda-ros trial --json`` (``runner: ros``)."""
+    spec.validate()
+    import rclpy
+    from rclpy.action import ActionClient
+    from std_msgs.msg import Float64
+
+    from eda_ros.sequencer import Algorithm1Params
+    from eda_ros_msgs.action import Assemble
+
+    params = Algorithm1Params.from_values(spec.overrides).values
+    domain = (
+        domain_id if domain_id is not None else random.Random(os.getpid() ^ time.time_ns()).randrange(1, 230)
+    )
+    env = dict(
+        os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1"
+    )
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    logs = Path(tempfile.mkdtemp(prefix="eda_ros_trial_"))
+    wall0 = time.perf_counter()
+    procs = [
+        _start(
+            NODES["sim_bridge"],
+            {
+                "mode": "lockstep",
+                "workpiece": spec.shape,
+                "hole_dx": spec.hole_dx,
+                "hole_dy": spec.hole_dy,
+                "hole_yaw": spec.hole_yaw,
+                "seed": spec.seed,
+            },
+            env,
+            logs / "sim_bridge.log",
+        ),
+        _start(NODES["impedance_controller"], {"mode": "lockstep"}, env, logs / "impedance_controller.log"),
+        _start(NODES["primitive_sequencer"], {"shape": spec.shape}, env, logs / "primitive_sequencer.log"),
+    ]
+    rclpy.init()
+    node = rclpy.create_node("eda_ros_trial_client")
+    depth = [float("nan")]
+
+    def on_depth(msg: Float64) -> None:
+        depth[0] = msg.data
+
+    node.create_subscription(Float64, "/sim/insertion_depth", on_depth, 10)
+    client = ActionClient(node, Assemble, "/eda/assemble")
+    try:
+        deadline = time.monotonic() + timeout
+
+        def spin_until(cond: Any, what: str) -> None:
+            while not cond():
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"--ros: timed out waiting for {what} (logs in {logs})")
+                for p, name in zip(procs, NODES, strict=True):
+                    if p.poll() is not None:
+                        raise RuntimeError(
+                            f"--ros: {name} exited with {p.returncode} (log: {logs / (name + '.log')})"
+                        )
+                rclpy.spin_once(node, timeout_sec=0.05)
+
+        spin_until(lambda: client.server_is_ready(), "the /eda/assemble action server")
+        spin_until(lambda: node.count_publishers("/eda/controller_state") > 0, "/eda/controller_state")
+        time.sleep(0.5)  # let the controller take over from the idle bridge
+        keys, values = [], []
+        for key, value in spec.overrides.items():
+            if isinstance(value, list):
+                keys += [f"{key}[{i}]" for i in range(len(value))]
+                values += [float(v) for v in value]
+            else:
+                keys.append(key)
+                values.append(float(value))
+        goal_future = client.send_goal_async(Assemble.Goal(override_keys=keys, override_values=values))
+        spin_until(goal_future.done, "the goal to be accepted")
+        handle = goal_future.result()
+        if handle is None or not handle.accepted:
+            raise RuntimeError(
+                f"--ros: /eda/assemble rejected the goal (log: {logs / 'primitive_sequencer.log'})"
+            )
+        result_future = handle.get_result_async()
+        spin_until(result_future.done, "the trial result")
+        res = result_future.result().result
+        for _ in range(20):
+            rclpy.spin_once(node, timeout_sec=0.01)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+        _stop(procs)
+    return {
+        "runner": "ros",
+        "success": bool(res.success),
+        "reason": res.reason,
+        "sim_time_s": round(res.duration, 4),
+        "wall_time_s": round(time.perf_counter() - wall0, 3),
+        "final_depth_mm": round(1e3 * res.final_depth, 3),
+        "true_depth_mm": round(1e3 * depth[0], 3),
+        "max_force_n": round(res.max_force, 3),
+        "shape": spec.shape,
+        "hole_offset_mm": (1e3 * spec.hole_dx, 1e3 * spec.hole_dy),
+        "hole_yaw_deg": spec.hole_yaw,
+        "seed": spec.seed,
+        "parameters": params,
+        "ros_domain_id": domain,
+        "logs": str(logs),
+    }

@@ -1,0 +1,75 @@
+"""In-process trials with real PyBullet contact: each shape inserts; impossible settings fail for the
+right reason; the CLI rejects bad input with exit code 2 before running anything."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from eda_ros.trial import TrialSpec, run_trial
+
+
+@pytest.mark.parametrize("shape", ["square", "hexagon", "circle"])
+def test_default_parameters_insert_each_shape_at_zero_offset(shape):
+    r = run_trial(TrialSpec(shape))
+    assert r.success, r.reason
+    assert r.true_depth_mm > 30.0  # ground truth agrees with the sequencer's own judgement
+    assert abs(r.true_depth_mm - r.final_depth_mm) < 0.5
+    assert r.max_penetration_mm <= 0.1
+    assert [s for _, s in r.timeline][-1] == "SUCCEEDED"
+
+
+def test_same_seed_same_result():
+    a = run_trial(TrialSpec("square", 0.001, -0.002, seed=3))
+    b = run_trial(TrialSpec("square", 0.001, -0.002, seed=3))
+    assert a.timeline == b.timeline and a.final_depth_mm == b.final_depth_mm
+
+
+def test_a_search_too_short_to_reach_the_wall_fails_with_that_reason():
+    r = run_trial(TrialSpec("square", overrides={"search_distance": 0.004, "search_step": 0.004}))
+    assert not r.success
+    assert "no contact within the search distance" in r.reason
+
+
+def _cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "eda_ros.cli", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["trial", "--shape", "cube"], "invalid choice"),
+        (["trial", "--shape", "square", "--hole-offset-mm", "9", "0"], "hole_dx"),
+        (["trial", "--shape", "square", "--set", "nonsense=1"], "nonsense"),
+        (["trial", "--shape", "square", "--set", "incline_angle=3"], "incline_angle"),
+        (["trial", "--shape", "square", "--set", "incline_angle"], "key=value"),
+        (["sweep", "--shape", "square", "--range-mm", "9"], "--range-mm"),
+    ],
+)
+def test_cli_rejects_bad_input_with_exit_code_2(args, needle):
+    proc = _cli(*args)
+    assert proc.returncode == 2, proc.stderr
+    assert needle in proc.stderr
+
+
+def test_cli_trial_json_is_one_object():
+    proc = _cli(
+        "trial", "--shape", "square", "--json", "--set", "search_distance=0.004", "--set", "search_step=0.004"
+    )
+    assert proc.returncode == 1
+    data = json.loads(proc.stdout)
+    for key in (
+        "success",
+        "reason",
+        "sim_time_s",
+        "wall_time_s",
+        "final_depth_mm",
+        "max_force_n",
+        "parameters",
+        "timeline",
+    ):
+        assert key in data
+    assert data["parameters"]["search_distance"] == 0.004
