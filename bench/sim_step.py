@@ -13,21 +13,17 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from eda_ros.core.control_law import LawConfig  # noqa: E402
-from eda_ros.core.controller import EdaController  # noqa: E402
-from eda_ros.core.impedance import CartesianImpedance, JointImpedance  # noqa: E402
-from eda_ros.core.realtime import single_threaded_blas  # noqa: E402
-from eda_ros.core.robot_model import RobotModel  # noqa: E402
-from sim_bridge import SimConfig, SimWorld  # noqa: E402
-from sim_bridge.push import StraightPush  # noqa: E402
+from eda_ros.core.control_law import LawConfig
+from eda_ros.core.controller import EdaController
+from eda_ros.core.impedance import CartesianImpedance, JointImpedance
+from eda_ros.core.realtime import single_threaded_blas
+from eda_ros.core.robot_model import RobotModel
+from sim_bridge import SimConfig, SimWorld
+from sim_bridge.push import StraightPush
 
 ROUNDS = 15
 STEPS = 200
