@@ -1,0 +1,569 @@
+"""The ``impedance_controller`` node over DDS, in a closed loop with the ``sim_bridge`` node.
+
+Real nodes in subprocesses. One lockstep sim + controller pair serves the module (fixture ``loop``);
+between tests the controller is deactivated, the sim reset (``/sim/reset``) and the controller
+re-activated through its lifecycle services, so x0 starts at the measured home pose each time, and the
+default impedance (with the default limits) is sent. The watchdog test runs its own realtime pair in a
+second ROS domain, since it kills the bridge.
+
+Every torque command seen during the module is checked to be finite and within the iiwa 14 limits.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+import rclpy
+from conftest import REPO_ROOT, RosProcess
+from geometry_msgs.msg import PoseStamped
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from eda_ros.core.controller_config import CONTROLLER_SCHEMA
+from eda_ros.nodes.convert import seconds_to_stamp, stamp_to_seconds
+from eda_ros_msgs.msg import Cancel, CartesianImpedance, ControllerState, Oscillation, Submovement
+from eda_ros_msgs.srv import ResetSim
+
+pytestmark = pytest.mark.slow
+
+SIM = ["-m", "sim_bridge.node", "--ros-args", "-p"]
+CTRL = ["-m", "eda_ros.nodes.impedance_controller", "--ros-args", "-p"]
+TORQUE_LIMIT = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # [Nm] iiwa 14
+JOINT_NAMES = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
+DEFAULTS = CONTROLLER_SCHEMA.defaults()
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def default_impedance(transition: float = 0.0) -> CartesianImpedance:
+    """The controller's configured impedance and limits as a message (stiffness frame tool)."""
+    m = CartesianImpedance()
+    m.header.frame_id = DEFAULTS["stiffness_frame"]
+    m.stiffness = [float(v) for v in DEFAULTS["stiffness"]]
+    m.damping_ratio = [float(v) for v in DEFAULTS["damping_ratio"]]
+    m.nullspace_stiffness = float(DEFAULTS["nullspace_stiffness"])
+    m.nullspace_damping_ratio = float(DEFAULTS["nullspace_damping_ratio"])
+    m.max_control_force = [float(v) for v in DEFAULTS["max_control_force"]]
+    m.max_path_deviation = [float(v) for v in DEFAULTS["max_path_deviation"]]
+    m.max_cartesian_velocity = float(DEFAULTS["max_cartesian_velocity"])
+    m.max_cartesian_angular_velocity = float(DEFAULTS["max_cartesian_angular_velocity"])
+    m.transition_time = transition
+    return m
+
+
+def position(pose: Any) -> np.ndarray:
+    return np.array([pose.position.x, pose.position.y, pose.position.z])
+
+
+class Probe:
+    """Test-side node: records the loop's topics, publishes primitives, calls the services."""
+
+    def __init__(self, context: Context | None = None, name: str = "controller_node_test_probe") -> None:
+        self.node = Node(name, context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.states: list[ControllerState] = []
+        self.poses: list[tuple[float, np.ndarray]] = []  # (sim time [s], peg tip position [m])
+        self.js_stamp = -1.0  # sim time of the last /joint_states [s]
+        self.js_source_ns: list[int] = []  # publisher timestamps of /joint_states [ns, system clock]
+        self.cmd_source_ns: list[int] = []  # publisher timestamps of torque commands [ns, system clock]
+        self.n_cmd = 0
+        self.bad_cmds: list[list[float]] = []  # non-finite, wrong length or over-limit commands
+        self.max_torque_ratio = 0.0  # max |tau_i| / limit_i seen
+        n = self.node
+        n.create_subscription(ControllerState, "/eda/controller_state", self.states.append, 100)
+        n.create_subscription(Float64MultiArray, "/eda/joint_torque_command", self._on_cmd, RELIABLE)  # type: ignore[arg-type]
+        n.create_subscription(JointState, "/joint_states", self._on_js, qos_profile_sensor_data)  # type: ignore[arg-type]
+        n.create_subscription(PoseStamped, "/sim/peg_pose", self._on_pose, 100)
+        self.pub_sub = n.create_publisher(Submovement, "/eda/submovement", RELIABLE)
+        self.pub_osc = n.create_publisher(Oscillation, "/eda/oscillation", RELIABLE)
+        self.pub_imp = n.create_publisher(CartesianImpedance, "/eda/impedance", RELIABLE)
+        self.pub_cancel = n.create_publisher(Cancel, "/eda/cancel", RELIABLE)
+        self.pub_pose = n.create_publisher(PoseStamped, "/eda/virtual_trajectory", RELIABLE)
+        self.pub_js = n.create_publisher(JointState, "/joint_states", qos_profile_sensor_data)
+        self.reset_client = n.create_client(ResetSim, "/sim/reset")
+        self.lifecycle = n.create_client(ChangeState, "/impedance_controller/change_state")
+
+    # ----- callbacks
+    def _on_cmd(self, msg: Float64MultiArray, info: Any) -> None:
+        self.n_cmd += 1
+        self.cmd_source_ns.append(int(info["source_timestamp"]))
+        tau = np.asarray(msg.data, dtype=np.float64)
+        if tau.shape != (7,) or not np.all(np.isfinite(tau)) or np.any(np.abs(tau) > TORQUE_LIMIT + 1e-9):
+            self.bad_cmds.append(list(msg.data))
+        elif tau.size:
+            self.max_torque_ratio = max(self.max_torque_ratio, float(np.max(np.abs(tau) / TORQUE_LIMIT)))
+
+    def _on_js(self, msg: JointState, info: Any) -> None:
+        self.js_stamp = stamp_to_seconds(msg.header.stamp)
+        self.js_source_ns.append(int(info["source_timestamp"]))
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        self.poses.append((stamp_to_seconds(msg.header.stamp), position(msg.pose)))
+
+    # ----- helpers
+    def spin_until(self, cond: Callable[[], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if cond():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return cond()
+
+    def spin_for_sim(self, seconds: float, timeout: float = 120.0) -> float:
+        """Spin until the sim clock advanced by ``seconds``; returns the sim time reached."""
+        t_end = self.js_stamp + seconds
+        assert self.spin_until(lambda: self.js_stamp >= t_end, timeout), (
+            f"sim time stuck at {self.js_stamp:.3f} s (wanted {t_end:.3f} s)"
+        )
+        return self.js_stamp
+
+    def state_after(self, t: float, timeout: float = 60.0) -> ControllerState:
+        """The first controller_state stamped at or after sim time ``t``."""
+        def found() -> bool:
+            return bool(self.states) and stamp_to_seconds(self.states[-1].header.stamp) >= t
+
+        assert self.spin_until(found, timeout), f"no controller_state at or after t = {t:.3f} s"
+        return next(s for s in self.states if stamp_to_seconds(s.header.stamp) >= t)
+
+    def call(self, client: Any, request: Any, timeout: float = 30.0) -> Any:
+        assert client.wait_for_service(timeout_sec=timeout), f"service {client.srv_name} not available"
+        future = client.call_async(request)
+        assert self.spin_until(future.done, timeout), f"service {client.srv_name} did not answer"
+        return future.result()
+
+    def transition(self, transition_id: int) -> bool:
+        req = ChangeState.Request()
+        req.transition.id = transition_id
+        return bool(self.call(self.lifecycle, req).success)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def start_node(args: list[str], name: str, env: dict[str, str] | None = None) -> RosProcess:
+    return RosProcess([sys.executable, *args], env, REPO_ROOT, name)
+
+
+# ---------------------------------------------------------------------------------------------- fixtures
+@pytest.fixture(scope="module")
+def loop() -> Iterator[tuple[Probe, RosProcess, RosProcess]]:
+    """One lockstep sim_bridge + impedance_controller pair and a probe, for the module."""
+    sim = start_node([*SIM, "mode:=lockstep"], "sim_bridge")
+    ctrl = start_node([*CTRL, "mode:=lockstep"], "impedance_controller")
+    rclpy.init()
+    probe = Probe()
+    try:
+        sim.wait_for_output("ready: mode lockstep", timeout=90.0)
+        ctrl.wait_for_output("commanding", timeout=90.0)
+        assert probe.spin_until(lambda: len(probe.states) > 0, 60.0), "no controller_state"
+        yield probe, sim, ctrl
+    except BaseException:
+        for p in (sim, ctrl):
+            sys.stderr.write(f"\n----- output of {p.name} -----\n{p.output()}\n")
+        raise
+    finally:
+        probe.close()
+        rclpy.try_shutdown()
+        for p in (ctrl, sim):
+            p.close()
+
+
+@pytest.fixture
+def fresh(loop: tuple[Probe, RosProcess, RosProcess], request: pytest.FixtureRequest) -> Iterator[Probe]:
+    """The module's loop from the home pose: controller deactivated, sim reset, controller activated,
+    default impedance sent. Fails the test if any torque command was bad or a node died."""
+    probe, sim, ctrl = loop
+    assert sim.running() and ctrl.running(), "a node of the module's loop died"
+    assert probe.transition(Transition.TRANSITION_DEACTIVATE)
+    res = probe.call(probe.reset_client, ResetSim.Request(workpiece="square"))
+    assert res.success, res.message
+    n_js = len(probe.js_source_ns)
+    # the sim re-publishes the reset state at its idle rate (same stamp: the clock stands still without
+    # commands); the controller sees it before activation
+    assert probe.spin_until(lambda: len(probe.js_source_ns) > n_js + 1, 30.0)
+    assert probe.transition(Transition.TRANSITION_ACTIVATE)
+    t_active = probe.js_stamp
+    probe.pub_imp.publish(default_impedance())
+    state = probe.state_after(t_active + 0.05)
+    assert not state.path_deviation_stop and not state.watchdog_tripped
+    probe.states.clear()
+    probe.poses.clear()
+    yield probe
+    assert sim.running() and ctrl.running(), "a node of the module's loop died during the test"
+    assert not probe.bad_cmds, f"bad torque commands: {probe.bad_cmds[:3]}"
+
+
+def _tcp(probe: Probe, t_from: float = -math.inf) -> np.ndarray:
+    """Peg tip positions (ground truth, /sim/peg_pose) stamped at or after ``t_from``, shape (n, 3)."""
+    return np.array([p for t, p in probe.poses if t >= t_from])
+
+
+# ---------------------------------------------------------------------------------------------- tests
+def test_submovement_moves_the_tcp_to_its_target(fresh: Probe) -> None:
+    probe = fresh
+    t0 = probe.js_stamp
+    start = probe.state_after(t0)
+    p_start = position(start.x)
+    msg = Submovement(id=7, duration=1.0, frame=Submovement.FRAME_WORLD, mode=Submovement.RELATIVE)
+    msg.displacement.y = 0.02
+    probe.pub_sub.publish(msg)
+    mid = probe.state_after(t0 + 0.5)
+    assert 7 in mid.active_submovements
+    probe.spin_for_sim(2.2)  # 1 s move (+ delivery), 1 s settling
+    end = probe.states[-1]
+    target = p_start + np.array([0.0, 0.02, 0.0])
+    assert list(end.active_submovements) == []
+    assert np.allclose(position(end.x0), target, atol=1e-6), position(end.x0) - target
+    tip = _tcp(probe, stamp_to_seconds(end.header.stamp) - 0.2)
+    err = np.max(np.linalg.norm(tip - target, axis=1))
+    assert err < 1e-3, f"TCP {err * 1e3:.3f} mm from the target after settling"
+    assert np.linalg.norm(position(end.x) - target) < 1e-3
+    # it actually moved (x at mid-course between start and target)
+    assert 0.002 < position(mid.x)[1] - p_start[1] < 0.018
+
+
+def test_oscillation_shows_at_its_frequency(fresh: Probe) -> None:
+    probe = fresh
+    f, amp = 2.0, 0.005
+    t0 = probe.js_stamp
+    msg = Oscillation(id=3, frequency=f, rise_time=0.25, fall_time=0.1, frame=Oscillation.FRAME_WORLD,
+                      amplitude_type=Oscillation.DISPLACEMENT, pattern=Oscillation.SINE)
+    msg.amplitude = [0.0, amp, 0.0, 0.0, 0.0, 0.0]
+    probe.pub_osc.publish(msg)
+    probe.spin_for_sim(4.0)
+    probe.pub_cancel.publish(Cancel(ids=[3]))
+    probe.spin_for_sim(0.3)
+    # 6 whole periods from 0.75 s after the send (envelope risen, transient decayed)
+    t = np.array([t for t, _ in probe.poses])
+    y = np.array([p[1] for _, p in probe.poses])
+    window = (t >= t0 + 0.75) & (t < t0 + 0.75 + 6 / f)
+    t, y = t[window], y[window] - np.mean(y[window])
+    assert t.size > 500, f"only {t.size} pose samples in 3 s"
+    # least-squares sine fit over a frequency grid (the samples are uniform in sim time)
+    grid = np.arange(1.0, 3.0005, 0.001)
+    power = [np.linalg.lstsq(np.column_stack([np.sin(2 * np.pi * g * t), np.cos(2 * np.pi * g * t)]),
+                             y, rcond=None)[0] for g in grid]
+    mags = np.hypot(*np.array(power).T)
+    f_peak = float(grid[int(np.argmax(mags))])
+    crossings = int(np.count_nonzero(np.diff(np.sign(y)) != 0))
+    assert abs(f_peak - f) <= 0.1, f"dominant frequency {f_peak:.3f} Hz"
+    assert 11 <= crossings <= 13, f"{crossings} zero crossings in 6 periods"
+    measured_amp = float(np.max(mags))
+    assert 0.5 * amp < measured_amp < 3.0 * amp, f"amplitude {measured_amp * 1e3:.2f} mm"
+    # x0 itself carries exactly the commanded sine
+    x0y = np.array([s.x0.position.y for s in probe.states if 3 in s.active_oscillations])
+    assert abs((x0y.max() - x0y.min()) / 2 - amp) < 2e-4
+
+
+def test_impedance_change_blends_over_its_transition_time(fresh: Probe) -> None:
+    probe = fresh
+    T = 0.5
+    msg = default_impedance(transition=T)
+    msg.stiffness = [100.0, 100.0, 100.0, 80.0, 80.0, 80.0]
+    probe.spin_for_sim(0.05)  # some states at the old stiffness first
+    probe.pub_imp.publish(msg)
+    probe.spin_for_sim(1.5)
+    ts = np.array([stamp_to_seconds(s.header.stamp) for s in probe.states])
+    kx = np.array([s.impedance.stiffness[0] for s in probe.states])
+    assert kx[0] == 800.0 and kx[-1] == 100.0
+    t_a = ts[np.flatnonzero(kx < 800.0)[0]]  # first state blending
+    t_b = ts[np.flatnonzero(kx == 100.0)[0]]  # first state at the new value
+    # states come every 10 ms of sim time: the blend ends 0.5 s (+- one state period) after it began
+    assert T - 0.015 <= t_b - t_a <= T + 0.015, f"blend took {t_b - t_a:.3f} s"
+    blending = (ts >= t_a) & (ts < t_b)
+    assert np.all((kx[blending] < 800.0) & (kx[blending] > 100.0))
+    assert np.all(np.diff(kx[blending]) <= 0.0), "stiffness does not decrease monotonically"
+    half = kx[np.argmin(np.abs(ts - (t_a + T / 2)))]
+    assert 300.0 < half < 600.0, f"stiffness {half} halfway through the blend"
+    assert all(abs(s.impedance.stiffness[3] - 80.0) < 1e-9 for s in probe.states)
+
+
+def _bad_inputs(t_now: float) -> list[tuple[str, Any, str]]:
+    """(publisher attribute, message, field named in last_error) for every bad-input class."""
+    cases: list[tuple[str, Any, str]] = []
+
+    def sub(field: str, **kw: Any) -> Submovement:
+        m = Submovement(id=90, duration=1.0, frame="world")
+        m.displacement.x = 0.01
+        for k, v in kw.items():
+            setattr(m, k, v)
+        cases.append(("pub_sub", m, field))
+        return m
+
+    sub("displacement").displacement.y = float("nan")
+    sub("rotation").rotation.z = float("inf")
+    sub("duration", duration=0.0)
+    sub("duration", duration=-1.0)
+    sub("duration", duration=float("nan"))
+    sub("duration", duration=float("inf"))
+    sub("basis", basis="cubic")
+    sub("frame", frame="base_link")
+    sub("mode", mode=7)
+    sub("start_time", start_time=seconds_to_stamp(t_now - 5.0) if t_now > 5.0 else seconds_to_stamp(-5.0))
+    sub("rotation").rotation.x = 4.0  # angle >= pi
+    sub("duration", duration=0.01)  # 10 mm in 10 ms: peak speed beyond max_cartesian_velocity
+    m = sub("target.orientation", mode=Submovement.ABSOLUTE)
+    m.target.position.x, m.target.orientation.w = 0.5, 0.0  # zero quaternion
+    m = sub("target.position", mode=Submovement.ABSOLUTE)
+    m.target.position.x, m.target.orientation.w = float("nan"), 1.0
+
+    def osc(field: str, **kw: Any) -> Oscillation:
+        m = Oscillation(id=91, frequency=2.0, frame="world")
+        m.amplitude = [0.0, 0.002, 0.0, 0.0, 0.0, 0.0]
+        for k, v in kw.items():
+            setattr(m, k, v)
+        cases.append(("pub_osc", m, field))
+        return m
+
+    osc("amplitude").amplitude[0] = float("nan")
+    osc("amplitude").amplitude[1] = 10.0  # 10 m
+    osc("amplitude").amplitude[3] = -7.0  # rad
+    osc("frequency", frequency=0.0)
+    osc("frequency", frequency=-2.0)
+    osc("frequency", frequency=5000.0)
+    osc("frequency", frequency=float("nan"))
+    osc("pattern", pattern="square_wave")
+    osc("frame", frame="base_link")
+    osc("amplitude_type", amplitude_type=9)
+    osc("phase").phase[2] = float("inf")
+    osc("rise_time", rise_time=-1.0)
+    osc("duration", duration=-1.0)
+    osc("start_time", start_time=seconds_to_stamp(t_now - 5.0) if t_now > 5.0 else seconds_to_stamp(-5.0))
+
+    def imp(field: str, **kw: Any) -> CartesianImpedance:
+        m = default_impedance()
+        for k, v in kw.items():
+            setattr(m, k, v)
+        cases.append(("pub_imp", m, field))
+        return m
+
+    imp("stiffness").stiffness[0] = float("nan")
+    imp("stiffness").stiffness[2] = float("inf")
+    imp("stiffness").stiffness[1] = -100.0
+    imp("stiffness").stiffness[0] = 1e9
+    imp("damping_ratio").damping_ratio[0] = 5.0
+    imp("damping_ratio").damping_ratio[4] = -0.1
+    imp("damping_ratio").damping_ratio[5] = float("nan")
+    imp("stiffness_matrix", stiffness_matrix=[1.0] * 35)
+    imp("stiffness_matrix", stiffness_matrix=[float("nan")] * 36)
+    indefinite = np.diag([800.0, 800.0, -800.0, 80.0, 80.0, 80.0])
+    imp("stiffness_matrix", stiffness_matrix=indefinite.ravel().tolist())
+    asymmetric = np.diag([800.0, 800.0, 800.0, 80.0, 80.0, 80.0])
+    asymmetric[0, 1] = 300.0
+    imp("stiffness_matrix", stiffness_matrix=asymmetric.ravel().tolist())
+    imp("damping_matrix", damping_matrix=[1.0] * 7)
+    imp("transition_time", transition_time=-0.5)
+    imp("transition_time", transition_time=float("nan"))
+    imp("max_path_deviation").max_path_deviation[0] = -0.01
+    imp("max_control_force").max_control_force[2] = float("nan")
+    imp("max_cartesian_velocity", max_cartesian_velocity=-1.0)
+    imp("frame_id").header.frame_id = "base_link"
+
+    pose = PoseStamped()
+    pose.header.frame_id = "world"
+    pose.pose.position.x, pose.pose.orientation.w = float("nan"), 1.0
+    cases.append(("pub_pose", pose, "position"))
+    pose = PoseStamped()
+    pose.header.frame_id = "world"
+    pose.pose.position.x, pose.pose.orientation.w = 0.5, 2.0
+    cases.append(("pub_pose", pose, "orientation"))
+    pose = PoseStamped()
+    pose.header.frame_id = "base_link"
+    pose.pose.position.x, pose.pose.orientation.w = 0.5, 1.0
+    cases.append(("pub_pose", pose, "frame_id"))
+
+    js = JointState(name=JOINT_NAMES, position=[0.0] * 7, velocity=[0.0] * 7, effort=[0.0] * 7)
+    js.header.stamp = seconds_to_stamp(t_now)
+    js.position[3] = float("nan")
+    cases.append(("pub_js", js, "position"))
+    js = JointState(name=JOINT_NAMES, position=[0.0] * 7, velocity=[0.0] * 7, effort=[0.0] * 7)
+    js.header.stamp = seconds_to_stamp(t_now)
+    js.velocity[0] = float("inf")
+    cases.append(("pub_js", js, "velocity"))
+    js = JointState(name=JOINT_NAMES, position=[0.0] * 6, velocity=[0.0] * 7, effort=[0.0] * 7)
+    js.header.stamp = seconds_to_stamp(t_now)
+    cases.append(("pub_js", js, "position"))
+    return cases
+
+
+def _lissajous_inputs(t_now: float) -> list[tuple[str, Any, str]]:
+    """Bad Lissajous fields: rejected, but last_error names the core's field (or none), see the xfail."""
+    cases: list[tuple[str, Any, str]] = []
+    for field, axes, ratio in (("lissajous_axes", [1, 9], 2.0), ("lissajous_ratio", [0, 1], float("nan"))):
+        m = Oscillation(id=92, frequency=2.0, frame="world", pattern="lissajous", lissajous_axes=axes,
+                        lissajous_ratio=ratio)
+        m.amplitude = [0.002, 0.002, 0.0, 0.0, 0.0, 0.0]
+        cases.append(("pub_osc", m, field))
+    m = Oscillation(id=93, frequency=2.0, frame="world", pattern="spiral", lissajous_axes=[0, 1],
+                    spiral_growth=-1.0)
+    m.amplitude = [0.002, 0.002, 0.0, 0.0, 0.0, 0.0]
+    cases.append(("pub_osc", m, "spiral_growth"))
+    return cases
+
+
+def test_every_bad_input_is_rejected_with_safe_torques(fresh: Probe) -> None:
+    _check_rejections(fresh, _bad_inputs)
+
+
+@pytest.mark.xfail(strict=True, reason="bug: convert.add_oscillation_msg reports lissajous_axes without a "
+                   "field name and lissajous_ratio / spiral_growth as oscillation.ratio / .growth")
+def test_bad_lissajous_fields_are_named(fresh: Probe) -> None:
+    _check_rejections(fresh, _lissajous_inputs)
+
+
+def _check_rejections(probe: Probe, make_cases: Callable[[float], list[tuple[str, Any, str]]]) -> None:
+    """Publish each bad message; each must be counted once, named in last_error, and change nothing."""
+    probe.spin_for_sim(0.1)
+    state0 = probe.states[-1]
+    n_cmd0 = probe.n_cmd
+    failures = []
+    for attr, msg, field in make_cases(probe.js_stamp):
+        before = probe.states[-1].rejected_inputs
+        getattr(probe, attr).publish(msg)
+        def counted(b: int = before) -> bool:
+            return bool(probe.states[-1].rejected_inputs > b)
+
+        got = probe.spin_until(counted, 30.0)
+        # wait for one more state, so that a second (wrong) rejection or an acceptance would show
+        t_seen = probe.js_stamp
+        probe.state_after(t_seen + 0.02)
+        last = probe.states[-1]
+        label = f"{type(msg).__name__}.{field}"
+        if not got:
+            failures.append(f"{label}: not rejected (rejected_inputs stays {before})")
+        elif last.rejected_inputs != before + 1:
+            failures.append(f"{label}: rejected_inputs {before} -> {last.rejected_inputs}")
+        elif field not in last.last_error:
+            failures.append(f"{label}: last_error does not name it: {last.last_error!r}")
+    last = probe.states[-1]
+    # nothing took effect: same impedance, no primitive, x0 where it was
+    assert list(last.impedance.stiffness) == list(state0.impedance.stiffness)
+    assert list(last.impedance.damping_ratio) == list(state0.impedance.damping_ratio)
+    assert list(last.active_submovements) == [] and list(last.active_oscillations) == []
+    assert np.linalg.norm(position(last.x0) - position(state0.x0)) < 1e-9
+    assert not last.path_deviation_stop
+    assert probe.n_cmd > n_cmd0 + 100, "the loop stopped commanding"
+    assert not probe.bad_cmds, f"bad torque commands: {probe.bad_cmds[:3]}"
+    assert probe.max_torque_ratio < 1.0
+    assert not failures, "\n".join(failures)
+
+
+@pytest.mark.xfail(strict=True, reason="bug: impedance_controller caches the joint-name index by length only")
+def test_joint_state_with_wrong_names_is_rejected(fresh: Probe) -> None:
+    probe = fresh
+    probe.spin_for_sim(0.1)
+    before = probe.states[-1].rejected_inputs
+    js = JointState(name=[f"other_joint_{i}" for i in range(7)], position=[0.0] * 7, velocity=[0.0] * 7,
+                    effort=[0.0] * 7)
+    js.header.stamp = seconds_to_stamp(probe.js_stamp)
+    probe.pub_js.publish(js)
+    probe.spin_for_sim(0.1)
+    last = probe.states[-1]
+    sys.stderr.write(f"after the bogus joint state: rejected {before} -> {last.rejected_inputs}, "
+                     f"path_deviation_stop {last.path_deviation_stop}, x0 {position(last.x0)}, "
+                     f"x {position(last.x)}, last_error {last.last_error!r}\n")
+    assert last.rejected_inputs == before + 1 and "name" in last.last_error, last.last_error
+    assert not last.path_deviation_stop
+
+
+def test_path_deviation_stop_when_the_tcp_is_blocked(fresh: Probe) -> None:
+    probe = fresh
+    t0 = probe.js_stamp
+    p_home = position(probe.state_after(t0).x)
+    # off the hole: the peg's bottom face over the fixture's top surface
+    side = Submovement(id=11, duration=1.0, frame="world")
+    side.displacement.y = 0.02
+    probe.pub_sub.publish(side)
+    probe.spin_for_sim(1.5)
+    assert not probe.states[-1].path_deviation_stop
+    down = Submovement(id=12, duration=3.0, frame="world")
+    down.displacement.z = -0.12
+    probe.pub_sub.publish(down)
+    assert probe.spin_until(lambda: probe.states[-1].path_deviation_stop, 120.0), (
+        f"no path deviation stop; last x0 - x = "
+        f"{(position(probe.states[-1].x0) - position(probe.states[-1].x)) * 1e3} mm"
+    )
+    t_stop = stamp_to_seconds(next(s for s in probe.states if s.path_deviation_stop).header.stamp)
+    probe.spin_for_sim(0.5)
+    last = probe.states[-1]
+    x, x0 = position(last.x), position(last.x0)
+    assert last.path_deviation_stop, "the flag must stay set until re-activation"
+    assert list(last.active_submovements) == []
+    assert np.linalg.norm(x0 - x) < 5e-3, f"x0 - x = {(x0 - x) * 1e3} mm after the stop"
+    # the peg stands on the fixture's top surface (z = 0.15), ~40 mm below home, not in the hole
+    assert abs(x[2] - 0.15) < 3e-3, f"tip at z = {x[2]:.4f} m"
+    assert abs(x[1] - (p_home[1] + 0.02)) < 2e-3
+    # it stopped on the deviation: x0 was ~50 mm below x when it fired (within 1.4 s of the 3 s move)
+    assert t_stop - t0 < 1.5 + 3.0
+    assert not probe.bad_cmds
+
+
+# ---------------------------------------------------------------------------------------------- watchdog
+def _other_domain() -> int:
+    return (int(os.environ.get("ROS_DOMAIN_ID", "0")) + 117) % 233
+
+
+def test_watchdog_stops_commanding_when_the_bridge_dies() -> None:
+    domain = _other_domain()
+    env = {"ROS_DOMAIN_ID": str(domain)}
+    sim = start_node([*SIM, "mode:=realtime"], "sim_bridge_rt", env)
+    ctrl = start_node([*CTRL, "mode:=realtime"], "impedance_controller_rt", env)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    probe = Probe(context, "controller_watchdog_probe")
+    procs = [sim, ctrl]
+    try:
+        sim.wait_for_output("ready: mode realtime", timeout=90.0)
+        ctrl.wait_for_output("commanding", timeout=90.0)
+        assert probe.spin_until(lambda: probe.n_cmd > 2000, 60.0), "the realtime loop does not command"
+        assert probe.states and not probe.states[-1].watchdog_tripped
+        t_kill_ns = time.time_ns()
+        os.killpg(sim.pid, signal.SIGKILL)
+        sim.popen.wait(timeout=10.0)
+        probe.spin_until(lambda: False, 1.5)
+        assert ctrl.running(), "the controller died with the bridge"
+        tripped = [s for s in probe.states if s.watchdog_tripped]
+        assert tripped, "no controller_state reports watchdog_tripped"
+        assert "watchdog" in tripped[-1].last_error
+        js_last = max(probe.js_source_ns)
+        cmd_last = max(probe.cmd_source_ns)
+        after_kill = sum(1 for t in probe.cmd_source_ns if t > t_kill_ns)
+        stop_latency = (cmd_last - js_last) * 1e-9
+        sys.stderr.write(f"watchdog: last command {stop_latency * 1e3:.1f} ms after the last joint state; "
+                         f"{after_kill} commands after SIGKILL\n")
+        # publisher clocks: the controller stopped within 50 ms of the last joint state it got
+        assert stop_latency < 0.05, f"commanding went on {stop_latency * 1e3:.1f} ms"
+        assert after_kill <= 50, f"{after_kill} torque commands after the bridge died"
+        assert not probe.bad_cmds
+        # the bridge comes back: the controller re-arms from the measured pose
+        n = probe.n_cmd
+        sim = start_node([*SIM, "mode:=realtime"], "sim_bridge_rt2", env)
+        procs.append(sim)
+        sim.wait_for_output("ready: mode realtime", timeout=90.0)
+        assert probe.spin_until(lambda: probe.n_cmd > n + 500, 60.0), "commanding did not resume"
+        ctrl.wait_for_output("re-arming", timeout=10.0)
+        assert probe.spin_until(lambda: not probe.states[-1].watchdog_tripped, 10.0)
+    except BaseException:
+        for p in procs:
+            sys.stderr.write(f"\n----- output of {p.name} -----\n{p.output()}\n")
+        raise
+    finally:
+        probe.close()
+        rclpy.try_shutdown(context=context)
+        for p in reversed(procs):
+            p.close()
