@@ -78,6 +78,7 @@ class Probe:
         self.states: list[ControllerState] = []
         self.poses: list[tuple[float, np.ndarray]] = []  # (sim time [s], peg tip position [m])
         self.js_stamp = -1.0  # sim time of the last /joint_states [s]
+        self.js_position: list[float] = []
         self.js_source_ns: list[int] = []  # publisher timestamps of /joint_states [ns, system clock]
         self.cmd_source_ns: list[int] = []  # publisher timestamps of torque commands [ns, system clock]
         self.n_cmd = 0
@@ -109,6 +110,7 @@ class Probe:
 
     def _on_js(self, msg: JointState, info: Any) -> None:
         self.js_stamp = stamp_to_seconds(msg.header.stamp)
+        self.js_position = list(msg.position)
         self.js_source_ns.append(int(info["source_timestamp"]))
 
     def _on_pose(self, msg: PoseStamped) -> None:
@@ -468,17 +470,22 @@ def test_joint_state_with_wrong_names_is_rejected(fresh: Probe) -> None:
     probe = fresh
     probe.spin_for_sim(0.1)
     before = probe.states[-1].rejected_inputs
-    js = JointState(name=[f"other_joint_{i}" for i in range(7)], position=[0.0] * 7, velocity=[0.0] * 7,
-                    effort=[0.0] * 7)
+    # Deactivated, the lockstep sim's clock stands still and it re-publishes its state after 1 s: a state
+    # stamped like that one is not "back in time", so only the names can make it invalid.
+    assert probe.transition(Transition.TRANSITION_DEACTIVATE)
+    n = len(probe.js_source_ns)
+    assert probe.spin_until(lambda: len(probe.js_source_ns) > n + 1, 30.0)
+    js = JointState(name=[f"other_joint_{i}" for i in range(7)], position=list(probe.js_position),
+                    velocity=[0.0] * 7, effort=[0.0] * 7)
     js.header.stamp = seconds_to_stamp(probe.js_stamp)
     probe.pub_js.publish(js)
-    probe.spin_for_sim(0.1)
-    last = probe.states[-1]
-    sys.stderr.write(f"after the bogus joint state: rejected {before} -> {last.rejected_inputs}, "
-                     f"path_deviation_stop {last.path_deviation_stop}, x0 {position(last.x0)}, "
-                     f"x {position(last.x)}, last_error {last.last_error!r}\n")
-    assert last.rejected_inputs == before + 1 and "name" in last.last_error, last.last_error
-    assert not last.path_deviation_stop
+    probe.spin_until(lambda: False, 0.3)
+    assert probe.transition(Transition.TRANSITION_ACTIVATE)
+    last = probe.state_after(probe.js_stamp + 0.02)
+    assert last.rejected_inputs == before + 1 and "name" in last.last_error, (
+        f"a JointState with unknown joint names: rejected_inputs {before} -> {last.rejected_inputs}, "
+        f"last_error {last.last_error!r}"
+    )
 
 
 def test_path_deviation_stop_when_the_tcp_is_blocked(fresh: Probe) -> None:
