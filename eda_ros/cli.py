@@ -21,6 +21,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "trajectory",
         "print an EDA virtual trajectory and the torques its impedance produces on the iiwa 14",
     ),
+    "campaign": ("campaign", "Algorithm 1 over the stratified impedance grid (section III-B), resumable"),
+    "train": ("train", "train the success classifier g(Z) on a campaign store or real-robot TSV"),
+    "predict": ("predict", "P(success) of a trained model for one Z or every row of a data file"),
+    "region": ("region", "feasible intervals, largest feasible box and 2-D slice maps of a model"),
 }
 
 

@@ -1,0 +1,22 @@
+# Parameter campaign of section III-B (eda-ros campaign): Z = (K_x, K_y, K_z, K_A, K_B, K_C, xi_t, xi_r),
+# the Algorithm 1 impedance of lines 6-20 (align_stiffness = [k_x, k_y, k_z, k_A, k_B, k_C],
+# align_damping = [damp_t]*3 + [damp_r]*3). One cell per combination of bins (3^8 = 6,561), each value
+# uniform inside its bin, seeded per trial key (cell, sample). Parameters left out keep config/algorithm1.yaml.
+# Changing anything here changes the configuration hash: a store of another configuration is refused.
+campaign:
+  seed: 0
+  samples_per_cell: 1
+  strategy: grid
+  # hole displacement of every trial [mm]
+  hole_offset_mm: [0.0, 0.0]
+  # fixed Algorithm 1 overrides of every trial (eda-ros campaign --set adds to them)
+  overrides: {}
+  parameters:
+    k_x: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m
+    k_y: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m
+    k_z: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m
+    k_A: {bins: [[5, 10], [11, 80], [81, 200]]}            # Nm/rad
+    k_B: {bins: [[5, 10], [11, 80], [81, 200]]}            # Nm/rad
+    k_C: {bins: [[5, 10], [11, 80], [81, 200]]}            # Nm/rad
+    damp_t: {bins: [[0.1, 0.3], [0.4, 0.7], [0.8, 0.9]]}   # damping ratio, translation
+    damp_r: {bins: [[0.1, 0.3], [0.4, 0.7], [0.8, 0.9]]}   # damping ratio, rotation

@@ -1,0 +1,60 @@
+"""``eda-ros region``: feasible intervals, the largest feasible box and 2-D slice maps of a model."""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+from pathlib import Path
+
+from eda_ros.learn.model import SuccessModel
+from eda_ros.learn.region import find_region, slice_map
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("model", type=Path, help="model file from eda-ros train")
+    parser.add_argument(
+        "--threshold", type=float, default=0.5, help="feasible: P(success) >= c (default 0.5)"
+    )
+    parser.add_argument("--ticks", type=int, default=41, help="grid ticks per parameter for the box search")
+    parser.add_argument("--out", type=Path, default=None, help="directory for region.json and slice PNGs")
+    parser.add_argument(
+        "--pairs", nargs="+", default=None, metavar="A,B", help="parameter pairs to map (default: every pair)"
+    )
+    parser.add_argument("--force", action="store_true", help="overwrite files in --out")
+
+
+def run(args: argparse.Namespace) -> int:
+    model = SuccessModel.load(args.model)
+    if args.ticks < 3:
+        raise ValueError(f"--ticks: must be >= 3, got {args.ticks}")
+    pairs: list[tuple[str, str]] = []
+    if args.pairs is None:
+        pairs = list(itertools.combinations(model.names, 2))
+    else:
+        for item in args.pairs:
+            a, _, b = item.partition(",")
+            bad = [n for n in (a, b) if n not in model.names]
+            if bad or a == b:
+                raise ValueError(f"--pairs: {item!r}: need two different names of {', '.join(model.names)}")
+            pairs.append((a, b))
+    if args.out is not None and (args.out / "region.json").exists() and not args.force:
+        raise ValueError(f"--out: {args.out / 'region.json'} exists (use --force to overwrite)")
+    region = find_region(model, args.threshold, args.ticks)
+    if region.box is None:
+        print(f"no Z with P(success) >= {args.threshold:g} found (best {region.min_probability:.3f})")
+    else:
+        print(
+            f"largest feasible box (P >= {args.threshold:g}; "
+            f"min P on its check grid {region.min_probability:.3f}):"
+        )
+        for n, (lo, hi), iv in zip(model.names, region.box, region.slice_intervals.values(), strict=True):
+            runs = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in iv) or "-"
+            print(f"  {n:>7}: box [{lo:.4g}, {hi:.4g}]   feasible through the centre: {runs}")
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "region.json").write_text(json.dumps(region.to_dict(), indent=1))
+        for a, b in pairs:
+            slice_map(model, region, a, b, args.out / f"slice_{a}_{b}.png")
+        print(f"region.json and {len(pairs)} slice maps -> {args.out}")
+    return 0 if region.box is not None else 1

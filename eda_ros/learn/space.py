@@ -1,0 +1,225 @@
+"""The parameter space Z of section III-B: named parameters, each split into value regions (bins).
+
+One cell per combination of bins (3^8 = 6,561 for the paper's eight parameters), each value drawn
+uniformly inside its bin, seeded per trial key (cell index, sample index) so every key always gives the
+same Z. ROS-free and simulator-free.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+# parameter name -> (Algorithm 1 key, indices of that 6-vector it sets, unit, allowed value range)
+KNOWN_PARAMETERS: dict[str, tuple[str, tuple[int, ...], str, tuple[float, float]]] = {
+    "k_x": ("align_stiffness", (0,), "N/m", (0.0, 5000.0)),
+    "k_y": ("align_stiffness", (1,), "N/m", (0.0, 5000.0)),
+    "k_z": ("align_stiffness", (2,), "N/m", (0.0, 5000.0)),
+    "k_A": ("align_stiffness", (3,), "Nm/rad", (0.0, 300.0)),
+    "k_B": ("align_stiffness", (4,), "Nm/rad", (0.0, 300.0)),
+    "k_C": ("align_stiffness", (5,), "Nm/rad", (0.0, 300.0)),
+    "damp_t": ("align_damping", (0, 1, 2), "", (0.0, 2.0)),
+    "damp_r": ("align_damping", (3, 4, 5), "", (0.0, 2.0)),
+}
+STRATEGIES = ("grid",)
+DEFAULT_CONFIG = "campaign.yaml"  # looked up by eda_ros.config_paths (source tree config/ or share dir)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter of Z and its regions [lo, hi] (inclusive, sorted, disjoint)."""
+
+    name: str
+    bins: tuple[tuple[float, float], ...]
+
+    @property
+    def low(self) -> float:
+        return self.bins[0][0]
+
+    @property
+    def high(self) -> float:
+        return self.bins[-1][1]
+
+
+def _parse_bins(name: str, raw: Any) -> tuple[tuple[float, float], ...]:
+    lo_ok, hi_ok = KNOWN_PARAMETERS[name][3]
+    if not isinstance(raw, list | tuple) or not raw:
+        raise ValueError(f"parameters.{name}.bins: need a non-empty list of [low, high], got {raw!r}")
+    bins: list[tuple[float, float]] = []
+    for i, b in enumerate(raw):
+        if not isinstance(b, list | tuple) or len(b) != 2:
+            raise ValueError(f"parameters.{name}.bins[{i}]: need [low, high], got {b!r}")
+        try:
+            lo, hi = float(b[0]), float(b[1])
+        except (TypeError, ValueError):
+            raise ValueError(f"parameters.{name}.bins[{i}]: not numbers: {b!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise ValueError(f"parameters.{name}.bins[{i}]: not finite: {b!r}")
+        if lo >= hi:
+            raise ValueError(f"parameters.{name}.bins[{i}]: empty bin [{lo:g}, {hi:g}] (need low < high)")
+        if lo < lo_ok or hi > hi_ok:
+            raise ValueError(
+                f"parameters.{name}.bins[{i}]: [{lo:g}, {hi:g}] outside the allowed [{lo_ok:g}, {hi_ok:g}]"
+            )
+        bins.append((lo, hi))
+    bins.sort()
+    for (alo, ahi), (blo, bhi) in zip(bins, bins[1:], strict=False):
+        if blo <= ahi:
+            raise ValueError(f"parameters.{name}.bins: [{alo:g}, {ahi:g}] and [{blo:g}, {bhi:g}] overlap")
+    return tuple(bins)
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    """What a campaign samples and how; ``config_hash`` identifies it in a result store."""
+
+    parameters: tuple[Parameter, ...]
+    samples_per_cell: int = 1
+    seed: int = 0
+    strategy: str = "grid"
+    hole_offset_mm: tuple[float, float] = (0.0, 0.0)
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def names(self) -> list[str]:
+        return [p.name for p in self.parameters]
+
+    @property
+    def n_cells(self) -> int:
+        return math.prod(len(p.bins) for p in self.parameters)
+
+    @property
+    def n_trials(self) -> int:
+        return self.n_cells * self.samples_per_cell
+
+    @classmethod
+    def from_dict(cls, data: Any) -> CampaignConfig:
+        """Validated configuration; ValueError names the bad field."""
+        if isinstance(data, dict) and "campaign" in data:
+            data = data["campaign"]
+        if not isinstance(data, dict):
+            raise ValueError(f"campaign config: need a mapping, got {type(data).__name__}")
+        known_keys = {"parameters", "samples_per_cell", "seed", "strategy", "hole_offset_mm", "overrides"}
+        extra = sorted(set(data) - known_keys)
+        if extra:
+            raise ValueError(
+                f"campaign config: unknown keys {', '.join(extra)} (known: {', '.join(sorted(known_keys))})"
+            )
+        raw_params = data.get("parameters")
+        if not isinstance(raw_params, dict) or not raw_params:
+            raise ValueError("parameters: need a non-empty mapping name -> {bins: [[low, high], ...]}")
+        unknown = [n for n in raw_params if n not in KNOWN_PARAMETERS]
+        if unknown:
+            raise ValueError(
+                f"parameters: unknown parameter names {', '.join(map(str, unknown))} "
+                f"(known: {', '.join(KNOWN_PARAMETERS)})"
+            )
+        params = []
+        for name in KNOWN_PARAMETERS:  # fixed order, whatever the file's order
+            if name in raw_params:
+                spec = raw_params[name]
+                raw_bins = spec.get("bins") if isinstance(spec, dict) else spec
+                params.append(Parameter(name, _parse_bins(name, raw_bins)))
+        spc = data.get("samples_per_cell", 1)
+        if not isinstance(spc, int) or isinstance(spc, bool) or spc < 1:
+            raise ValueError(f"samples_per_cell: need an integer >= 1, got {spc!r}")
+        seed = data.get("seed", 0)
+        if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+            raise ValueError(f"seed: need an integer >= 0, got {seed!r}")
+        strategy = data.get("strategy", "grid")
+        if strategy not in STRATEGIES:
+            raise ValueError(f"strategy: must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
+        off = data.get("hole_offset_mm", [0.0, 0.0])
+        if not isinstance(off, list | tuple) or len(off) != 2:
+            raise ValueError(f"hole_offset_mm: need [dx, dy], got {off!r}")
+        overrides = data.get("overrides") or {}
+        if not isinstance(overrides, dict):
+            raise ValueError(f"overrides: need a mapping of Algorithm 1 keys, got {overrides!r}")
+        return cls(tuple(params), spc, seed, strategy, (float(off[0]), float(off[1])), dict(overrides))
+
+    @classmethod
+    def from_yaml(cls, path: str | Path = DEFAULT_CONFIG) -> CampaignConfig:
+        file = Path(path)
+        if str(path) == DEFAULT_CONFIG:
+            from eda_ros.config_paths import config_file
+
+            try:
+                file = config_file(DEFAULT_CONFIG)
+            except FileNotFoundError as exc:
+                raise ValueError(str(exc)) from None
+        try:
+            data = yaml.safe_load(file.read_text())
+        except OSError as exc:
+            raise ValueError(f"{file}: cannot read: {exc.strerror}") from None
+        except yaml.YAMLError as exc:
+            raise ValueError(f"{file}: not YAML: {exc}") from None
+        try:
+            return cls.from_dict(data)
+        except ValueError as exc:
+            raise ValueError(f"{file}: {exc}") from None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "parameters": {p.name: {"bins": [list(b) for b in p.bins]} for p in self.parameters},
+            "samples_per_cell": self.samples_per_cell,
+            "seed": self.seed,
+            "strategy": self.strategy,
+            "hole_offset_mm": list(self.hole_offset_mm),
+            "overrides": self.overrides,
+        }
+
+    def config_hash(self, shape: str) -> str:
+        """sha256 of everything that decides a trial's inputs (the shape included)."""
+        blob = json.dumps({"shape": shape, **self.to_dict()}, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def cell_bins(self, cell: int) -> list[int]:
+        """Bin index per parameter of a cell (mixed radix, first parameter fastest)."""
+        if not 0 <= cell < self.n_cells:
+            raise ValueError(f"cell: must be in [0, {self.n_cells}), got {cell}")
+        out = []
+        for p in self.parameters:
+            cell, r = divmod(cell, len(p.bins))
+            out.append(r)
+        return out
+
+    def sample(self, cell: int, sample: int) -> tuple[dict[str, float], int]:
+        """Z for the trial key (cell, sample) and the trial's simulator seed; deterministic."""
+        rng = np.random.default_rng([self.seed, cell, sample])
+        z = {}
+        for p, b in zip(self.parameters, self.cell_bins(cell), strict=True):
+            lo, hi = p.bins[b]
+            z[p.name] = float(rng.uniform(lo, hi))
+        return z, int(rng.integers(0, 2**31 - 1))
+
+    def keys(self, limit: int | None = None) -> list[tuple[int, int]]:
+        """Trial keys in run order: sample 0 of every cell in a seeded shuffled order, then sample 1, ..."""
+        order = np.random.default_rng([self.seed, 2**20]).permutation(self.n_cells)
+        out: list[tuple[int, int]] = []
+        for s in range(self.samples_per_cell):
+            for c in order:
+                out.append((int(c), s))
+                if limit is not None and len(out) >= limit:
+                    return out
+        return out
+
+
+def overrides_for(z: dict[str, float], base: dict[str, Any]) -> dict[str, Any]:
+    """Algorithm 1 overrides for Z over ``base`` (which holds the 6-vectors Z does not set)."""
+    out = dict(base)
+    for name, value in z.items():
+        if name not in KNOWN_PARAMETERS:
+            raise ValueError(f"{name}: unknown parameter (known: {', '.join(KNOWN_PARAMETERS)})")
+        key, idx, _, _ = KNOWN_PARAMETERS[name]
+        vec = [float(v) for v in out[key]]
+        for i in idx:
+            vec[i] = float(value)
+        out[key] = vec
+    return out

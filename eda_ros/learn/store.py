@@ -1,0 +1,136 @@
+"""SQLite result store of a campaign: one row per trial key (cell, sample), written as results arrive.
+
+The primary key makes a duplicate impossible; each result is its own transaction, so a killed driver
+loses at most the trials still running, and a re-run skips every key already present. The store holds
+the campaign configuration and its hash; a store of another configuration is refused.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from pathlib import Path
+from typing import Any
+
+from eda_ros.learn.space import CampaignConfig
+
+RESULT_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("shape", "TEXT"),
+    ("hole_dx_mm", "REAL"),
+    ("hole_dy_mm", "REAL"),
+    ("seed", "INTEGER"),
+    ("success", "INTEGER"),
+    ("partial_success", "INTEGER"),
+    ("reason", "TEXT"),
+    ("error", "INTEGER"),
+    ("sim_time_s", "REAL"),
+    ("wall_time_s", "REAL"),
+    ("final_depth_mm", "REAL"),
+    ("max_force_n", "REAL"),
+    ("package_version", "TEXT"),
+    ("git_revision", "TEXT"),
+    ("finished_unix", "REAL"),
+)
+
+
+class StoreMismatch(ValueError):
+    """The store on disk was made by another campaign configuration."""
+
+
+def is_store(path: Path) -> bool:
+    """True if ``path`` starts with the SQLite magic."""
+    try:
+        with open(path, "rb") as f:
+            return f.read(16) == b"SQLite format 3\x00"
+    except OSError:
+        return False
+
+
+class CampaignStore:
+    """Open (creating if needed) ``path`` for ``config`` on ``shape``."""
+
+    def __init__(self, path: Path, config: CampaignConfig, shape: str) -> None:
+        self.path = path
+        self.config = config
+        self.names = config.names
+        self.config_hash = config.config_hash(shape)
+        self.db = sqlite3.connect(str(path), timeout=30.0, isolation_level=None)
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=NORMAL")
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+            row = self.db.execute("SELECT value FROM meta WHERE key='config_hash'").fetchone()
+            if row is None:
+                self._create(shape)
+            elif row[0] != self.config_hash:
+                other = self.db.execute("SELECT value FROM meta WHERE key='config'").fetchone()
+                raise StoreMismatch(
+                    f"{path}: made by another campaign configuration (hash {row[0]}, this one "
+                    f"{self.config_hash}); its configuration: {other[0] if other else '?'}; "
+                    "use another --out or --force to start over"
+                )
+            self.db.execute("COMMIT")
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            self.db.close()
+            raise
+
+    def _create(self, shape: str) -> None:
+        params = ", ".join(f"{n} REAL NOT NULL" for n in self.names)
+        results = ", ".join(f"{n} {t}" for n, t in RESULT_COLUMNS)
+        self.db.execute(
+            f"CREATE TABLE trials (cell INTEGER NOT NULL, sample INTEGER NOT NULL, {params}, {results}, "
+            "PRIMARY KEY (cell, sample))"
+        )
+        meta = {
+            "config_hash": self.config_hash,
+            "config": json.dumps({"shape": shape, **self.config.to_dict()}, sort_keys=True),
+            "parameters": json.dumps(self.names),
+            "created_unix": str(time.time()),
+        }
+        self.db.executemany("INSERT INTO meta VALUES (?, ?)", list(meta.items()))
+
+    def done_keys(self) -> set[tuple[int, int]]:
+        return {(int(c), int(s)) for c, s in self.db.execute("SELECT cell, sample FROM trials")}
+
+    def count(self) -> int:
+        return int(self.db.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
+
+    def add(self, cell: int, sample: int, z: dict[str, float], result: dict[str, Any]) -> None:
+        """Insert one trial in its own transaction (IntegrityError if the key exists)."""
+        cols = ["cell", "sample", *self.names, *(n for n, _ in RESULT_COLUMNS)]
+        vals = [cell, sample, *(z[n] for n in self.names), *(result.get(n) for n, _ in RESULT_COLUMNS)]
+        marks = ", ".join("?" * len(cols))
+        with self.db:
+            self.db.execute("BEGIN IMMEDIATE")
+            self.db.execute(f"INSERT INTO trials ({', '.join(cols)}) VALUES ({marks})", vals)
+
+    def close(self) -> None:
+        self.db.close()
+
+
+def read_store(path: Path) -> tuple[list[str], list[list[float]], list[int], list[int]]:
+    """(parameter names, Z rows, success labels, partial labels) of a store, trials that raised excluded."""
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        row = db.execute("SELECT value FROM meta WHERE key='parameters'").fetchone()
+        if row is None:
+            raise ValueError(f"{path}: not a campaign store (no parameter list)")
+        names = list(json.loads(row[0]))
+        rows = db.execute(
+            f"SELECT {', '.join(names)}, success, partial_success FROM trials "
+            "WHERE error IS NULL OR error = 0 ORDER BY cell, sample"
+        ).fetchall()
+    except sqlite3.DatabaseError as exc:
+        raise ValueError(f"{path}: not a campaign store: {exc}") from None
+    finally:
+        db.close()
+    n = len(names)
+    return (
+        names,
+        [list(map(float, r[:n])) for r in rows],
+        [int(r[n]) for r in rows],
+        [int(r[n + 1]) for r in rows],
+    )
