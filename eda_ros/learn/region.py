@@ -1,9 +1,10 @@
 """The feasible region of a success model: the largest axis-aligned box it predicts feasible.
 
-Greedy box growth on a per-parameter tick grid over the bins' full range: start at the most probable
-of a seeded random sample of Z, then push the faces outward in turn (each face with its own step,
-coarse first, halved when it fails) while every point of the new slab — its ticks along the grown axis times
-``probe`` points (low/middle/high) along every other axis of the box — has P(success) >= threshold.
+On a per-parameter tick grid over the bins' full range: start at the most probable of a seeded random
+sample of Z; take per axis the feasible run of ticks through the centre (others at the centre),
+re-centred a few times; shrink faces one tick at a time until every point of the box's probe grid
+(``probe`` points low/middle/high per axis) has P >= threshold; then grow greedily: move out, one tick
+at a time, the face whose new slab (probe grid) has the highest minimum P, while that is >= threshold.
 The final box is checked on a probe grid with random interior points and the minimum reported.
 """
 
@@ -71,8 +72,83 @@ def _intervals(values: np.ndarray, ok: np.ndarray) -> list[tuple[float, float]]:
     return runs
 
 
+def _cross(
+    model: SuccessModel, ticks: list[np.ndarray], start: np.ndarray, threshold: float, rounds: int = 4
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per axis the run of feasible ticks through the centre (others at the centre), re-centred."""
+    d = len(ticks)
+    centre = start.copy()
+    lo_i, hi_i = start.copy(), start.copy()
+    for _ in range(rounds):
+        point = np.array([ticks[i][centre[i]] for i in range(d)])
+        for i in range(d):
+            pts = np.tile(point, (len(ticks[i]), 1))
+            pts[:, i] = ticks[i]
+            ok = model.predict(pts) >= threshold
+            if not ok[centre[i]]:
+                lo_i[i] = hi_i[i] = centre[i]
+                continue
+            lo, hi = centre[i], centre[i]
+            while lo > 0 and ok[lo - 1]:
+                lo -= 1
+            while hi < len(ok) - 1 and ok[hi + 1]:
+                hi += 1
+            lo_i[i], hi_i[i] = lo, hi
+        new_centre = (lo_i + hi_i) // 2
+        if np.array_equal(new_centre, centre):
+            break
+        centre = new_centre
+    return lo_i, hi_i
+
+
+def _shrink(
+    model: SuccessModel,
+    ticks: list[np.ndarray],
+    lo_i: np.ndarray,
+    hi_i: np.ndarray,
+    threshold: float,
+    probe: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Move faces in, one tick at a time, until P >= threshold on the box's probe grid: at the worst probe
+    point, of the faces it lies on whose move raises P there by >= 0.01, move the widest (least volume)."""
+    lo_i, hi_i = lo_i.copy(), hi_i.copy()
+    while True:
+        pts = _grid(_probe_points(ticks, lo_i, hi_i, probe))
+        p = model.predict(pts)
+        w = int(np.argmin(p))
+        if p[w] >= threshold or np.array_equal(lo_i, hi_i):
+            return lo_i, hi_i
+        moves = []
+        for i in range(len(ticks)):
+            if lo_i[i] == hi_i[i]:
+                continue
+            for side, edge in ((1, lo_i[i]), (-1, hi_i[i])):
+                if np.isclose(pts[w, i], ticks[i][edge]):
+                    q = pts[w].copy()
+                    q[i] = ticks[i][edge + side]
+                    moves.append((i, side, q))
+        if not moves:
+            return lo_i, hi_i
+        pm = model.predict(np.array([m[2] for m in moves]))
+        # the move that costs the least volume (widest axis) among those that raise P noticeably
+        helps = [k for k in range(len(moves)) if pm[k] - p[w] >= 0.01]
+        if helps:
+            k = max(helps, key=lambda k: (hi_i[moves[k][0]] - lo_i[moves[k][0]], pm[k]))
+        else:
+            k = int(np.argmax(pm))
+        i, side, _ = moves[k]
+        if side > 0:
+            lo_i[i] += 1
+        else:
+            hi_i[i] -= 1
+
+
 def find_region(
-    model: SuccessModel, threshold: float = 0.5, n_ticks: int = 41, probe: int = 3, seed: int = 0
+    model: SuccessModel,
+    threshold: float = 0.5,
+    n_ticks: int = 41,
+    probe: int = 3,
+    seed: int = 0,
 ) -> Region:
     """Greedy largest feasible box, its minimum P on a check grid, 1-D feasible runs through its centre."""
     if not 0.0 < threshold < 1.0:
@@ -90,30 +166,37 @@ def find_region(
     if model.predict(np.array([[ticks[i][start[i]] for i in range(d)]]))[0] < threshold:
         start_pt = cand[best]  # the snapped tick fell outside; search ticks near the sample point
         start = np.array([int(np.searchsorted(ticks[i], start_pt[i]).clip(0, n_ticks - 1)) for i in range(d)])
-    lo_i, hi_i = start.copy(), start.copy()
-    # one step size per face: every face tries its own step each round, halved when it fails, so a
-    # narrow parameter grows tick by tick while wide ones take big strides (no axis starves)
-    steps = np.full((d, 2), max(1, n_ticks // 4), dtype=int)
-    while steps.max() >= 1:
+    lo_i, hi_i = _cross(model, ticks, start, threshold)
+    lo_i, hi_i = _shrink(model, ticks, lo_i, hi_i, threshold, probe)
+    # best first: of every face moved out by one tick, take the one whose new slab has the highest
+    # minimum P (>= threshold); parameters the model is indifferent to grow before the ones near a
+    # boundary, so the box does not trade whole axes for a sliver more of a boundary
+    while True:
+        cands: list[tuple[int, int, np.ndarray]] = []
         for dim in range(d):
-            for k, side in enumerate((-1, 1)):
-                if steps[dim, k] < 1:
-                    continue
+            for side in (-1, 1):
                 edge = lo_i[dim] if side < 0 else hi_i[dim]
-                new = int(np.clip(edge + side * steps[dim, k], 0, n_ticks - 1))
-                if new == edge:
-                    steps[dim, k] = 0
+                new = edge + side
+                if not 0 <= new < n_ticks:
                     continue
                 axes = _probe_points(ticks, lo_i, hi_i, probe)
-                span = range(new, edge) if side < 0 else range(edge + 1, new + 1)
-                axes[dim] = ticks[dim][list(span)]
-                if model.predict(_grid(axes)).min() >= threshold:
-                    if side < 0:
-                        lo_i[dim] = new
-                    else:
-                        hi_i[dim] = new
-                else:
-                    steps[dim, k] //= 2
+                axes[dim] = ticks[dim][[new]]
+                cands.append((dim, side, _grid(axes)))
+        if not cands:
+            break
+        p_all = model.predict(np.vstack([c[2] for c in cands]))
+        mins, at = [], 0
+        for c in cands:
+            mins.append(float(p_all[at : at + len(c[2])].min()))
+            at += len(c[2])
+        k = int(np.argmax(mins))
+        if mins[k] < threshold:
+            break
+        dim, side, _ = cands[k]
+        if side < 0:
+            lo_i[dim] -= 1
+        else:
+            hi_i[dim] += 1
     box = [(float(ticks[i][lo_i[i]]), float(ticks[i][hi_i[i]])) for i in range(d)]
     blo, bhi = np.array([b[0] for b in box]), np.array([b[1] for b in box])
     check = np.vstack([_grid(_probe_points(ticks, lo_i, hi_i, probe)), rng.uniform(blo, bhi, size=(4000, d))])

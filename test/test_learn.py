@@ -1,0 +1,230 @@
+"""eda_ros.learn: parameter space and config validation, TSV import, store, classifier, feasible box."""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from eda_ros.cli import main
+from eda_ros.learn import (
+    CampaignConfig,
+    CampaignStore,
+    Dataset,
+    MalformedData,
+    StoreMismatch,
+    SuccessModel,
+    TrainOptions,
+    find_region,
+    overrides_for,
+    read_tsv,
+    train,
+)
+
+HEADER = "k_x k_y k_z k_A k_B k_C damp_t damp_r success partialSuccess"
+RANGES = {"k_x": (50.0, 1000.0), "k_A": (5.0, 200.0), "damp_r": (0.1, 0.9)}
+
+
+def _cfg(**params: object) -> dict[str, object]:
+    return {"campaign": {"parameters": params}}
+
+
+def test_default_config_is_the_papers_grid() -> None:
+    cfg = CampaignConfig.from_yaml()
+    assert cfg.names == ["k_x", "k_y", "k_z", "k_A", "k_B", "k_C", "damp_t", "damp_r"]
+    assert cfg.n_cells == 3**8 == 6561
+    assert cfg.parameters[3].bins == ((5.0, 10.0), (11.0, 80.0), (81.0, 200.0))
+    keys = cfg.keys()
+    assert len(keys) == len(set(keys)) == 6561
+    assert cfg.keys(5) == keys[:5]
+    # stratified: each value inside its cell's bin; same key -> same Z and seed
+    for cell, sample in keys[:50]:
+        z, seed = cfg.sample(cell, sample)
+        assert (z, seed) == cfg.sample(cell, sample)
+        for p, b in zip(cfg.parameters, cfg.cell_bins(cell), strict=True):
+            lo, hi = p.bins[b]
+            assert lo <= z[p.name] <= hi
+    assert cfg.config_hash("square") != cfg.config_hash("circle")
+
+
+def test_z_maps_to_algorithm1_overrides() -> None:
+    base = {"align_stiffness": [400.0, 400.0, 400.0, 5.0, 100.0, 100.0], "align_damping": [0.7] * 6}
+    z = {"k_x": 1.0, "k_y": 2.0, "k_z": 3.0, "k_A": 4.0, "k_B": 5.0, "k_C": 6.0, "damp_t": 0.2, "damp_r": 0.9}
+    o = overrides_for(z, base)
+    assert o["align_stiffness"] == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    assert o["align_damping"] == [0.2, 0.2, 0.2, 0.9, 0.9, 0.9]
+    assert base["align_damping"] == [0.7] * 6  # not mutated
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        (_cfg(k_q={"bins": [[1, 2]]}), "unknown parameter names k_q"),
+        (_cfg(k_x={"bins": [[50, 300], [250, 700]]}), "overlap"),
+        (_cfg(k_x={"bins": [[50, 300], [300, 700]]}), "overlap"),
+        (_cfg(k_x={"bins": [[300, 50]]}), "empty bin"),
+        (_cfg(k_x={"bins": []}), "non-empty list"),
+        (_cfg(damp_t={"bins": [[0.1, 3.0]]}), "outside the allowed"),
+        ({"campaign": {"parameters": {}}}, "non-empty mapping"),
+        ({"campaign": {"parameters": {"k_x": {"bins": [[1, 2]]}}, "colour": 1}}, "unknown keys colour"),
+        (
+            {"campaign": {"parameters": {"k_x": {"bins": [[1, 2]]}}, "samples_per_cell": 0}},
+            "samples_per_cell",
+        ),
+    ],
+)
+def test_bad_config_is_refused(data: dict[str, object], message: str, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=message):
+        CampaignConfig.from_dict(data)
+    f = tmp_path / "c.yaml"
+    f.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError, match=str(f)):
+        CampaignConfig.from_yaml(f)
+
+
+def test_store_refuses_another_configuration_and_duplicates(tmp_path: Path) -> None:
+    cfg = CampaignConfig.from_dict(_cfg(k_x={"bins": [[50, 300], [301, 700]]}))
+    path = tmp_path / "campaign.sqlite"
+    store = CampaignStore(path, cfg, "square")
+    z, _ = cfg.sample(0, 0)
+    store.add(0, 0, z, {"success": 1, "partial_success": 1, "reason": "ok", "error": 0})
+    with pytest.raises(sqlite3.IntegrityError):
+        store.add(0, 0, z, {"success": 0})
+    store.close()
+    assert CampaignStore(path, cfg, "square").done_keys() == {(0, 0)}
+    with pytest.raises(StoreMismatch, match="another campaign configuration"):
+        CampaignStore(path, cfg, "circle")
+    other = CampaignConfig.from_dict(_cfg(k_x={"bins": [[50, 300], [301, 800]]}))
+    with pytest.raises(StoreMismatch, match="another campaign configuration"):
+        CampaignStore(path, other, "square")
+
+
+def test_tsv_import_valid_and_malformed_lines(tmp_path: Path) -> None:
+    good = tmp_path / "good.tsv"
+    good.write_text(
+        f"{HEADER}\n"
+        "400\t400\t400\t5\t100\t100\t0.7\t0.7\ttrue\ttrue\n"
+        "\n"
+        "800 800 800 150 150 150 0.2 0.9 false true\n"
+    )
+    ds, errors = read_tsv(good)
+    assert errors == []
+    assert ds.names == ["k_x", "k_y", "k_z", "k_A", "k_B", "k_C", "damp_t", "damp_r"]
+    assert ds.X.shape == (2, 8) and ds.X[1, 3] == 150.0
+    assert ds.y is not None and ds.y.tolist() == [1, 0]
+    assert ds.partial is not None and ds.partial.tolist() == [1, 1]
+
+    bad = tmp_path / "bad.tsv"
+    bad.write_text(
+        f"{HEADER}\n"
+        "400 400 400 5 100 100 0.7 0.7 true false\n"  # line 2 ok
+        "400 400 400 5 100 100 0.7 true false\n"  # line 3: 9 fields
+        "400 400 abc 5 100 100 0.7 0.7 true false\n"  # line 4: not a number
+        "400 400 400 5 100 100 0.7 0.7 yes false\n"  # line 5: bad boolean
+        "400 400 400 5 100 100 0.7 nan true false\n"  # line 6: not finite
+    )
+    with pytest.raises(MalformedData) as exc:
+        read_tsv(bad)
+    assert [n for n, _ in exc.value.errors] == [3, 4, 5, 6]
+    msg = str(exc.value)
+    assert "line 3: 9 fields, expected 10" in msg and "line 4: k_z: not a number" in msg
+    assert "line 5: success: expected true/false" in msg and "line 6: damp_r: not finite" in msg
+    ds, errors = read_tsv(bad, skip_bad=True)
+    assert len(ds) == 1 and len(errors) == 4
+
+    unknown = tmp_path / "unknown.tsv"
+    unknown.write_text("k_x k_w success\n1 2 true\n")
+    with pytest.raises(ValueError, match="line 1: unknown columns k_w"):
+        read_tsv(unknown)
+
+
+def _synthetic(n: int, seed: int = 0) -> Dataset:
+    """Success iff K_A in [5, 20] and xi_r in [0.4, 0.8] (noise free); k_x irrelevant; ~4 % succeed."""
+    names = list(RANGES)
+    lo = np.array([RANGES[k][0] for k in names])
+    hi = np.array([RANGES[k][1] for k in names])
+    X = np.random.default_rng(seed).uniform(lo, hi, size=(n, len(names)))
+    y = ((X[:, 1] <= 20.0) & (X[:, 2] >= 0.4) & (X[:, 2] <= 0.8)).astype(np.int64)
+    return Dataset(names, X, y, None, "synthetic")
+
+
+@pytest.fixture(scope="module")
+def synthetic_model() -> SuccessModel:
+    bins = {k: [list(v)] for k, v in RANGES.items()}
+    return train(_synthetic(3000), TrainOptions(folds=2, seed=0), bins)
+
+
+def test_synthetic_feasible_box_is_recovered(synthetic_model: SuccessModel) -> None:
+    m = synthetic_model.metrics
+    assert m["folds"] == 2 and m["roc_auc"] > 0.98 and m["balanced_accuracy"] > 0.9
+    # held-out data from another seed
+    test = _synthetic(2000, seed=1)
+    p = synthetic_model.predict(test.X)
+    assert test.y is not None and np.mean((p >= 0.5) == test.y) > 0.97
+    region = find_region(synthetic_model, 0.5, n_ticks=81)
+    assert region.box is not None and region.min_probability >= 0.5
+    (kx0, kx1), (ka0, ka1), (dr0, dr1) = region.box
+    # the box is the model's inner approximation of the truth K_A in [5, 20], xi_r in [0.4, 0.8]
+    assert ka0 == pytest.approx(5.0, abs=1.0) and ka1 == pytest.approx(20.0, abs=7.5)
+    assert dr0 == pytest.approx(0.4, abs=0.06) and dr1 == pytest.approx(0.8, abs=0.06)
+    assert kx1 - kx0 > 0.85 * (1000.0 - 50.0)  # the irrelevant parameter keeps (nearly) its whole range
+    ka_runs = region.slice_intervals["k_A"]
+    assert len(ka_runs) == 1 and ka_runs[0][1] == pytest.approx(20.0, abs=5.0)
+
+
+def test_cli_train_predict_region_and_bad_input(
+    tmp_path: Path, synthetic_model: SuccessModel, capsys: pytest.CaptureFixture[str]
+) -> None:
+    model = tmp_path / "m.joblib"
+    synthetic_model.save(model)
+    assert main(["predict", str(model), "--set", "k_x=500", "k_A=10", "damp_r=0.6"]) == 0
+    p_in = float(capsys.readouterr().out.split("=")[1])
+    assert main(["predict", str(model), "--set", "k_x=500", "k_A=150", "damp_r=0.6"]) == 0
+    p_out = float(capsys.readouterr().out.split("=")[1])
+    assert p_in > 0.9 and p_out < 0.1
+    assert main(["predict", str(model), "--set", "k_x=500", "k_Q=10", "k_W=1", "damp_r=0.6"]) == 2
+    assert "unknown parameter(s) k_Q, k_W" in capsys.readouterr().err
+    assert main(["predict", str(model), "--set", "k_x=500"]) == 2
+    assert "missing parameter(s) k_A, damp_r" in capsys.readouterr().err
+
+    # data whose parameters differ from the model's
+    tsv = tmp_path / "robot.tsv"
+    tsv.write_text(f"{HEADER}\n" + "400 400 400 5 100 100 0.7 0.7 true false\n" * 3)
+    assert main(["predict", str(model), "--data", str(tsv)]) == 2
+    assert "do not match the model's" in capsys.readouterr().err
+
+    # labelled data with the model's parameters: held-out metrics and a CSV
+    test = _synthetic(400, seed=2)
+    rows = "\n".join(
+        " ".join(f"{v:.6g}" for v in x) + (" true" if t else " false")
+        for x, t in zip(test.X, test.y, strict=True)
+    )
+    f = tmp_path / "syn.tsv"
+    f.write_text("k_x k_A damp_r success\n" + rows + "\n")
+    assert main(["predict", str(model), "--data", str(f), "--out", str(tmp_path / "p.csv")]) == 0
+    out = capsys.readouterr().out
+    assert "held out: ROC AUC" in out
+    assert len((tmp_path / "p.csv").read_text().splitlines()) == 401
+
+    # train from TSV: CV metrics printed, the model file carries names and bins
+    assert main(["train", str(f), "--out", str(tmp_path / "t.joblib"), "--folds", "2", "--hidden", "8"]) == 0
+    out = capsys.readouterr().out
+    assert "2-fold stratified CV" in out and "ROC AUC" in out and "Brier" in out
+    loaded = SuccessModel.load(tmp_path / "t.joblib")
+    assert loaded.names == ["k_x", "k_A", "damp_r"] and loaded.bins["k_A"][0] == [5.0, 10.0]
+    assert main(["train", str(f), "--out", str(tmp_path / "t.joblib")]) == 2  # no overwrite without --force
+    assert "exists" in capsys.readouterr().err
+    assert main(["train", str(tmp_path / "bad.tsv"), "--out", str(tmp_path / "u.joblib")]) == 2
+    assert main(["predict", str(tsv), "--set", "k_x=1"]) == 2
+    assert "not a model file" in capsys.readouterr().err
+
+    # region: box, intervals, slice PNGs
+    out_dir = tmp_path / "region"
+    assert main(["region", str(model), "--out", str(out_dir), "--pairs", "k_A,damp_r"]) == 0
+    assert "largest feasible box" in capsys.readouterr().out
+    assert (out_dir / "region.json").exists()
+    assert (out_dir / "slice_k_A_damp_r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["region", str(model), "--pairs", "k_A,k_Q"]) == 2
