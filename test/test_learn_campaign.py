@@ -100,3 +100,37 @@ def test_campaign_killed_and_resumed(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert code == 2
     assert "another campaign configuration" in capsys.readouterr().err
     assert len(_keys(db)) == LIMIT
+
+
+def _workers(pid: int) -> list[int]:
+    ps = subprocess.run(["ps", "-ww", "-o", "pid=,args=", "--ppid", str(pid)], capture_output=True, text=True)
+    return [int(line.split()[0]) for line in ps.stdout.splitlines() if "spawn_main" in line]
+
+
+@pytest.mark.timeout(300)
+def test_campaign_survives_a_killed_worker(tmp_path: Path) -> None:
+    out = tmp_path / "camp"
+    proc = subprocess.Popen(
+        _cmd(out, "--limit", "4"),
+        cwd=REPO,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        t0 = time.monotonic()
+        while not _workers(proc.pid) and time.monotonic() - t0 < 60:
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.1)
+        time.sleep(1.0)  # inside its first trial
+        os.kill(_workers(proc.pid)[0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=240)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 0, err
+    assert "a worker died" in err
+    keys = _keys(out / "campaign.sqlite")
+    assert len(keys) == 4 and len(set(keys)) == 4
