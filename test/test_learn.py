@@ -228,3 +228,42 @@ def test_cli_train_predict_region_and_bad_input(
     assert (out_dir / "region.json").exists()
     assert (out_dir / "slice_k_A_damp_r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(["region", str(model), "--pairs", "k_A,k_Q"]) == 2
+
+
+def test_train_from_a_campaign_store(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = CampaignConfig.from_dict(
+        _cfg(
+            k_A={"bins": [[5, 10], [11, 80], [81, 200]]},
+            damp_r={"bins": [[0.1, 0.3], [0.4, 0.7], [0.8, 0.9]]},
+        )
+    )
+    out = tmp_path / "camp"
+    out.mkdir()
+    store = CampaignStore(out / "campaign.sqlite", cfg, "square")
+    for cell in range(cfg.n_cells):
+        for sample in range(12):
+            z, _ = cfg.sample(cell, sample)
+            ok = int(z["k_A"] <= 20.0 and 0.4 <= z["damp_r"] <= 0.8)
+            store.add(cell, sample, z, {"success": ok, "partial_success": ok, "reason": "", "error": 0})
+    # a trial that raised is stored but not trained on
+    z, _ = cfg.sample(0, 99)
+    store.add(0, 99, z, {"success": 0, "reason": "exception: boom", "error": 1})
+    store.close()
+    model = tmp_path / "m.joblib"
+    assert main(["train", str(out), "--out", str(model), "--folds", "3", "--hidden", "16"]) == 0
+    text = capsys.readouterr().out
+    assert "108 trials" in text and "3-fold stratified CV" in text
+    m = SuccessModel.load(model)
+    assert m.names == ["k_A", "damp_r"]
+    assert m.bins["damp_r"] == [[0.1, 0.3], [0.4, 0.7], [0.8, 0.9]]
+    assert m.metrics["roc_auc"] > 0.9
+    # every trial failed: nothing to learn, said clearly
+    empty = tmp_path / "fail"
+    empty.mkdir()
+    store = CampaignStore(empty / "campaign.sqlite", cfg, "square")
+    for cell in range(cfg.n_cells):
+        z, _ = cfg.sample(cell, 0)
+        store.add(cell, 0, z, {"success": 0, "reason": "no contact", "error": 0})
+    store.close()
+    assert main(["train", str(empty), "--out", str(tmp_path / "n.joblib")]) == 2
+    assert "every trial has the same outcome" in capsys.readouterr().err

@@ -131,6 +131,6 @@ def read_store(path: Path) -> tuple[list[str], list[list[float]], list[int], lis
     return (
         names,
         [list(map(float, r[:n])) for r in rows],
-        [int(r[n]) for r in rows],
-        [int(r[n + 1]) for r in rows],
+        [int(r[n] or 0) for r in rows],
+        [int(r[n + 1] or 0) for r in rows],
     )
