@@ -17,7 +17,7 @@ from eda_ros.core.controller import ControllerOutput, EdaController, SafetyLimit
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA
 from eda_ros.core.impedance import CartesianImpedance
 from eda_ros.core.kuka import core_to_xyzabc, xyzabc_index_to_core, xyzabc_to_core
-from eda_ros.core.validation import finite_array, finite_scalar, non_negative
+from eda_ros.core.validation import finite_array, finite_scalar, in_range, non_negative
 from eda_ros.primitives import Oscillation, Submovement
 from eda_ros.sequencer import Algorithm1, Cancel, SendOscillation, SendSubmovement, SetImpedance
 from eda_ros.sequencer._algorithm1 import Command
@@ -211,9 +211,15 @@ def add_oscillation_msg(
     ratio = 1.0
     if pattern in ("lissajous", "spiral"):
         a, b = (int(v) for v in msg.lissajous_axes)
-        axes = (xyzabc_index_to_core(a), xyzabc_index_to_core(b))
+        try:
+            axes = (xyzabc_index_to_core(a), xyzabc_index_to_core(b))
+        except ValueError as exc:
+            raise ValueError(f"oscillation.lissajous_axes: {exc}") from None
+        if a == b:
+            raise ValueError(f"oscillation.lissajous_axes: two different DOF, got ({a}, {b})")
         if pattern == "lissajous":
-            ratio = msg.lissajous_ratio
+            ratio = in_range("oscillation.lissajous_ratio", msg.lissajous_ratio, 1e-3, 100.0)
+    in_range("oscillation.spiral_growth", msg.spiral_growth, 0.0, 100.0)
     osc = Oscillation(
         start,
         amp,
