@@ -8,6 +8,7 @@ needs it does not pay for it).
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 PACKAGE = "eda_ros"
@@ -21,20 +22,19 @@ def config_dir() -> Path:
     """
     if _SOURCE_CONFIG.is_dir():
         return _SOURCE_CONFIG
+    prefix_config = Path(sys.prefix) / "share" / PACKAGE / "config"
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-    except ImportError as exc:
-        raise FileNotFoundError(
-            f"config: no source tree config/ at {_SOURCE_CONFIG} and ament_index_python is not importable"
-        ) from exc
-    try:
-        share = Path(get_package_share_directory(PACKAGE))
-    except PackageNotFoundError as exc:
-        raise FileNotFoundError(
-            f"config: no source tree config/ at {_SOURCE_CONFIG} and package {PACKAGE!r} is not in the "
-            "ament index (is AMENT_PREFIX_PATH set? source .venv/bin/activate)"
-        ) from exc
-    return share / "config"
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory(PACKAGE)) / "config"
+    except (ImportError, LookupError, OSError):  # not importable, not indexed, AMENT_PREFIX_PATH unset
+        pass
+    if prefix_config.is_dir():
+        return prefix_config  # installed into this interpreter's prefix (our venv), AMENT_PREFIX_PATH unset
+    raise FileNotFoundError(
+        f"config: no source tree config/ at {_SOURCE_CONFIG}, no {prefix_config}, and package {PACKAGE!r} "
+        "is not in the ament index (is AMENT_PREFIX_PATH set? source .venv/bin/activate)"
+    )
 
 
 def config_file(name: str) -> Path:

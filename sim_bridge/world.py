@@ -17,12 +17,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pybullet as pb
 from numpy.typing import ArrayLike, NDArray
 
 from eda_ros.config_paths import config_dir, config_file
 from eda_ros.core.robot_model import default_urdf_path
 from eda_ros.core.validation import finite_array, finite_scalar, non_negative, positive
-from sim_bridge._pybullet import pb
 from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_xyzw
 
 JOINT_NAMES = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
