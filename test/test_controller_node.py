@@ -163,21 +163,25 @@ def start_node(args: list[str], name: str, env: dict[str, str] | None = None) ->
 
 # ---------------------------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
-def loop() -> Iterator[tuple[Probe, RosProcess, RosProcess]]:
+def loop(request: pytest.FixtureRequest) -> Iterator[tuple[Probe, RosProcess, RosProcess]]:
     """One lockstep sim_bridge + impedance_controller pair and a probe, for the module."""
     sim = start_node([*SIM, "mode:=lockstep"], "sim_bridge")
     ctrl = start_node([*CTRL, "mode:=lockstep"], "impedance_controller")
     rclpy.init()
     probe = Probe()
+    failed_before = request.session.testsfailed
     try:
         sim.wait_for_output("ready: mode lockstep", timeout=90.0)
         ctrl.wait_for_output("commanding", timeout=90.0)
         assert probe.spin_until(lambda: len(probe.states) > 0, 60.0), "no controller_state"
         yield probe, sim, ctrl
+        if request.session.testsfailed > failed_before:
+            raise AssertionError("a test of the module failed")  # show the nodes' output below
     except BaseException:
         for p in (sim, ctrl):
-            sys.stderr.write(f"\n----- output of {p.name} -----\n{p.output()}\n")
-        raise
+            sys.stderr.write(f"\n----- output of {p.name} -----\n{p.output()[-20000:]}\n")
+        if request.session.testsfailed == failed_before:
+            raise
     finally:
         probe.close()
         rclpy.try_shutdown()
