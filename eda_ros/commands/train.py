@@ -15,6 +15,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="model file to write (joblib)")
     parser.add_argument("--hidden", type=int, nargs="+", default=[32, 32], help="hidden layer sizes")
     parser.add_argument("--folds", type=int, default=5, help="stratified cross-validation folds (default 5)")
+    parser.add_argument(
+        "--alpha", type=float, default=1e-4, help="L2 weight penalty of the MLP (default 1e-4)"
+    )
     parser.add_argument("--max-iter", type=int, default=2000, help="MLP training epochs at most")
     parser.add_argument("--seed", type=int, default=0, help="seed of the split, oversampling and weights")
     parser.add_argument("--no-oversample", action="store_true", help="train on the data as it is")
@@ -57,8 +60,15 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--folds: must be >= 2, got {args.folds}")
     data = load_dataset(args.data, args.skip_bad)
     opts = TrainOptions(
-        tuple(args.hidden), args.max_iter, folds=args.folds, seed=args.seed, oversample=not args.no_oversample
+        tuple(args.hidden),
+        args.max_iter,
+        args.alpha,
+        folds=args.folds,
+        seed=args.seed,
+        oversample=not args.no_oversample,
     )
+    if not args.alpha >= 0.0:
+        raise ValueError(f"--alpha: must be >= 0, got {args.alpha:g}")
     bins: dict[str, list[list[float]]] | None = _bins_from_store(args.data) or _default_bins(data.names)
     if bins is not None and len(bins) != len(data.names):
         bins = None
