@@ -426,8 +426,6 @@ def test_every_bad_input_is_rejected_with_safe_torques(fresh: Probe) -> None:
     _check_rejections(fresh, _bad_inputs)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: convert.add_oscillation_msg reports lissajous_axes without a "
-                   "field name and lissajous_ratio / spiral_growth as oscillation.ratio / .growth")
 def test_bad_lissajous_fields_are_named(fresh: Probe) -> None:
     _check_rejections(fresh, _lissajous_inputs)
 
@@ -456,6 +454,7 @@ def _check_rejections(probe: Probe, make_cases: Callable[[float], list[tuple[str
             failures.append(f"{label}: rejected_inputs {before} -> {last.rejected_inputs}")
         elif field not in last.last_error:
             failures.append(f"{label}: last_error does not name it: {last.last_error!r}")
+    probe.spin_for_sim(0.15)  # the loop must go on commanding after the rejections (>= 100 more commands)
     last = probe.states[-1]
     # nothing took effect: same impedance, no primitive, x0 where it was
     assert list(last.impedance.stiffness) == list(state0.impedance.stiffness)
@@ -469,7 +468,6 @@ def _check_rejections(probe: Probe, make_cases: Callable[[float], list[tuple[str
     assert not failures, "\n".join(failures)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: impedance_controller caches the joint-name index by length only")
 def test_joint_state_with_wrong_names_is_rejected(fresh: Probe) -> None:
     probe = fresh
     probe.spin_for_sim(0.1)

@@ -25,7 +25,8 @@ def test_four_workpieces_with_specified_clearance() -> None:
 
 
 def _base(**kw: object) -> dict[str, object]:
-    d: dict[str, object] = dict(name="t", sides=6, peg_inscribed_diameter=0.03, clearance=2e-4, hole_depth=0.035,
+    d: dict[str, object] = dict(name="t", sides=6, peg_inscribed_diameter=0.03, clearance=2e-4,
+                                hole_depth=0.035,
                                 chamfer=0.001, wall_thickness=0.02, floor_thickness=0.005)
     d.update(kw)
     return d

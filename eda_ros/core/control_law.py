@@ -118,6 +118,10 @@ class ImpedanceLaw:
             self._derived_for = cfg
         return self._derived
 
+    def set_nullspace(self, nullspace: JointImpedance | None) -> None:
+        """Replace the null-space posture impedance (None = off)."""
+        self.config = replace(self.config, nullspace=nullspace)
+
     def set_max_control_force(self, max_control_force: NDArray[np.float64]) -> None:
         """Replace the per-DOF force limit (6,) [N, Nm] in x0 axes, 0 = no limit."""
         self.config = replace(self.config, max_control_force=max_control_force)

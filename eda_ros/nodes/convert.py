@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from eda_ros.core import so3
 from eda_ros.core.controller import ControllerOutput, EdaController, SafetyLimits
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA
-from eda_ros.core.impedance import CartesianImpedance
+from eda_ros.core.impedance import DAMPING_RATIO_RANGE, CartesianImpedance, JointImpedance
 from eda_ros.core.kuka import core_to_xyzabc, xyzabc_index_to_core, xyzabc_to_core
 from eda_ros.core.validation import finite_array, finite_scalar, in_range, non_negative
 from eda_ros.primitives import Oscillation, Submovement
@@ -105,8 +105,9 @@ def wrench_from_msg(name: str, w: Wrench) -> NDArray[np.float64]:
 
 def impedance_from_msg(
     msg: ImpedanceMsg,
-) -> tuple[CartesianImpedance, float, SafetyLimits, NDArray[np.float64]]:
-    """(impedance, transition_time [s], limits, max_control_force (6,) core order) from the message."""
+) -> tuple[CartesianImpedance, float, SafetyLimits, NDArray[np.float64], JointImpedance | None]:
+    """(impedance, transition_time [s], limits, max_control_force (6,) core order, null-space impedance or
+    None when nullspace_stiffness is 0 = keep the configured one) from the message."""
     frame = FRAME_ALIASES.get(msg.header.frame_id)
     if frame is None:
         raise ValueError(
@@ -130,7 +131,16 @@ def impedance_from_msg(
     force = xyzabc_to_core(finite_array("impedance.max_control_force", list(msg.max_control_force), (6,)))
     if np.any(force < 0.0):
         raise ValueError("impedance.max_control_force: values must be >= 0 (0 = no limit)")
-    return z, non_negative("impedance.transition_time", msg.transition_time), limits, force
+    ns_k = non_negative("impedance.nullspace_stiffness", msg.nullspace_stiffness)
+    nullspace = None
+    if ns_k > 0.0:
+        nullspace = JointImpedance(
+            ns_k,
+            in_range("impedance.nullspace_damping_ratio", msg.nullspace_damping_ratio, *DAMPING_RATIO_RANGE),
+        )
+    else:
+        finite_scalar("impedance.nullspace_damping_ratio", msg.nullspace_damping_ratio)
+    return z, non_negative("impedance.transition_time", msg.transition_time), limits, force, nullspace
 
 
 def _matrix(name: str, values: list[float]) -> NDArray[np.float64] | None:

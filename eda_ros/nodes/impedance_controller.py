@@ -61,10 +61,12 @@ class ImpedanceControllerNode(LifecycleNode):
         self._sample: _Sample | None = None
         self._seq = 0
         self._index: NDArray[np.int64] | None = None
+        self._index_names: list[str] = []
         self._cmd_order: NDArray[np.int64] | None = None
         self._commanding = False
         self._pending_activation = False
         self._watchdog_tripped = False
+        self._tripped_pub = -1e9
         self._rejected = 0
         self._last_error = ""
         self._thread: threading.Thread | None = None
@@ -202,9 +204,10 @@ class ImpedanceControllerNode(LifecycleNode):
     def _parse_joint_state(self, msg: JointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         assert self.ctrl is not None
         names = self.ctrl.robot.joint_names
-        if self._index is None or len(msg.name) != len(self._index):
+        if self._index is None or list(msg.name) != self._index_names:
             try:
                 self._index = np.array([list(msg.name).index(n) for n in names])
+                self._index_names = list(msg.name)
             except ValueError:
                 self._index = None
                 raise ValueError(f"name: must contain {names}, got {list(msg.name)}") from None
@@ -226,10 +229,12 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _on_impedance(self, msg: ImpedanceMsg, t: float) -> None:
         assert self.ctrl is not None
-        z, transition, limits, max_force = convert.impedance_from_msg(msg)
+        z, transition, limits, max_force, nullspace = convert.impedance_from_msg(msg)
         self.ctrl.set_impedance(z, transition, t)
         self.ctrl.set_limits(limits)
         self.ctrl.law.set_max_control_force(max_force)
+        if nullspace is not None:
+            self.ctrl.law.set_nullspace(nullspace)
 
     def _on_pose(self, msg: PoseStamped, t: float) -> None:
         assert self.ctrl is not None
@@ -292,11 +297,15 @@ class ImpedanceControllerNode(LifecycleNode):
                 sample = self._sample
                 if sample is None or not self._commanding:
                     continue
-                if time.monotonic() - sample.received > timeout:
+                now = time.monotonic()
+                if now - sample.received > timeout:
                     if not self._watchdog_tripped:
                         self._watchdog_tripped = True
                         self._last_error = f"watchdog: no /joint_states for more than {timeout * 1e3:.0f} ms"
                         self.get_logger().error(f"{self._last_error}; stopped commanding")
+                        self._tripped_pub = -1e9
+                    if now - self._tripped_pub >= 1.0 / self.values["state_publish_rate"]:
+                        self._tripped_pub = now  # keep reporting while tripped: silence would look dead
                         self._publish_state(sample.t)
                     continue
                 if self._watchdog_tripped:

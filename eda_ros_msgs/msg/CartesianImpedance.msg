@@ -13,7 +13,8 @@ float64[6] damping_ratio
 float64[] stiffness_matrix
 float64[] damping_matrix
 
-# Null-space joint stiffness [Nm/rad] and damping ratio [dimensionless].
+# Null-space joint stiffness [Nm/rad] and damping ratio [dimensionless]; stiffness 0 keeps the
+# controller's configured null-space impedance, > 0 replaces it.
 float64 nullspace_stiffness
 float64 nullspace_damping_ratio
 
