@@ -3,7 +3,6 @@ and the loop closed with the ``impedance_controller`` node. Real nodes in subpro
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -14,6 +13,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from ros_helpers import spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -43,12 +43,7 @@ class Probe:
         self.reset_client = self.node.create_client(ResetSim, "/sim/reset")
 
     def spin_until(self, cond: Callable[[], bool], timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if cond():
-                return True
-            self.executor.spin_once(timeout_sec=0.01)
-        return cond()
+        return spin_until(self.executor, cond, timeout)
 
     def wait_subscribed(self, timeout: float = 30.0) -> None:
         ready = self.spin_until(lambda: self.pub.get_subscription_count() > 0 and bool(self.states), timeout)
