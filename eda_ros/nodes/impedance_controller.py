@@ -38,6 +38,7 @@ from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 SPIN_BEFORE_DEADLINE = 150e-6  # [s] the loop sleeps until this close to its deadline, then spins
+CLOCK_RESET_AFTER = 3  # consecutive /joint_states older than the last sample => the clock went back
 
 
 @dataclass
@@ -67,6 +68,7 @@ class ImpedanceControllerNode(LifecycleNode):
         self._pending_activation = False
         self._watchdog_tripped = False
         self._tripped_pub = -1e9
+        self._backwards = 0
         self._rejected = 0
         self._last_error = ""
         self._thread: threading.Thread | None = None
@@ -190,10 +192,21 @@ class ImpedanceControllerNode(LifecycleNode):
         t = convert.stamp_to_seconds(msg.header.stamp)
         with self._lock:
             if self._sample is not None and t < self._sample.t:
-                self._reject(
-                    "JointState", ValueError(f"header.stamp: goes back in time by {self._sample.t - t:.6f} s")
+                self._backwards += 1
+                if self._backwards < CLOCK_RESET_AFTER:
+                    back = self._sample.t - t
+                    self._reject("JointState", ValueError(f"header.stamp: goes back in time by {back:.6f} s"))
+                    return
+                # The source's clock really went back (simulator restarted, or the one sample ahead was
+                # bogus): follow it instead of rejecting forever, re-arming x0 at the measured pose.
+                self.get_logger().warning(
+                    f"/joint_states clock went back by {self._sample.t - t:.6f} s for {self._backwards} "
+                    "messages: following it, x0 re-armed at the measured pose"
                 )
-                return
+                self._sample = None
+                if self._commanding:
+                    self._pending_activation = True
+            self._backwards = 0
             self._seq += 1
             self._sample = _Sample(q, dq, t, time.monotonic(), self._seq)
             if self._pending_activation:
