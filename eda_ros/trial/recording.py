@@ -99,5 +99,14 @@ class InProcessRecorder:
         )
         msg.header.stamp = convert.seconds_to_stamp(t)
         self._w("/eda/trial_result", msg, int(round(t * 1e9)))
-        self.writer.set_result(result.to_dict())
+        # the TrialResult message's field names too, as trial_recorder stores them for ROS trials
+        self.writer.set_result(
+            {
+                **result.to_dict(),
+                "trial_id": trial_id,
+                "max_force": result.max_force_n,
+                "final_depth": 1e-3 * result.final_depth_mm,
+                "duration": t,
+            }
+        )
         self.writer.close()
