@@ -253,3 +253,14 @@ def test_oscillation_rejects_bad_input(kwargs, field):
     base.update(kwargs)
     with pytest.raises(ValueError, match=field):
         Oscillation(**base)
+
+
+def test_kuka_abc_are_z_y_x_rotations_and_round_trip():
+    a, b, c = 0.3, -0.4, 1.1
+    R = so3.kuka_abc_to_matrix(a, b, c)
+    assert np.allclose(
+        R, so3.exp3(np.array([0, 0, a])) @ so3.exp3(np.array([0, b, 0])) @ so3.exp3(np.array([c, 0, 0]))
+    )
+    assert np.allclose(so3.matrix_to_kuka_abc(R), [a, b, c])
+    q = so3.matrix_to_quat(R)
+    assert np.allclose(so3.quat_to_matrix(q), R)

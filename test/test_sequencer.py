@@ -136,3 +136,13 @@ def test_shipped_config_file_holds_every_parameter_at_its_documented_default():
     from eda_ros.sequencer._algorithm1 import configured_defaults
 
     assert configured_defaults() == ALGORITHM1_SCHEMA.defaults()
+
+
+def test_abort_ends_the_trial_and_cancels_running_primitives():
+    seq = _seq()
+    cmds = seq.start(_obs(0.0))
+    sub_id = next(c for c in cmds if isinstance(c, SendSubmovement)).id
+    stop = seq.abort("cancelled by the client", 0.2)
+    assert seq.state is State.FAILED and seq.reason == "cancelled by the client"
+    assert stop == [Cancel((sub_id,))]
+    assert seq.update(_obs(0.3)) == []

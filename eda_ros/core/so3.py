@@ -65,16 +65,6 @@ def left_jacobian(w: Vec3) -> Mat3:
     )
 
 
-def left_jacobian_inverse(w: Vec3) -> Mat3:
-    """J_l(w)^-1 = J_r(w)^-T: makes torque the exact gradient of a rotational potential."""
-    theta = math.sqrt(float(w @ w))
-    W = skew(w)
-    if theta < 1e-5:
-        return _EYE3 - 0.5 * W + (W @ W) / 12.0
-    coef = 1.0 / (theta * theta) - (1.0 + math.cos(theta)) / (2.0 * theta * math.sin(theta))
-    return _EYE3 - 0.5 * W + coef * (W @ W)
-
-
 def quat_to_matrix(q: NDArray[np.float64]) -> Mat3:
     """Rotation matrix of a unit quaternion ``(x, y, z, w)`` (normalised here)."""
     x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)

@@ -33,7 +33,7 @@ from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
 from eda_ros.core.realtime import prepare_control_process
 from eda_ros.nodes import convert, spin
 from eda_ros.nodes.ros_params import declare_schema, read_schema
-from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement  # noqa: F401
+from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

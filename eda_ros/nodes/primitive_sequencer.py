@@ -176,9 +176,9 @@ class PrimitiveSequencerNode(Node):
                 return
             gh = self._goal_handle
             if gh is not None and gh.is_cancel_requested:
-                cmds = seq._fail("cancelled by the client", t)
+                cmds = seq.abort("cancelled by the client", t)
             elif t - self._wrench_t > self.values["wrench_timeout"]:
-                cmds = seq._fail(f"no /eda/external_wrench for {t - self._wrench_t:.3f} s", t)
+                cmds = seq.abort(f"no /eda/external_wrench for {t - self._wrench_t:.3f} s", t)
             else:
                 cmds = seq.update(obs)
             self._send(cmds, t)

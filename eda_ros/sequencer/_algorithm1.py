@@ -343,7 +343,8 @@ class Algorithm1:
         self._t_state = t
         self.timeline.append((t, state.value))
 
-    def _fail(self, reason: str, t: float) -> list[Command]:
+    def abort(self, reason: str, t: float) -> list[Command]:
+        """End the trial now as a failure with ``reason``; returns the commands that stop its primitives."""
         self.reason = reason
         self.success = False
         self._enter(State.FAILED, t)
@@ -396,14 +397,14 @@ class Algorithm1:
         self.depth = self.depth_of(obs.p)
         timeout = self.p.values.get(f"timeout_{self.state.value.lower()}")
         if timeout is not None and obs.t - self._t_state > timeout:
-            return self._fail(f"timeout in {self.state.value} after {timeout:g} s", obs.t)
+            return self.abort(f"timeout in {self.state.value} after {timeout:g} s", obs.t)
         handler = getattr(self, f"_on_{self.state.value.lower()}")
         out: list[Command] = handler(obs, force)
         return out
 
     def _on_approach(self, obs: Observation, force: float) -> list[Command]:
         if force >= self.p["force_threshold"]:
-            return self._fail(f"unexpected contact during APPROACH (|F| = {force:.1f} N)", obs.t)
+            return self.abort(f"unexpected contact during APPROACH (|F| = {force:.1f} N)", obs.t)
         if obs.t < self._busy_until + self.p["settle_time"]:
             return []
         self._enter(State.SEARCH, obs.t)
@@ -424,7 +425,7 @@ class Algorithm1:
         if obs.t < self._busy_until:
             return []
         if self._searched >= self.p["search_distance"] - 1e-12:
-            return self._fail(f"no contact within the search distance {self.p['search_distance']:g} m", obs.t)
+            return self.abort(f"no contact within the search distance {self.p['search_distance']:g} m", obs.t)
         return [self._search_step(obs.t)]
 
     def _align(self, obs: Observation) -> list[Command]:
