@@ -73,6 +73,15 @@ NODE_SCHEMA = Schema(
             0.001,
             10.0,
         ),
+        Param(
+            "state_timeout",
+            "float",
+            30.0,
+            "a goal waits this long (wall clock) for /eda/controller_state and a fresh wrench estimate",
+            "s",
+            0.0,
+            600.0,
+        ),
     ],
 )
 
@@ -118,6 +127,7 @@ class PrimitiveSequencerNode(Node):
         self._last_obs: Observation | None = None
         self._t_start = 0.0
         self._overrides: dict[str, Any] = {}
+        self._ready: Future | None = None  # set when the inputs a goal needs have arrived
         self._pubs = {
             "/eda/submovement": self.create_publisher(SubmovementMsg, "/eda/submovement", RELIABLE),
             "/eda/oscillation": self.create_publisher(OscillationMsg, "/eda/oscillation", RELIABLE),
@@ -146,7 +156,7 @@ class PrimitiveSequencerNode(Node):
             self.get_logger().error(f"rejected /eda/assemble goal: {exc}")
             return GoalResponse.REJECT
         with self._lock:
-            if self._seq is not None and not self._seq.done:
+            if (self._seq is not None and not self._seq.done) or self._ready is not None:
                 self.get_logger().error("rejected /eda/assemble goal: a trial is running")
                 return GoalResponse.REJECT
         return GoalResponse.ACCEPT
@@ -171,6 +181,8 @@ class PrimitiveSequencerNode(Node):
         with self._lock:
             obs = Observation(t, p, R, self._wrench.copy())
             self._last_obs = obs
+            if self._ready is not None and not self._ready.done() and not self._missing_inputs():
+                self._ready.set_result(True)
             seq = self._seq
             if seq is None or seq.done:
                 return
@@ -191,6 +203,34 @@ class PrimitiveSequencerNode(Node):
                 )
             if seq.done:
                 self._finish(seq, t)
+
+    def _missing_inputs(self) -> str:
+        """What a goal still lacks before it can start ('' = nothing); lock held."""
+        obs = self._last_obs
+        if obs is None:
+            return "no /eda/controller_state received"
+        age = obs.t - self._wrench_t
+        if age > self.values["wrench_timeout"]:
+            what = "received" if self._wrench_t < 0.0 else f"newer than {age:.3f} s"
+            return f"no /eda/external_wrench {what}"
+        return ""
+
+    async def _wait_for_inputs(self) -> str:
+        """Wait up to ``state_timeout`` [s] for the controller state and the wrench; '' or what is missing."""
+        with self._lock:
+            if not self._missing_inputs():
+                return ""
+            self._ready = ready = Future()
+        self.get_logger().info("assemble: waiting for /eda/controller_state and /eda/external_wrench")
+        timer = self.create_timer(
+            max(self.values["state_timeout"], 1e-3), lambda: ready.done() or ready.set_result(False)
+        )
+        await ready
+        self.destroy_timer(timer)
+        with self._lock:
+            self._ready = None
+            missing = self._missing_inputs()
+        return f"{missing} within {self.values['state_timeout']:g} s" if missing else ""
 
     def _send(self, cmds: list[Command], t: float) -> None:
         for topic, msg in convert.command_messages(cmds, t):
@@ -219,11 +259,14 @@ class PrimitiveSequencerNode(Node):
         """Start Algorithm 1 and wait (without blocking the executor) until it ends or is cancelled."""
         goal = goal_handle.request
         overrides = overrides_from_goal(list(goal.override_keys), list(goal.override_values))
+        missing = await self._wait_for_inputs()
+        if missing:
+            self.get_logger().error(f"assemble: {missing}")
+            goal_handle.abort()
+            return Assemble.Result(success=False, reason=missing)
         with self._lock:
             obs = self._last_obs
-            if obs is None:
-                goal_handle.abort()
-                return Assemble.Result(success=False, reason="no /eda/controller_state received yet")
+            assert obs is not None
             q = self.values["final_orientation"]
             R_final = so3.quat_to_matrix(np.array(q)) if len(q) == 4 else obs.R
             task = TaskFrame(np.array(self.values["hole_position"]), R_final)

@@ -132,8 +132,6 @@ def run_ros_trial(spec: TrialSpec, timeout: float = 600.0, domain_id: int | None
                 rclpy.spin_once(node, timeout_sec=0.05)
 
         spin_until(lambda: client.server_is_ready(), "the /eda/assemble action server")
-        spin_until(lambda: node.count_publishers("/eda/controller_state") > 0, "/eda/controller_state")
-        time.sleep(0.5)  # let the controller take over from the idle bridge
         keys, values = [], []
         for key, value in spec.overrides.items():
             if isinstance(value, list):

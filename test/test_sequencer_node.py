@@ -1,0 +1,130 @@
+"""The ``primitive_sequencer`` node over DDS, fed by a test-side node that plays the controller.
+
+The probe publishes ``/eda/controller_state`` (TCP pose + clock) and ``/eda/external_wrench`` itself, so
+the goal handling is tested without a simulator: a goal sent before any state waits for it (a trial
+started right after the nodes must not fail), fails with a named reason when the inputs never come,
+and a bad override is rejected before anything moves.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+import rclpy
+from action_msgs.msg import GoalStatus
+from geometry_msgs.msg import WrenchStamped
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from ros_helpers import spin_until
+
+from eda_ros.nodes.convert import seconds_to_stamp
+from eda_ros_msgs.action import Assemble
+from eda_ros_msgs.msg import ControllerState, Submovement
+
+pytestmark = pytest.mark.slow
+
+SEQ = ["-m", "eda_ros.nodes.primitive_sequencer", "--ros-args", "-p", "state_timeout:=2.0"]
+
+
+class FakeController:
+    """Publishes a controller state (TCP 10 cm above the hole) and a zero wrench at 100 Hz of its clock."""
+
+    def __init__(self) -> None:
+        self.node = Node("sequencer_test_probe")
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.pub_state = self.node.create_publisher(ControllerState, "/eda/controller_state", 10)
+        self.pub_wrench = self.node.create_publisher(
+            WrenchStamped, "/eda/external_wrench", qos_profile_sensor_data
+        )
+        self.submovements: list[Submovement] = []
+        self.node.create_subscription(
+            Submovement, "/eda/submovement", self.submovements.append,
+            QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE),
+        )
+        self.client = ActionClient(self.node, Assemble, "/eda/assemble")
+        self.t = 0.0
+        self.publishing = False
+        self.node.create_timer(0.01, self._tick)
+
+    def _tick(self) -> None:
+        if not self.publishing:
+            return
+        self.t += 0.01
+        wrench = WrenchStamped()
+        wrench.header.stamp = seconds_to_stamp(self.t)
+        self.pub_wrench.publish(wrench)
+        state = ControllerState()
+        state.header.stamp = seconds_to_stamp(self.t)
+        state.x.position.x, state.x.position.y, state.x.position.z = 0.58, 0.0, 0.25
+        state.x.orientation.x, state.x.orientation.w = 1.0, 0.0  # tool z pointing down
+        self.pub_state.publish(state)
+
+    def spin_until(self, cond: Any, timeout: float) -> bool:
+        return spin_until(self.executor, cond, timeout)
+
+    def send(self, keys: list[str] | None = None, values: list[float] | None = None) -> Any:
+        assert self.client.wait_for_server(timeout_sec=60.0), "/eda/assemble not available"
+        future = self.client.send_goal_async(
+            Assemble.Goal(override_keys=keys or [], override_values=values or [])
+        )
+        assert self.spin_until(future.done, 30.0), "goal not answered"
+        return future.result()
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def probe(ros_process: Any) -> Iterator[FakeController]:
+    seq = ros_process(SEQ, name="primitive_sequencer")
+    rclpy.init()
+    fake = FakeController()
+    try:
+        yield fake
+        assert seq.running(), "the sequencer died:\n" + seq.output()
+    finally:
+        fake.close()
+        rclpy.try_shutdown()
+
+
+def test_a_goal_without_controller_state_fails_naming_it(probe: FakeController) -> None:
+    handle = probe.send()
+    assert handle.accepted
+    result = handle.get_result_async()
+    assert probe.spin_until(result.done, 30.0)
+    res = result.result()
+    assert res.status == GoalStatus.STATUS_ABORTED
+    assert not res.result.success
+    assert res.result.reason == "no /eda/controller_state received within 2 s"
+    assert probe.submovements == [], "nothing may move without a state"
+
+
+def test_a_goal_sent_before_the_first_state_waits_for_it(probe: FakeController) -> None:
+    handle = probe.send()
+    assert handle.accepted
+    probe.spin_until(lambda: False, 0.5)
+    assert probe.submovements == []
+    probe.publishing = True
+    assert probe.spin_until(lambda: len(probe.submovements) > 0, 30.0), "APPROACH never started"
+    result = handle.get_result_async()
+    cancel = handle.cancel_goal_async()
+    assert probe.spin_until(cancel.done, 30.0)
+    assert probe.spin_until(result.done, 30.0)
+    res = result.result()
+    assert res.status == GoalStatus.STATUS_CANCELED
+    assert res.result.reason == "cancelled by the client"
+
+
+def test_a_bad_override_is_rejected_before_anything_moves(probe: FakeController) -> None:
+    probe.publishing = True
+    for keys, values in ((["no_such_key"], [1.0]), (["incline"], [float("nan")]), (["incline"], [])):
+        handle = probe.send(keys, values)
+        assert not handle.accepted, f"{keys}={values} accepted"
+    probe.spin_until(lambda: False, 0.3)
+    assert probe.submovements == []
