@@ -41,10 +41,6 @@ from eda_ros_msgs.srv import ResetSim
 
 pytestmark = pytest.mark.slow
 
-# Excluded from the default run (see pytest.ini): in 2 of 4 loaded runs the lockstep pair stalled after a
-# reset, the bridge's joint states arriving stamped ~1 s behind the controller's last sample.
-pytestmark = pytest.mark.flaky_lockstep
-
 SIM = ["-m", "sim_bridge.node", "--ros-args", "-p"]
 CTRL = ["-m", "eda_ros.nodes.impedance_controller", "--ros-args", "-p"]
 TORQUE_LIMIT = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # [Nm] iiwa 14

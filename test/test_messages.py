@@ -138,3 +138,19 @@ def test_round_trip_between_two_processes(ros_process) -> None:
         assert got == expected, topic
     assert publisher.stop() == 0, publisher.output()
     assert "STOPPED" in publisher.output()
+
+
+def test_stamps_of_a_1_ms_clock_are_monotonic_and_carry_into_seconds() -> None:
+    """offset + n * 1 ms: a fraction that rounds up to 1 s carries (12 - 1e-12 s is 12 s, not 11 s)."""
+    from eda_ros.nodes.convert import seconds_to_stamp, stamp_to_seconds
+
+    edge = seconds_to_stamp(12.0 - 1e-12)
+    assert (edge.sec, edge.nanosec) == (12, 0)
+    for offset in (0.0, 2.776, 10.912, 1797288596.25):
+        stamps = [seconds_to_stamp(offset + n * 0.001) for n in range(3000)]
+        assert all(0 <= s.nanosec < 1_000_000_000 for s in stamps)
+        ts = [stamp_to_seconds(s) for s in stamps]
+        assert all(b > a for a, b in zip(ts, ts[1:], strict=False)), offset
+        assert max(abs(t - (offset + n * 0.001)) for n, t in enumerate(ts)) < 1e-6
+    neg = seconds_to_stamp(-5.0)
+    assert (neg.sec, neg.nanosec) == (-5, 0)

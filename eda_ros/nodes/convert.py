@@ -48,9 +48,12 @@ def stamp_to_seconds(stamp: Time) -> float:
 
 
 def seconds_to_stamp(t: float) -> Time:
-    """Seconds as builtin_interfaces/Time."""
+    """Seconds as builtin_interfaces/Time, nanoseconds rounded (a fraction that rounds up to 1 s carries)."""
     sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+    nanosec = round((t - sec) * 1e9)
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return Time(sec=int(sec), nanosec=int(nanosec))
 
 
 def vector3(name: str, v: Vector3) -> NDArray[np.float64]:

@@ -195,7 +195,9 @@ class ImpedanceControllerNode(LifecycleNode):
                 self._backwards += 1
                 if self._backwards < CLOCK_RESET_AFTER:
                     back = self._sample.t - t
-                    self._reject("JointState", ValueError(f"header.stamp: goes back in time by {back:.6f} s"))
+                    self._reject("JointState", ValueError(
+                        f"header.stamp: goes back in time by {back:.6f} s "
+                        f"(stamp {t:.9f} s, last sample {self._sample.t:.9f} s)"))
                     return
                 # The source's clock really went back (simulator restarted, or the one sample ahead was
                 # bogus): follow it instead of rejecting forever, re-arming x0 at the measured pose.
