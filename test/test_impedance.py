@@ -141,11 +141,10 @@ def test_impedance_rejects_bad_input(kwargs, field):
         CartesianImpedance(**kwargs)
 
 
-def test_joint_impedance_validation_and_torque():
+def test_joint_impedance_validation():
     with pytest.raises(ValueError, match="nullspace_stiffness"):
         JointImpedance(-1.0)
     with pytest.raises(ValueError, match="nullspace_damping_ratio"):
         JointImpedance(1.0, 5.0)
-    z = JointImpedance(10.0, 0.5)
-    tau = z.torque(np.zeros(2), np.array([0.1, -0.2]), np.zeros(2), np.eye(2))
-    assert np.allclose(tau, [-1.0, 2.0])
+    with pytest.raises(ValueError, match="nullspace_stiffness"):
+        JointImpedance(np.ones((2, 2)))

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _kernels
 from .impedance import CartesianImpedance, ImpedanceSum, JointImpedance, pose_error
 from .robot_model import RobotModel, RobotState
 from .validation import finite_array, non_negative, non_negative_array, positive
@@ -71,7 +72,8 @@ class LawConfig:
 
 @dataclass
 class LawOutput:
-    """One evaluation: torque (n,) [Nm], commanded wrench F (6,) [N, Nm], stored energy [J], flags."""
+    """One evaluation: torque (n,) [Nm], commanded wrench F (6,) [N, Nm], stored energy [J], flags, and the
+    pose error e = [p0 - p, log(R0 R^T)] (6,) [m, rad] in world axes (zeros when the law could not run)."""
 
     tau: NDArray[np.float64]
     wrench: NDArray[np.float64]
@@ -81,6 +83,7 @@ class LawOutput:
     force_limited: bool = False
     joint_limit_active: bool = False
     error: str = ""
+    pose_error: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))
 
 
 class ImpedanceLaw:
@@ -106,21 +109,33 @@ class ImpedanceLaw:
         if cfg is not self._derived_for:
             m = cfg.joint_limit_margin
             lim = cfg.max_control_force
+            ns = cfg.nullspace
+            k_ns = np.asarray(ns.stiffness if ns is not None else 0.0)
+            if k_ns.ndim == 1 and k_ns.shape != (self.robot.n,):
+                n = self.robot.n
+                raise ValueError(f"nullspace_stiffness: expected {n} values or one, got {k_ns.size}")
             self._derived = _Derived(
                 bool(np.any(lim > 0.0)),
-                lim > 0.0,
-                -lim,
                 lim.copy(),
                 cfg.torque_rate_limit * cfg.dt,
                 self.robot.lower + m,
                 self.robot.upper - m,
+                np.broadcast_to(k_ns, (self.robot.n,)).copy(),
+                np.zeros(self.robot.n),
             )
             self._derived_for = cfg
         return self._derived
 
     def set_nullspace(self, nullspace: JointImpedance | None) -> None:
-        """Replace the null-space posture impedance (None = off)."""
-        self.config = replace(self.config, nullspace=nullspace)
+        """Replace the null-space posture impedance (None = off); ValueError (nothing changed) if it does not
+        fit the robot."""
+        old = self.config
+        self.config = replace(old, nullspace=nullspace)
+        try:
+            self._constants()
+        except ValueError:
+            self.config = old
+            raise
 
     def set_max_control_force(self, max_control_force: NDArray[np.float64]) -> None:
         """Replace the per-DOF force limit (6,) [N, Nm] in x0 axes, 0 = no limit."""
@@ -148,72 +163,45 @@ class ImpedanceLaw:
         if q.shape != (self.robot.n,) or dq.shape != (self.robot.n,):
             return self._safe(q, dq, f"q/dq: expected {self.robot.n} values"), None
         st = self.robot.update(q, dq)
-        F, energy = impedance.wrench(pose_error(p0, R0, st.p, st.R), twist0 - st.J @ dq, R0, st.Lambda)
-        out = LawOutput(np.zeros(self.robot.n), F, energy)
+        err = pose_error(p0, R0, st.p, st.R)
+        F, energy = impedance.wrench(err, twist0 - st.J @ dq, R0, st.Lambda)
+        out = LawOutput(np.zeros(self.robot.n), F, energy, pose_error=err.e)
         cfg = self.config
         const = self._constants()
-        if const.force_limit_on:
-            F = self._limit_force(F, R0, out)
-        JT = st.J.T
-        tau = JT @ F + (st.nle if cfg.compensate_coriolis else st.g)
-        if not cfg.compensate_gravity:
-            tau = tau - st.g
-        if cfg.nullspace is not None and self.q_nullspace is not None:
-            tau0 = cfg.nullspace.torque(self.q_nullspace, q, dq, st.M)
-            tau += tau0 - JT @ (st.Lambda @ (st.J @ (st.Minv @ tau0)))
-        if cfg.joint_limit_margin > 0.0:
-            tau_jl = self._joint_limit_torque(q, dq, st, out)
-            if tau_jl is not None:
-                tau += tau_jl
-        if not _finite(tau):
+        ns = cfg.nullspace if self.q_nullspace is not None else None
+        q_ns = self.q_nullspace if self.q_nullspace is not None else q
+        tau = np.empty(self.robot.n)
+        flags = _kernels.law_torque(
+            st.J, st.g, st.nle, st.M, st.Minv, st.Lambda, q, dq, F, R0,
+            const.force_limit_on, const.force_high,
+            cfg.compensate_coriolis, cfg.compensate_gravity,
+            ns is not None, q_ns,
+            const.nullspace_k if ns is not None else const.zero_n,
+            ns.damping_ratio if ns is not None else 0.0,
+            cfg.joint_limit_margin > 0.0, const.lower_margin, const.upper_margin, cfg.joint_limit_stiffness,
+            self.tau_prev if self.tau_prev is not None else const.zero_n, self.tau_prev is not None,
+            const.rate_step, cfg.torque_limit, tau,
+        )  # fmt: skip
+        if flags & _kernels.NON_FINITE:
             return self._safe(q, dq, "non-finite torque from the law (check the impedance and x0)"), st
-        out.tau = self._limit(tau, out)
+        out.force_limited = bool(flags & _kernels.FORCE_LIMITED)
+        out.joint_limit_active = bool(flags & _kernels.JOINT_LIMIT_ACTIVE)
+        out.torque_rate_limited = bool(flags & _kernels.TORQUE_RATE_LIMITED)
+        out.torque_limited = bool(flags & _kernels.TORQUE_LIMITED)
+        out.tau = tau
+        self.tau_prev = tau
         return out, st
 
-    def _limit_force(
-        self, F: NDArray[np.float64], R0: NDArray[np.float64], out: LawOutput
-    ) -> NDArray[np.float64]:
-        const = self._constants()
-        f_l, m_l = R0.T @ F[:3], R0.T @ F[3:]
-        local = np.concatenate([f_l, m_l])
-        # np.clip(local, -lim, lim) on the limited DOF, the others untouched
-        bounded = np.minimum(np.maximum(local, const.force_low), const.force_high)
-        clipped = np.where(const.force_active, bounded, local)
-        if (clipped != local).any():
-            out.force_limited = True
-            F = np.concatenate([R0 @ clipped[:3], R0 @ clipped[3:]])
-            out.wrench = F
-        return F
-
-    def _joint_limit_torque(
-        self, q: NDArray[np.float64], dq: NDArray[np.float64], st: RobotState, out: LawOutput
-    ) -> NDArray[np.float64] | None:
-        """The avoidance torque, or None when every joint is outside its margin (nothing to add)."""
-        const = self._constants()
-        lo = const.lower_margin - q
-        hi = q - const.upper_margin
-        if not (lo.max() > 0.0 or hi.max() > 0.0):
-            return None
-        k = self.config.joint_limit_stiffness
-        push = np.where(lo > 0.0, k * lo, 0.0) - np.where(hi > 0.0, k * hi, 0.0)
-        if not push.any():
-            return None
-        out.joint_limit_active = True
-        inside = (lo > 0.0) | (hi > 0.0)
-        damping = 2.0 * 0.7 * np.sqrt(k * st.M.diagonal())
-        return push - np.where(inside, damping * dq, 0.0)
-
     def _limit(self, tau: NDArray[np.float64], out: LawOutput) -> NDArray[np.float64]:
-        lim = self.config.torque_limit
-        if self.tau_prev is not None:
-            step = self._constants().rate_step
-            lo, hi = self.tau_prev - step, self.tau_prev + step
-            if (tau < lo).any() or (tau > hi).any():
-                out.torque_rate_limited = True
-                tau = np.minimum(np.maximum(tau, lo), hi)  # np.clip without its overhead
-        if (np.abs(tau) > lim).any():
-            out.torque_limited = True
-            tau = np.minimum(np.maximum(tau, -lim), lim)
+        """``tau`` within the rate step around the last torque and the absolute limit; sets the flags."""
+        prev = self.tau_prev
+        tau = np.array(tau, dtype=np.float64)
+        flags = _kernels.limit_torque(
+            tau, prev if prev is not None else tau, prev is not None,
+            self._constants().rate_step, self.config.torque_limit,
+        )  # fmt: skip
+        out.torque_rate_limited = bool(flags & _kernels.TORQUE_RATE_LIMITED)
+        out.torque_limited = bool(flags & _kernels.TORQUE_LIMITED)
         self.tau_prev = tau
         return tau
 
@@ -237,16 +225,17 @@ class ImpedanceLaw:
 
 @dataclass(frozen=True)
 class _Derived:
-    """Constants derived from a LawConfig: any force limit set, the limited DOF and their bounds, the torque
-    step per cycle [Nm], and the joint positions [rad] where limit avoidance starts."""
+    """Constants derived from a LawConfig: any force limit set, the per-DOF force bounds (0 = none), the
+    torque step per cycle [Nm], the joint positions [rad] where limit avoidance starts, the null-space
+    stiffness per joint [Nm/rad], and n zeros."""
 
     force_limit_on: bool
-    force_active: NDArray[np.bool_]
-    force_low: NDArray[np.float64]
     force_high: NDArray[np.float64]
     rate_step: NDArray[np.float64]
     lower_margin: NDArray[np.float64]
     upper_margin: NDArray[np.float64]
+    nullspace_k: NDArray[np.float64]
+    zero_n: NDArray[np.float64]
 
 
 def _finite(a: NDArray[np.float64]) -> bool:

@@ -24,10 +24,9 @@ from numpy.typing import NDArray
 from eda_ros.primitives import Oscillation, Submovement, VirtualTrajectory, force_amplitude_to_displacement
 from eda_ros.primitives._basis import min_jerk
 
-from . import so3
 from .control_law import ImpedanceLaw, LawConfig, LawOutput
 from .impedance import CartesianImpedance, interpolate
-from .robot_model import RobotModel
+from .robot_model import RobotModel, RobotState
 from .validation import finite_array, non_negative, non_negative_array
 
 
@@ -52,7 +51,8 @@ class SafetyLimits:
 
 @dataclass
 class ControllerOutput:
-    """One step: the law's output plus the poses it acted on (world frame)."""
+    """One step: the law's output plus the poses it acted on (world frame), and the model quantities at the
+    measured (q, dq) (None when the law could not run; see ``ExternalWrenchEstimator.update_from_state``)."""
 
     law: LawOutput
     p: NDArray[np.float64]
@@ -63,6 +63,7 @@ class ControllerOutput:
     impedance: CartesianImpedance
     path_deviation_stop: bool = False
     velocity_limited: bool = False
+    state: RobotState | None = None
 
 
 class EdaController:
@@ -194,8 +195,8 @@ class EdaController:
             z = np.zeros(3)
             return ControllerOutput(out, z, np.eye(3), np.zeros(6), x0.p, x0.R, Z)
         twist = st.J @ dq
-        res = ControllerOutput(out, st.p, st.R, twist, x0.p, x0.R, Z)
-        if self._check_path_deviation(st.p, st.R, x0.p, x0.R) or self._check_velocity(twist):
+        res = ControllerOutput(out, st.p, st.R, twist, x0.p, x0.R, Z, state=st)
+        if self._check_path_deviation(out.pose_error, x0.R) or self._check_velocity(twist):
             # Freeze x0 at the measured pose, drop primitives, and command from there this very step.
             traj.reset(st.p, st.R)
             out, _ = self.law.compute(q, dq, st.p, st.R, np.zeros(6), Z)
@@ -204,13 +205,12 @@ class EdaController:
         res.velocity_limited = self.velocity_limited
         return res
 
-    def _check_path_deviation(
-        self, p: NDArray[np.float64], R: NDArray[np.float64], p0: NDArray[np.float64], R0: NDArray[np.float64]
-    ) -> bool:
+    def _check_path_deviation(self, e: NDArray[np.float64], R0: NDArray[np.float64]) -> bool:
+        """Stop if the pose error ``e`` (world axes, the law's) exceeds a limit in x0 axes."""
         lim = self.limits.max_path_deviation
         if not lim.any():  # values are >= 0: any() is "some limit > 0"
             return False
-        dev = np.abs(np.concatenate((R0.T @ (p0 - p), R0.T @ so3.log3(R0 @ R.T))))
+        dev = np.abs((e.reshape(2, 3) @ R0).ravel())  # [R0^T e_lin, R0^T e_rot]
         over = (lim > 0.0) & (dev > lim)
         if over.any():
             i = int(np.flatnonzero(over)[0])

@@ -2,8 +2,10 @@
 
 Cartesian 6-vectors are ``[x, y, z, rx, ry, rz]``; wrenches and twists are LOCAL_WORLD_ALIGNED (at the
 TCP, world axes). The pose error is ``e = [p0 - p, log(R0 R^T)]`` [m, rad] and the stored potential is
-``V = 1/2 e^T K e`` [J], K in world axes. :func:`spring_wrench` is the exact negative gradient of V with
-respect to the TCP pose, so tau = J^T F is conservative.
+``V = 1/2 e^T K e`` [J], K in world axes. The spring wrench ``[f, G m]`` with ``[f, m] = K e`` (see
+:class:`PoseError`) is the exact negative gradient of V with respect to the TCP pose, so tau = J^T F is
+conservative. Every term reduces to world-axes matrices (K, D); the arithmetic is in
+:mod:`eda_ros.core._kernels`.
 
 Damping from a damping ratio (the way KUKA interprets its dimensionless damping): in the stiffness
 frame, ``D_ii = 2 xi_i sqrt(K_ii Lambda_ii)`` with Lambda the task-space inertia
@@ -18,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from . import _kernels
 from .validation import array_in_range, in_range, non_negative_array, one_of, spd_matrix
 
 DAMPING_RATIO_RANGE = (0.0, 2.0)
@@ -28,8 +31,6 @@ MAX_ROTATIONAL_STIFFNESS = 2000.0  # [Nm/rad], iiwa's accepts up to 300
 Mat6 = NDArray[np.float64]
 Vec6 = NDArray[np.float64]
 
-_EYE3 = np.eye(3)
-_EYE3.setflags(write=False)
 
 
 @dataclass
@@ -49,13 +50,6 @@ def pose_error(
     return PoseError(np.concatenate((p0 - p, pin.log3(R_err))), pin.Jlog3(R_err).T)
 
 
-def spring_wrench(K: Mat6, err: PoseError) -> Vec6:
-    """-dV/dx for V = 1/2 e^T K e: force [N] and moment [Nm] on the TCP, world axes."""
-    f = K @ err.e
-    f[3:] = err.G @ f[3:]
-    return f
-
-
 def potential_energy(K: Mat6, e: Vec6) -> float:
     """V = 1/2 e^T K e [J]."""
     return 0.5 * float(e @ K @ e)
@@ -66,6 +60,15 @@ def _frame_adjoint(R: NDArray[np.float64]) -> Mat6:
     A[:3, :3] = R
     A[3:, 3:] = R
     return A
+
+
+def wrench_from_matrices(
+    K: Mat6, D: Mat6, err: PoseError, twist_error: Vec6
+) -> tuple[Vec6, float]:
+    """(F, V) of world-axes (K, D): the gradient-exact spring wrench + D twist_error [N, Nm], and V [J]."""
+    F = np.empty(6)
+    V = _kernels.impedance_wrench(K, D, err.e, err.G, twist_error, F)
+    return F, V
 
 
 @dataclass(frozen=True)
@@ -116,6 +119,12 @@ class CartesianImpedance:
 
     def matrices(self, R0: NDArray[np.float64], Lambda: Mat6) -> tuple[Mat6, Mat6]:
         """(K, D) in world axes, given x0's orientation R0 and the task-space inertia Lambda (world axes)."""
+        if self.stiffness_matrix is None and self.damping_matrix is None:
+            K, D = np.empty((6, 6)), np.empty((6, 6))
+            _kernels.diagonal_matrices(
+                self.stiffness, self.damping_ratio, R0, Lambda, self.frame == "tool", K, D
+            )
+            return K, D
         K = self.K_frame
         if self.frame == "tool":
             A = _frame_adjoint(R0)
@@ -134,24 +143,7 @@ class CartesianImpedance:
         self, err: PoseError, twist_error: Vec6, R0: NDArray[np.float64], Lambda: Mat6
     ) -> tuple[Vec6, float]:
         """(F, V): wrench K e (gradient-exact) + D twist_error [N, Nm], world axes, and stored energy [J]."""
-        if self.stiffness_matrix is not None or self.damping_matrix is not None:
-            K, D = self.matrices(R0, Lambda)
-            return spring_wrench(K, err) + D @ twist_error, potential_energy(K, err.e)
-        k = self.stiffness
-        if self.frame == "tool":
-            # Diagonal in x0 axes: rotate errors into the frame, act per DOF, rotate back.
-            Rt = R0.T
-            e_f = np.concatenate((Rt @ err.e[:3], Rt @ err.e[3:]))
-            v_f = np.concatenate((Rt @ twist_error[:3], Rt @ twist_error[3:]))
-            lam = np.concatenate(((R0 * (Lambda[:3, :3] @ R0)).sum(0), (R0 * (Lambda[3:, 3:] @ R0)).sum(0)))
-            spring = k * e_f
-            f_f = spring + 2.0 * self.damping_ratio * np.sqrt(k * np.maximum(lam, 0.0)) * v_f
-            f = np.concatenate((R0 @ f_f[:3], R0 @ f_f[3:] + (err.G - _EYE3) @ (R0 @ spring[3:])))
-            return f, 0.5 * float(spring @ e_f)
-        spring = k * err.e
-        f = spring + 2.0 * self.damping_ratio * np.sqrt(k * np.maximum(np.diag(Lambda), 0.0)) * twist_error
-        f[3:] += (err.G - _EYE3) @ spring[3:]
-        return f, 0.5 * float(spring @ err.e)
+        return wrench_from_matrices(*self.matrices(R0, Lambda), err, twist_error)
 
     def __add__(self, other: CartesianImpedance | ImpedanceSum) -> ImpedanceSum:
         return ImpedanceSum((self,)) + other
@@ -176,14 +168,8 @@ class ImpedanceSum:
     def wrench(
         self, err: PoseError, twist_error: Vec6, R0: NDArray[np.float64], Lambda: Mat6
     ) -> tuple[Vec6, float]:
-        """(F, V): the sums of the terms' wrenches [N, Nm] and energies [J]."""
-        F = np.zeros(6)
-        V = 0.0
-        for z in self.terms:
-            f, v = z.wrench(err, twist_error, R0, Lambda)
-            F += f
-            V += v
-        return F, V
+        """(F, V): the sums of the terms' wrenches [N, Nm] and energies [J] (F and V are linear in K, D)."""
+        return wrench_from_matrices(*self.matrices(R0, Lambda), err, twist_error)
 
     def __add__(self, other: CartesianImpedance | ImpedanceSum) -> ImpedanceSum:
         more = other.terms if isinstance(other, ImpedanceSum) else (other,)
@@ -221,7 +207,8 @@ def _explicit_d(z: CartesianImpedance) -> Mat6:
 
 @dataclass(frozen=True)
 class JointImpedance:
-    """Joint-space spring-damper towards a posture, used in the null space of the TCP task.
+    """Joint-space spring-damper towards a posture, used in the null space of the TCP task: the law adds
+    tau0 = K (q_ref - q) - D dq [Nm] projected into that null space (``_kernels.law_torque``).
 
     Args:
         stiffness: scalar or shape (n,) [Nm/rad].
@@ -241,17 +228,3 @@ class JointImpedance:
             "damping_ratio",
             in_range("nullspace_damping_ratio", self.damping_ratio, *DAMPING_RATIO_RANGE),
         )
-
-    def torque(
-        self,
-        q_ref: NDArray[np.float64],
-        q: NDArray[np.float64],
-        dq: NDArray[np.float64],
-        M: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """K (q_ref - q) - D dq [Nm], shape (n,)."""
-        k = np.asarray(self.stiffness)  # already a float64 array (__post_init__): no copy
-        if k.ndim != 0 and k.shape != q.shape:
-            k = np.broadcast_to(k, q.shape)  # a scalar broadcasts by itself
-        d = 2.0 * self.damping_ratio * np.sqrt(k * M.diagonal())
-        return k * (q_ref - q) - d * dq

@@ -17,6 +17,10 @@ def single_threaded_blas() -> None:
     """
     global _limits
     if _limits is None:
+        # threadpoolctl limits the libraries loaded so far: load SciPy's own OpenBLAS (used by the law's
+        # LAPACK calls) first, so the limit holds whatever the caller imported before
+        import scipy.linalg  # noqa: F401
+
         _limits = threadpool_limits(limits=1, user_api="blas")
 
 

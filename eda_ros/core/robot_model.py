@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import lapack
 
+from . import _kernels
 from .validation import finite_array
 
 DEFAULT_TCP_FRAME = "peg_tip"
@@ -101,7 +101,6 @@ class RobotModel:
         self.velocity_limit = np.array(model.velocityLimit, dtype=np.float64)
         self.lower = np.array(model.lowerPositionLimit, dtype=np.float64)
         self.upper = np.array(model.upperPositionLimit, dtype=np.float64)
-        self._il6 = np.tril_indices(6, -1)  # dpotri returns the upper triangle only
 
     @classmethod
     def from_urdf(
@@ -153,12 +152,7 @@ class RobotModel:
         nle = d.nle.copy()
         g = pin.computeGeneralizedGravity(m, d, q).copy()
         Minv = pin.computeMinverse(m, d, q).copy()
-        Lambda_inv = J @ Minv @ J.T
-        Lambda_inv += _REG6  # + 0.0 off the diagonal: the same values as adding on the diagonal only
-        c, info = lapack.dpotrf(Lambda_inv)
-        Lambda, info2 = lapack.dpotri(c)
-        if info != 0 or info2 != 0:
-            Lambda = np.linalg.pinv(Lambda_inv)
-        else:
-            Lambda[self._il6] = Lambda.T[self._il6]
+        Lambda = np.empty((6, 6))
+        if not _kernels.task_inertia(J, Minv, LAMBDA_REGULARISATION, Lambda):
+            Lambda = np.linalg.pinv(J @ Minv @ J.T + _REG6)
         return RobotState(q, dq, oMtcp.translation.copy(), oMtcp.rotation.copy(), J, g, nle, M, Minv, Lambda)

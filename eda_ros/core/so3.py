@@ -1,4 +1,5 @@
-"""SO(3) helpers in plain numpy: exp/log maps, their Jacobians, quaternions and KUKA A/B/C angles.
+"""SO(3) helpers: exp/log maps, their Jacobians, quaternions and KUKA A/B/C angles (exp3 and the left
+Jacobian are the compiled ones of :mod:`eda_ros.core._kernels`).
 
 Rotation vectors are axis * angle [rad]. Quaternions are ``(x, y, z, w)`` (ROS order).
 """
@@ -10,28 +11,16 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _kernels
+
 Vec3 = NDArray[np.float64]
 Mat3 = NDArray[np.float64]
 
-_SMALL = 1e-8
-_EYE3 = np.eye(3)
-_EYE3.setflags(write=False)
-
-
-def skew(w: Vec3) -> Mat3:
-    """The matrix [w]x with [w]x v = w x v."""
-    w0, w1, w2 = w.tolist() if isinstance(w, np.ndarray) else w
-    return np.array([[0.0, -w2, w1], [w2, 0.0, -w0], [-w1, w0, 0.0]])
 
 
 def exp3(w: Vec3) -> Mat3:
     """Rotation matrix of the rotation vector ``w`` [rad] (Rodrigues)."""
-    w0, w1, w2 = w.tolist() if isinstance(w, np.ndarray) else w
-    theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-    W = np.array([[0.0, -w2, w1], [w2, 0.0, -w0], [-w1, w0, 0.0]])
-    if theta < _SMALL:
-        return _EYE3 + W + 0.5 * (W @ W)
-    return _EYE3 + (math.sin(theta) / theta) * W + ((1.0 - math.cos(theta)) / (theta * theta)) * (W @ W)
+    return _kernels.exp3(np.asarray(w, dtype=np.float64))
 
 
 def log3(R: Mat3) -> Vec3:
@@ -55,14 +44,7 @@ def log3(R: Mat3) -> Vec3:
 
 def left_jacobian(w: Vec3) -> Mat3:
     """J_l(w): d/dt exp(w) exp(w)^T = [J_l(w) w_dot]x."""
-    theta = math.sqrt(float(w @ w))
-    W = skew(w)
-    if theta < 1e-5:
-        return _EYE3 + 0.5 * W + (W @ W) / 6.0
-    t2 = theta * theta
-    return (
-        _EYE3 + ((1.0 - math.cos(theta)) / t2) * W + ((theta - math.sin(theta)) / (t2 * theta)) * (W @ W)
-    )
+    return _kernels.left_jacobian(np.asarray(w, dtype=np.float64))
 
 
 def quat_to_matrix(q: NDArray[np.float64]) -> Mat3:

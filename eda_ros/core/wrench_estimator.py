@@ -19,12 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
+from . import _kernels
 from .robot_model import RobotModel, RobotState
 from .validation import finite_array, non_negative, positive
-
-_EYE6 = np.eye(6)
 
 
 @dataclass(frozen=True)
@@ -53,7 +51,7 @@ class ExternalWrenchEstimator:
         self._integral = np.zeros(robot.n)
         self._p0 = np.zeros(robot.n)
         self._cached_for: tuple[EstimatorConfig, float] | None = None  # (config, dt) of the two below
-        self._damping_eye = _EYE6
+        self._damping2 = 0.0
         self._alpha = 1.0
 
     def reset(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> None:
@@ -127,28 +125,26 @@ class ExternalWrenchEstimator:
             J = pin.computeFrameJacobian(
                 self.robot.model, self.data, q, self.robot.tcp_id, pin.LOCAL_WORLD_ALIGNED
             )
-        damping_eye, alpha = self._constants(dt)
-        A = J @ J.T + damping_eye
-        b = J @ tau_ext
-        _, raw, info = lapack.dposv(A, b)  # J J^T + lambda^2 I is symmetric positive (semi-)definite
-        if info != 0:
-            raw = np.linalg.solve(A, b)
+        damping2, alpha = self._constants(dt)
+        raw = np.empty(6)
+        if not _kernels.damped_wrench(J, tau_ext, damping2, raw):  # singular J and no damping
+            raw = np.linalg.lstsq(J @ J.T, J @ tau_ext, rcond=None)[0]
         if alpha >= 1.0:
             self.wrench = raw
         else:
             self.wrench = self.wrench + alpha * (raw - self.wrench)
         return self.wrench.copy()
 
-    def _constants(self, dt: float) -> tuple[NDArray[np.float64], float]:
-        """lambda^2 I and the low-pass coefficient, recomputed when the config or dt changes."""
+    def _constants(self, dt: float) -> tuple[float, float]:
+        """lambda^2 and the low-pass coefficient, recomputed when the config or dt changes."""
         key = (self.config, dt)
         if self._cached_for is None or key[0] is not self._cached_for[0] or key[1] != self._cached_for[1]:
             fc = self.config.cutoff_hz
             alpha = 1.0 if fc <= 0.0 else 1.0 - math.exp(-2.0 * math.pi * fc * positive("dt", dt))
-            self._damping_eye = self.config.pinv_damping**2 * _EYE6
+            self._damping2 = self.config.pinv_damping**2
             self._alpha = alpha
             self._cached_for = key
-        return self._damping_eye, self._alpha
+        return self._damping2, self._alpha
 
 
 def _checked(name: str, value: NDArray[np.float64], n: int) -> NDArray[np.float64]:

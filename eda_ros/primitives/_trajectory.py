@@ -7,11 +7,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from eda_ros.core import so3
+from eda_ros.core import _kernels, so3
 from eda_ros.core.validation import finite_array
 
 from ._oscillation import Oscillation
 from ._submovement import Submovement
+
+_TOOL = np.ones(1)
+_WORLD = np.zeros(1)
+_NO_SUBMOVEMENT = np.zeros((0, 9))
+_NO_OSCILLATION = np.zeros((0, 19))
 
 
 @dataclass
@@ -97,47 +102,34 @@ class VirtualTrajectory:
         if not self.submovements and not self.oscillations:
             # x0 holds still at the base: nothing to compose
             return TrajectoryPoint(self.p_base.copy(), self.R_base.copy(), np.zeros(6), np.zeros(6))
-        p, R, twist, accel = self._sub_pose(t)
+        rows = []
         for osc in self.oscillations:
             o, do, ddo = osc.evaluate(t)
-            if osc.frame == "tool":
-                o, do, ddo = _rotate_offset(R, twist[3:], accel[3:], o, do, ddo)
-            E = so3.exp3(o[3:])
-            Jl = so3.left_jacobian(o[3:])
-            w_osc = Jl @ do[3:]
-            w_rot = E @ twist[3:]
-            p = p + o[:3]
-            R = E @ R
-            accel = np.concatenate(
-                [accel[:3] + ddo[:3], Jl @ ddo[3:] + E @ accel[3:] + _cross(w_osc, w_rot)]
-            )
-            twist = np.concatenate([twist[:3] + do[:3], w_osc + w_rot])
-        return TrajectoryPoint(p, R, twist, accel)
+            rows.append(np.concatenate((o, do, ddo, _TOOL if osc.frame == "tool" else _WORLD)))
+        return self._compose(t, np.array(rows) if rows else _NO_OSCILLATION)
+
+    def _compose(self, t: float, oscs: NDArray[np.float64]) -> TrajectoryPoint:
+        subs = [
+            (*sm.profile(t), *sm.displacement.tolist(), *sm.rotation.tolist()) for sm in self.submovements
+        ]
+        point = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
+        _kernels.compose_trajectory(
+            self.p_base,
+            self.R_base,
+            np.array(subs) if subs else _NO_SUBMOVEMENT,
+            oscs,
+            point.p,
+            point.R,
+            point.twist,
+            point.accel,
+        )
+        return point
 
     def _sub_pose(
         self, t: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        p = self.p_base.copy()
-        R = self.R_base.copy()
-        v = np.zeros(3)
-        a = np.zeros(3)
-        w = np.zeros(3)
-        alpha = np.zeros(3)
-        for sm in self.submovements:
-            s, ds, dds = sm.profile(t)
-            if s == 0.0 and ds == 0.0:
-                continue
-            p += s * sm.displacement
-            v += ds * sm.displacement
-            a += dds * sm.displacement
-            # Left-multiplying by E = exp(s w_i): previous angular velocity is rotated, the new one adds.
-            E = so3.exp3(s * sm.rotation)
-            R = E @ R
-            w_prev = E @ w
-            w_i = ds * sm.rotation
-            alpha = E @ alpha + _cross(w_i, w_prev) + dds * sm.rotation
-            w = w_prev + w_i
-        return p, R, np.concatenate([v, w]), np.concatenate([a, alpha])
+        point = self._compose(t, _NO_OSCILLATION)
+        return point.p, point.R, point.twist, point.accel
 
     def _fold(self, t: float) -> None:
         while self.submovements and self.submovements[0].finished(t):
@@ -145,33 +137,3 @@ class VirtualTrajectory:
             s = sm.profile(t)[0]
             self.p_base = self.p_base + s * sm.displacement
             self.R_base = so3.exp3(s * sm.rotation) @ self.R_base
-
-
-def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """a x b of two 3-vectors, the same arithmetic as ``np.cross`` without its ~10 us of overhead."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
-def _rotate_offset(
-    R: NDArray[np.float64],
-    w: NDArray[np.float64],
-    alpha: NDArray[np.float64],
-    o: NDArray[np.float64],
-    do: NDArray[np.float64],
-    ddo: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Express a tool-frame offset (and its derivatives) in world axes of a frame R turning at w, alpha."""
-    out = []
-    for sl in (slice(0, 3), slice(3, 6)):
-        ow, dow = R @ o[sl], R @ do[sl]
-        out.append(
-            (
-                ow,
-                dow + _cross(w, ow),
-                R @ ddo[sl] + 2.0 * _cross(w, dow) + _cross(alpha, ow) + _cross(w, _cross(w, ow)),
-            )
-        )
-    (o_l, do_l, ddo_l), (o_r, do_r, ddo_r) = out
-    return np.concatenate([o_l, o_r]), np.concatenate([do_l, do_r]), np.concatenate([ddo_l, ddo_r])

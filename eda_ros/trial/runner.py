@@ -1,8 +1,9 @@
 """The in-process lockstep trial: the same core code as the nodes, one physics step per control step.
 
-Per step (dt = the physics step): read the simulated joint state, estimate the external wrench from
-the measured joint torques, run the controller, let Algorithm 1 react to what it observes, step the
-physics with the commanded torque. Same seed => same result.
+Per step (dt = the physics step): read the simulated joint state, run the controller, estimate the
+external wrench from the measured joint torques (reusing the controller's model terms at the same state),
+let Algorithm 1 react to what it observes, step the physics with the commanded torque. Same seed =>
+same result.
 """
 
 from __future__ import annotations
@@ -199,8 +200,11 @@ def _run(
     n_max = int(round(spec.max_sim_time / dt))
     for _ in range(n_max):
         q, dq, tau_meas = world.joint_state()
-        wrench = estimator.update(q, dq, tau_meas, dt)
         out = ctrl.step(q, dq, t)
+        if out.state is not None:  # the model terms at (q, dq) the controller already computed
+            wrench = estimator.update_from_state(out.state, tau_meas, dt)
+        else:
+            wrench = estimator.update(q, dq, tau_meas, dt)
         cmds = seq.update(Observation(t, out.p, out.R, wrench))
         apply_commands(ctrl, cmds, t)
         if pending:

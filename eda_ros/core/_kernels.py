@@ -1,0 +1,468 @@
+"""Compiled (Numba) kernels of the 1 kHz hot path: task-space inertia, impedance matrices, wrench, torque.
+
+Each function is the only implementation of its formula; the Python classes (``RobotModel``,
+``CartesianImpedance``, ``ImpedanceLaw``) validate inputs and call these. Arrays are float64 of any
+layout (Pinocchio returns column-major matrices). Compiled once per machine (``cache=True``: the
+machine code is stored next to this file, or in Numba's user cache dir when that is not writable).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Flags returned by law_torque (bit mask).
+FORCE_LIMITED = 1
+JOINT_LIMIT_ACTIVE = 2
+TORQUE_RATE_LIMITED = 4
+TORQUE_LIMITED = 8
+NON_FINITE = 16
+
+
+@njit(cache=True)
+def task_inertia(J: np.ndarray, Minv: np.ndarray, reg: float, Lambda: np.ndarray) -> bool:
+    """Lambda = (J M^-1 J^T + reg I)^-1 (6, 6) into ``Lambda``; False if that is not positive definite."""
+    n = J.shape[1]
+    A = np.empty((6, n))
+    for i in range(6):
+        for j in range(n):
+            s = 0.0
+            for k in range(n):
+                s += J[i, k] * Minv[k, j]
+            A[i, j] = s
+    S = np.empty((6, 6))
+    for i in range(6):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(n):
+                s += A[i, k] * J[j, k]
+            S[i, j] = s
+    for i in range(6):
+        S[i, i] += reg
+    # Cholesky S = L L^T (lower triangle of S), then Lambda = L^-T L^-1
+    L = np.zeros((6, 6))
+    if not _cholesky(S, L):
+        return False
+    Li = np.zeros((6, 6))
+    for j in range(6):
+        Li[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, 6):
+            s = 0.0
+            for k in range(j, i):
+                s -= L[i, k] * Li[k, j]
+            Li[i, j] = s / L[i, i]
+    for i in range(6):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(i, 6):
+                s += Li[k, i] * Li[k, j]
+            Lambda[i, j] = s
+            Lambda[j, i] = s
+    return True
+
+
+@njit(cache=True)
+def _cholesky(S: np.ndarray, L: np.ndarray) -> bool:
+    """L L^T = S (lower triangle of S used) into ``L``; False if S is not positive definite."""
+    m = S.shape[0]
+    for j in range(m):
+        d = S[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return False
+        L[j, j] = math.sqrt(d)
+        for i in range(j + 1, m):
+            s = S[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    return True
+
+
+@njit(cache=True)
+def damped_wrench(J: np.ndarray, tau_ext: np.ndarray, damping2: float, F: np.ndarray) -> bool:
+    """F = (J J^T + damping2 I)^-1 J tau_ext (6,) into ``F`` (damped pseudo-inverse of J^T); False if the
+    matrix is not positive definite (``damping2`` = 0 at a singularity)."""
+    n = J.shape[1]
+    S = np.empty((6, 6))
+    b = np.empty(6)
+    for i in range(6):
+        s = 0.0
+        for k in range(n):
+            s += J[i, k] * tau_ext[k]
+        b[i] = s
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(n):
+                s += J[i, k] * J[j, k]
+            S[i, j] = s
+        S[i, i] += damping2
+    L = np.zeros((6, 6))
+    if not _cholesky(S, L):
+        return False
+    y = np.empty(6)
+    for i in range(6):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    for i in range(5, -1, -1):
+        s = y[i]
+        for k in range(i + 1, 6):
+            s -= L[k, i] * F[k]
+        F[i] = s / L[i, i]
+    return True
+
+
+@njit(cache=True)
+def diagonal_matrices(
+    k: np.ndarray,
+    xi: np.ndarray,
+    R0: np.ndarray,
+    Lambda: np.ndarray,
+    tool: bool,
+    K: np.ndarray,
+    D: np.ndarray,
+) -> None:
+    """World-axes (K, D) of a diagonal spring-damper: K = A diag(k) A^T, D = A diag(2 xi sqrt(k lam_f)) A^T.
+
+    ``tool``: the diagonal is in x0 axes, A = diag(R0, R0); else in world axes (A = I). lambda_f is the
+    diagonal of A^T Lambda A (the inertia each spring sees along its own axis).
+    """
+    for i in range(6):
+        for j in range(6):
+            K[i, j] = 0.0
+            D[i, j] = 0.0
+    for b in range(2):
+        o = 3 * b
+        for a in range(3):
+            kk = k[o + a]
+            if tool:
+                lam = 0.0
+                for r in range(3):
+                    s = 0.0
+                    for c in range(3):
+                        s += Lambda[o + r, o + c] * R0[c, a]
+                    lam += R0[r, a] * s
+            else:
+                lam = Lambda[o + a, o + a]
+            d = 2.0 * xi[o + a] * math.sqrt(kk * max(lam, 0.0))
+            if tool:
+                for r in range(3):
+                    for c in range(3):
+                        u = R0[r, a] * R0[c, a]
+                        K[o + r, o + c] += kk * u
+                        D[o + r, o + c] += d * u
+            else:
+                K[o + a, o + a] = kk
+                D[o + a, o + a] = d
+
+
+@njit(cache=True)
+def impedance_wrench(
+    K: np.ndarray, D: np.ndarray, e: np.ndarray, G: np.ndarray, twist_error: np.ndarray, F: np.ndarray
+) -> float:
+    """F = [f, G m] + D twist_error with [f, m] = K e (the exact -dV/dx of V = 1/2 e^T K e) into ``F``;
+    returns V [J]."""
+    spring = np.empty(6)
+    energy = 0.0
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += K[i, j] * e[j]
+        spring[i] = s
+        energy += 0.5 * e[i] * s
+    for i in range(6):
+        s = 0.0
+        for j in range(6):
+            s += D[i, j] * twist_error[j]
+        F[i] = s
+    for i in range(3):
+        F[i] += spring[i]
+        s = 0.0
+        for j in range(3):
+            s += G[i, j] * spring[3 + j]
+        F[3 + i] += s
+    return energy
+
+
+@njit(cache=True)
+def law_torque(
+    J: np.ndarray,
+    g: np.ndarray,
+    nle: np.ndarray,
+    M: np.ndarray,
+    Minv: np.ndarray,
+    Lambda: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    F: np.ndarray,
+    R0: np.ndarray,
+    force_limit_on: bool,
+    force_high: np.ndarray,
+    compensate_coriolis: bool,
+    compensate_gravity: bool,
+    nullspace_on: bool,
+    q_nullspace: np.ndarray,
+    nullspace_k: np.ndarray,
+    nullspace_xi: float,
+    joint_limit_on: bool,
+    lower_margin: np.ndarray,
+    upper_margin: np.ndarray,
+    joint_limit_k: float,
+    tau_prev: np.ndarray,
+    has_prev: bool,
+    rate_step: np.ndarray,
+    torque_limit: np.ndarray,
+    tau: np.ndarray,
+) -> int:
+    """tau = J^T F + g (+ C dq) + null-space posture + joint-limit avoidance, then limited, into ``tau``.
+
+    ``F`` is clipped in place per DOF in x0 axes to +-force_high where force_high > 0 (when
+    ``force_limit_on``). The null-space torque tau0 = K (q_ns - q) - D dq (D = 2 xi sqrt(K M_ii)) enters
+    as (I - J^T Lambda J M^-1) tau0. Joint-limit avoidance: a spring of ``joint_limit_k`` [Nm/rad] beyond
+    the margins, damped with ratio 0.7. Then the per-cycle rate step around ``tau_prev`` and the absolute
+    limit. Returns the flag bits; NON_FINITE means ``tau`` is unusable (nothing was limited).
+    """
+    n = q.shape[0]
+    flags = 0
+    if force_limit_on:
+        local = np.empty(6)
+        clipped = False
+        for b in range(2):
+            o = 3 * b
+            for a in range(3):
+                s = 0.0
+                for r in range(3):
+                    s += R0[r, a] * F[o + r]
+                lim = force_high[o + a]
+                if lim > 0.0 and (s > lim or s < -lim):
+                    s = lim if s > lim else -lim
+                    clipped = True
+                local[o + a] = s
+        if clipped:
+            flags |= FORCE_LIMITED
+            for b in range(2):
+                o = 3 * b
+                for r in range(3):
+                    s = 0.0
+                    for a in range(3):
+                        s += R0[r, a] * local[o + a]
+                    F[o + r] = s
+    for i in range(n):
+        s = nle[i] if compensate_coriolis else g[i]
+        if not compensate_gravity:
+            s -= g[i]
+        for r in range(6):
+            s += J[r, i] * F[r]
+        tau[i] = s
+    if nullspace_on:
+        tau0 = np.empty(n)
+        for i in range(n):
+            kk = nullspace_k[i]
+            d = 2.0 * nullspace_xi * math.sqrt(kk * M[i, i])
+            tau0[i] = kk * (q_nullspace[i] - q[i]) - d * dq[i]
+        u = np.empty(n)
+        for i in range(n):
+            s = 0.0
+            for j in range(n):
+                s += Minv[i, j] * tau0[j]
+            u[i] = s
+        v = np.empty(6)
+        for r in range(6):
+            s = 0.0
+            for j in range(n):
+                s += J[r, j] * u[j]
+            v[r] = s
+        w = np.empty(6)
+        for r in range(6):
+            s = 0.0
+            for c in range(6):
+                s += Lambda[r, c] * v[c]
+            w[r] = s
+        for i in range(n):
+            s = tau0[i]
+            for r in range(6):
+                s -= J[r, i] * w[r]
+            tau[i] += s
+    if joint_limit_on:
+        for i in range(n):
+            lo = lower_margin[i] - q[i]
+            hi = q[i] - upper_margin[i]
+            push = 0.0
+            if lo > 0.0:
+                push = joint_limit_k * lo
+            elif hi > 0.0:
+                push = -joint_limit_k * hi
+            if push != 0.0:
+                flags |= JOINT_LIMIT_ACTIVE
+                tau[i] += push - 2.0 * 0.7 * math.sqrt(joint_limit_k * M[i, i]) * dq[i]
+    for i in range(n):
+        if not math.isfinite(tau[i]):
+            return flags | NON_FINITE
+    return flags | limit_torque(tau, tau_prev, has_prev, rate_step, torque_limit)
+
+
+@njit(cache=True)
+def limit_torque(
+    tau: np.ndarray, tau_prev: np.ndarray, has_prev: bool, rate_step: np.ndarray, torque_limit: np.ndarray
+) -> int:
+    """Clamp ``tau`` in place to tau_prev +- rate_step (when ``has_prev``), then to +-torque_limit [Nm]."""
+    flags = 0
+    for i in range(tau.shape[0]):
+        t = tau[i]
+        if has_prev:
+            lo = tau_prev[i] - rate_step[i]
+            hi = tau_prev[i] + rate_step[i]
+            if t < lo or t > hi:
+                flags |= TORQUE_RATE_LIMITED
+                t = min(max(t, lo), hi)
+        lim = torque_limit[i]
+        if t > lim or t < -lim:
+            flags |= TORQUE_LIMITED
+            t = min(max(t, -lim), lim)
+        tau[i] = t
+    return flags
+
+
+@njit(cache=True)
+def exp3(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of the rotation vector ``w`` [rad] (Rodrigues; series below 1e-8 rad)."""
+    w0, w1, w2 = w[0], w[1], w[2]
+    theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    if theta < 1e-8:
+        a, b = 1.0, 0.5
+    else:
+        a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / (theta * theta)
+    return _rodrigues(w0, w1, w2, a, b)
+
+
+@njit(cache=True)
+def left_jacobian(w: np.ndarray) -> np.ndarray:
+    """J_l(w) (3, 3): d/dt exp(w) exp(w)^T = [J_l(w) w_dot]x (series below 1e-5 rad)."""
+    w0, w1, w2 = w[0], w[1], w[2]
+    theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    if theta < 1e-5:
+        a, b = 0.5, 1.0 / 6.0
+    else:
+        t2 = theta * theta
+        a, b = (1.0 - math.cos(theta)) / t2, (theta - math.sin(theta)) / (t2 * theta)
+    return _rodrigues(w0, w1, w2, a, b)
+
+
+@njit(cache=True)
+def _rodrigues(w0: float, w1: float, w2: float, a: float, b: float) -> np.ndarray:
+    """I + a [w]x + b [w]x^2."""
+    out = np.empty((3, 3))
+    out[0, 0] = 1.0 - b * (w1 * w1 + w2 * w2)
+    out[1, 1] = 1.0 - b * (w0 * w0 + w2 * w2)
+    out[2, 2] = 1.0 - b * (w0 * w0 + w1 * w1)
+    out[0, 1] = -a * w2 + b * w0 * w1
+    out[1, 0] = a * w2 + b * w0 * w1
+    out[0, 2] = a * w1 + b * w0 * w2
+    out[2, 0] = -a * w1 + b * w0 * w2
+    out[1, 2] = -a * w0 + b * w1 * w2
+    out[2, 1] = a * w0 + b * w1 * w2
+    return out
+
+
+@njit(cache=True)
+def _mv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = A[i, 0] * v[0] + A[i, 1] * v[1] + A[i, 2] * v[2]
+    return out
+
+
+@njit(cache=True)
+def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+    return out
+
+
+@njit(cache=True)
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+@njit(cache=True)
+def compose_trajectory(
+    p_base: np.ndarray,
+    R_base: np.ndarray,
+    subs: np.ndarray,
+    oscs: np.ndarray,
+    p: np.ndarray,
+    R: np.ndarray,
+    twist: np.ndarray,
+    accel: np.ndarray,
+) -> None:
+    """x0 = base (+) submovements (+) oscillations into (p, R, twist, accel), LOCAL_WORLD_ALIGNED.
+
+    ``subs`` (m, 9), in start-time order: s, ds/dt, d2s/dt2 of the profile, displacement D (3,) [m] and
+    rotation omega (3,) [rad] in world axes; x0 += s D, R = exp(s omega) R. ``oscs`` (k, 19): offset o (6,),
+    its first and second time derivatives (6,) each, then 1.0 for a tool-frame offset (rotated by the
+    submovement pose and its motion) or 0.0 for world axes; p += o_lin, R = exp(o_rot) R.
+    """
+    pp = p_base.copy()
+    RR = R_base.copy()
+    v = np.zeros(3)
+    a = np.zeros(3)
+    w = np.zeros(3)
+    alpha = np.zeros(3)
+    for i in range(subs.shape[0]):
+        s, ds, dds = subs[i, 0], subs[i, 1], subs[i, 2]
+        if s == 0.0 and ds == 0.0:
+            continue
+        D = subs[i, 3:6]
+        rot = subs[i, 6:9]
+        for j in range(3):
+            pp[j] += s * D[j]
+            v[j] += ds * D[j]
+            a[j] += dds * D[j]
+        # left-multiplying by E = exp(s omega): the previous angular velocity is rotated, the new one adds
+        E = exp3(s * rot)
+        RR = _mm(E, RR)
+        w_prev = _mv(E, w)
+        w_i = ds * rot
+        alpha = _mv(E, alpha) + _cross(w_i, w_prev) + dds * rot
+        w = w_prev + w_i
+    for i in range(oscs.shape[0]):
+        o = oscs[i, 0:6].copy()
+        do = oscs[i, 6:12].copy()
+        ddo = oscs[i, 12:18].copy()
+        if oscs[i, 18] != 0.0:
+            # tool-frame offset: express it (and its derivatives) in world axes of a frame turning at w, alpha
+            for b in range(2):
+                sl = slice(3 * b, 3 * b + 3)
+                ow = _mv(RR, o[sl])
+                dow = _mv(RR, do[sl])
+                ddow = _mv(RR, ddo[sl]) + 2.0 * _cross(w, dow) + _cross(alpha, ow) + _cross(w, _cross(w, ow))
+                o[sl] = ow
+                do[sl] = dow + _cross(w, ow)
+                ddo[sl] = ddow
+        E = exp3(o[3:])
+        Jl = left_jacobian(o[3:])
+        w_osc = _mv(Jl, do[3:])
+        w_rot = _mv(E, w)
+        pp += o[:3]
+        RR = _mm(E, RR)
+        alpha = _mv(Jl, ddo[3:]) + _mv(E, alpha) + _cross(w_osc, w_rot)
+        a += ddo[:3]
+        v += do[:3]
+        w = w_osc + w_rot
+    p[:] = pp
+    R[:, :] = RR
+    twist[:3] = v
+    twist[3:] = w
+    accel[:3] = a
+    accel[3:] = alpha
