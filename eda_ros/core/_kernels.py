@@ -22,6 +22,20 @@ NON_FINITE = 16
 
 
 @njit(cache=True)
+def all_finite(q: np.ndarray, dq: np.ndarray, p0: np.ndarray, R0: np.ndarray, twist0: np.ndarray) -> bool:
+    """True if no element of the law's inputs is NaN or infinite."""
+    return _finite(q) and _finite(dq) and _finite(p0) and _finite(R0) and _finite(twist0)
+
+
+@njit(cache=True)
+def _finite(a: np.ndarray) -> bool:
+    for x in a.flat:
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@njit(cache=True)
 def task_inertia(J: np.ndarray, Minv: np.ndarray, reg: float, Lambda: np.ndarray) -> bool:
     """Lambda = (J M^-1 J^T + reg I)^-1 (6, 6) into ``Lambda``; False if that is not positive definite."""
     n = J.shape[1]

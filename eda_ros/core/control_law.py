@@ -158,10 +158,10 @@ class ImpedanceLaw:
         impedance: CartesianImpedance | ImpedanceSum,
     ) -> tuple[LawOutput, RobotState | None]:
         """Torque for measured (q [rad], dq [rad/s]) and x0 = (p0 [m], R0, twist0 [m/s, rad/s]) under Z."""
-        if not (_finite(q) and _finite(dq) and _finite(p0) and _finite(R0) and _finite(twist0)):
-            return self._safe(q, dq, "non-finite input (q, dq or x0)"), None
         if q.shape != (self.robot.n,) or dq.shape != (self.robot.n,):
             return self._safe(q, dq, f"q/dq: expected {self.robot.n} values"), None
+        if not _kernels.all_finite(q, dq, p0, R0, twist0):
+            return self._safe(q, dq, "non-finite input (q, dq or x0)"), None
         st = self.robot.update(q, dq)
         err = pose_error(p0, R0, st.p, st.R)
         F, energy = impedance.wrench(err, twist0 - st.J @ dq, R0, st.Lambda)
