@@ -480,3 +480,132 @@ def compose_trajectory(
     twist[3:] = w
     accel[:3] = a
     accel[3:] = alpha
+
+
+@njit(cache=True)
+def log3(R: np.ndarray) -> np.ndarray:
+    """Rotation vector [rad] of the rotation matrix ``R``; angle in [0, pi]."""
+    cos_t = max(-1.0, min(1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    theta = math.acos(cos_t)
+    v = np.empty(3)
+    v[0] = R[2, 1] - R[1, 2]
+    v[1] = R[0, 2] - R[2, 0]
+    v[2] = R[1, 0] - R[0, 1]
+    if theta < 1e-6:
+        return 0.5 * v
+    if math.pi - theta < 1e-4:
+        # near pi: the axis from the symmetric part (its largest diagonal entry), the sign from v
+        i = 0
+        for j in range(1, 3):
+            if R[j, j] > R[i, i]:
+                i = j
+        axis = np.empty(3)
+        for r in range(3):
+            axis[r] = 0.5 * (R[r, i] + R[i, r]) - (cos_t if r == i else 0.0)
+        if axis[0] * v[0] + axis[1] * v[1] + axis[2] * v[2] < 0.0:
+            axis = -axis
+        norm = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+        return (theta / norm) * axis
+    return (theta / (2.0 * math.sin(theta))) * v
+
+
+@njit(cache=True)
+def jlog3_transposed(w: np.ndarray) -> np.ndarray:
+    """Jlog3(exp(w))^T (3, 3) = alpha I + beta w w^T - 1/2 [w]x, the map from the rotational spring
+    moment to the exact negative gradient of V (alpha = theta/2 cot(theta/2), series below 1e-4 rad)."""
+    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    theta = math.sqrt(t2)
+    if theta < 1e-4:
+        alpha = 1.0 - t2 / 12.0 - t2 * t2 / 720.0
+        beta = 1.0 / 12.0 + t2 / 720.0
+    else:
+        st_1mct = math.sin(theta) / (1.0 - math.cos(theta))
+        alpha = 0.5 * theta * st_1mct
+        beta = 1.0 / t2 - st_1mct / (2.0 * theta)
+    G = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            G[i, j] = beta * w[i] * w[j] + (alpha if i == j else 0.0)
+    G[0, 1] += 0.5 * w[2]
+    G[1, 0] -= 0.5 * w[2]
+    G[0, 2] -= 0.5 * w[1]
+    G[2, 0] += 0.5 * w[1]
+    G[1, 2] += 0.5 * w[0]
+    G[2, 1] -= 0.5 * w[0]
+    return G
+
+
+@njit(cache=True)
+def pose_error(
+    p0: np.ndarray, R0: np.ndarray, p: np.ndarray, R: np.ndarray, e: np.ndarray, G: np.ndarray
+) -> None:
+    """e = [p0 - p, log(R0 R^T)] (6,) [m, rad] and G = Jlog3(R0 R^T)^T (3, 3) into ``e`` and ``G``."""
+    R_err = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            R_err[i, j] = R0[i, 0] * R[j, 0] + R0[i, 1] * R[j, 1] + R0[i, 2] * R[j, 2]
+    w = log3(R_err)
+    for i in range(3):
+        e[i] = p0[i] - p[i]
+        e[3 + i] = w[i]
+    G[:, :] = jlog3_transposed(w)
+
+
+@njit(cache=True)
+def law_step(
+    J: np.ndarray,
+    g: np.ndarray,
+    nle: np.ndarray,
+    M: np.ndarray,
+    Minv: np.ndarray,
+    Lambda: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    p: np.ndarray,
+    R: np.ndarray,
+    p0: np.ndarray,
+    R0: np.ndarray,
+    twist0: np.ndarray,
+    impedance_mode: int,
+    stiffness: np.ndarray,
+    damping_ratio: np.ndarray,
+    K: np.ndarray,
+    D: np.ndarray,
+    config: np.ndarray,
+    switches: np.ndarray,
+    q_nullspace: np.ndarray,
+    tau_prev: np.ndarray,
+    has_prev: bool,
+    tau: np.ndarray,
+    F: np.ndarray,
+    e: np.ndarray,
+) -> tuple[int, float]:
+    """One evaluation of the law at the TCP pose (p, R) and x0 = (p0, R0, twist0): pose error into ``e``,
+    wrench into ``F``, torque into ``tau``; returns (flag bits, stored energy [J]).
+
+    ``impedance_mode``: 0 = one diagonal impedance in x0 axes (``stiffness``, ``damping_ratio``), 1 = the
+    same in world axes, 2 = world-axes matrices ``K``, ``D`` given (overwritten in modes 0 and 1).
+    ``config`` (7, n): force_high (first 6 entries of row 0), rate_step, lower and upper margins,
+    null-space stiffness, torque limit, and in row 6 [null-space damping ratio, joint-limit stiffness].
+    ``switches`` (5,) bool: force limit on, compensate Coriolis, compensate gravity, null space on,
+    joint-limit avoidance on. ``has_prev``: ``tau_prev`` holds the last torque (for the rate limit).
+    """
+    G = np.empty((3, 3))
+    pose_error(p0, R0, p, R, e, G)
+    te = np.empty(6)
+    for r in range(6):
+        s = twist0[r]
+        for j in range(q.shape[0]):
+            s -= J[r, j] * dq[j]
+        te[r] = s
+    if impedance_mode < 2:
+        diagonal_matrices(stiffness, damping_ratio, R0, Lambda, impedance_mode == 0, K, D)
+    energy = impedance_wrench(K, D, e, G, te, F)
+    flags = law_torque(
+        J, g, nle, M, Minv, Lambda, q, dq, F, R0,
+        switches[0], config[0], switches[1], switches[2],
+        switches[3], q_nullspace, config[4], config[6, 0],
+        switches[4], config[2], config[3], config[6, 1],
+        tau_prev, has_prev, config[1], config[5], tau,
+    )  # fmt: skip
+    return flags, energy

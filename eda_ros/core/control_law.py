@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _kernels
-from .impedance import CartesianImpedance, ImpedanceSum, JointImpedance, pose_error
+from .impedance import CartesianImpedance, ImpedanceSum, JointImpedance
 from .robot_model import RobotModel, RobotState
 from .validation import finite_array, non_negative, non_negative_array, positive
 
@@ -114,15 +114,27 @@ class ImpedanceLaw:
             if k_ns.ndim == 1 and k_ns.shape != (self.robot.n,):
                 n = self.robot.n
                 raise ValueError(f"nullspace_stiffness: expected {n} values or one, got {k_ns.size}")
-            self._derived = _Derived(
-                bool(np.any(lim > 0.0)),
-                lim.copy(),
-                cfg.torque_rate_limit * cfg.dt,
-                self.robot.lower + m,
-                self.robot.upper - m,
-                np.broadcast_to(k_ns, (self.robot.n,)).copy(),
-                np.zeros(self.robot.n),
+            n = self.robot.n
+            config = np.zeros((7, n))
+            config[0, :6] = lim
+            config[1] = cfg.torque_rate_limit * cfg.dt
+            config[2] = self.robot.lower + m
+            config[3] = self.robot.upper - m
+            config[4] = np.broadcast_to(k_ns, (n,))
+            config[5] = cfg.torque_limit
+            config[6, :2] = (ns.damping_ratio if ns is not None else 0.0, cfg.joint_limit_stiffness)
+            switches = np.array(
+                [
+                    bool(np.any(lim > 0.0)),
+                    cfg.compensate_coriolis,
+                    cfg.compensate_gravity,
+                    ns is not None,
+                    cfg.joint_limit_margin > 0.0,
+                ]
             )
+            without_ns = switches.copy()
+            without_ns[3] = False
+            self._derived = _Derived(config, switches, without_ns, config[1], np.zeros(6))
             self._derived_for = cfg
         return self._derived
 
@@ -163,32 +175,36 @@ class ImpedanceLaw:
         if not _kernels.all_finite(q, dq, p0, R0, twist0):
             return self._safe(q, dq, "non-finite input (q, dq or x0)"), None
         st = self.robot.update(q, dq)
-        err = pose_error(p0, R0, st.p, st.R)
-        F, energy = impedance.wrench(err, twist0 - st.J @ dq, R0, st.Lambda)
-        out = LawOutput(np.zeros(self.robot.n), F, energy, pose_error=err.e)
-        cfg = self.config
         const = self._constants()
-        ns = cfg.nullspace if self.q_nullspace is not None else None
-        q_ns = self.q_nullspace if self.q_nullspace is not None else q
-        tau = np.empty(self.robot.n)
-        flags = _kernels.law_torque(
-            st.J, st.g, st.nle, st.M, st.Minv, st.Lambda, q, dq, F, R0,
-            const.force_limit_on, const.force_high,
-            cfg.compensate_coriolis, cfg.compensate_gravity,
-            ns is not None, q_ns,
-            const.nullspace_k if ns is not None else const.zero_n,
-            ns.damping_ratio if ns is not None else 0.0,
-            cfg.joint_limit_margin > 0.0, const.lower_margin, const.upper_margin, cfg.joint_limit_stiffness,
-            self.tau_prev if self.tau_prev is not None else const.zero_n, self.tau_prev is not None,
-            const.rate_step, cfg.torque_limit, tau,
+        n = self.robot.n
+        if isinstance(impedance, CartesianImpedance) and impedance.is_diagonal:
+            mode = 0 if impedance.frame == "tool" else 1
+            stiffness, ratio = impedance.stiffness, impedance.damping_ratio
+            K, D = np.empty((6, 6)), np.empty((6, 6))
+        else:
+            mode, stiffness, ratio = 2, const.zero_6, const.zero_6
+            K, D = impedance.matrices(R0, st.Lambda)
+        tau, F, e = np.empty(n), np.empty(6), np.empty(6)
+        has_prev = self.tau_prev is not None
+        flags, energy = _kernels.law_step(
+            st.J, st.g, st.nle, st.M, st.Minv, st.Lambda, q, dq, st.p, st.R, p0, R0, twist0,
+            mode, stiffness, ratio, K, D, const.config,
+            const.switches if self.q_nullspace is not None else const.switches_without_nullspace,
+            self.q_nullspace if self.q_nullspace is not None else q,
+            self.tau_prev if self.tau_prev is not None else tau, has_prev, tau, F, e,
         )  # fmt: skip
         if flags & _kernels.NON_FINITE:
             return self._safe(q, dq, "non-finite torque from the law (check the impedance and x0)"), st
-        out.force_limited = bool(flags & _kernels.FORCE_LIMITED)
-        out.joint_limit_active = bool(flags & _kernels.JOINT_LIMIT_ACTIVE)
-        out.torque_rate_limited = bool(flags & _kernels.TORQUE_RATE_LIMITED)
-        out.torque_limited = bool(flags & _kernels.TORQUE_LIMITED)
-        out.tau = tau
+        out = LawOutput(
+            tau,
+            F,
+            energy,
+            torque_limited=bool(flags & _kernels.TORQUE_LIMITED),
+            torque_rate_limited=bool(flags & _kernels.TORQUE_RATE_LIMITED),
+            force_limited=bool(flags & _kernels.FORCE_LIMITED),
+            joint_limit_active=bool(flags & _kernels.JOINT_LIMIT_ACTIVE),
+            pose_error=e,
+        )
         self.tau_prev = tau
         return out, st
 
@@ -225,17 +241,15 @@ class ImpedanceLaw:
 
 @dataclass(frozen=True)
 class _Derived:
-    """Constants derived from a LawConfig: any force limit set, the per-DOF force bounds (0 = none), the
-    torque step per cycle [Nm], the joint positions [rad] where limit avoidance starts, the null-space
-    stiffness per joint [Nm/rad], and n zeros."""
+    """Constants derived from a LawConfig, in the layout of ``_kernels.law_step``: ``config`` (7, n),
+    ``switches`` (5,) and the same without the null space (before ``reset`` set its posture);
+    ``rate_step`` [Nm per cycle] (a row of config) and six zeros."""
 
-    force_limit_on: bool
-    force_high: NDArray[np.float64]
+    config: NDArray[np.float64]
+    switches: NDArray[np.bool_]
+    switches_without_nullspace: NDArray[np.bool_]
     rate_step: NDArray[np.float64]
-    lower_margin: NDArray[np.float64]
-    upper_margin: NDArray[np.float64]
-    nullspace_k: NDArray[np.float64]
-    zero_n: NDArray[np.float64]
+    zero_6: NDArray[np.float64]
 
 
 def _finite(a: NDArray[np.float64]) -> bool:

@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from . import _kernels
@@ -46,8 +45,9 @@ def pose_error(
     p0: NDArray[np.float64], R0: NDArray[np.float64], p: NDArray[np.float64], R: NDArray[np.float64]
 ) -> PoseError:
     """The pose error of the TCP (p, R) with respect to x0 (p0, R0)."""
-    R_err = R0 @ R.T
-    return PoseError(np.concatenate((p0 - p, pin.log3(R_err))), pin.Jlog3(R_err).T)
+    err = PoseError(np.empty(6), np.empty((3, 3)))
+    _kernels.pose_error(p0, R0, p, R, err.e, err.G)
+    return err
 
 
 def potential_energy(K: Mat6, e: Vec6) -> float:
@@ -113,13 +113,18 @@ class CartesianImpedance:
         object.__setattr__(self, "frame", one_of("impedance.frame", self.frame, STIFFNESS_FRAMES))
 
     @property
+    def is_diagonal(self) -> bool:
+        """True without full stiffness or damping matrices (stiffness and damping ratio per DOF)."""
+        return self.stiffness_matrix is None and self.damping_matrix is None
+
+    @property
     def K_frame(self) -> Mat6:
         """Stiffness (6, 6) in its own frame."""
         return self.stiffness_matrix if self.stiffness_matrix is not None else np.diag(self.stiffness)
 
     def matrices(self, R0: NDArray[np.float64], Lambda: Mat6) -> tuple[Mat6, Mat6]:
         """(K, D) in world axes, given x0's orientation R0 and the task-space inertia Lambda (world axes)."""
-        if self.stiffness_matrix is None and self.damping_matrix is None:
+        if self.is_diagonal:
             K, D = np.empty((6, 6)), np.empty((6, 6))
             _kernels.diagonal_matrices(
                 self.stiffness, self.damping_ratio, R0, Lambda, self.frame == "tool", K, D

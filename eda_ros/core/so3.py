@@ -1,5 +1,5 @@
-"""SO(3) helpers: exp/log maps, their Jacobians, quaternions and KUKA A/B/C angles (exp3 and the left
-Jacobian are the compiled ones of :mod:`eda_ros.core._kernels`).
+"""SO(3) helpers: exp/log maps, their Jacobians, quaternions and KUKA A/B/C angles (exp3, log3 and
+the left Jacobian are the compiled ones of :mod:`eda_ros.core._kernels`).
 
 Rotation vectors are axis * angle [rad]. Quaternions are ``(x, y, z, w)`` (ROS order).
 """
@@ -25,21 +25,7 @@ def exp3(w: Vec3) -> Mat3:
 
 def log3(R: Mat3) -> Vec3:
     """Rotation vector [rad] of the rotation matrix ``R``; angle in [0, pi]."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
-    cos_t = max(-1.0, min(1.0, 0.5 * (r00 + r11 + r22 - 1.0)))
-    theta = math.acos(cos_t)
-    v = np.array([r21 - r12, r02 - r20, r10 - r01])
-    if theta < 1e-6:
-        return 0.5 * v
-    if math.pi - theta < 1e-4:
-        # Near pi: axis from the symmetric part, sign from v.
-        B = 0.5 * (R + R.T) - cos_t * np.eye(3)
-        i = int(np.argmax(np.diag(B)))
-        axis = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
-        if float(axis @ v) < 0.0:
-            axis = -axis
-        return theta * axis / np.linalg.norm(axis)
-    return (theta / (2.0 * math.sin(theta))) * v
+    return _kernels.log3(np.asarray(R, dtype=np.float64))
 
 
 def left_jacobian(w: Vec3) -> Mat3:
