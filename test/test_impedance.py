@@ -148,3 +148,19 @@ def test_joint_impedance_validation():
         JointImpedance(1.0, 5.0)
     with pytest.raises(ValueError, match="nullspace_stiffness"):
         JointImpedance(np.ones((2, 2)))
+
+
+def test_compiled_log3_and_jlog3_agree_with_pinocchio():
+    """The law's SO(3) log and its Jacobian (compiled) against Pinocchio, from 1e-9 rad to just below pi."""
+    import pinocchio as pin
+
+    from eda_ros.core import _kernels
+
+    rng = np.random.default_rng(3)
+    for angle in (1e-9, 1e-6, 5e-5, 2e-4, 1e-2, 0.5, 2.0, 3.0, np.pi - 2e-4, np.pi - 1e-6):
+        for _ in range(20):
+            axis = rng.normal(size=3)
+            w = angle * axis / np.linalg.norm(axis)
+            R = pin.exp3(w)
+            assert np.allclose(_kernels.log3(R), pin.log3(R), atol=1e-9), angle
+            assert np.allclose(_kernels.jlog3_transposed(pin.log3(R)), pin.Jlog3(R).T, atol=1e-6), angle
