@@ -609,3 +609,44 @@ def law_step(
         tau_prev, has_prev, config[1], config[5], tau,
     )  # fmt: skip
     return flags, energy
+
+
+@njit(cache=True)
+def momentum_observer(
+    M: np.ndarray,
+    C: np.ndarray,
+    g: np.ndarray,
+    dq: np.ndarray,
+    tau: np.ndarray,
+    dt: float,
+    gain: float,
+    p0: np.ndarray,
+    integral: np.ndarray,
+    tau_ext_prev: np.ndarray,
+    tau_ext: np.ndarray,
+) -> None:
+    """One step of r = K_O (M dq - integral(tau - g + C^T dq + r) dt - p0): ``integral`` is advanced in place
+    with the previous residual ``tau_ext_prev`` (explicit Euler), the new residual goes into ``tau_ext``."""
+    n = dq.shape[0]
+    for i in range(n):
+        ct = 0.0
+        mom = 0.0
+        for j in range(n):
+            ct += C[j, i] * dq[j]
+            mom += M[i, j] * dq[j]
+        integral[i] += (tau[i] - g[i] + ct + tau_ext_prev[i]) * dt
+        tau_ext[i] = gain * (mom - integral[i] - p0[i])
+
+
+@njit(cache=True)
+def path_deviation(e: np.ndarray, R0: np.ndarray, limit: np.ndarray) -> tuple[int, float]:
+    """The first DOF whose deviation |[R0^T e_lin, R0^T e_rot]| (x0 axes) exceeds its ``limit`` > 0, and that
+    deviation; (-1, 0.0) if none (a limit of 0 is off)."""
+    for b in range(2):
+        for a in range(3):
+            i = 3 * b + a
+            if limit[i] > 0.0:
+                dev = abs(R0[0, a] * e[3 * b] + R0[1, a] * e[3 * b + 1] + R0[2, a] * e[3 * b + 2])
+                if dev > limit[i]:
+                    return i, dev
+    return -1, 0.0

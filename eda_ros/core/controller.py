@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from eda_ros.primitives import Oscillation, Submovement, VirtualTrajectory, force_amplitude_to_displacement
 from eda_ros.primitives._basis import min_jerk
 
+from . import _kernels
 from .control_law import ImpedanceLaw, LawConfig, LawOutput
 from .impedance import CartesianImpedance, interpolate
 from .robot_model import RobotModel, RobotState
@@ -208,16 +209,12 @@ class EdaController:
     def _check_path_deviation(self, e: NDArray[np.float64], R0: NDArray[np.float64]) -> bool:
         """Stop if the pose error ``e`` (world axes, the law's) exceeds a limit in x0 axes."""
         lim = self.limits.max_path_deviation
-        if not lim.any():  # values are >= 0: any() is "some limit > 0"
+        i, dev = _kernels.path_deviation(e, R0, lim)
+        if i < 0:
             return False
-        dev = np.abs((e.reshape(2, 3) @ R0).ravel())  # [R0^T e_lin, R0^T e_rot]
-        over = (lim > 0.0) & (dev > lim)
-        if over.any():
-            i = int(np.flatnonzero(over)[0])
-            self.path_deviation_stop = True
-            self.events.append(f"path deviation stop: DOF {i} deviates {dev[i]:.4g} > {lim[i]:.4g}")
-            return True
-        return False
+        self.path_deviation_stop = True
+        self.events.append(f"path deviation stop: DOF {i} deviates {dev:.4g} > {lim[i]:.4g}")
+        return True
 
     def _check_velocity(self, twist: NDArray[np.float64]) -> bool:
         v_max, w_max = self.limits.max_cartesian_velocity, self.limits.max_cartesian_angular_velocity

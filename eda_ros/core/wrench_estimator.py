@@ -78,7 +78,7 @@ class ExternalWrenchEstimator:
         M = pin.crba(m, d, q)
         C = pin.computeCoriolisMatrix(m, d, q, dq)
         g = pin.computeGeneralizedGravity(m, d, q)
-        self._observe(M @ dq, C.T @ dq, g, tau, dt)
+        self._observe(M, C, g, dq, tau, dt)
         return self._map(q, self.tau_ext, dt)
 
     def update_from_state(
@@ -91,20 +91,23 @@ class ExternalWrenchEstimator:
         """
         tau = _checked("tau_measured", tau_measured, self.robot.n)
         C = pin.computeCoriolisMatrix(self.robot.model, self.data, state.q, state.dq)
-        self._observe(state.M @ state.dq, C.T @ state.dq, state.g, tau, dt)
+        self._observe(state.M, C, state.g, state.dq, tau, dt)
         return self._map(state.q, self.tau_ext, dt, state.J)
 
     def _observe(
         self,
-        momentum: NDArray[np.float64],
-        coriolis_t_dq: NDArray[np.float64],
+        M: NDArray[np.float64],
+        C: NDArray[np.float64],
         g: NDArray[np.float64],
+        dq: NDArray[np.float64],
         tau: NDArray[np.float64],
         dt: float,
     ) -> None:
-        # integrate with the previous residual (explicit), then update the residual
-        self._integral += (tau - g + coriolis_t_dq + self.tau_ext) * dt
-        self.tau_ext = self.config.observer_gain * (momentum - self._integral - self._p0)
+        tau_ext = np.empty(self.robot.n)
+        _kernels.momentum_observer(
+            M, C, g, dq, tau, dt, self.config.observer_gain, self._p0, self._integral, self.tau_ext, tau_ext
+        )
+        self.tau_ext = tau_ext
 
     def update_from_external_torque(
         self, q: NDArray[np.float64], tau_ext: NDArray[np.float64], dt: float
