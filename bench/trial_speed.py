@@ -1,7 +1,8 @@
 """Benchmark: real-time factor (sim time / wall time) of the in-process lockstep trial, per workpiece.
 
 Run: python bench/trial_speed.py [--shapes square hexagon ...] [--no-breakdown]
-Each shape runs ``run_trial(TrialSpec(shape))`` with default parameters once. The per-step breakdown
+Each shape runs ``run_trial(TrialSpec(shape))`` with default parameters once, on one SimWorld kept for
+all shapes (as a campaign worker does) after a 10 ms warm-up trial (compiled kernels loaded, URDF built). The per-step breakdown
 wraps the runner's calls (physics step, joint-state read, estimator, controller, sequencer) with
 perf_counter in this process only; the wrappers themselves cost well under 1 us per call, and
 ``--no-breakdown`` runs without them. The machine may be shared: the load average is printed with
@@ -22,13 +23,13 @@ from eda_ros.core.controller import EdaController
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
 from eda_ros.sequencer import Algorithm1
 from eda_ros.trial.runner import SHAPES, TrialSpec, run_trial
-from sim_bridge.world import SimWorld
+from sim_bridge.world import SimConfig, SimWorld
 
 # (label, owner, attribute): the calls the runner makes once per step
 PARTS: tuple[tuple[str, Any, str], ...] = (
     ("physics", SimWorld, "step"),
     ("joint_state", SimWorld, "joint_state"),
-    ("estimator", ExternalWrenchEstimator, "update"),
+    ("estimator", ExternalWrenchEstimator, "update_from_state"),
     ("controller", EdaController, "step"),
     ("sequencer", Algorithm1, "update"),
     ("commands", runner, "apply_commands"),
@@ -67,14 +68,16 @@ def main() -> None:
     args = parser.parse_args()
     print(f"load average before (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     rows = []
+    world = SimWorld(SimConfig.from_yaml())  # one world for all trials, as a campaign worker keeps it
     for shape in args.shapes:
+        run_trial(TrialSpec(shape, max_sim_time=0.01), world=world)  # warm-up: load kernels, build URDF
         totals: dict[str, float] = {}
         t0 = time.perf_counter()
         if args.no_breakdown:
-            res = run_trial(TrialSpec(shape))
+            res = run_trial(TrialSpec(shape), world=world)
         else:
             with timed_parts(totals):
-                res = run_trial(TrialSpec(shape))
+                res = run_trial(TrialSpec(shape), world=world)
         wall = time.perf_counter() - t0
         rows.append((shape, res, wall, totals))
     print()
@@ -90,7 +93,7 @@ def main() -> None:
     if not args.no_breakdown:
         labels = [label for label, _, _ in PARTS] + ["other"]
         print()
-        print("per-step breakdown [us/step] (wall time including trial set-up in 'other'):")
+        print("per-step breakdown [us/step] ('other': the runner's own loop and the world reset):")
         print(f"{'shape':10} " + " ".join(f"{label:>11}" for label in labels))
         for shape, res, wall, totals in rows:
             steps = max(1, round(res.sim_time_s * 1000.0))
