@@ -22,6 +22,7 @@ Parameters: :data:`ALGORITHM1_SCHEMA` (``config/algorithm1.yaml`` cites the line
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 from functools import lru_cache
@@ -342,6 +343,9 @@ class Algorithm1:
         self.state = state
         self._t_state = t
         self.timeline.append((t, state.value))
+        name = state.value.lower()
+        self._timeout_key = f"timeout_{name}"
+        self._handler: Handler = getattr(self, f"_on_{name}", _no_handler)
 
     def abort(self, reason: str, t: float) -> list[Command]:
         """End the trial now as a failure with ``reason``; returns the commands that stop its primitives."""
@@ -392,14 +396,14 @@ class Algorithm1:
         """Advance with one observation; returns the commands to send now."""
         if self.state in (State.IDLE, State.SUCCEEDED, State.FAILED):
             return []
-        force = float(np.linalg.norm(obs.wrench[:3]))
+        fx, fy, fz = obs.wrench[:3].tolist()
+        force = math.sqrt(fx * fx + fy * fy + fz * fz)
         self.max_force = max(self.max_force, force)
         self.depth = self.depth_of(obs.p)
-        timeout = self.p.values.get(f"timeout_{self.state.value.lower()}")
+        timeout = self.p.values.get(self._timeout_key)
         if timeout is not None and obs.t - self._t_state > timeout:
             return self.abort(f"timeout in {self.state.value} after {timeout:g} s", obs.t)
-        handler = getattr(self, f"_on_{self.state.value.lower()}")
-        out: list[Command] = handler(obs, force)
+        out: list[Command] = self._handler(obs, force)
         return out
 
     def _on_approach(self, obs: Observation, force: float) -> list[Command]:
@@ -501,3 +505,11 @@ class Algorithm1:
         self._active_sub = None
         self._enter(State.SUCCEEDED if self.success else State.FAILED, obs.t)
         return []
+
+
+Handler = Callable[[Observation, float], list[Command]]
+
+
+def _no_handler(obs: Observation, force: float) -> list[Command]:
+    """States without a handler (IDLE, SUCCEEDED, FAILED) never get here: ``update`` returns first."""
+    return []
