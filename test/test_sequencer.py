@@ -146,3 +146,40 @@ def test_abort_ends_the_trial_and_cancels_running_primitives():
     assert seq.state is State.FAILED and seq.reason == "cancelled by the client"
     assert stop == [Cancel((sub_id,))]
     assert seq.update(_obs(0.3)) == []
+
+
+def _obs_ids(t, ids):
+    o = _obs(t)
+    return Observation(o.t, o.p, o.R, o.wrench, frozenset(ids))
+
+
+def test_reported_ids_hold_a_state_until_the_controller_ran_the_motion():
+    """A controller that starts APPROACH late (lagging network): the sequencer waits for its report."""
+    seq = _seq(settle_time=0.2)
+    approach = seq.start(_obs(0.0))[1]
+    duration = seq.p["approach_duration"]
+    t = 0.0
+    while t < duration + 1.0:  # long after its command time + duration: not yet reported running
+        assert seq.update(_obs_ids(t, [])) == []
+        t += 0.01
+    assert seq.state is State.APPROACH
+    start = t
+    while t < start + duration:  # running
+        seq.update(_obs_ids(t, [approach.id]))
+        t += 0.01
+    end = t
+    while seq.state is State.APPROACH:  # ended: settle, then SEARCH
+        seq.update(_obs_ids(t, []))
+        t += 0.01
+    assert seq.state is State.SEARCH
+    assert seq.timeline[-1][0] - end == pytest.approx(0.2, abs=0.011)  # within one 10 ms observation
+
+
+def test_a_motion_never_reported_running_ends_in_the_state_timeout():
+    seq = _seq(timeout_approach=3.0)
+    seq.start(_obs(0.0))
+    t = 0.0
+    while not seq.done:
+        seq.update(_obs_ids(t, []))
+        t += 0.01
+    assert seq.state is State.FAILED and "timeout in APPROACH" in seq.reason

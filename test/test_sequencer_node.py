@@ -2,8 +2,9 @@
 
 The probe publishes ``/eda/controller_state`` (TCP pose + clock) and ``/eda/external_wrench`` itself, so
 the goal handling is tested without a simulator: a goal sent before any state waits for it (a trial
-started right after the nodes must not fail), fails with a named reason when the inputs never come,
-and a bad override is rejected before anything moves.
+started right after the nodes must not fail), fails with a named reason when the inputs never come
+(a state, or a controller subscribed to the commands), and a bad override is rejected before anything
+moves.
 """
 
 from __future__ import annotations
@@ -18,16 +19,17 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_helpers import spin_until
 
 from eda_ros.nodes.convert import seconds_to_stamp
 from eda_ros_msgs.action import Assemble
-from eda_ros_msgs.msg import ControllerState, Submovement
+from eda_ros_msgs.msg import Cancel, CartesianImpedance, ControllerState, Oscillation, Submovement
 
 pytestmark = pytest.mark.slow
 
 SEQ = ["-m", "eda_ros.nodes.primitive_sequencer", "--ros-args", "-p", "state_timeout:=2.0"]
+RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class FakeController:
@@ -38,14 +40,17 @@ class FakeController:
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.pub_state = self.node.create_publisher(ControllerState, "/eda/controller_state", 10)
-        self.pub_wrench = self.node.create_publisher(
-            WrenchStamped, "/eda/external_wrench", qos_profile_sensor_data
-        )
+        self.pub_wrench = self.node.create_publisher(WrenchStamped, "/eda/external_wrench", 10)
         self.submovements: list[Submovement] = []
-        self.node.create_subscription(
-            Submovement, "/eda/submovement", self.submovements.append,
-            QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE),
-        )
+        self.node.create_subscription(Submovement, "/eda/submovement", self.submovements.append, RELIABLE)
+        self.command_subs = [
+            self.node.create_subscription(msg, topic, lambda _: None, RELIABLE)
+            for msg, topic in (
+                (Oscillation, "/eda/oscillation"),
+                (CartesianImpedance, "/eda/impedance"),
+                (Cancel, "/eda/cancel"),
+            )
+        ]
         self.client = ActionClient(self.node, Assemble, "/eda/assemble")
         self.t = 0.0
         self.publishing = False
@@ -103,6 +108,19 @@ def test_a_goal_without_controller_state_fails_naming_it(probe: FakeController) 
     assert not res.result.success
     assert res.result.reason == "no /eda/controller_state received within 2 s"
     assert probe.submovements == [], "nothing may move without a state"
+
+
+def test_a_goal_without_a_controller_listening_fails_naming_the_topic(probe: FakeController) -> None:
+    for sub in probe.command_subs:
+        probe.node.destroy_subscription(sub)
+    probe.publishing = True
+    handle = probe.send()
+    result = handle.get_result_async()
+    assert probe.spin_until(result.done, 30.0)
+    res = result.result()
+    assert res.status == GoalStatus.STATUS_ABORTED
+    assert res.result.reason.startswith("no subscriber on /eda/oscillation"), res.result.reason
+    assert probe.submovements == [], "no command may go out to a controller that is not listening"
 
 
 def test_a_goal_sent_before_the_first_state_waits_for_it(probe: FakeController) -> None:

@@ -111,6 +111,20 @@ class EdaController:
         """Stop commanding; primitives are dropped."""
         self.trajectory = None
 
+    def warm_up(self) -> None:
+        """One step with a submovement and an oscillation at a generic configuration, then deactivate.
+
+        Loads the compiled kernels now (about 1 s per process on first use) rather than in the first
+        control cycle, where a real-time loop or a lockstep simulation would see the delay.
+        """
+        q = self.robot.lower + 0.4 * (self.robot.upper - self.robot.lower)
+        self.activate(q, 0.0)
+        self.add_submovement(Submovement(0.0, 1.0, np.array([0.0, 0.0, 0.001])), 0.0)
+        self.add_oscillation(Oscillation(0.0, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.01]), 1.0), 0.0)
+        self.step(q, np.zeros(self.robot.n), 0.001)
+        self.deactivate()
+        self.events.clear()
+
     def impedance_at(self, t: float) -> CartesianImpedance:
         """The blended impedance at ``t`` [s] (minimum-jerk blend over the transition time)."""
         if self._z_T <= 0.0 or t >= self._z_t0 + self._z_T:

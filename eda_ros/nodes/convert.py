@@ -289,7 +289,8 @@ def controller_state_msg(
 
 
 def command_messages(cmds: list[Command], t: float) -> list[tuple[str, object]]:
-    """(topic, message) for each sequencer command at time ``t`` [s] - what primitive_sequencer publishes."""
+    """(topic, message) for each sequencer command, primitives stamped to start at ``t`` [s] (0 = on
+    receipt, what primitive_sequencer publishes)."""
     stamp = seconds_to_stamp(t)
     out: list[tuple[str, object]] = []
     for cmd in cmds:

@@ -39,6 +39,10 @@ from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 SPIN_BEFORE_DEADLINE = 150e-6  # [s] the loop sleeps until this close to its deadline, then spins
 CLOCK_RESET_AFTER = 3  # consecutive /joint_states older than the last sample => the clock went back
+# lockstep: a state stamped like the one last answered is a re-publication (the simulator waiting or
+# stalled); it is answered again only this long [s] after the last command (that answer was lost), or
+# two commands would circulate and the simulation would step twice per cycle, on stale torques
+REANSWER_AFTER = 1.5
 
 
 @dataclass
@@ -69,6 +73,8 @@ class ImpedanceControllerNode(LifecycleNode):
         self._watchdog_tripped = False
         self._tripped_pub = -1e9
         self._backwards = 0
+        self._answered_t = -1.0  # lockstep: stamp [s] of the state last answered with a command
+        self._answered_at = -1e9  # monotonic [s] of that answer
         self._rejected = 0
         self._last_error = ""
         self._thread: threading.Thread | None = None
@@ -84,6 +90,7 @@ class ImpedanceControllerNode(LifecycleNode):
         try:
             self.values = read_schema(self, CONTROLLER_SCHEMA)
             self.ctrl = build_controller(self.values)
+            self.ctrl.warm_up()
         except ValueError as exc:
             self.get_logger().error(f"configure failed: {exc}")
             return TransitionCallbackReturn.FAILURE
@@ -214,7 +221,10 @@ class ImpedanceControllerNode(LifecycleNode):
             if self._pending_activation:
                 self._start_commanding(self._sample)
             if self.values.get("mode") == "lockstep" and self._commanding:
-                self._control_step(self._sample)
+                now = time.monotonic()
+                if t != self._answered_t or now - self._answered_at > REANSWER_AFTER:
+                    self._answered_t, self._answered_at = t, now
+                    self._control_step(self._sample)
 
     def _parse_joint_state(self, msg: JointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         assert self.ctrl is not None
@@ -268,6 +278,7 @@ class ImpedanceControllerNode(LifecycleNode):
         assert self.ctrl is not None
         self.ctrl.activate(sample.q, sample.t)
         self._last_state_pub = -1e9
+        self._answered_t = -1.0
         self._commanding = True
         self._pending_activation = False
         self._watchdog_tripped = False
@@ -278,6 +289,12 @@ class ImpedanceControllerNode(LifecycleNode):
         out = self.ctrl.step(sample.q, sample.dq, sample.t)
         if out.law.error:
             self._last_error = out.law.error
+        events = self.ctrl.events
+        if events:  # a safety stop (path deviation, velocity): say it once, with its numbers
+            for event in events:
+                self._last_error = event
+                self.get_logger().error(f"t = {sample.t:.3f} s: {event}")
+            events.clear()
         self._last_out = out
         cmd = Float64MultiArray()
         cmd.layout.dim = [

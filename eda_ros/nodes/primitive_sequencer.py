@@ -1,8 +1,9 @@
 """``primitive_sequencer`` node: Algorithm 1 over ROS, driven only by primitives, impedance and the wrench.
 
 Action server ``/eda/assemble`` (eda_ros_msgs/Assemble; goal overrides are ``key`` or ``key[i]`` with a
-value; an invalid goal is rejected before anything moves). Subscribes ``/eda/controller_state`` (TCP
-pose and clock) and ``/eda/external_wrench`` (estimated from joint torques); publishes
+value; an invalid goal is rejected before anything moves; a goal sent before the controller runs waits
+up to ``state_timeout`` for it). Subscribes ``/eda/controller_state`` (TCP pose and clock) and
+``/eda/external_wrench`` (estimated from joint torques; best effort, newest only); publishes
 ``/eda/submovement``, ``/eda/oscillation``, ``/eda/impedance``, ``/eda/cancel``,
 ``/eda/sequencer/state`` and ``/eda/trial_result``. The state machine is the same
 :class:`eda_ros.sequencer.Algorithm1` the in-process runner uses.
@@ -19,6 +20,7 @@ import rclpy
 from geometry_msgs.msg import WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.task import Future
@@ -43,6 +45,9 @@ from eda_ros_msgs.msg import Oscillation as OscillationMsg
 from eda_ros_msgs.msg import Submovement as SubmovementMsg
 
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+LATEST_ONLY = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=qos_profile_sensor_data.durability
+)
 
 NODE_SCHEMA = Schema(
     "primitive_sequencer",
@@ -77,7 +82,8 @@ NODE_SCHEMA = Schema(
             "state_timeout",
             "float",
             30.0,
-            "a goal waits this long (wall clock) for /eda/controller_state and a fresh wrench estimate",
+            "a goal waits this long (wall clock) for /eda/controller_state, a fresh wrench estimate and the "
+            "controller's command subscriptions",
             "s",
             0.0,
             600.0,
@@ -136,9 +142,8 @@ class PrimitiveSequencerNode(Node):
         }
         self.pub_state = self.create_publisher(SequencerState, "/eda/sequencer/state", 10)
         self.pub_result = self.create_publisher(TrialResult, "/eda/trial_result", RELIABLE)
-        self.create_subscription(
-            WrenchStamped, "/eda/external_wrench", self._on_wrench, qos_profile_sensor_data
-        )
+        # only the newest estimate matters: a deeper queue lags behind the state when this node falls behind
+        self.create_subscription(WrenchStamped, "/eda/external_wrench", self._on_wrench, LATEST_ONLY)
         self.create_subscription(ControllerState, "/eda/controller_state", self._on_state, 10)
         self._server = ActionServer(
             self,
@@ -179,7 +184,7 @@ class PrimitiveSequencerNode(Node):
             return
         t = convert.stamp_to_seconds(msg.header.stamp)
         with self._lock:
-            obs = Observation(t, p, R, self._wrench.copy())
+            obs = Observation(t, p, R, self._wrench.copy(), frozenset(msg.active_submovements))
             self._last_obs = obs
             if self._ready is not None and not self._ready.done() and not self._missing_inputs():
                 self._ready.set_result(True)
@@ -193,7 +198,7 @@ class PrimitiveSequencerNode(Node):
                 cmds = seq.abort(f"no /eda/external_wrench for {t - self._wrench_t:.3f} s", t)
             else:
                 cmds = seq.update(obs)
-            self._send(cmds, t)
+            self._send(cmds)
             self._publish_state(seq, t)
             if gh is not None:
                 gh.publish_feedback(
@@ -206,6 +211,9 @@ class PrimitiveSequencerNode(Node):
 
     def _missing_inputs(self) -> str:
         """What a goal still lacks before it can start ('' = nothing); lock held."""
+        for topic, pub in self._pubs.items():
+            if pub.get_subscription_count() == 0:  # a command sent now would be lost
+                return f"no subscriber on {topic} (is impedance_controller running?)"
         obs = self._last_obs
         if obs is None:
             return "no /eda/controller_state received"
@@ -221,7 +229,10 @@ class PrimitiveSequencerNode(Node):
             if not self._missing_inputs():
                 return ""
             self._ready = ready = Future()
-        self.get_logger().info("assemble: waiting for /eda/controller_state and /eda/external_wrench")
+        self.get_logger().info(
+            "assemble: waiting for /eda/controller_state, /eda/external_wrench and the controller's "
+            "subscriptions"
+        )
         timer = self.create_timer(
             max(self.values["state_timeout"], 1e-3), lambda: ready.done() or ready.set_result(False)
         )
@@ -232,8 +243,10 @@ class PrimitiveSequencerNode(Node):
             missing = self._missing_inputs()
         return f"{missing} within {self.values['state_timeout']:g} s" if missing else ""
 
-    def _send(self, cmds: list[Command], t: float) -> None:
-        for topic, msg in convert.command_messages(cmds, t):
+    def _send(self, cmds: list[Command]) -> None:
+        # start time 0 = on receipt: this node may lag the controller's clock (a lockstep simulation runs
+        # as fast as it can), and Algorithm 1 follows the motions through the ids the controller reports
+        for topic, msg in convert.command_messages(cmds, 0.0):
             self._pubs[topic].publish(msg)
 
     def _publish_state(self, seq: Algorithm1, t: float) -> None:
@@ -275,7 +288,7 @@ class PrimitiveSequencerNode(Node):
             self._t_start = obs.t
             self._goal_handle = goal_handle
             self._done = done = Future()
-            self._send(seq.start(Observation(obs.t, obs.p, obs.R, self._wrench.copy())), obs.t)
+            self._send(seq.start(Observation(obs.t, obs.p, obs.R, self._wrench.copy())))
         self.get_logger().info(f"assemble: started with overrides {overrides}")
         await done
         with self._lock:
@@ -306,7 +319,9 @@ def main(args: list[str] | None = None) -> int:
         rclpy.logging.get_logger("primitive_sequencer").error(f"bad parameter: {exc}")
         rclpy.shutdown()
         return 1
-    spin.spin_until_stopped([node], stop)
+    # Not the EventsExecutor: with it this node stopped taking /eda/external_wrench while a goal's
+    # coroutine was pending (test_sequencer_node reproduced it 2 of 2 times); ~350 messages/s here.
+    spin.spin_until_stopped([node], stop, executor=SingleThreadedExecutor())
     return 0
 
 

@@ -12,6 +12,7 @@ import threading
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -33,10 +34,16 @@ def init(args: Sequence[str] | None = None) -> threading.Event:
 
 
 def spin_until_stopped(
-    nodes: Sequence[Node], stop: threading.Event, on_stop: Callable[[], None] | None = None
+    nodes: Sequence[Node],
+    stop: threading.Event,
+    on_stop: Callable[[], None] | None = None,
+    executor: Executor | None = None,
 ) -> None:
-    """Spin ``nodes`` until ``stop`` is set, then call ``on_stop``, destroy the nodes and shut rclpy down."""
-    executor = EventsExecutor()
+    """Spin ``nodes`` until ``stop`` is set, then call ``on_stop``, destroy the nodes and shut rclpy down.
+
+    ``executor``: default an EventsExecutor.
+    """
+    executor = executor if executor is not None else EventsExecutor()
     for node in nodes:
         executor.add_node(node)
     try:

@@ -261,12 +261,14 @@ class TaskFrame:
 @dataclass
 class Observation:
     """What the sequencer sees at time t [s]: TCP pose (p [m], R) and estimated external wrench (6,)
-    [N, Nm] (world axes)."""
+    [N, Nm] (world axes), and the ids of the submovements the controller reports running (None: not
+    reported; motions are then timed from the command times, exact when commands act at once)."""
 
     t: float
     p: NDArray[np.float64]
     R: NDArray[np.float64]
     wrench: NDArray[np.float64]
+    active_submovements: frozenset[int] | None = None
 
 
 @dataclass(frozen=True)
@@ -326,6 +328,8 @@ class Algorithm1:
         self.final_depth = 0.0
         self._t_state = 0.0
         self._busy_until = 0.0
+        self._seen_active = False  # the controller reported the active submovement running
+        self._finished_at: float | None = None  # when it reported it no longer running [s]
         self._next_id = 1
         self._active_sub: int | None = None
         self._osc_id: int | None = None
@@ -364,7 +368,32 @@ class Algorithm1:
         self._active_sub = self._next_id
         self._next_id += 1
         self._busy_until = t + duration
+        self._seen_active = False
+        self._finished_at = None
         return cmd
+
+    def _track(self, obs: Observation) -> None:
+        """Follow the active submovement in the controller's reports (its start lags on a real network)."""
+        active = obs.active_submovements
+        if active is None or self._active_sub is None:
+            return
+        if self._active_sub in active:
+            self._seen_active = True
+        elif self._seen_active and self._finished_at is None:
+            self._finished_at = obs.t
+
+    def _busy(self, obs: Observation, settle: float = 0.0) -> bool:
+        """True until the active submovement has ended, then ``settle`` [s] more.
+
+        With reported ids, ended = reported running and then no longer (a command rejected or lost keeps
+        the state busy until its timeout); without, at its command time + duration.
+        """
+        end = self._busy_until
+        if obs.active_submovements is not None and self._active_sub is not None:
+            if self._finished_at is None:
+                return True
+            end = max(end, self._finished_at)
+        return obs.t < end + settle
 
     def depth_of(self, p: NDArray[np.float64]) -> float:
         """TCP depth below the nominal surface along the hole axis [m] (negative above)."""
@@ -400,6 +429,7 @@ class Algorithm1:
         force = math.sqrt(fx * fx + fy * fy + fz * fz)
         self.max_force = max(self.max_force, force)
         self.depth = self.depth_of(obs.p)
+        self._track(obs)
         timeout = self.p.values.get(self._timeout_key)
         if timeout is not None and obs.t - self._t_state > timeout:
             return self.abort(f"timeout in {self.state.value} after {timeout:g} s", obs.t)
@@ -409,7 +439,7 @@ class Algorithm1:
     def _on_approach(self, obs: Observation, force: float) -> list[Command]:
         if force >= self.p["force_threshold"]:
             return self.abort(f"unexpected contact during APPROACH (|F| = {force:.1f} N)", obs.t)
-        if obs.t < self._busy_until + self.p["settle_time"]:
+        if self._busy(obs, self.p["settle_time"]):
             return []
         self._enter(State.SEARCH, obs.t)
         return [self._search_step(obs.t)]
@@ -426,7 +456,7 @@ class Algorithm1:
             cmds = self._stop_all()
             self._enter(State.ALIGN, obs.t)
             return cmds + self._align(obs)
-        if obs.t < self._busy_until:
+        if self._busy(obs):
             return []
         if self._searched >= self.p["search_distance"] - 1e-12:
             return self.abort(f"no contact within the search distance {self.p['search_distance']:g} m", obs.t)
@@ -444,7 +474,7 @@ class Algorithm1:
         ]
 
     def _on_align(self, obs: Observation, force: float) -> list[Command]:
-        if obs.t < self._busy_until + self.p["settle_time"]:
+        if self._busy(obs, self.p["settle_time"]):
             return []
         self._enter(State.INSERT, obs.t)
         dist = self.p["insert_distance"]
@@ -468,7 +498,7 @@ class Algorithm1:
         return cmds
 
     def _on_insert(self, obs: Observation, force: float) -> list[Command]:
-        if force < self.p["force_threshold"] and obs.t < self._busy_until:
+        if force < self.p["force_threshold"] and self._busy(obs):
             return []
         cmds = self._stop_all()
         self._enter(State.JUDGE, obs.t)
@@ -489,6 +519,7 @@ class Algorithm1:
         dist = self.p["retract_distance"]
         if dist <= 0.0:
             self._busy_until = obs.t
+            self._active_sub = None
             return []
         return [
             self._submovement(
@@ -500,7 +531,7 @@ class Algorithm1:
         return []
 
     def _on_retract(self, obs: Observation, force: float) -> list[Command]:
-        if obs.t < self._busy_until:
+        if self._busy(obs):
             return []
         self._active_sub = None
         self._enter(State.SUCCEEDED if self.success else State.FAILED, obs.t)
