@@ -2,13 +2,23 @@
 # the Algorithm 1 impedance of lines 6-20 (align_stiffness = [k_x, k_y, k_z, k_A, k_B, k_C],
 # align_damping = [damp_t]*3 + [damp_r]*3). One cell per combination of bins (3^8 = 6,561), each value
 # uniform inside its bin, seeded per trial key (cell, sample). Parameters left out keep config/algorithm1.yaml.
-# Changing anything here changes the configuration hash: a store of another configuration is refused.
+# Changing what decides a trial (parameters, bins, samples_per_cell, seed, hole, overrides) changes the
+# configuration hash: a store of another configuration is refused. strategy and active only choose which
+# keys run, not what a key runs, so a grid and an active run may share a store.
 campaign:
   seed: 0
   samples_per_cell: 1
+  # grid: every key in a seeded order; active: the most uncertain keys under the current model
   strategy: grid
-  # hole displacement of every trial [mm]
+  # hole displacement [mm]: fixed [dx, dy], or {uniform: [low, high]} drawn per trial for dx and dy
+  # (seeded by the trial key), e.g. {uniform: [-3, 3]}; within +-5 mm
   hole_offset_mm: [0.0, 0.0]
+  # hole yaw about its axis [deg]: a number or {uniform: [low, high]}; within +-11.46 deg (0.2 rad)
+  hole_yaw_deg: 0.0
+  # strategy active: the stratified first batch [trials], then batches of workers x batch_per_worker
+  active:
+    initial_trials: 64
+    batch_per_worker: 4
   # fixed Algorithm 1 overrides of every trial (eda-ros campaign --set adds to them)
   overrides: {}
   parameters:

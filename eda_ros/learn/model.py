@@ -161,16 +161,27 @@ def cross_validate(X: np.ndarray, y: np.ndarray, opts: TrainOptions) -> dict[str
     return {"folds": k, **scores(y, p)}
 
 
-def train(
-    data: Dataset, opts: TrainOptions, bins: dict[str, list[list[float]]] | None = None
-) -> SuccessModel:
-    """Cross-validated metrics, then the model fitted on all the data."""
+def _labels(data: Dataset) -> np.ndarray:
+    """The success labels; ValueError if there are none or only one class."""
     if data.y is None:
         raise ValueError(f"{data.source}: no success labels to train on")
     if len(np.unique(data.y)) < 2:
         raise ValueError(f"{data.source}: every trial has the same outcome; nothing to learn")
-    metrics = cross_validate(data.X, data.y, opts)
-    pipe = _fit(data.X, data.y, opts)
+    return data.y
+
+
+def fit(data: Dataset, opts: TrainOptions, bins: dict[str, list[list[float]]] | None = None) -> SuccessModel:
+    """The model fitted on all of ``data``, no cross-validation (active learning refits with this)."""
+    pipe = _fit(data.X, _labels(data), opts)
     if bins is None:
         bins = {n: [[float(data.X[:, i].min()), float(data.X[:, i].max())]] for i, n in enumerate(data.names)}
-    return SuccessModel(pipe, list(data.names), bins, metrics, data.source)
+    return SuccessModel(pipe, list(data.names), bins, {}, data.source)
+
+
+def train(
+    data: Dataset, opts: TrainOptions, bins: dict[str, list[list[float]]] | None = None
+) -> SuccessModel:
+    """Cross-validated metrics, then the model fitted on all the data."""
+    model = fit(data, opts, bins)
+    model.metrics = cross_validate(data.X, _labels(data), opts)
+    return model

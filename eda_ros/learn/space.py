@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +28,11 @@ KNOWN_PARAMETERS: dict[str, tuple[str, tuple[int, ...], str, tuple[float, float]
     "damp_t": ("align_damping", (0, 1, 2), "", (0.0, 2.0)),
     "damp_r": ("align_damping", (3, 4, 5), "", (0.0, 2.0)),
 }
-STRATEGIES = ("grid",)
+STRATEGIES = ("grid", "active")
+# the trial runner's limits (eda_ros.trial.runner.MAX_HOLE_OFFSET, MAX_HOLE_YAW), here without its simulator
+MAX_HOLE_OFFSET_MM = 5.0
+MAX_HOLE_YAW_DEG = math.degrees(0.2)
+STORE_FORMAT = 2  # part of the configuration hash: stores of format 1 (before hole yaw) are refused
 DEFAULT_CONFIG = "campaign.yaml"  # looked up by eda_ros.config_paths (source tree config/ or share dir)
 
 
@@ -76,16 +80,117 @@ def _parse_bins(name: str, raw: Any) -> tuple[tuple[float, float], ...]:
     return tuple(bins)
 
 
+def _parse_uniform(field_name: str, raw: Any, limit: float) -> tuple[float, float]:
+    """[lo, hi] of ``{uniform: [lo, hi]}`` inside [-limit, limit]; lo == hi is allowed (fixed)."""
+    if not isinstance(raw, dict) or set(raw) != {"uniform"}:
+        raise ValueError(f"{field_name}: need {{uniform: [low, high]}}, got {raw!r}")
+    b = raw["uniform"]
+    if not isinstance(b, list | tuple) or len(b) != 2:
+        raise ValueError(f"{field_name}.uniform: need [low, high], got {b!r}")
+    lo, hi = (_finite(f"{field_name}.uniform", v, limit) for v in b)
+    if lo > hi:
+        raise ValueError(f"{field_name}.uniform: low {lo:g} > high {hi:g}")
+    return lo, hi
+
+
+def _finite(field_name: str, v: Any, limit: float) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise ValueError(f"{field_name}: not a number: {v!r}")
+    x = float(v)
+    if not math.isfinite(x) or abs(x) > limit:
+        raise ValueError(f"{field_name}: {v!r} outside [-{limit:g}, {limit:g}]")
+    return x
+
+
+@dataclass(frozen=True)
+class HoleDistribution:
+    """Hole displacement of each trial: per axis a range [lo, hi] drawn uniformly, seeded per trial key
+    (lo == hi: fixed). Offsets in mm, yaw about the hole axis in degrees."""
+
+    dx_mm: tuple[float, float] = (0.0, 0.0)
+    dy_mm: tuple[float, float] = (0.0, 0.0)
+    yaw_deg: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def fixed_offset(self) -> bool:
+        return self.dx_mm[0] == self.dx_mm[1] and self.dy_mm[0] == self.dy_mm[1]
+
+    @classmethod
+    def from_config(cls, offset: Any, yaw: Any) -> HoleDistribution:
+        """``hole_offset_mm``: [dx, dy] or {uniform: [lo, hi]} (both axes); ``hole_yaw_deg``: a number or
+        {uniform: [lo, hi]}. ValueError names the field."""
+        if isinstance(offset, dict):
+            dx = dy = _parse_uniform("hole_offset_mm", offset, MAX_HOLE_OFFSET_MM)
+        elif isinstance(offset, list | tuple) and len(offset) == 2:
+            fx, fy = (_finite("hole_offset_mm", v, MAX_HOLE_OFFSET_MM) for v in offset)
+            dx, dy = (fx, fx), (fy, fy)
+        else:
+            raise ValueError(f"hole_offset_mm: need [dx, dy] or {{uniform: [low, high]}}, got {offset!r}")
+        if isinstance(yaw, dict):
+            y = _parse_uniform("hole_yaw_deg", yaw, MAX_HOLE_YAW_DEG)
+        else:
+            fyaw = _finite("hole_yaw_deg", yaw, MAX_HOLE_YAW_DEG)
+            y = (fyaw, fyaw)
+        return cls(dx, dy, y)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration form; a fixed zero yaw is left out (hash of configurations without yaw)."""
+        out: dict[str, Any] = {
+            "hole_offset_mm": [self.dx_mm[0], self.dy_mm[0]]
+            if self.fixed_offset
+            else {"uniform": list(self.dx_mm)}
+        }
+        if self.yaw_deg != (0.0, 0.0):
+            fixed = self.yaw_deg[0] == self.yaw_deg[1]
+            out["hole_yaw_deg"] = self.yaw_deg[0] if fixed else {"uniform": list(self.yaw_deg)}
+        return out
+
+    def draw(self, rng: np.random.Generator) -> tuple[float, float, float]:
+        """(dx [mm], dy [mm], yaw [deg]); fixed axes do not consume random numbers."""
+        dx, dy, yaw = (
+            lo if lo == hi else float(rng.uniform(lo, hi))
+            for lo, hi in (self.dx_mm, self.dy_mm, self.yaw_deg)
+        )
+        return dx, dy, yaw
+
+
+@dataclass(frozen=True)
+class ActiveSettings:
+    """``--strategy active``: the seeded stratified first batch, then batches of workers x k keys."""
+
+    initial_trials: int = 64
+    batch_per_worker: int = 4
+
+    @classmethod
+    def from_config(cls, raw: Any) -> ActiveSettings:
+        if raw is None:
+            return cls()
+        if not isinstance(raw, dict):
+            raise ValueError(f"active: need a mapping, got {raw!r}")
+        known = {"initial_trials", "batch_per_worker"}
+        extra = sorted(set(raw) - known)
+        if extra:
+            raise ValueError(f"active: unknown keys {', '.join(extra)} (known: {', '.join(sorted(known))})")
+        values = {}
+        for key in sorted(known):
+            v = raw.get(key, getattr(cls, key))
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise ValueError(f"active.{key}: need an integer >= 1, got {v!r}")
+            values[key] = v
+        return cls(**values)
+
+
 @dataclass(frozen=True)
 class CampaignConfig:
-    """What a campaign samples and how; ``config_hash`` identifies it in a result store."""
+    """What a campaign samples and how; ``config_hash`` identifies its trial inputs in a result store."""
 
     parameters: tuple[Parameter, ...]
     samples_per_cell: int = 1
     seed: int = 0
     strategy: str = "grid"
-    hole_offset_mm: tuple[float, float] = (0.0, 0.0)
+    hole: HoleDistribution = field(default_factory=HoleDistribution)
     overrides: dict[str, Any] = field(default_factory=dict)
+    active: ActiveSettings = field(default_factory=ActiveSettings)
 
     @property
     def names(self) -> list[str]:
@@ -106,7 +211,16 @@ class CampaignConfig:
             data = data["campaign"]
         if not isinstance(data, dict):
             raise ValueError(f"campaign config: need a mapping, got {type(data).__name__}")
-        known_keys = {"parameters", "samples_per_cell", "seed", "strategy", "hole_offset_mm", "overrides"}
+        known_keys = {
+            "parameters",
+            "samples_per_cell",
+            "seed",
+            "strategy",
+            "hole_offset_mm",
+            "hole_yaw_deg",
+            "overrides",
+            "active",
+        }
         extra = sorted(set(data) - known_keys)
         if extra:
             raise ValueError(
@@ -136,13 +250,14 @@ class CampaignConfig:
         strategy = data.get("strategy", "grid")
         if strategy not in STRATEGIES:
             raise ValueError(f"strategy: must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
-        off = data.get("hole_offset_mm", [0.0, 0.0])
-        if not isinstance(off, list | tuple) or len(off) != 2:
-            raise ValueError(f"hole_offset_mm: need [dx, dy], got {off!r}")
+        hole = HoleDistribution.from_config(
+            data.get("hole_offset_mm", [0.0, 0.0]), data.get("hole_yaw_deg", 0.0)
+        )
         overrides = data.get("overrides") or {}
         if not isinstance(overrides, dict):
             raise ValueError(f"overrides: need a mapping of Algorithm 1 keys, got {overrides!r}")
-        return cls(tuple(params), spc, seed, strategy, (float(off[0]), float(off[1])), dict(overrides))
+        active = ActiveSettings.from_config(data.get("active"))
+        return cls(tuple(params), spc, seed, strategy, hole, dict(overrides), active)
 
     @classmethod
     def from_yaml(cls, path: str | Path = DEFAULT_CONFIG) -> CampaignConfig:
@@ -165,19 +280,28 @@ class CampaignConfig:
         except ValueError as exc:
             raise ValueError(f"{file}: {exc}") from None
 
-    def to_dict(self) -> dict[str, Any]:
+    def design_dict(self) -> dict[str, Any]:
+        """Everything that decides a trial's inputs for a key: not the strategy, which only picks keys."""
         return {
+            "store_format": STORE_FORMAT,
             "parameters": {p.name: {"bins": [list(b) for b in p.bins]} for p in self.parameters},
             "samples_per_cell": self.samples_per_cell,
             "seed": self.seed,
-            "strategy": self.strategy,
-            "hole_offset_mm": list(self.hole_offset_mm),
+            **self.hole.to_dict(),
             "overrides": self.overrides,
         }
 
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            **self.design_dict(),
+            "strategy": self.strategy,
+            "active": asdict(self.active),
+        }
+
     def config_hash(self, shape: str) -> str:
-        """sha256 of everything that decides a trial's inputs (the shape included)."""
-        blob = json.dumps({"shape": shape, **self.to_dict()}, sort_keys=True, separators=(",", ":"))
+        """sha256 of everything that decides a trial's inputs (the shape included, the strategy not: a grid
+        and an active run draw the same (Z, hole, seed) for a key, so they may share a store)."""
+        blob = json.dumps({"shape": shape, **self.design_dict()}, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def cell_bins(self, cell: int) -> list[int]:
@@ -190,6 +314,13 @@ class CampaignConfig:
             out.append(r)
         return out
 
+    def cell_of(self, bins: list[int]) -> int:
+        """Inverse of :meth:`cell_bins`."""
+        cell = 0
+        for p, b in zip(reversed(self.parameters), reversed(bins), strict=True):
+            cell = cell * len(p.bins) + b
+        return cell
+
     def sample(self, cell: int, sample: int) -> tuple[dict[str, float], int]:
         """Z for the trial key (cell, sample) and the trial's simulator seed; deterministic."""
         rng = np.random.default_rng([self.seed, cell, sample])
@@ -198,6 +329,11 @@ class CampaignConfig:
             lo, hi = p.bins[b]
             z[p.name] = float(rng.uniform(lo, hi))
         return z, int(rng.integers(0, 2**31 - 1))
+
+    def hole_of(self, cell: int, sample: int) -> tuple[float, float, float]:
+        """Hole (dx [mm], dy [mm], yaw [deg]) of the trial key; its own seeded stream, so Z and the seed do
+        not depend on the hole distribution."""
+        return self.hole.draw(np.random.default_rng([self.seed, cell, sample, 1]))
 
     def keys(self, limit: int | None = None) -> list[tuple[int, int]]:
         """Trial keys in run order: sample 0 of every cell in a seeded shuffled order, then sample 1, ..."""

@@ -19,6 +19,7 @@ RESULT_COLUMNS: tuple[tuple[str, str], ...] = (
     ("shape", "TEXT"),
     ("hole_dx_mm", "REAL"),
     ("hole_dy_mm", "REAL"),
+    ("hole_yaw_deg", "REAL"),
     ("seed", "INTEGER"),
     ("success", "INTEGER"),
     ("partial_success", "INTEGER"),
@@ -86,7 +87,7 @@ class CampaignStore:
         )
         meta = {
             "config_hash": self.config_hash,
-            "config": json.dumps({"shape": shape, **self.config.to_dict()}, sort_keys=True),
+            "config": json.dumps({"shape": shape, **self.config.design_dict()}, sort_keys=True),
             "parameters": json.dumps(self.names),
             "created_unix": str(time.time()),
         }
@@ -94,6 +95,21 @@ class CampaignStore:
 
     def done_keys(self) -> set[tuple[int, int]]:
         return {(int(c), int(s)) for c, s in self.db.execute("SELECT cell, sample FROM trials")}
+
+    def labelled(self) -> tuple[list[tuple[int, int]], list[list[float]], list[int]]:
+        """(keys, Z rows in ``names`` order, success labels) of the stored trials that did not raise."""
+        rows = self.db.execute(
+            f"SELECT cell, sample, {', '.join(self.names)}, success FROM trials "
+            "WHERE error IS NULL OR error = 0 ORDER BY cell, sample"
+        ).fetchall()
+        return (
+            [(int(r[0]), int(r[1])) for r in rows],
+            [list(map(float, r[2:-1])) for r in rows],
+            [int(r[-1] or 0) for r in rows],
+        )
+
+    def successes(self) -> int:
+        return int(self.db.execute("SELECT COUNT(*) FROM trials WHERE success = 1").fetchone()[0])
 
     def count(self) -> int:
         return int(self.db.execute("SELECT COUNT(*) FROM trials").fetchone()[0])

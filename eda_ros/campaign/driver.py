@@ -1,0 +1,73 @@
+"""The campaign driver loop shared by every backend and strategy: ask the strategy for a batch, keep
+the backend's workers busy, write each result to the store in its own transaction as it arrives, show
+progress and ETA. Killing it loses at most the trials in flight; the store's key makes duplicates
+impossible and the strategy skips every stored key on the next run."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+from eda_ros.campaign.backends import Backend
+from eda_ros.campaign.job import make_job
+from eda_ros.campaign.strategy import Strategy
+from eda_ros.learn.space import CampaignConfig
+from eda_ros.learn.store import CampaignStore
+
+QUEUED_PER_WORKER = 2  # jobs handed to the backend per worker, so no worker waits for the driver
+
+
+@dataclass
+class RunSummary:
+    ran: int
+    succeeded: int
+    wall_time_s: float
+
+
+def _progress(done: int, total: int, ok: int, ran: int, t0: float) -> None:
+    elapsed = time.monotonic() - t0
+    eta = elapsed / ran * (total - done) if ran else float("nan")
+    bar = "#" * int(30 * done / max(total, 1))
+    sys.stderr.write(
+        f"\r[{bar:<30}] {done}/{total} trials, {ok} succeeded, {elapsed:.0f} s, ETA {eta:.0f} s   "
+    )
+    sys.stderr.flush()
+
+
+def run_campaign(
+    cfg: CampaignConfig,
+    shape: str,
+    base: dict[str, Any],
+    store: CampaignStore,
+    strategy: Strategy,
+    backend: Backend,
+    progress: bool = True,
+) -> RunSummary:
+    """Run the strategy's batches on the backend until it has none left; ``base`` holds the Algorithm 1
+    overrides Z does not set."""
+    t0 = time.monotonic()
+    done = strategy.done(store)
+    ok = store.successes()
+    ran = ran_ok = 0
+    try:
+        while batch := strategy.next_batch(store, backend.workers):
+            queue = deque(batch)
+            while queue or backend.pending():
+                while queue and backend.pending() < QUEUED_PER_WORKER * backend.workers:
+                    backend.submit(make_job(cfg, shape, base, *queue.popleft()))
+                for cell, sample, row in backend.wait():
+                    z, _ = cfg.sample(cell, sample)
+                    store.add(cell, sample, z, row)
+                    done += 1
+                    ran += 1
+                    ok += int(row["success"])
+                    ran_ok += int(row["success"])
+                    if progress:
+                        _progress(done, strategy.total, ok, ran, t0)
+    finally:
+        if progress:
+            sys.stderr.write("\n")
+    return RunSummary(ran, ran_ok, time.monotonic() - t0)

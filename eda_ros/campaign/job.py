@@ -1,0 +1,87 @@
+"""One campaign trial as a picklable job and the function every backend runs it with.
+
+A worker (process or Ray actor) keeps one PyBullet world for all its trials. Units: hole offsets in
+mm and yaw in degrees, as stored; converted to m and rad for the trial.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from eda_ros.learn.space import CampaignConfig, overrides_for
+
+_WORLD: Any = None
+
+
+@dataclass(frozen=True)
+class Job:
+    """What one trial key runs: the workpiece, hole (mm, mm, deg), simulator seed, Algorithm 1 overrides."""
+
+    cell: int
+    sample: int
+    shape: str
+    hole_dx_mm: float
+    hole_dy_mm: float
+    hole_yaw_deg: float
+    seed: int
+    overrides: dict[str, Any]
+
+
+def make_job(cfg: CampaignConfig, shape: str, base: dict[str, Any], cell: int, sample: int) -> Job:
+    """The job of key (cell, sample): Z over ``base`` overrides, the key's hole and seed."""
+    z, seed = cfg.sample(cell, sample)
+    dx, dy, yaw = cfg.hole_of(cell, sample)
+    return Job(cell, sample, shape, dx, dy, yaw, seed, overrides_for(z, base))
+
+
+def init_worker() -> None:
+    """Once per worker process: single-threaded BLAS (workers already use every core)."""
+    from eda_ros.core.realtime import single_threaded_blas
+
+    single_threaded_blas()
+
+
+def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
+    """(cell, sample, store row) of one trial; a trial that raises is recorded with error=1."""
+    global _WORLD
+    from eda_ros.recording import git_revision, package_version
+    from eda_ros.trial import TrialSpec, run_trial
+    from sim_bridge.world import SimConfig, SimWorld
+
+    if _WORLD is None:
+        _WORLD = SimWorld(SimConfig.from_yaml())
+    res: dict[str, Any] = {
+        "shape": job.shape,
+        "hole_dx_mm": job.hole_dx_mm,
+        "hole_dy_mm": job.hole_dy_mm,
+        "hole_yaw_deg": job.hole_yaw_deg,
+        "seed": job.seed,
+    }
+    spec = TrialSpec(
+        job.shape,
+        job.hole_dx_mm * 1e-3,
+        job.hole_dy_mm * 1e-3,
+        math.radians(job.hole_yaw_deg),
+        seed=job.seed,
+        overrides=job.overrides,
+    )
+    try:
+        r = run_trial(spec, world=_WORLD)
+        res.update(
+            success=int(r.success),
+            partial_success=int(r.partial_success),
+            reason=r.reason,
+            error=0,
+            sim_time_s=r.sim_time_s,
+            wall_time_s=r.wall_time_s,
+            final_depth_mm=r.final_depth_mm,
+            max_force_n=r.max_force_n,
+        )
+    except Exception as exc:  # noqa: BLE001 - a trial that raises is recorded, not retried forever
+        res.update(success=0, partial_success=0, reason=f"exception: {type(exc).__name__}: {exc}", error=1)
+        _WORLD = None
+    res.update(package_version=package_version(), git_revision=git_revision(), finished_unix=time.time())
+    return job.cell, job.sample, res
