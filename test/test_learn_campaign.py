@@ -134,3 +134,117 @@ def test_campaign_survives_a_killed_worker(tmp_path: Path) -> None:
     assert "a worker died" in err
     keys = _keys(out / "campaign.sqlite")
     assert len(keys) == 4 and len(set(keys)) == 4
+
+
+# trials that make contact, align and insert 15 mm (~4 s wall each); the outcome depends on Z
+SHORT = {"insert_distance": 0.015, "success_depth": 0.012, "partial_depth": 0.006}
+
+
+def _rows(db: Path) -> dict[tuple[int, int], tuple[int, str, float, float]]:
+    con = sqlite3.connect(db)
+    try:
+        rows = con.execute("SELECT cell, sample, success, reason, final_depth_mm, max_force_n FROM trials")
+        return {(int(c), int(s)): (int(ok), r, d, f) for c, s, ok, r, d, f in rows}
+    finally:
+        con.close()
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(400)
+def test_ray_backend_matches_local_and_survives_a_killed_actor(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import dataclasses
+    import threading
+
+    import ray
+
+    from eda_ros.campaign.driver import run_campaign
+    from eda_ros.campaign.ray_backend import RayBackend
+    from eda_ros.campaign.strategy import GridStrategy
+    from eda_ros.learn import CampaignStore
+    from eda_ros.sequencer import Algorithm1Params
+
+    n = 3
+    sets = [a for k, v in SHORT.items() for a in ("--set", f"{k}={v}")]
+    local = tmp_path / "local"
+    args = ["campaign", "--shape", "square", "--workers", "2", "--limit", str(n), *sets]
+    assert main([*args, "--out", str(local)]) == 0
+    # the same keys through the CLI's ray backend (a local Ray instance of 2 CPUs)
+    via_cli = tmp_path / "ray"
+    assert main([*args, "--out", str(via_cli), "--backend", "ray"]) == 0
+    assert not ray.is_initialized()  # the backend shut its instance down
+    err = capsys.readouterr().err
+    assert "(grid, ray)" in err and "running 3 of 3" in err
+    expected = _rows(local / "campaign.sqlite")
+    assert len(expected) == n
+    assert _rows(via_cli / "campaign.sqlite") == expected  # deterministic trials: identical rows
+
+    # an actor killed in its first trial: its jobs go to a new actor, nothing lost or duplicated
+    cfg = dataclasses.replace(CampaignConfig.from_yaml(), overrides=SHORT)
+    values = Algorithm1Params.from_values(SHORT).values
+    base = {**SHORT, "align_stiffness": values["align_stiffness"], "align_damping": values["align_damping"]}
+    store = CampaignStore(tmp_path / "killed.sqlite", cfg, "square")
+    backend = RayBackend(2)
+    try:
+        victim = ray.get(backend.actors[0].pid.remote())
+        timer = threading.Timer(2.0, os.kill, (victim, signal.SIGKILL))
+        timer.start()
+        summary = run_campaign(cfg, "square", base, store, GridStrategy(cfg, n), backend, progress=False)
+        timer.join()
+    finally:
+        backend.close()
+    assert summary.ran == n and store.count() == n
+    assert "a worker died; resubmitting" in capsys.readouterr().err
+    store.close()
+    assert _rows(tmp_path / "killed.sqlite") == expected
+
+
+@pytest.mark.timeout(300)
+def test_active_campaign_end_to_end_and_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = tmp_path / "active.yaml"
+    config.write_text(
+        "campaign:\n  strategy: active\n  active: {initial_trials: 2, batch_per_worker: 1}\n"
+        "  hole_offset_mm: {uniform: [-1, 1]}\n  hole_yaw_deg: {uniform: [-2, 2]}\n"
+        "  parameters:\n    k_A: {bins: [[5, 10], [11, 80], [81, 200]]}\n"
+        "    damp_r: {bins: [[0.1, 0.3], [0.4, 0.7]]}\n"
+    )
+    out = tmp_path / "camp"
+    args = [
+        "campaign",
+        "--shape",
+        "square",
+        "--config",
+        str(config),
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        *FAST,
+    ]
+    assert main([*args, "--limit", "3"]) == 0
+    assert "(active, local)" in capsys.readouterr().err
+    first = _keys(out / "campaign.sqlite")
+    assert len(first) == 3
+    # resumed with a larger budget: the first keys stay, nothing runs twice
+    assert main([*args, "--limit", "5"]) == 0
+    assert "running 2 of 5" in capsys.readouterr().err
+    keys = _keys(out / "campaign.sqlite")
+    assert len(keys) == len(set(keys)) == 5 and set(first) <= set(keys)
+    con = sqlite3.connect(out / "campaign.sqlite")
+    holes = con.execute("SELECT hole_dx_mm, hole_dy_mm, hole_yaw_deg FROM trials").fetchall()
+    con.close()
+    cfg = CampaignConfig.from_yaml(config)
+    assert sorted(holes) == sorted(cfg.hole_of(c, s) for c, s in keys)
+    assert len({h[2] for h in holes}) == 5  # drawn per trial
+    # a grid run of the same configuration shares the store: only the 6th cell is left
+    assert main([*args, "--strategy", "grid"]) == 0
+    assert "(grid, local)" in (err := capsys.readouterr().err) and "running 1 of 6" in err
+    assert sorted(_keys(out / "campaign.sqlite")) == sorted(cfg.keys())
+    # another configuration (other overrides) is refused; --force starts over
+    other = [*args[:-4], "--set", "search_distance=0.005", "--set", "search_step=0.005", "--limit", "1"]
+    assert main(other) == 2
+    assert "another campaign configuration" in capsys.readouterr().err
+    assert len(_keys(out / "campaign.sqlite")) == 6
+    assert main([*other, "--force"]) == 0
+    assert len(_keys(out / "campaign.sqlite")) == 1

@@ -9,38 +9,45 @@ the batch so far, so one batch does not spend all its workers on one spot of the
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+from sklearn.exceptions import ConvergenceWarning
 
 from eda_ros.learn.data import Dataset
-from eda_ros.learn.model import TrainOptions, fit
+from eda_ros.learn.model import SuccessModel, TrainOptions, fit
 from eda_ros.learn.space import CampaignConfig
 
 TIE = 0.05  # |p - 0.5| within this of the most uncertain candidate left: a tie, broken by distance
 POOL_FACTOR = 4  # the batch is picked among the POOL_FACTOR x n most uncertain candidates
+DESIGN_TRIES = 200  # shuffles of the stratified first batch tried for one without repeated cells
 
 
 def initial_keys(cfg: CampaignConfig, n: int) -> list[tuple[int, int]]:
-    """``n`` keys whose cells use each bin of each parameter equally often (+-1), seeded by the config;
-    cells that repeat are replaced by the next keys of :meth:`CampaignConfig.keys`."""
+    """``n`` keys whose cells use each bin of each parameter equally often (+-1), seeded by the config.
+    Of up to ``DESIGN_TRIES`` shuffles the first without a repeated cell is taken (else the one with the
+    fewest, its repeats replaced by the next keys of :meth:`CampaignConfig.keys`)."""
     n = min(n, cfg.n_trials)
     rng = np.random.default_rng([cfg.seed, 2**21])
-    columns = [
-        rng.permutation(np.tile(np.arange(len(p.bins)), -(-n // len(p.bins)))[:n]) for p in cfg.parameters
-    ]
-    out: list[tuple[int, int]] = []
-    seen: set[tuple[int, int]] = set()
-    for i in range(n):
-        key = (cfg.cell_of([int(c[i]) for c in columns]), 0)
-        if key not in seen:
-            seen.add(key)
-            out.append(key)
+    best: list[tuple[int, int]] = []
+    for _ in range(DESIGN_TRIES):
+        columns = [
+            rng.permutation(np.tile(np.arange(len(p.bins)), -(-n // len(p.bins)))[:n]) for p in cfg.parameters
+        ]
+        cells = [cfg.cell_of([int(c[i]) for c in columns]) for i in range(n)]
+        keys = list(dict.fromkeys((c, 0) for c in cells))
+        if len(keys) > len(best):
+            best = keys
+        if len(best) == n:
+            return best
+    seen = set(best)
     for key in cfg.keys():
-        if len(out) >= n:
+        if len(best) >= n:
             break
         if key not in seen:
             seen.add(key)
-            out.append(key)
-    return out
+            best.append(key)
+    return best
 
 
 def to_unit(X: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -77,6 +84,17 @@ def select_batch(p: np.ndarray, candidates: np.ndarray, labelled: np.ndarray, n:
     return picks
 
 
+def refit(names: list[str], X: np.ndarray, y: np.ndarray, opts: TrainOptions) -> SuccessModel | None:
+    """g_theta(Z) fitted on the labelled trials, or None while they hold one outcome only."""
+    y = np.asarray(y, dtype=np.int64)
+    if len(np.unique(y)) < 2:
+        return None
+    data = Dataset(names, np.asarray(X, dtype=np.float64), y, None, "active learning")
+    with warnings.catch_warnings():  # an unconverged refit still ranks candidates; not worth a warning
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        return fit(data, opts)
+
+
 def propose(
     names: list[str],
     X_labelled: np.ndarray,
@@ -88,10 +106,10 @@ def propose(
 ) -> list[int] | None:
     """Indices into ``X_candidates`` of the next ``n`` queries, or None while the labels hold one class
     only (nothing to fit yet). ``bounds`` (low, high) per parameter scale distances."""
-    y = np.asarray(y_labelled, dtype=np.int64)
-    if len(np.unique(y)) < 2:
+    model = refit(names, X_labelled, y_labelled, opts)
+    if model is None:
         return None
-    model = fit(Dataset(names, np.asarray(X_labelled, dtype=np.float64), y, None, "active learning"), opts)
-    p = model.predict(X_candidates)
     lo, hi = bounds
-    return select_batch(p, to_unit(X_candidates, lo, hi), to_unit(X_labelled, lo, hi), n)
+    return select_batch(
+        model.predict(X_candidates), to_unit(X_candidates, lo, hi), to_unit(X_labelled, lo, hi), n
+    )

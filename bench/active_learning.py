@@ -1,0 +1,131 @@
+"""Benchmark: how many trials active learning needs to reach the held-out ROC AUC of the model trained
+on the full grid, as a fraction of the grid.
+
+Run: python bench/active_learning.py STORE            (a campaign store or its directory, or a TSV)
+     python bench/active_learning.py --synthetic      (the default 3^8 grid, a known feasible box)
+Offline: the stored trials are the pool, a label is revealed when the learner queries its trial.
+A seeded stratified split holds out ``--test-fraction`` of the trials; the full-grid model is fitted on
+the rest (the training grid). Active learning starts from ``--initial`` random training trials and
+adds batches of ``--batch`` picked by :mod:`eda_ros.learn.active` (the campaign's own code), refitting
+with :func:`eda_ros.learn.model.fit` after each; random sampling with the same batches is the baseline.
+The machine may be shared: the load average is printed, and ratios are only comparable within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+from sklearn.model_selection import train_test_split
+
+from eda_ros.learn.active import refit, select_batch, to_unit
+from eda_ros.learn.data import Dataset, load_dataset
+from eda_ros.learn.model import SuccessModel, TrainOptions, scores
+from eda_ros.learn.space import CampaignConfig
+
+
+def synthetic() -> Dataset:
+    """One stratified Z per cell of the default 3^8 grid; feasible iff K_A <= 30 Nm/rad,
+    0.3 <= xi_r <= 0.8 and K_x <= 700 N/m (about 9 % succeed, noise free)."""
+    cfg = CampaignConfig.from_yaml()
+    X = np.array([[cfg.sample(c, s)[0][n] for n in cfg.names] for c, s in cfg.keys()])
+    col = {n: X[:, i] for i, n in enumerate(cfg.names)}
+    y = (
+        (col["k_A"] <= 30.0) & (col["damp_r"] >= 0.3) & (col["damp_r"] <= 0.8) & (col["k_x"] <= 700.0)
+    ).astype(np.int64)
+    return Dataset(cfg.names, X, y, None, "synthetic 3^8 grid")
+
+
+def auc_of(model: SuccessModel | None, X: np.ndarray, y: np.ndarray) -> float:
+    """Held-out ROC AUC (nan without a model)."""
+    return float("nan") if model is None else scores(y, model.predict(X))["roc_auc"]
+
+
+def learning_curve(
+    data: Dataset,
+    train: np.ndarray,
+    test: np.ndarray,
+    n0: int,
+    batch: int,
+    budget: int,
+    target: float,
+    active: bool,
+    opts: TrainOptions,
+) -> list[tuple[int, float]]:
+    """(labelled trials, held-out AUC) after each refit, until ``target`` is reached or ``budget`` spent."""
+    y = np.asarray(data.y)
+    rng = np.random.default_rng(opts.seed)
+    lo, hi = data.X.min(axis=0), data.X.max(axis=0)
+    labelled = list(rng.choice(train, size=min(n0, len(train)), replace=False))
+    curve: list[tuple[int, float]] = []
+    while True:
+        left = np.setdiff1d(train, labelled)
+        model = refit(data.names, data.X[labelled], y[labelled], opts)
+        auc = auc_of(model, data.X[test], y[test])
+        curve.append((len(labelled), auc))
+        if auc >= target or len(labelled) >= budget or len(left) == 0:
+            return curve
+        n = min(batch, len(left), budget - len(labelled))
+        if active and model is not None:
+            p = model.predict(data.X[left])
+            picks = select_batch(p, to_unit(data.X[left], lo, hi), to_unit(data.X[labelled], lo, hi), n)
+            labelled += [int(left[j]) for j in picks]
+        else:
+            labelled += [int(i) for i in rng.choice(left, size=n, replace=False)]
+
+
+def first_reaching(curve: list[tuple[int, float]], level: float) -> int | None:
+    return next((n for n, auc in curve if auc >= level), None)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("data", type=Path, nargs="?", help="campaign store (or its directory) or real-robot TSV")
+    ap.add_argument("--synthetic", action="store_true", help="the default grid with a known feasible box")
+    ap.add_argument("--test-fraction", type=float, default=0.3, help="held-out share (default 0.3)")
+    ap.add_argument("--initial", type=int, default=64, help="random first batch (default 64)")
+    ap.add_argument("--batch", type=int, default=32, help="queries per refit (workers x k; default 32)")
+    ap.add_argument("--budget", type=float, default=0.4, help="stop at this share of the training grid")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    if args.synthetic == (args.data is not None):
+        ap.error("give a STORE or --synthetic")
+    data = synthetic() if args.synthetic else load_dataset(args.data)
+    if data.y is None or len(np.unique(data.y)) < 2:
+        ap.error(f"{data.source}: needs labelled trials of both outcomes")
+    idx = np.arange(len(data))
+    train, test = train_test_split(idx, test_size=args.test_fraction, stratify=data.y, random_state=args.seed)
+    opts = TrainOptions(seed=args.seed)
+    print(
+        f"load average {os.getloadavg()[0]:.2f}; {data.source}: {len(data)} trials, "
+        f"{int(data.y.sum())} succeeded"
+    )
+    t0 = time.perf_counter()
+    full = refit(data.names, data.X[train], data.y[train], opts)
+    target = auc_of(full, data.X[test], data.y[test])
+    print(
+        f"full training grid: {len(train)} trials -> held-out AUC {target:.4f} on {len(test)} "
+        f"({time.perf_counter() - t0:.1f} s)"
+    )
+    budget = max(args.initial, int(args.budget * len(train)))
+    for name, active in (("active", True), ("random", False)):
+        t0 = time.perf_counter()
+        curve = learning_curve(data, train, test, args.initial, args.batch, budget, target, active, opts)
+        took = time.perf_counter() - t0
+        print(f"{name}: " + ", ".join(f"{n}:{auc:.3f}" for n, auc in curve) + f"  ({took:.0f} s)")
+        for level, label in ((target, "the full-grid AUC"), (target - 0.01, "full-grid AUC - 0.01")):
+            n = first_reaching(curve, level)
+            if n is None:
+                print(f"  {name} did not reach {label} ({level:.4f}) within {budget} trials")
+            else:
+                print(
+                    f"  {name} reached {label} ({level:.4f}) with {n} trials = {100 * n / len(train):.1f} % "
+                    f"of the training grid ({100 * n / len(data):.1f} % of all {len(data)})"
+                )
+
+
+if __name__ == "__main__":
+    main()

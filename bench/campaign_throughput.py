@@ -1,0 +1,97 @@
+"""Benchmark: campaign throughput through the real campaign code (driver, backend, store, trials).
+
+Run: python bench/campaign_throughput.py [--trials 8] [--shapes square ...] [--workers N] [--backend ray]
+Per shape, the first ``--trials`` keys of the default grid (config/campaign.yaml) run with ``--workers``
+(default: every core) into a temporary store; trials/hour and the projected wall time of the full
+3^8 = 6561-trial campaign are printed twice: from the run's wall time (backend start-up included) and
+from the trials' own mean wall time per worker (steady state). The first shape runs again with one
+worker for the scaling. The machine may be shared: the load average is printed with the figures, and
+ratios are only comparable within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from eda_ros.campaign.backends import BACKENDS, make_backend
+from eda_ros.campaign.driver import run_campaign
+from eda_ros.campaign.strategy import GridStrategy
+from eda_ros.commands._trial_args import parse_overrides
+from eda_ros.learn.space import CampaignConfig
+from eda_ros.learn.store import CampaignStore
+from eda_ros.sequencer import Algorithm1Params
+from eda_ros.trial.runner import SHAPES
+
+
+def measure(
+    shape: str, n: int, workers: int, backend_name: str, overrides: dict[str, object]
+) -> dict[str, float]:
+    """Wall times [s] of ``n`` trials on ``workers`` workers: start-up, run, mean trial; successes."""
+    cfg = CampaignConfig.from_yaml()
+    fixed = {**cfg.overrides, **overrides}
+    values = Algorithm1Params.from_values(fixed).values
+    base = {**fixed, "align_stiffness": values["align_stiffness"], "align_damping": values["align_damping"]}
+    with tempfile.TemporaryDirectory() as tmp:
+        store = CampaignStore(Path(tmp) / "campaign.sqlite", cfg, shape)
+        t0 = time.perf_counter()
+        backend = make_backend(backend_name, workers)
+        startup = time.perf_counter() - t0
+        try:
+            t1 = time.perf_counter()
+            summary = run_campaign(cfg, shape, base, store, GridStrategy(cfg, n), backend, progress=False)
+            run = time.perf_counter() - t1
+        finally:
+            backend.close()
+        trial_wall = [float(w) for (w,) in store.db.execute("SELECT wall_time_s FROM trials")]
+        store.close()
+    return {
+        "startup": startup,
+        "run": run,
+        "trial_mean": sum(trial_wall) / len(trial_wall),
+        "succeeded": summary.succeeded,
+    }
+
+
+def report(label: str, n: int, workers: int, m: dict[str, float], full: int) -> float:
+    """Print one line; returns the trials/hour of the run (start-up included)."""
+    rate = 3600.0 * n / (m["startup"] + m["run"])
+    steady = 3600.0 * workers / m["trial_mean"]
+    print(
+        f"{label}: {n} trials, {workers} workers: start-up {m['startup']:.1f} s, run {m['run']:.1f} s, "
+        f"{m['succeeded']:.0f} succeeded, mean trial {m['trial_mean']:.2f} s -> {rate:.0f} trials/h "
+        f"(steady {steady:.0f}/h); full {full}-trial campaign {full / rate:.1f} h "
+        f"(steady {full / steady:.1f} h)"
+    )
+    return rate
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--trials", type=int, default=8, help="trials per measurement (default 8)")
+    ap.add_argument("--shapes", nargs="+", choices=SHAPES, default=list(SHAPES))
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="default: every core")
+    ap.add_argument("--backend", choices=BACKENDS, default="local")
+    ap.add_argument("--no-scaling", action="store_true", help="skip the one-worker run")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    args = ap.parse_args()
+    overrides = parse_overrides(args.overrides)
+    full = CampaignConfig.from_yaml().n_trials
+    print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores, backend {args.backend}")
+    rates = {}
+    for shape in args.shapes:
+        m = measure(shape, args.trials, args.workers, args.backend, overrides)
+        rates[shape] = report(shape, args.trials, args.workers, m, full)
+    if not args.no_scaling and args.workers > 1:
+        shape = args.shapes[0]
+        m = measure(shape, args.trials, 1, args.backend, overrides)
+        one = report(f"{shape} (1 worker)", args.trials, 1, m, full)
+        print(f"scaling {shape}: {args.workers} workers / 1 worker = {rates[shape] / one:.2f}x trials/h")
+    print(f"load average {os.getloadavg()[0]:.2f} at the end")
+
+
+if __name__ == "__main__":
+    main()
