@@ -3,8 +3,10 @@
 Run: python bench/campaign_throughput.py [--trials 8] [--shapes square ...] [--workers N] [--backend ray]
 Per shape, the first ``--trials`` keys of the default grid (config/campaign.yaml) run with ``--workers``
 (default: every core) into a temporary store; trials/hour and the projected wall time of the full
-3^8 = 6561-trial campaign are printed twice: from the run's wall time (backend start-up included) and
-from the trials' own mean wall time per worker (steady state). The first shape runs again with one
+3^8 = 6561-trial campaign are printed three ways: from the run's wall time (backend start-up included),
+from the trials' mean wall time per worker (steady state), and from their mean CPU time per worker
+(what the workers would do with the cores to themselves: on a shared machine the difference is the
+time a worker waited for a core). The first shape runs again with one
 worker for the scaling. The machine may be shared: the load average is printed with the figures, and
 ratios are only comparable within one run.
 """
@@ -46,12 +48,13 @@ def measure(
             run = time.perf_counter() - t1
         finally:
             backend.close()
-        trial_wall = [float(w) for (w,) in store.db.execute("SELECT wall_time_s FROM trials")]
+        rows = store.db.execute("SELECT wall_time_s, cpu_time_s FROM trials").fetchall()
         store.close()
     return {
         "startup": startup,
         "run": run,
-        "trial_mean": sum(trial_wall) / len(trial_wall),
+        "trial_mean": sum(w for w, _ in rows) / len(rows),
+        "cpu_mean": sum(c for _, c in rows) / len(rows),
         "succeeded": summary.succeeded,
     }
 
@@ -60,11 +63,14 @@ def report(label: str, n: int, workers: int, m: dict[str, float], full: int) -> 
     """Print one line; returns the trials/hour of the run (start-up included)."""
     rate = 3600.0 * n / (m["startup"] + m["run"])
     steady = 3600.0 * workers / m["trial_mean"]
+    own = 3600.0 * workers / m["cpu_mean"]
     print(
         f"{label}: {n} trials, {workers} workers: start-up {m['startup']:.1f} s, run {m['run']:.1f} s, "
-        f"{m['succeeded']:.0f} succeeded, mean trial {m['trial_mean']:.2f} s -> {rate:.0f} trials/h "
-        f"(steady {steady:.0f}/h); full {full}-trial campaign {full / rate:.1f} h "
-        f"(steady {full / steady:.1f} h)"
+        f"{m['succeeded']:.0f} succeeded, mean trial {m['trial_mean']:.2f} s wall, "
+        f"{m['cpu_mean']:.2f} s CPU "
+        f"-> {rate:.0f} trials/h (steady {steady:.0f}/h, cores to ourselves {own:.0f}/h); "
+        f"full {full}-trial campaign {full / rate:.1f} h (steady {full / steady:.1f} h, "
+        f"cores to ourselves {full / own:.1f} h)"
     )
     return rate
 

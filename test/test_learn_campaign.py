@@ -248,3 +248,38 @@ def test_active_campaign_end_to_end_and_resumed(tmp_path: Path, capsys: pytest.C
     assert len(_keys(out / "campaign.sqlite")) == 6
     assert main([*other, "--force"]) == 0
     assert len(_keys(out / "campaign.sqlite")) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_ray_campaign_driver_killed_and_resumed(tmp_path: Path) -> None:
+    out = tmp_path / "camp"
+    db = out / "campaign.sqlite"
+    proc = subprocess.Popen(
+        _cmd(out, "--backend", "ray"),
+        cwd=REPO,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    t0 = time.monotonic()
+    try:
+        while time.monotonic() - t0 < 120 and proc.poll() is None:
+            try:
+                if db.exists() and len(_keys(db)) >= 1:
+                    break
+            except sqlite3.OperationalError:
+                pass  # the table is being created
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the driver and the Ray instance it started
+        proc.wait()
+    after_kill = _keys(db)
+    assert 1 <= len(after_kill) < LIMIT, "the kill must land mid-run"
+    done = subprocess.run(
+        _cmd(out, "--backend", "ray"), cwd=REPO, capture_output=True, text=True, timeout=240
+    )
+    assert done.returncode == 0, done.stderr
+    assert f"running {LIMIT - len(after_kill)} of {LIMIT}" in done.stderr
+    keys = _keys(db)
+    assert len(keys) == len(set(keys)) == LIMIT and set(after_kill) <= set(keys)

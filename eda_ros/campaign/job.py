@@ -45,7 +45,8 @@ def init_worker() -> None:
 
 
 def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
-    """(cell, sample, store row) of one trial; a trial that raises is recorded with error=1."""
+    """(cell, sample, store row) of one trial; a trial that raises is recorded with error=1. The row's
+    cpu_time_s [s] is this process's CPU time for the trial (wall_time_s minus waiting for a core)."""
     global _WORLD
     from eda_ros.recording import git_revision, package_version
     from eda_ros.trial import TrialSpec, run_trial
@@ -68,6 +69,7 @@ def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
         seed=job.seed,
         overrides=job.overrides,
     )
+    cpu0 = time.process_time()
     try:
         r = run_trial(spec, world=_WORLD)
         res.update(
@@ -77,6 +79,7 @@ def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
             error=0,
             sim_time_s=r.sim_time_s,
             wall_time_s=r.wall_time_s,
+            cpu_time_s=time.process_time() - cpu0,
             final_depth_mm=r.final_depth_mm,
             max_force_n=r.max_force_n,
         )

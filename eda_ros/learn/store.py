@@ -27,6 +27,7 @@ RESULT_COLUMNS: tuple[tuple[str, str], ...] = (
     ("error", "INTEGER"),
     ("sim_time_s", "REAL"),
     ("wall_time_s", "REAL"),
+    ("cpu_time_s", "REAL"),
     ("final_depth_mm", "REAL"),
     ("max_force_n", "REAL"),
     ("package_version", "TEXT"),
