@@ -267,3 +267,29 @@ def test_train_from_a_campaign_store(tmp_path: Path, capsys: pytest.CaptureFixtu
     store.close()
     assert main(["train", str(empty), "--out", str(tmp_path / "n.joblib")]) == 2
     assert "every trial has the same outcome" in capsys.readouterr().err
+
+
+def test_nothing_is_overwritten_without_force(
+    tmp_path: Path, synthetic_model: SuccessModel, capsys: pytest.CaptureFixture[str]
+) -> None:
+    model = tmp_path / "m.joblib"
+    synthetic_model.save(model)
+    data = tmp_path / "d.tsv"
+    data.write_text("k_x k_A damp_r\n500 10 0.6\n500 150 0.6\n")
+    csv_out = tmp_path / "p.csv"
+    csv_out.write_text("keep me\n")
+    assert main(["predict", str(model), "--data", str(data), "--out", str(csv_out)]) == 2
+    assert "p.csv exists (use --force" in capsys.readouterr().err
+    assert csv_out.read_text() == "keep me\n"
+    assert main(["predict", str(model), "--data", str(data), "--out", str(csv_out), "--force"]) == 0
+    assert len(csv_out.read_text().splitlines()) == 3
+
+    region_dir = tmp_path / "region"
+    region_dir.mkdir()
+    (region_dir / "region.json").write_text("{}")
+    args = ["region", str(model), "--out", str(region_dir), "--pairs", "k_A,damp_r", "--ticks", "9"]
+    assert main(args) == 2
+    assert "region.json exists (use --force" in capsys.readouterr().err
+    assert (region_dir / "region.json").read_text() == "{}" and not list(region_dir.glob("*.png"))
+    assert main([*args, "--force"]) == 0
+    assert (region_dir / "region.json").read_text() != "{}"
