@@ -159,3 +159,22 @@ def test_active_strategy_before_both_outcomes_follows_the_grid(tmp_path: Path) -
     assert strat.next_batch(store, 1) == left[:2]
     assert strat.total == cfg.n_trials
     store.close()
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--workers", "0"], "--workers: must be >= 1"),
+        (["--limit", "0"], "--limit: must be >= 1"),
+        (["--ray-address", "127.0.0.1:6379"], "--ray-address: only with --backend ray"),
+        (["--set", "no_such_key=1"], "no_such_key"),
+    ],
+)
+def test_campaign_bad_arguments(
+    extra: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from eda_ros.cli import main
+
+    assert main(["campaign", "--shape", "square", "--out", str(tmp_path / "c"), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()  # refused before anything is written

@@ -4,14 +4,23 @@ success classifier g_theta(Z), feasible-box search. ROS-free and simulator-free.
 from eda_ros.learn.data import Dataset, MalformedData, load_dataset, read_tsv
 from eda_ros.learn.model import SuccessModel, TrainOptions, train
 from eda_ros.learn.region import Region, find_region
-from eda_ros.learn.space import KNOWN_PARAMETERS, CampaignConfig, Parameter, overrides_for
+from eda_ros.learn.space import (
+    KNOWN_PARAMETERS,
+    ActiveSettings,
+    CampaignConfig,
+    HoleDistribution,
+    Parameter,
+    overrides_for,
+)
 from eda_ros.learn.store import CampaignStore, StoreMismatch, read_store
 
 __all__ = [
     "KNOWN_PARAMETERS",
+    "ActiveSettings",
     "CampaignConfig",
     "CampaignStore",
     "Dataset",
+    "HoleDistribution",
     "MalformedData",
     "Parameter",
     "Region",
