@@ -6,6 +6,7 @@ ROS_DOMAIN_ID, sends the ``/eda/assemble`` goal and waits for its result.
 
 from __future__ import annotations
 
+import math
 import os
 import random
 import signal
@@ -167,7 +168,7 @@ def run_ros_trial(spec: TrialSpec, timeout: float = 600.0, domain_id: int | None
         "max_force_n": round(res.max_force, 3),
         "shape": spec.shape,
         "hole_offset_mm": (1e3 * spec.hole_dx, 1e3 * spec.hole_dy),
-        "hole_yaw_deg": spec.hole_yaw,
+        "hole_yaw_deg": math.degrees(spec.hole_yaw),
         "seed": spec.seed,
         "parameters": params,
         "ros_domain_id": domain,
