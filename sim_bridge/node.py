@@ -161,6 +161,9 @@ class SimBridgeNode(Node):
             EstimatorConfig(observer_gain=self.values["observer_gain"],
                             cutoff_hz=self.values["wrench_cutoff_hz"]),
         )
+        # load the estimator's compiled kernels now, not in the first physics step (~1 s on first use)
+        n = self.robot.n
+        self.estimator.update(np.zeros(n), np.zeros(n), np.zeros(n), self.dt)
         self._lock = threading.RLock()
         self._time_offset = 0.0  # [s] published time = offset + world.time (monotonic across resets)
         self._cmd: NDArray[np.float64] | None = None

@@ -123,6 +123,7 @@ class ImpedanceControllerNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        prepare_control_process()  # gc.collect() + freeze first: a collection later stalls the loop ~10 ms
         with self._lock:
             if self._sample is not None:
                 self._start_commanding(self._sample)
@@ -133,7 +134,6 @@ class ImpedanceControllerNode(LifecycleNode):
             self._running = True
             self._thread = threading.Thread(target=self._loop, name="eda_control_loop", daemon=True)
             self._thread.start()
-        prepare_control_process()
         return super().on_activate(state)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
