@@ -224,7 +224,7 @@ class PrimitiveSequencerNode(Node):
         return ""
 
     async def _wait_for_inputs(self) -> str:
-        """Wait up to ``state_timeout`` [s] for the controller state and the wrench; '' or what is missing."""
+        """Wait up to ``state_timeout`` [s] for what ``_missing_inputs`` lists; "" or what is missing."""
         with self._lock:
             if not self._missing_inputs():
                 return ""
