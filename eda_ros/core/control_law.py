@@ -134,7 +134,7 @@ class ImpedanceLaw:
             )
             without_ns = switches.copy()
             without_ns[3] = False
-            self._derived = _Derived(config, switches, without_ns, config[1], np.zeros(6))
+            self._derived = _Derived(config, switches, without_ns, np.zeros(6))
             self._derived_for = cfg
         return self._derived
 
@@ -212,10 +212,10 @@ class ImpedanceLaw:
         """``tau`` within the rate step around the last torque and the absolute limit; sets the flags."""
         prev = self.tau_prev
         tau = np.array(tau, dtype=np.float64)
+        rate_step = self._constants().config[1]  # [Nm per cycle]
         flags = _kernels.limit_torque(
-            tau, prev if prev is not None else tau, prev is not None,
-            self._constants().rate_step, self.config.torque_limit,
-        )  # fmt: skip
+            tau, prev if prev is not None else tau, prev is not None, rate_step, self.config.torque_limit
+        )
         out.torque_rate_limited = bool(flags & _kernels.TORQUE_RATE_LIMITED)
         out.torque_limited = bool(flags & _kernels.TORQUE_LIMITED)
         self.tau_prev = tau
@@ -242,13 +242,11 @@ class ImpedanceLaw:
 @dataclass(frozen=True)
 class _Derived:
     """Constants derived from a LawConfig, in the layout of ``_kernels.law_step``: ``config`` (7, n),
-    ``switches`` (5,) and the same without the null space (before ``reset`` set its posture);
-    ``rate_step`` [Nm per cycle] (a row of config) and six zeros."""
+    ``switches`` (5,) and the same without the null space (before ``reset`` set its posture); six zeros."""
 
     config: NDArray[np.float64]
     switches: NDArray[np.bool_]
     switches_without_nullspace: NDArray[np.bool_]
-    rate_step: NDArray[np.float64]
     zero_6: NDArray[np.float64]
 
 

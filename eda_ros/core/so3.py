@@ -1,5 +1,5 @@
-"""SO(3) helpers: exp/log maps, their Jacobians, quaternions and KUKA A/B/C angles (exp3, log3 and
-the left Jacobian are the compiled ones of :mod:`eda_ros.core._kernels`).
+"""SO(3) helpers: exp/log maps, quaternions and KUKA A/B/C angles (exp3 and log3 are
+the compiled ones of :mod:`eda_ros.core._kernels`).
 
 Rotation vectors are axis * angle [rad]. Quaternions are ``(x, y, z, w)`` (ROS order).
 """
@@ -26,11 +26,6 @@ def exp3(w: Vec3) -> Mat3:
 def log3(R: Mat3) -> Vec3:
     """Rotation vector [rad] of the rotation matrix ``R``; angle in [0, pi]."""
     return _kernels.log3(np.asarray(R, dtype=np.float64))
-
-
-def left_jacobian(w: Vec3) -> Mat3:
-    """J_l(w): d/dt exp(w) exp(w)^T = [J_l(w) w_dot]x."""
-    return _kernels.left_jacobian(np.asarray(w, dtype=np.float64))
 
 
 def quat_to_matrix(q: NDArray[np.float64]) -> Mat3:
