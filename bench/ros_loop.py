@@ -150,13 +150,25 @@ def _cpu_self() -> float:
     return t.user + t.system
 
 
-def realtime(seconds: float, env: dict[str, str]) -> dict[str, Any]:
-    sim = Node("sim_bridge.node", "realtime", env)
-    ctrl = Node("eda_ros.nodes.impedance_controller", "realtime", env)
+def start_pair(mode: str, env: dict[str, str]) -> tuple[Node, Node, Probe]:
+    """sim_bridge and impedance_controller in ``mode`` and a probe; returns once the controller commands."""
+    sim = Node("sim_bridge.node", mode, env)
+    ctrl = Node("eda_ros.nodes.impedance_controller", mode, env)
     probe = Probe()
     try:
-        sim.wait_for("ready: mode realtime")
+        sim.wait_for(f"ready: mode {mode}")
         ctrl.wait_for("commanding")
+    except BaseException:
+        probe.close()
+        ctrl.stop()
+        sim.stop()
+        raise
+    return sim, ctrl, probe
+
+
+def realtime(seconds: float, env: dict[str, str]) -> dict[str, Any]:
+    sim, ctrl, probe = start_pair("realtime", env)
+    try:
         if not probe.spin_until(lambda: probe.n_cmd_total > 2000, 60.0):
             raise RuntimeError("no torque commands")
         probe.spin_for(1.0)  # warm-up
@@ -205,12 +217,8 @@ def realtime(seconds: float, env: dict[str, str]) -> dict[str, Any]:
 
 
 def lockstep(seconds: float, env: dict[str, str]) -> dict[str, Any]:
-    sim = Node("sim_bridge.node", "lockstep", env)
-    ctrl = Node("eda_ros.nodes.impedance_controller", "lockstep", env)
-    probe = Probe()
+    sim, ctrl, probe = start_pair("lockstep", env)
     try:
-        sim.wait_for("ready: mode lockstep")
-        ctrl.wait_for("commanding")
         if not probe.spin_until(lambda: probe.last_stamp > 0.5, 120.0):
             raise RuntimeError("the lockstep loop does not run")
         cpu0 = (sim.cpu_seconds(), ctrl.cpu_seconds())

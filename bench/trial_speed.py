@@ -2,11 +2,11 @@
 
 Run: python bench/trial_speed.py [--shapes square hexagon ...] [--no-breakdown]
 Each shape runs ``run_trial(TrialSpec(shape))`` with default parameters once, on one SimWorld kept for
-all shapes (as a campaign worker does) after a 10 ms warm-up trial (compiled kernels loaded, URDF built). The per-step breakdown
-wraps the runner's calls (physics step, joint-state read, estimator, controller, sequencer) with
-perf_counter in this process only; the wrappers themselves cost well under 1 us per call, and
-``--no-breakdown`` runs without them. The machine may be shared: the load average is printed with
-the figures, and ratios are only comparable within one run.
+all shapes (as a campaign worker does) after a 10 ms warm-up trial (compiled kernels loaded, URDF
+built). The per-step breakdown wraps the runner's calls (physics step, joint-state read, estimator,
+controller, sequencer) with perf_counter in this process only; the wrappers themselves cost well under
+1 us per call, and ``--no-breakdown`` runs without them. The machine may be shared: the load average
+is printed with the figures, and ratios are only comparable within one run.
 """
 
 from __future__ import annotations
