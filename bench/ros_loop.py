@@ -2,9 +2,14 @@
 
 Run: python bench/ros_loop.py [--seconds 20] [--lockstep-seconds 10]
 
-1. realtime: both nodes in ``mode:=realtime`` (sim paced at 1 kHz by the wall clock, controller 1 kHz
-   thread). A probe node in this process subscribes ``/eda/joint_torque_command`` and ``/joint_states``
-   and records each message's publisher timestamp (DDS source timestamp, system clock) for ``--seconds``:
+1. the pair alone: both nodes in ``mode:=realtime`` (sim paced at 1 kHz by the wall clock, controller
+   1 kHz thread) and nothing else for ``--seconds``; each node logs its own loop on exit
+   (:class:`eda_ros.core.realtime.PeriodStats`): the controller the periods between its torque
+   commands (p50 / p99 / max, share > 1.2 ms, commands / (span x 1 kHz)), the sim its step periods and
+   the share of its commanded steps that had a fresh command. This is the deployment the goals are for.
+2. with the probe: the same pair, and a probe node in this process that subscribes
+   ``/eda/joint_torque_command`` and ``/joint_states`` and records each message's publisher timestamp
+   (DDS source timestamp, system clock) for ``--seconds``:
    - commands delivered = torque commands seen / (seconds x 1 kHz);
    - sim steps with a fresh command = share of consecutive joint-state intervals (one physics step each)
      in which at least one torque command was published;
@@ -13,12 +18,13 @@ Run: python bench/ros_loop.py [--seconds 20] [--lockstep-seconds 10]
    - gaps in the sim-time stamps of /joint_states (> 1 ms: physics skipped ahead);
    - CPU of each node: utime + stime from /proc/<pid>/stat over the window, in % of one core;
    - the sim's own counters from its exit log (steps, drop-outs, overruns).
-2. lockstep: both in ``mode:=lockstep``; the ceiling is sim-time advance / wall time over
+   The probe is a third busy Python process on the machine (its CPU is printed).
+3. lockstep: both in ``mode:=lockstep``; the ceiling is sim-time advance / wall time over
    ``--lockstep-seconds`` (one physics step per command round trip across the processes).
 
-The probe runs in Python on the same machine and costs CPU itself (printed); /joint_states is
-best-effort, so the probe's joint-state count is a lower bound. The machine may be shared: the load
-average is printed with the figures. Goals (issue): >= 99 % of cycles, p99 period <= 1.2 ms.
+/joint_states is best-effort, so the probe's joint-state count is a lower bound. The machine may be
+shared: the load average is printed with the figures. Goals (issue): >= 99 % of cycles, p99 period
+<= 1.2 ms.
 """
 
 from __future__ import annotations
@@ -150,24 +156,70 @@ def _cpu_self() -> float:
     return t.user + t.system
 
 
-def start_pair(mode: str, env: dict[str, str]) -> tuple[Node, Node, Probe]:
-    """sim_bridge and impedance_controller in ``mode`` and a probe; returns once the controller commands."""
+def start_pair(mode: str, env: dict[str, str], probe: bool = True) -> tuple[Node, Node, Probe | None]:
+    """sim_bridge and impedance_controller in ``mode`` (and a probe); returns once the controller commands."""
     sim = Node("sim_bridge.node", mode, env)
     ctrl = Node("eda_ros.nodes.impedance_controller", mode, env)
-    probe = Probe()
+    prb = Probe() if probe else None
     try:
         sim.wait_for(f"ready: mode {mode}")
         ctrl.wait_for("commanding")
     except BaseException:
-        probe.close()
+        if prb is not None:
+            prb.close()
         ctrl.stop()
         sim.stop()
         raise
-    return sim, ctrl, probe
+    return sim, ctrl, prb
 
 
-def realtime(seconds: float, env: dict[str, str]) -> dict[str, Any]:
+LOOP_RE = (r"(\d+) cycles, last (\d+) periods over ([\d.]+) s: p50 / p99 / max ([\d.]+) / ([\d.]+) / "
+           r"([\d.]+) ms, ([\d.]+) % > 1.2 x")
+SIM_RE = (r"stopped: (\d+) steps, (\d+) rejected commands, (\d+) clamped steps, (\d+) drop-outs, "
+          r"(\d+) overruns, (\d+) of (\d+) commanded steps with a fresh command")
+
+
+def pair_alone(seconds: float, env: dict[str, str]) -> dict[str, Any]:
+    """The two nodes and nothing else: each reports its own loop on exit (no probe taking a core)."""
+    sim, ctrl, _ = start_pair("realtime", env, probe=False)
+    try:
+        cpu0 = (sim.cpu_seconds(), ctrl.cpu_seconds())
+        w0 = time.monotonic()
+        time.sleep(seconds)
+        wall = time.monotonic() - w0
+        cpu1 = (sim.cpu_seconds(), ctrl.cpu_seconds())
+    finally:
+        ctrl_out = ctrl.stop()
+        sim_out = sim.stop()
+    loop = re.search("control loop stopped: " + LOOP_RE, ctrl_out)
+    physics = re.search("physics loop: " + LOOP_RE, sim_out)
+    stopped = re.search(SIM_RE, sim_out)
+    if loop is None or physics is None or stopped is None:
+        raise RuntimeError(f"no loop statistics in the logs:\n{ctrl_out}\n{sim_out}")
+    n_cycles, span = int(loop.group(2)), float(loop.group(3))
+    return {
+        "wall": wall,
+        "span": span,
+        "n_cmd": int(loop.group(1)),
+        "delivered": n_cycles / (span * RATE_HZ),
+        "fresh": int(stopped.group(6)) / max(int(stopped.group(7)), 1),
+        "p50": float(loop.group(4)),
+        "p99": float(loop.group(5)),
+        "max": float(loop.group(6)),
+        "over_1_2": float(loop.group(7)) / 100.0,
+        "sim_p99": float(physics.group(5)),
+        "sim_max": float(physics.group(6)),
+        "cpu_sim": (cpu1[0] - cpu0[0]) / wall,
+        "cpu_ctrl": (cpu1[1] - cpu0[1]) / wall,
+        "sim_log": stopped.group(0),
+        "watchdog": "watchdog" in ctrl_out,
+    }
+
+
+def with_probe(seconds: float, env: dict[str, str]) -> dict[str, Any]:
+    """The pair watched over DDS by the probe in this process (what a third subscriber sees and costs)."""
     sim, ctrl, probe = start_pair("realtime", env)
+    assert probe is not None
     try:
         if not probe.spin_until(lambda: probe.n_cmd_total > 2000, 60.0):
             raise RuntimeError("no torque commands")
@@ -191,8 +243,7 @@ def realtime(seconds: float, env: dict[str, str]) -> dict[str, Any]:
     counts = np.diff(np.searchsorted(cmd, js, side="right"))
     stamps = np.array(probe.js_stamp)
     gaps = np.diff(stamps)
-    stopped = re.search(r"stopped: (\d+) steps, (\d+) rejected commands, (\d+) clamped steps, "
-                        r"(\d+) drop-outs, (\d+) overruns", sim_out)
+    stopped = re.search(SIM_RE, sim_out)
     return {
         "wall": wall,
         "n_cmd": cmd.size,
@@ -218,6 +269,7 @@ def realtime(seconds: float, env: dict[str, str]) -> dict[str, Any]:
 
 def lockstep(seconds: float, env: dict[str, str]) -> dict[str, Any]:
     sim, ctrl, probe = start_pair("lockstep", env)
+    assert probe is not None
     try:
         if not probe.spin_until(lambda: probe.last_stamp > 0.5, 120.0):
             raise RuntimeError("the lockstep loop does not run")
@@ -251,13 +303,28 @@ def main() -> int:
     rclpy.init()
     try:
         load0 = os.getloadavg()
-        rt = realtime(args.seconds, env)
+        alone = pair_alone(args.seconds, env)
+        rt = with_probe(args.seconds, env)
         ls = lockstep(args.lockstep_seconds, env)
         load1 = os.getloadavg()
     finally:
         rclpy.try_shutdown()
     rows = [
-        ("realtime window", f"{rt['wall']:.1f} s wall, {rt['n_cmd']} torque commands", ""),
+        ("1. the pair alone (each node's own log)", f"{alone['wall']:.1f} s window", ""),
+        ("commands published / expected (1 kHz)",
+         f"{alone['delivered'] * 100:.2f} % ({alone['n_cmd']} commands, {alone['span']:.1f} s)",
+         ">= 99 %"),
+        ("sim steps with a fresh command", f"{alone['fresh'] * 100:.2f} %", ""),
+        ("command period p50 / p99 / max",
+         f"{alone['p50']:.3f} / {alone['p99']:.3f} / {alone['max']:.3f} ms", "p99 <= 1.2 ms"),
+        ("command periods > 1.2 ms", f"{alone['over_1_2'] * 100:.2f} %", ""),
+        ("physics step period p99 / max", f"{alone['sim_p99']:.3f} / {alone['sim_max']:.3f} ms", ""),
+        ("CPU controller / sim (1 core = 100 %)",
+         f"{alone['cpu_ctrl'] * 100:.0f} / {alone['cpu_sim'] * 100:.0f} %", ""),
+        ("sim exit log", alone["sim_log"], ""),
+        ("controller watchdog fired", "yes" if alone["watchdog"] else "no", "no"),
+        ("2. with the probe (DDS timestamps)", f"{rt['wall']:.1f} s window, {rt['n_cmd']} torque commands",
+         ""),
         ("commands delivered / expected (1 kHz)", f"{rt['delivered'] * 100:.2f} %", ">= 99 %"),
         ("sim steps with a fresh command", f"{rt['fresh'] * 100:.2f} %", ""),
         ("command period p50 / p99 / max", f"{rt['p50']:.3f} / {rt['p99']:.3f} / {rt['max']:.3f} ms",
@@ -271,7 +338,7 @@ def main() -> int:
          f"{rt['cpu_ctrl'] * 100:.0f} / {rt['cpu_sim'] * 100:.0f} / {rt['cpu_probe'] * 100:.0f} %", ""),
         ("sim exit log", rt["sim_log"], ""),
         ("controller watchdog fired", "yes" if rt["watchdog"] else "no", "no"),
-        ("lockstep ceiling", f"{ls['steps_per_s']:.0f} steps/s = {ls['rtf']:.3f} x real time "
+        ("3. lockstep ceiling", f"{ls['steps_per_s']:.0f} steps/s = {ls['rtf']:.3f} x real time "
          f"({ls['sim_seconds']:.2f} sim s in {ls['wall']:.1f} s)", ""),
         ("lockstep CPU controller / sim",
          f"{ls['cpu_ctrl'] * 100:.0f} / {ls['cpu_sim'] * 100:.0f} %", ""),

@@ -57,7 +57,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray
 
 from eda_ros.config_paths import config_file
-from eda_ros.core.realtime import prepare_control_process
+from eda_ros.core.realtime import PeriodStats, prepare_control_process
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.core.wrench_estimator import EstimatorConfig, ExternalWrenchEstimator
 from eda_ros.nodes import convert
@@ -178,6 +178,9 @@ class SimBridgeNode(Node):
         self.clamped_steps = 0
         self.dropouts = 0
         self.overruns = 0
+        self.commanded_steps = 0  # realtime: steps since the first torque command
+        self.fresh_steps = 0  # realtime: of those, steps with a command received since the step before
+        self.periods = PeriodStats(self.dt)  # realtime: times of the physics steps
         self._running = False
         self._thread: threading.Thread | None = None
 
@@ -344,6 +347,7 @@ class SimBridgeNode(Node):
         period = self.dt
         timeout = self.values["command_timeout"]
         deadline = time.monotonic()
+        last_step = -math.inf  # monotonic [s]
         while self._running:
             deadline += period
             delay = deadline - time.monotonic()
@@ -365,6 +369,11 @@ class SimBridgeNode(Node):
                     tau = self.robot.gravity(q)
                 else:
                     tau = self._cmd
+                if self._cmd is not None:
+                    self.commanded_steps += 1
+                    self.fresh_steps += self._cmd_received > last_step
+                last_step = time.monotonic()
+                self.periods.mark()
                 try:
                     self._step(tau)
                 except RCLError:
@@ -435,7 +444,10 @@ def main(args: list[str] | None = None) -> int:
         node.close()
         node.get_logger().info(
             f"stopped: {node.steps} steps, {node.rejected} rejected commands, "
-            f"{node.clamped_steps} clamped steps, {node.dropouts} drop-outs, {node.overruns} overruns")
+            f"{node.clamped_steps} clamped steps, {node.dropouts} drop-outs, {node.overruns} overruns, "
+            f"{node.fresh_steps} of {node.commanded_steps} commanded steps with a fresh command")
+        if node.mode == "realtime":
+            node.get_logger().info(f"physics loop: {node.periods.summary()}")
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

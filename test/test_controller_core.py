@@ -7,6 +7,7 @@ import pytest
 from eda_ros.core.control_law import LawConfig
 from eda_ros.core.controller import EdaController, SafetyLimits
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
+from eda_ros.core.realtime import PeriodStats
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.primitives import Oscillation, Submovement
 
@@ -114,3 +115,26 @@ def test_shipped_controller_config_file_matches_the_schema_defaults():
 
     shipped = CONTROLLER_SCHEMA.load_yaml(config_file("impedance_controller.yaml"))
     assert shipped == CONTROLLER_SCHEMA.defaults()
+
+
+# ------------------------------------------------------------------------------------------- loop timing
+def test_period_stats_keep_the_newest_periods_and_count_late_ones() -> None:
+    times = iter([0, 1_000_000, 2_000_000, 5_000_000, 6_000_000, 7_000_000])  # [ns]
+    stats = PeriodStats(0.001, capacity=4, clock=lambda: next(times))
+    assert stats.summary() == "0 cycles, no period measured"
+    with pytest.raises(ValueError, match="nominal_period"):
+        PeriodStats(0.0)
+    for _ in range(6):
+        stats.mark()
+    assert stats.count == 6
+    # the ring keeps the last 4 marks: 2, 5, 6, 7 ms
+    np.testing.assert_allclose(stats.periods(), [0.003, 0.001, 0.001])
+    assert "6 cycles, last 3 periods over 0.005 s" in stats.summary()
+    assert "max 1.000 / 2.960 / 3.000 ms" in stats.summary()
+    assert "33.33 % > 1.2 x 1 ms" in stats.summary()
+    stats = PeriodStats(0.001)
+    stats.mark()
+    stats.mark()
+    assert stats.count == 2 and stats.periods().shape == (1,) and stats.periods()[0] >= 0.0
+    stats.reset()
+    assert stats.count == 0 and stats.periods().size == 0

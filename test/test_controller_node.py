@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import sys
 import time
@@ -567,6 +568,14 @@ def test_watchdog_stops_commanding_when_the_bridge_dies() -> None:
         assert probe.spin_until(lambda: probe.n_cmd > n + 500, 60.0), "commanding did not resume"
         ctrl.wait_for_output("re-arming", timeout=10.0)
         assert probe.spin_until(lambda: not probe.states[-1].watchdog_tripped, 10.0)
+        # on exit the loop reports its command periods; the time without the bridge is one of them
+        assert ctrl.stop() == 0
+        loop = re.search(r"control loop stopped: (\d+) cycles, last (\d+) periods over ([\d.]+) s: "
+                         r"p50 / p99 / max ([\d.]+) / ([\d.]+) / ([\d.]+) ms", ctrl.output())
+        assert loop, "no loop statistics in the controller's log"
+        assert int(loop.group(1)) >= probe.n_cmd - 50, "the log counts fewer commands than were seen"
+        assert 0.5 < float(loop.group(4)) < 2.0, "median period far from 1 ms"
+        assert float(loop.group(6)) > 1000.0, "the watchdog gap (> 1.5 s) is missing from the periods"
     except BaseException:
         for p in procs:
             sys.stderr.write(f"\n----- output of {p.name} -----\n{p.output()}\n")

@@ -1,9 +1,13 @@
-"""Process set-up for control loops: single-threaded BLAS and a frozen garbage collector."""
+"""Process set-up for control loops (single-threaded BLAS, a frozen garbage collector) and their timing."""
 
 from __future__ import annotations
 
 import gc
+import time
+from collections.abc import Callable
 
+import numpy as np
+from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
 _limits: threadpool_limits | None = None
@@ -29,3 +33,57 @@ def prepare_control_process() -> None:
     single_threaded_blas()
     gc.collect()
     gc.freeze()
+
+
+class PeriodStats:
+    """Periods between consecutive :meth:`mark` calls of a loop, over the last ``capacity`` marks.
+
+    ``mark`` costs one clock read and one array store (no allocation), so a 1 kHz loop can call it
+    every cycle; :meth:`summary` computes the percentiles when asked.
+    """
+
+    def __init__(
+        self, nominal_period: float, capacity: int = 120_000, clock: Callable[[], int] = time.monotonic_ns
+    ) -> None:
+        """``nominal_period`` [s]; ``clock`` returns integer nanoseconds."""
+        if not nominal_period > 0.0:
+            raise ValueError(f"nominal_period: must be > 0 s, got {nominal_period!r}")
+        if capacity < 2:
+            raise ValueError(f"capacity: must be >= 2, got {capacity!r}")
+        self.nominal_period = nominal_period
+        self._clock = clock
+        self._t = np.zeros(capacity, dtype=np.int64)
+        self._n = 0
+
+    def reset(self) -> None:
+        """Forget every mark (e.g. after the loop paused: that gap is no period of the loop)."""
+        self._n = 0
+
+    def mark(self) -> None:
+        """Record now (monotonic clock)."""
+        self._t[self._n % self._t.size] = self._clock()
+        self._n += 1
+
+    @property
+    def count(self) -> int:
+        """Marks since the last reset."""
+        return self._n
+
+    def periods(self) -> NDArray[np.float64]:
+        """The recorded periods [s], oldest first (at most ``capacity - 1``)."""
+        n, cap = self._n, self._t.size
+        t = self._t[:n] if n <= cap else np.roll(self._t, -(n % cap))
+        return np.diff(t) * 1e-9
+
+    def summary(self, late_factor: float = 1.2) -> str:
+        """'N cycles, last M periods over T s: p50 / p99 / max X / Y / Z ms, P % > late_factor x nominal'."""
+        p = self.periods()
+        if p.size == 0:
+            return f"{self._n} cycles, no period measured"
+        late = float(np.mean(p > late_factor * self.nominal_period))
+        p50, p99 = np.percentile(p, [50.0, 99.0]) * 1e3
+        return (
+            f"{self._n} cycles, last {p.size} periods over {p.sum():.3f} s: p50 / p99 / max {p50:.3f} / "
+            f"{p99:.3f} / {p.max() * 1e3:.3f} ms, {late * 100:.2f} % > {late_factor:g} x "
+            f"{self.nominal_period * 1e3:g} ms"
+        )

@@ -30,7 +30,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
-from eda_ros.core.realtime import prepare_control_process
+from eda_ros.core.realtime import PeriodStats, prepare_control_process
 from eda_ros.nodes import convert, spin
 from eda_ros.nodes.ros_params import declare_schema, read_schema
 from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
@@ -79,6 +79,7 @@ class ImpedanceControllerNode(LifecycleNode):
         self._last_error = ""
         self._thread: threading.Thread | None = None
         self._running = False
+        self._periods: PeriodStats | None = None  # realtime: publication times of the torque commands
         self._last_out: ControllerOutput | None = None
         self._last_state_pub = 0.0
         self._subs: list[Subscription] = []
@@ -131,6 +132,7 @@ class ImpedanceControllerNode(LifecycleNode):
                 self._pending_activation = True
                 self.get_logger().info("activated: waiting for the first /joint_states to set x0")
         if self.values["mode"] == "realtime":
+            self._periods = PeriodStats(1.0 / self.values["rate_hz"])
             self._running = True
             self._thread = threading.Thread(target=self._loop, name="eda_control_loop", daemon=True)
             self._thread.start()
@@ -163,10 +165,14 @@ class ImpedanceControllerNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _stop_loop(self) -> None:
+        """Stop the realtime loop thread and log its command periods (gaps of a tripped watchdog count)."""
         self._running = False
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=1.0)
         self._thread = None
+        if self._periods is not None:
+            self.get_logger().info(f"control loop stopped: {self._periods.summary()}")
+            self._periods = None
 
     # ----- inputs
     def _reject(self, what: str, exc: Exception) -> None:
@@ -276,6 +282,8 @@ class ImpedanceControllerNode(LifecycleNode):
     # ----- control
     def _start_commanding(self, sample: _Sample) -> None:
         assert self.ctrl is not None
+        if self._watchdog_tripped:  # the loop saw fresh states, or the source restarted its clock
+            self.get_logger().warning("joint states are back: re-arming from the measured pose")
         self.ctrl.activate(sample.q, sample.t)
         self._last_state_pub = -1e9
         self._answered_t = -1.0
@@ -341,9 +349,11 @@ class ImpedanceControllerNode(LifecycleNode):
                         self._publish_state(sample.t)
                     continue
                 if self._watchdog_tripped:
-                    self.get_logger().warning("joint states are back: re-arming from the measured pose")
                     self._start_commanding(sample)
                 self._control_step(sample)
+                periods = self._periods
+                if periods is not None:
+                    periods.mark()
 
     def _publish_state(self, t: float) -> None:
         out = self._last_out
