@@ -409,6 +409,75 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+# Oscillation rows of compose_trajectory / oscillation_offset: the envelope at t and the time since the
+# start, then the oscillation's constant parameters (Oscillation.kernel_row builds them).
+OSC_ENVELOPE = 0  # 3 columns: E, dE/dt [1/s], d2E/dt2 [1/s^2]
+OSC_TAU = 3  # [s] since the start
+OSC_PATTERN = 4  # PATTERN_* code
+OSC_OMEGA = 5  # [rad/s]
+OSC_RATIO = 6
+OSC_GROWTH = 7  # [1/s]
+OSC_AXIS_A = 8  # OSC_AXIS_A + 1: axis b
+OSC_FRAME = 10  # 1 tool, 0 world
+OSC_AMPLITUDE = 11  # 6 columns [m, rad]
+OSC_PHASE = 17  # 6 columns [rad]
+OSC_COLUMNS = 23
+PATTERN_SINE, PATTERN_LISSAJOUS, PATTERN_SPIRAL = 0, 1, 2
+
+
+@njit(cache=True)
+def oscillation_offset(row: np.ndarray, o: np.ndarray, do: np.ndarray, ddo: np.ndarray) -> None:
+    """Offset o(t) = E(t) P(tau) of one oscillation (6,) [m, rad] and its first and second time derivatives
+    into ``o``, ``do``, ``ddo``, from a row of (OSC_COLUMNS,): E, dE/dt, d2E/dt2 (columns 0-2), tau [s],
+    pattern code, omega = 2 pi f [rad/s], ratio, growth [1/s], axes a and b, frame (1 tool, 0 world),
+    amplitude (6,) [m, rad] and phase (6,) [rad]. Patterns: sine A_i sin(omega tau + phi_i) on every DOF;
+    lissajous A_a sin(omega tau + phi_a), A_b sin(ratio omega tau + phi_b); spiral radius A (1 + g tau),
+    A_a (1 + g tau) cos(omega tau + phi_a), A_b (1 + g tau) sin(omega tau + phi_a)."""
+    e, de, dde = row[OSC_ENVELOPE], row[OSC_ENVELOPE + 1], row[OSC_ENVELOPE + 2]
+    tau = row[OSC_TAU]
+    pattern = int(row[OSC_PATTERN])
+    om = row[OSC_OMEGA]
+    p = np.zeros(6)
+    dp = np.zeros(6)
+    ddp = np.zeros(6)
+    if pattern == PATTERN_SINE:
+        for i in range(6):
+            A = row[OSC_AMPLITUDE + i]
+            arg = om * tau + row[OSC_PHASE + i]
+            sn, cs = math.sin(arg), math.cos(arg)
+            p[i] = A * sn
+            dp[i] = A * om * cs
+            ddp[i] = -A * om * om * sn
+    elif pattern == PATTERN_LISSAJOUS:
+        for k in range(2):
+            i = int(row[OSC_AXIS_A + k])
+            w = om if k == 0 else om * row[OSC_RATIO]
+            A = row[OSC_AMPLITUDE + i]
+            arg = w * tau + row[OSC_PHASE + i]
+            sn, cs = math.sin(arg), math.cos(arg)
+            p[i] = A * sn
+            dp[i] = A * w * cs
+            ddp[i] = -A * w * w * sn
+    else:
+        growth = row[OSC_GROWTH]
+        a = int(row[OSC_AXIS_A])
+        g = 1.0 + growth * tau
+        arg = om * tau + row[OSC_PHASE + a]
+        c, sn = math.cos(arg), math.sin(arg)
+        for k in range(2):
+            # radius r = A g, angle arg: x = r cos, y = r sin (each axis with its own amplitude)
+            i = int(row[OSC_AXIS_A + k])
+            f, df = (c, -sn) if k == 0 else (sn, c)
+            A = row[OSC_AMPLITUDE + i]
+            p[i] = A * g * f
+            dp[i] = A * (growth * f + g * om * df)
+            ddp[i] = A * (2.0 * growth * om * df - g * om * om * f)
+    for i in range(6):
+        o[i] = e * p[i]
+        do[i] = de * p[i] + e * dp[i]
+        ddo[i] = dde * p[i] + 2.0 * de * dp[i] + e * ddp[i]
+
+
 @njit(cache=True)
 def compose_trajectory(
     p_base: np.ndarray,
@@ -423,9 +492,9 @@ def compose_trajectory(
     """x0 = base (+) submovements (+) oscillations into (p, R, twist, accel), LOCAL_WORLD_ALIGNED.
 
     ``subs`` (m, 9), in start-time order: s, ds/dt, d2s/dt2 of the profile, displacement D (3,) [m] and
-    rotation omega (3,) [rad] in world axes; x0 += s D, R = exp(s omega) R. ``oscs`` (k, 19): offset o (6,),
-    its first and second time derivatives (6,) each, then 1.0 for a tool-frame offset (rotated by the
-    submovement pose and its motion) or 0.0 for world axes; p += o_lin, R = exp(o_rot) R.
+    rotation omega (3,) [rad] in world axes; x0 += s D, R = exp(s omega) R. ``oscs`` (k, OSC_COLUMNS), rows
+    of :func:`oscillation_offset`: the offset o is in tool axes (rotated by the submovement pose and its
+    motion) or world axes (OSC_FRAME); p += o_lin, R = exp(o_rot) R.
     """
     pp = p_base.copy()
     RR = R_base.copy()
@@ -450,11 +519,12 @@ def compose_trajectory(
         w_i = ds * rot
         alpha = _mv(E, alpha) + _cross(w_i, w_prev) + dds * rot
         w = w_prev + w_i
+    o = np.empty(6)
+    do = np.empty(6)
+    ddo = np.empty(6)
     for i in range(oscs.shape[0]):
-        o = oscs[i, 0:6].copy()
-        do = oscs[i, 6:12].copy()
-        ddo = oscs[i, 12:18].copy()
-        if oscs[i, 18] != 0.0:
+        oscillation_offset(oscs[i], o, do, ddo)
+        if oscs[i, OSC_FRAME] != 0.0:
             # tool-frame offset: express it (and its derivatives) in world axes of a frame turning at w, alpha
             for b in range(2):
                 sl = slice(3 * b, 3 * b + 3)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from eda_ros.core import _kernels
 from eda_ros.core.validation import (
     array_in_range,
     finite_array,
@@ -19,7 +20,7 @@ from eda_ros.core.validation import (
 from ._basis import min_jerk
 from ._submovement import FRAMES
 
-PATTERNS = ("sine", "lissajous", "spiral")
+PATTERNS = ("sine", "lissajous", "spiral")  # in the order of the _kernels.PATTERN_* codes
 MAX_FREQUENCY_HZ = 50.0
 MAX_AMPLITUDE = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5])  # [m, m, m, rad, rad, rad]
 
@@ -86,6 +87,12 @@ class Oscillation:
         else:
             self._length = None
         self._cancel: tuple[float, float] | None = None
+        a, b = self.axes
+        self._constants = [
+            float(PATTERNS.index(self.pattern)), 2.0 * math.pi * self.frequency, self.ratio, self.growth,
+            float(a), float(b), 1.0 if self.frame == "tool" else 0.0, *self.amplitude.tolist(),
+            *self.phase.tolist(),
+        ]  # fmt: skip
 
     @property
     def end_time(self) -> float:
@@ -119,42 +126,22 @@ class Oscillation:
 
     def evaluate(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Offset of x0 at ``t``: (pose, twist, accel), each shape (6,), in ``frame`` axes."""
+        o, do, ddo = np.zeros(6), np.zeros(6), np.zeros(6)
+        row = self.kernel_row(t)
+        if row is not None:
+            _kernels.oscillation_offset(np.array(row), o, do, ddo)
+        return o, do, ddo
+
+    def kernel_row(self, t: float) -> list[float] | None:
+        """The row of ``_kernels.oscillation_offset`` at ``t`` [s] (None while the envelope is zero).
+
+        The constant part is built at construction, like the length: change a field with
+        ``dataclasses.replace``, not by assignment.
+        """
         e, de, dde = self.envelope(t)
         if e == 0.0 and de == 0.0 and dde == 0.0:
-            z = np.zeros(6)
-            return z, z.copy(), z.copy()
-        p, dp, ddp = self._pattern(t - self.start_time)
-        return e * p, de * p + e * dp, dde * p + 2.0 * de * dp + e * ddp
-
-    def _pattern(self, tau: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        om = 2.0 * math.pi * self.frequency
-        A, ph = self.amplitude, self.phase
-        p, dp, ddp = np.zeros(6), np.zeros(6), np.zeros(6)
-        if self.pattern == "sine":
-            arg = om * tau + ph
-            p[:] = A * np.sin(arg)
-            dp[:] = A * om * np.cos(arg)
-            ddp[:] = -A * om * om * np.sin(arg)
-            return p, dp, ddp
-        a, b = self.axes
-        if self.pattern == "lissajous":
-            for i, w in ((a, om), (b, om * self.ratio)):
-                arg = w * tau + ph[i]
-                p[i], dp[i], ddp[i] = (
-                    A[i] * math.sin(arg),
-                    A[i] * w * math.cos(arg),
-                    -A[i] * w * w * math.sin(arg),
-                )
-            return p, dp, ddp
-        g = 1.0 + self.growth * tau
-        arg = om * tau + ph[a]
-        c, s = math.cos(arg), math.sin(arg)
-        # radius r = A g, angle arg: x = r cos, y = r sin (each axis with its own amplitude)
-        for i, f, df in ((a, c, -s), (b, s, c)):
-            p[i] = A[i] * g * f
-            dp[i] = A[i] * (self.growth * f + g * om * df)
-            ddp[i] = A[i] * (2.0 * self.growth * om * df - g * om * om * f)
-        return p, dp, ddp
+            return None
+        return [e, de, dde, t - self.start_time, *self._constants]
 
 
 def _fall(dt: float, fall_time: float, start_value: float) -> tuple[float, float, float]:

@@ -50,6 +50,8 @@ class Submovement:
         self.basis = one_of("submovement.basis", self.basis, BASES)
         self.frame = one_of("submovement.frame", self.frame, FRAMES)
         self._basis = get_basis(self.basis)
+        # D and omega as the row tail of _kernels.compose_trajectory; change them with dataclasses.replace
+        self.kernel_constants = [*self.displacement.tolist(), *self.rotation.tolist()]
 
     @classmethod
     def to_target(

@@ -13,10 +13,8 @@ from eda_ros.core.validation import finite_array
 from ._oscillation import Oscillation
 from ._submovement import Submovement
 
-_TOOL = np.ones(1)
-_WORLD = np.zeros(1)
 _NO_SUBMOVEMENT = np.zeros((0, 9))
-_NO_OSCILLATION = np.zeros((0, 19))
+_NO_OSCILLATION = np.zeros((0, _kernels.OSC_COLUMNS))
 
 
 @dataclass
@@ -102,16 +100,11 @@ class VirtualTrajectory:
         if not self.submovements and not self.oscillations:
             # x0 holds still at the base: nothing to compose
             return TrajectoryPoint(self.p_base.copy(), self.R_base.copy(), np.zeros(6), np.zeros(6))
-        rows = []
-        for osc in self.oscillations:
-            o, do, ddo = osc.evaluate(t)
-            rows.append(np.concatenate((o, do, ddo, _TOOL if osc.frame == "tool" else _WORLD)))
+        rows = [row for row in (osc.kernel_row(t) for osc in self.oscillations) if row is not None]
         return self._compose(t, np.array(rows) if rows else _NO_OSCILLATION)
 
     def _compose(self, t: float, oscs: NDArray[np.float64]) -> TrajectoryPoint:
-        subs = [
-            (*sm.profile(t), *sm.displacement.tolist(), *sm.rotation.tolist()) for sm in self.submovements
-        ]
+        subs = [[*sm.profile(t), *sm.kernel_constants] for sm in self.submovements]
         point = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
         _kernels.compose_trajectory(
             self.p_base,
