@@ -21,8 +21,9 @@ import pybullet as pb
 from numpy.typing import ArrayLike, NDArray
 
 from eda_ros.config_paths import config_dir, config_file
+from eda_ros.core._kernels import limit_torque
 from eda_ros.core.robot_model import default_urdf_path
-from eda_ros.core.validation import finite_array, finite_scalar, non_negative, positive
+from eda_ros.core.validation import finite_array, finite_scalar, finite_vector, non_negative, positive
 from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_xyzw
 
 JOINT_NAMES = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
@@ -377,9 +378,8 @@ class SimWorld:
         clamped; ``torque_clamped`` tells whether this step clamped.
         """
         self._require_reset()
-        t = finite_array("tau", tau, (7,))
-        applied = np.clip(t, -self._effort, self._effort)
-        self._clamped = bool(np.any(applied != t))
+        applied = finite_vector("tau", tau, 7).copy()
+        self._clamped = bool(limit_torque(applied, applied, False, self._effort, self._effort))
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.TORQUE_CONTROL, forces=applied.tolist(),
                                      physicsClientId=self._cid)
         pb.stepSimulation(physicsClientId=self._cid)
@@ -388,7 +388,7 @@ class SimWorld:
         if self.config.torque_noise_std > 0.0:
             self._tau_measured = applied + self._rng.normal(0.0, self.config.torque_noise_std, 7)
         else:
-            self._tau_measured = applied.copy()
+            self._tau_measured = applied  # neither is changed in place
         if self.config.track_penetration:
             pts = pb.getContactPoints(bodyA=self._robot, physicsClientId=self._cid)
             if pts:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from typing import Any
 
@@ -24,6 +25,19 @@ def finite_array(name: str, value: ArrayLike, shape: tuple[int, ...] | None = No
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: must be finite, got {_short(value)}")
     return arr
+
+
+def finite_vector(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
+    """:func:`finite_array` of shape (n,), but ``value`` itself (no copy) when it already is a finite float64
+    (n,) array: the cheap check of a hot path (one reduction; a sum that overflows takes the full check)."""
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.shape == (n,)
+        and math.isfinite(np.add.reduce(value))
+    ):
+        return value
+    return finite_array(name, value, (n,))
 
 
 def finite_scalar(name: str, value: Any) -> float:

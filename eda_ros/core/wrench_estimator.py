@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from . import _kernels
 from .robot_model import RobotModel, RobotState
-from .validation import finite_array, non_negative, positive
+from .validation import finite_array, finite_vector, non_negative, positive
 
 
 @dataclass(frozen=True)
@@ -71,9 +71,9 @@ class ExternalWrenchEstimator:
         Non-finite inputs leave the estimate unchanged and raise ValueError naming the field.
         """
         n = self.robot.n
-        q = _checked("q", q, n)
-        dq = _checked("dq", dq, n)
-        tau = _checked("tau_measured", tau_measured, n)
+        q = finite_vector("q", q, n)
+        dq = finite_vector("dq", dq, n)
+        tau = finite_vector("tau_measured", tau_measured, n)
         m, d = self.robot.model, self.data
         M = pin.crba(m, d, q)
         C = pin.computeCoriolisMatrix(m, d, q, dq)
@@ -89,7 +89,7 @@ class ExternalWrenchEstimator:
         ``state`` is what :meth:`RobotModel.update` returned (M, g and J are taken from it; only
         C(q, dq)^T dq is computed here). Same result as :meth:`update` up to floating-point rounding.
         """
-        tau = _checked("tau_measured", tau_measured, self.robot.n)
+        tau = finite_vector("tau_measured", tau_measured, self.robot.n)
         C = pin.computeCoriolisMatrix(self.robot.model, self.data, state.q, state.dq)
         self._observe(state.M, C, state.g, state.dq, tau, dt)
         return self._map(state.q, self.tau_ext, dt, state.J)
@@ -148,15 +148,3 @@ class ExternalWrenchEstimator:
             self._alpha = alpha
             self._cached_for = key
         return self._damping2, self._alpha
-
-
-def _checked(name: str, value: NDArray[np.float64], n: int) -> NDArray[np.float64]:
-    """``value`` itself when it already is a finite float64 (n,) array (cheap check), else finite_array."""
-    if (
-        type(value) is np.ndarray
-        and value.dtype == np.float64
-        and value.shape == (n,)
-        and math.isfinite(np.add.reduce(value))
-    ):
-        return value
-    return finite_array(name, value, (n,))
