@@ -23,6 +23,7 @@ from eda_ros.learn import (
     read_tsv,
     train,
 )
+from eda_ros.learn.model import ALPHA_GRID
 
 HEADER = "k_x k_y k_z k_A k_B k_C damp_t damp_r success partialSuccess"
 RANGES = {"k_x": (50.0, 1000.0), "k_A": (5.0, 200.0), "damp_r": (0.1, 0.9)}
@@ -157,9 +158,23 @@ def synthetic_model() -> SuccessModel:
     return train(_synthetic(3000), TrainOptions(folds=2, seed=0), bins)
 
 
+def test_noisy_labels_get_the_larger_penalty() -> None:
+    data = _synthetic(1500, seed=2)
+    assert data.y is not None
+    flip = np.random.default_rng(3).random(len(data)) < 0.25  # a quarter of the outcomes flipped
+    noisy = Dataset(data.names, data.X, np.where(flip, 1 - data.y, data.y), None, "noisy synthetic")
+    m = train(noisy, TrainOptions(folds=2, seed=0)).metrics
+    assert m["alpha"] == max(ALPHA_GRID), m["alpha_cv_auc"]
+    fixed = train(noisy, TrainOptions(folds=2, seed=0, alpha=1e-4)).metrics
+    assert fixed["alpha"] == 1e-4 and "alpha_cv_auc" not in fixed
+
+
 def test_synthetic_feasible_box_is_recovered(synthetic_model: SuccessModel) -> None:
     m = synthetic_model.metrics
     assert m["folds"] == 2 and m["roc_auc"] > 0.98 and m["balanced_accuracy"] > 0.9
+    # the penalty was chosen by cross-validation: noise-free labels do not want the largest one
+    assert set(m["alpha_cv_auc"]) == {f"{a:g}" for a in ALPHA_GRID} and m["alpha"] < max(ALPHA_GRID)
+    assert m["alpha_cv_auc"][f"{m['alpha']:g}"] == m["roc_auc"]
     # held-out data from another seed
     test = _synthetic(2000, seed=1)
     p = synthetic_model.predict(test.X)

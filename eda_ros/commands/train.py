@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from eda_ros.learn.data import load_dataset
-from eda_ros.learn.model import TrainOptions, train
+from eda_ros.learn.model import ALPHA_GRID, TrainOptions, train
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -16,7 +16,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hidden", type=int, nargs="+", default=[32, 32], help="hidden layer sizes")
     parser.add_argument("--folds", type=int, default=5, help="stratified cross-validation folds (default 5)")
     parser.add_argument(
-        "--alpha", type=float, default=1e-4, help="L2 weight penalty of the MLP (default 1e-4)"
+        "--alpha",
+        type=float,
+        default=None,
+        help="L2 weight penalty of the MLP (default: the best of "
+        f"{', '.join(f'{a:g}' for a in ALPHA_GRID)} by cross-validated ROC AUC)",
     )
     parser.add_argument("--max-iter", type=int, default=2000, help="MLP training epochs at most")
     parser.add_argument("--seed", type=int, default=0, help="seed of the split, oversampling and weights")
@@ -67,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         oversample=not args.no_oversample,
     )
-    if not args.alpha >= 0.0:
+    if args.alpha is not None and not args.alpha >= 0.0:
         raise ValueError(f"--alpha: must be >= 0, got {args.alpha:g}")
     bins: dict[str, list[list[float]]] | None = _bins_from_store(args.data) or _default_bins(data.names)
     if bins is not None and len(bins) != len(data.names):
@@ -84,6 +88,9 @@ def run(args: argparse.Namespace) -> int:
         def f(k: str) -> str:
             return "nan" if math.isnan(m[k]) else f"{m[k]:.3f}"
 
+        if "alpha_cv_auc" in m:
+            tried = ", ".join(f"{a}: {auc:.3f}" for a, auc in m["alpha_cv_auc"].items())
+            print(f"L2 penalty alpha {m['alpha']:g}, the best CV ROC AUC of {tried}")
         print(
             f"{m['folds']}-fold stratified CV (out of fold): ROC AUC {f('roc_auc')}, balanced accuracy "
             f"{f('balanced_accuracy')}, F1 {f('f1')}, Brier {f('brier')}"

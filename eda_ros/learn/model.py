@@ -9,7 +9,8 @@ that of the rebalanced model, not a calibrated probability of success.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -24,13 +25,20 @@ from sklearn.preprocessing import StandardScaler
 from eda_ros.learn.data import Dataset
 
 MODEL_FORMAT = "eda_ros.learn.model/1"
+# Campaign and real-robot labels are noisy (random hole offset, unmodelled effects): 1e-4 fits the noise
+# (held-out AUC 0.74 on two 1.6-1.8k-trial campaign stores, 1.0: 0.80-0.81, and 4x faster to train),
+# while a noise-free sharp boundary wants a small penalty (1.0 blurs a synthetic box by 0.1 in xi_r).
+ALPHA_GRID = (1e-4, 1e-2, 1.0)
+REFIT_ALPHA = 1.0  # the refits of active learning (no time for a selection per batch)
 
 
 @dataclass
 class TrainOptions:
     hidden: tuple[int, ...] = (32, 32)
     max_iter: int = 2000
-    alpha: float = 1e-4
+    # L2 penalty of the MLP (sklearn scales it by 1/n_samples); None: :func:`train` picks it from
+    # ALPHA_GRID by cross-validated ROC AUC and :func:`fit` uses REFIT_ALPHA
+    alpha: float | None = None
     folds: int = 5
     seed: int = 0
     oversample: bool = True
@@ -117,7 +125,7 @@ def _pipeline(opts: TrainOptions) -> Pipeline:
                 "mlp",
                 MLPClassifier(
                     hidden_layer_sizes=opts.hidden,
-                    alpha=opts.alpha,
+                    alpha=REFIT_ALPHA if opts.alpha is None else opts.alpha,
                     max_iter=opts.max_iter,
                     early_stopping=False,
                     random_state=opts.seed,
@@ -181,7 +189,22 @@ def fit(data: Dataset, opts: TrainOptions, bins: dict[str, list[list[float]]] | 
 def train(
     data: Dataset, opts: TrainOptions, bins: dict[str, list[list[float]]] | None = None
 ) -> SuccessModel:
-    """Cross-validated metrics, then the model fitted on all the data."""
+    """Cross-validated metrics, then the model fitted on all the data.
+
+    With ``opts.alpha`` None the penalty is the one of ALPHA_GRID with the best out-of-fold ROC AUC (on
+    the same folds: the reported metrics are those of the winner, slightly optimistic for it);
+    ``metrics["alpha"]`` is the penalty used, ``metrics["alpha_cv_auc"]`` what each candidate scored.
+    """
+    y = _labels(data)
+    if opts.alpha is not None:
+        metrics = {**cross_validate(data.X, y, opts), "alpha": opts.alpha}
+    else:
+        tried = {a: cross_validate(data.X, y, replace(opts, alpha=a)) for a in ALPHA_GRID}
+        auc = {a: m.get("roc_auc", float("nan")) for a, m in tried.items()}
+        valid = [a for a in ALPHA_GRID if not math.isnan(auc[a])]
+        best = max(valid, key=lambda a: auc[a]) if valid else REFIT_ALPHA
+        opts = replace(opts, alpha=best)
+        metrics = {**tried[best], "alpha": best, "alpha_cv_auc": {f"{a:g}": auc[a] for a in ALPHA_GRID}}
     model = fit(data, opts, bins)
-    model.metrics = cross_validate(data.X, _labels(data), opts)
+    model.metrics = metrics
     return model
