@@ -150,7 +150,7 @@ def _rows(db: Path) -> dict[tuple[int, int], tuple[int, str, float, float]]:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(400)
+@pytest.mark.timeout(900)  # ~100 s on a quiet machine; a loaded one starts Ray's processes slowly
 def test_ray_backend_matches_local_and_survives_a_killed_actor(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
