@@ -426,6 +426,20 @@ PATTERN_SINE, PATTERN_LISSAJOUS, PATTERN_SPIRAL = 0, 1, 2
 
 
 @njit(cache=True)
+def _sinusoid(
+    row: np.ndarray, i: int, w: float, tau: float, p: np.ndarray, dp: np.ndarray, ddp: np.ndarray
+) -> None:
+    """DOF i of an oscillation row: A_i sin(w tau + phi_i) into p[i], its first and second time
+    derivatives into dp[i], ddp[i] (w [rad/s], tau [s])."""
+    A = row[OSC_AMPLITUDE + i]
+    arg = w * tau + row[OSC_PHASE + i]
+    sn, cs = math.sin(arg), math.cos(arg)
+    p[i] = A * sn
+    dp[i] = A * w * cs
+    ddp[i] = -A * w * w * sn
+
+
+@njit(cache=True)
 def oscillation_offset(row: np.ndarray, o: np.ndarray, do: np.ndarray, ddo: np.ndarray) -> None:
     """Offset o(t) = E(t) P(tau) of one oscillation (6,) [m, rad] and its first and second time derivatives
     into ``o``, ``do``, ``ddo``, from a row of (OSC_COLUMNS,): E, dE/dt, d2E/dt2 (columns 0-2), tau [s],
@@ -442,22 +456,10 @@ def oscillation_offset(row: np.ndarray, o: np.ndarray, do: np.ndarray, ddo: np.n
     ddp = np.zeros(6)
     if pattern == PATTERN_SINE:
         for i in range(6):
-            A = row[OSC_AMPLITUDE + i]
-            arg = om * tau + row[OSC_PHASE + i]
-            sn, cs = math.sin(arg), math.cos(arg)
-            p[i] = A * sn
-            dp[i] = A * om * cs
-            ddp[i] = -A * om * om * sn
+            _sinusoid(row, i, om, tau, p, dp, ddp)
     elif pattern == PATTERN_LISSAJOUS:
-        for k in range(2):
-            i = int(row[OSC_AXIS_A + k])
-            w = om if k == 0 else om * row[OSC_RATIO]
-            A = row[OSC_AMPLITUDE + i]
-            arg = w * tau + row[OSC_PHASE + i]
-            sn, cs = math.sin(arg), math.cos(arg)
-            p[i] = A * sn
-            dp[i] = A * w * cs
-            ddp[i] = -A * w * w * sn
+        _sinusoid(row, int(row[OSC_AXIS_A]), om, tau, p, dp, ddp)
+        _sinusoid(row, int(row[OSC_AXIS_A + 1]), om * row[OSC_RATIO], tau, p, dp, ddp)
     else:
         growth = row[OSC_GROWTH]
         a = int(row[OSC_AXIS_A])
