@@ -7,7 +7,6 @@ yields the safe torque (gravity compensation plus joint damping, or the last saf
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -16,7 +15,7 @@ from numpy.typing import NDArray
 from . import _kernels
 from .impedance import CartesianImpedance, ImpedanceSum, JointImpedance
 from .robot_model import RobotModel, RobotState
-from .validation import finite_array, non_negative, non_negative_array, positive
+from .validation import finite_array, non_negative, non_negative_array, positive, sum_is_finite
 
 IIWA14_TORQUE_LIMIT = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # [Nm]
 SAFE_JOINT_DAMPING = 2.0  # [Nms/rad] joint damping of the safe torque
@@ -224,9 +223,9 @@ class ImpedanceLaw:
     def safe_torque(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> NDArray[np.float64]:
         """g(q) (if compensated) minus joint damping when q and dq are usable, else the last safe torque."""
         n = self.robot.n
-        if q.shape == (n,) and _finite(q):
+        if q.shape == (n,) and sum_is_finite(q):
             tau = self.robot.gravity(q) if self.config.compensate_gravity else np.zeros(n)
-            if dq.shape == (n,) and _finite(dq):
+            if dq.shape == (n,) and sum_is_finite(dq):
                 tau = tau - SAFE_JOINT_DAMPING * dq
             return tau
         return self.tau_prev.copy() if self.tau_prev is not None else np.zeros(n)
@@ -248,8 +247,3 @@ class _Derived:
     switches: NDArray[np.bool_]
     switches_without_nullspace: NDArray[np.bool_]
     zero_6: NDArray[np.float64]
-
-
-def _finite(a: NDArray[np.float64]) -> bool:
-    # np.add.reduce is what np.sum runs, without its Python-level dispatch
-    return math.isfinite(np.add.reduce(a, axis=None))

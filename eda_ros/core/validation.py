@@ -27,14 +27,20 @@ def finite_array(name: str, value: ArrayLike, shape: tuple[int, ...] | None = No
     return arr
 
 
+def sum_is_finite(a: NDArray[np.float64]) -> bool:
+    """The cheap finiteness check of a hot path: True if the sum of ``a`` is finite (every element is, and
+    the sum does not overflow). np.add.reduce is what np.sum runs, without its Python-level dispatch."""
+    return math.isfinite(np.add.reduce(a, axis=None))
+
+
 def finite_vector(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
-    """:func:`finite_array` of shape (n,), but ``value`` itself (no copy) when it already is a finite float64
-    (n,) array: the cheap check of a hot path (one reduction; a sum that overflows takes the full check)."""
+    """:func:`finite_array` of shape (n,), but ``value`` itself (no copy) when it already is a float64 (n,)
+    array passing :func:`sum_is_finite` (a sum that overflows takes the full check)."""
     if (
         type(value) is np.ndarray
         and value.dtype == np.float64
         and value.shape == (n,)
-        and math.isfinite(np.add.reduce(value))
+        and sum_is_finite(value)
     ):
         return value
     return finite_array(name, value, (n,))
