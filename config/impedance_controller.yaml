@@ -13,6 +13,8 @@ impedance_controller:
     mode: "realtime"
     # control rate (realtime mode) [Hz]
     rate_hz: 1000.0
+    # SCHED_FIFO priority of the realtime loop thread, 0 = normal scheduler
+    rt_priority: 80
     # X Y Z [N/m], A B C [Nm/rad] [N/m, Nm/rad]
     stiffness: [800.0, 800.0, 800.0, 80.0, 80.0, 80.0]
     # per DOF

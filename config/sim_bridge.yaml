@@ -40,6 +40,8 @@ node:
   # above is a ROS parameter of the node (flat name), overridable with --ros-args -p name:=value.
   mode: realtime             # realtime: wall-clock paced 1 kHz thread; lockstep: one step per torque command
   command_timeout: 0.05      # [s] realtime: older command => gravity compensation only (drop-out, logged)
+  rt_priority: 80            # realtime: SCHED_FIFO priority of the physics thread (1-99; 0 = normal scheduler;
+                             #   needs root, CAP_SYS_NICE or an rtprio limit, else a warning and normal)
   idle_publish_rate: 10.0    # [Hz] lockstep: state rate before the first command (and after a reset)
   aux_publish_rate: 250.0    # [Hz] (<= 1/timestep) rate of /eda/external_wrench, /sim/contact_wrench, /sim/peg_pose, depth
   gui: false                 # PyBullet GUI window (needs a display)

@@ -57,7 +57,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray
 
 from eda_ros.config_paths import config_file
-from eda_ros.core.realtime import PeriodStats, prepare_control_process
+from eda_ros.core.realtime import PeriodStats, prepare_control_process, set_realtime_priority
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.core.wrench_estimator import EstimatorConfig, ExternalWrenchEstimator
 from eda_ros.nodes import convert
@@ -80,6 +80,8 @@ NODE_PARAMS = (
           choices=("realtime", "lockstep")),
     Param("command_timeout", "float", 0.05, "realtime: an older command => gravity compensation", "s",
           0.001, 10.0),
+    Param("rt_priority", "int", 80, "realtime: SCHED_FIFO priority of the physics thread, 0 = normal "
+          "scheduler", "", 0, 99),
     Param("idle_publish_rate", "float", 10.0, "lockstep: state rate while waiting for commands", "Hz",
           0.1, 1000.0),
     Param("aux_publish_rate", "float", 250.0, "rate of wrench, pose and depth topics", "Hz", 0.1, 10000.0),
@@ -346,6 +348,11 @@ class SimBridgeNode(Node):
         """Realtime physics: one step per period on absolute monotonic deadlines."""
         period = self.dt
         timeout = self.values["command_timeout"]
+        refused = set_realtime_priority(self.values["rt_priority"])
+        if refused:
+            self.get_logger().warning(f"rt_priority: {refused}")
+        elif self.values["rt_priority"]:
+            self.get_logger().info(f"loop thread: SCHED_FIFO priority {self.values['rt_priority']}")
         deadline = time.monotonic()
         last_step = -math.inf  # monotonic [s]
         while self._running:

@@ -1,5 +1,8 @@
 """EdaController (ROS-free): activation without a jump, blending, safety stops, force-type amplitudes."""
 
+import os
+import threading
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -7,7 +10,7 @@ import pytest
 from eda_ros.core.control_law import LawConfig
 from eda_ros.core.controller import EdaController, SafetyLimits
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
-from eda_ros.core.realtime import PeriodStats
+from eda_ros.core.realtime import PeriodStats, set_realtime_priority
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.primitives import Oscillation, Submovement
 
@@ -118,6 +121,28 @@ def test_shipped_controller_config_file_matches_the_schema_defaults():
 
 
 # ------------------------------------------------------------------------------------------- loop timing
+def test_realtime_priority_applies_to_the_calling_thread_or_says_why_not() -> None:
+    seen: dict[str, object] = {}
+
+    def loop() -> None:
+        seen["refused"] = set_realtime_priority(12)
+        seen["policy"] = os.sched_getscheduler(0)
+        seen["priority"] = os.sched_getparam(0).sched_priority
+
+    thread = threading.Thread(target=loop)
+    thread.start()
+    thread.join()
+    if seen["refused"] == "":
+        assert (seen["policy"], seen["priority"]) == (os.SCHED_FIFO, 12)
+    else:  # an unprivileged user: the loop runs on under the normal scheduler, and says so
+        assert "refused" in str(seen["refused"]) and seen["policy"] == os.SCHED_OTHER
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # only that thread changed
+    assert set_realtime_priority(0) == ""
+    for bad in (-1, 100, 1.5, True):
+        with pytest.raises(ValueError, match="rt_priority"):
+            set_realtime_priority(bad)  # type: ignore[arg-type]
+
+
 def test_period_stats_keep_the_newest_periods_and_count_late_ones() -> None:
     times = iter([0, 1_000_000, 2_000_000, 5_000_000, 6_000_000, 7_000_000])  # [ns]
     stats = PeriodStats(0.001, capacity=4, clock=lambda: next(times))

@@ -34,6 +34,15 @@ CONTROLLER_SCHEMA = Schema(
         ),
         Param("rate_hz", "float", 1000.0, "control rate (realtime mode)", "Hz", 10.0, 5000.0),
         Param(
+            "rt_priority",
+            "int",
+            80,
+            "SCHED_FIFO priority of the realtime loop thread, 0 = normal scheduler",
+            "",
+            0,
+            99,
+        ),
+        Param(
             "stiffness",
             "float_list",
             [800.0, 800.0, 800.0, 80.0, 80.0, 80.0],

@@ -1,8 +1,11 @@
-"""Process set-up for control loops (single-threaded BLAS, a frozen garbage collector) and their timing."""
+"""Process set-up for control loops (single-threaded BLAS, a frozen garbage collector, a short GIL switch
+interval, SCHED_FIFO for the loop thread) and their timing."""
 
 from __future__ import annotations
 
 import gc
+import os
+import sys
 import time
 from collections.abc import Callable
 
@@ -11,6 +14,11 @@ from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
 _limits: threadpool_limits | None = None
+
+RT_PRIORITY_MAX = 99  # highest SCHED_FIFO priority on Linux
+# [s] a thread waiting for the GIL makes the holder drop it after this long (CPython's default is 5 ms):
+# the 1 kHz loop thread then waits at most this for an executor thread that runs Python
+GIL_SWITCH_INTERVAL = 0.0005
 
 
 def single_threaded_blas() -> None:
@@ -29,10 +37,33 @@ def single_threaded_blas() -> None:
 
 
 def prepare_control_process() -> None:
-    """Call once after set-up, before a 1 kHz loop starts: single-threaded BLAS, then ``gc.freeze()``."""
+    """Call once after set-up, before a 1 kHz loop starts: single-threaded BLAS, the GIL switch interval
+    ``GIL_SWITCH_INTERVAL``, then ``gc.freeze()``."""
     single_threaded_blas()
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)
     gc.collect()
     gc.freeze()
+
+
+def set_realtime_priority(priority: int) -> str:
+    """Put the calling thread under SCHED_FIFO at ``priority`` (1..99; 0 leaves the normal scheduler).
+
+    Returns "" on success (or for 0), else why not, e.g. no permission: that needs root, CAP_SYS_NICE or
+    an ``rtprio`` limit in /etc/security/limits.conf (as lbr_fri_ros2_stack's ``rt_prio`` does). The
+    caller's loop then runs on under the normal scheduler. ValueError for a priority outside 0..99.
+    """
+    if isinstance(priority, bool) or not isinstance(priority, int) or not 0 <= priority <= RT_PRIORITY_MAX:
+        raise ValueError(f"rt_priority: expected an integer in [0, {RT_PRIORITY_MAX}], got {priority!r}")
+    if priority == 0:
+        return ""
+    if not hasattr(os, "sched_setscheduler"):
+        return "SCHED_FIFO is not available on this platform"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as exc:
+        return (f"SCHED_FIFO priority {priority} refused ({exc.strerror}): needs root, CAP_SYS_NICE or an "
+                "rtprio limit; running under the normal scheduler")
+    return ""
 
 
 class PeriodStats:
