@@ -541,13 +541,17 @@ def test_watchdog_stops_commanding_when_the_bridge_dies() -> None:
         sim.wait_for_output("ready: mode realtime", timeout=90.0)
         ctrl.wait_for_output("commanding", timeout=90.0)
         assert probe.spin_until(lambda: probe.n_cmd > 2000, 60.0), "the realtime loop does not command"
-        assert probe.states and not probe.states[-1].watchdog_tripped
+        # a loaded machine may starve the executor for 10 ms and trip the watchdog: wait until it re-armed
+        assert probe.spin_until(lambda: probe.states and not probe.states[-1].watchdog_tripped, 10.0), (
+            "the watchdog stays tripped while the bridge runs"
+        )
+        n_before = len(probe.states)
         t_kill_ns = time.time_ns()
         os.killpg(sim.pid, signal.SIGKILL)
         sim.popen.wait(timeout=10.0)
         probe.spin_until(lambda: False, 1.5)
         assert ctrl.running(), "the controller died with the bridge"
-        tripped = [s for s in probe.states if s.watchdog_tripped]
+        tripped = [s for s in probe.states[n_before:] if s.watchdog_tripped]
         assert tripped, "no controller_state reports watchdog_tripped"
         assert "watchdog" in tripped[-1].last_error
         js_last = max(probe.js_source_ns)
