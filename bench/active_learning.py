@@ -5,7 +5,9 @@ Run: python bench/active_learning.py STORE            (a campaign store or its d
      python bench/active_learning.py --synthetic      (the default 3^8 grid, a known feasible box)
 Offline: the stored trials are the pool, a label is revealed when the learner queries its trial.
 A seeded stratified split holds out ``--test-fraction`` of the trials; the full-grid model is fitted on
-the rest (the training grid). Active learning starts from ``--initial`` random training trials and
+the rest (the training grid) as ``eda-ros train`` fits it (:func:`eda_ros.learn.model.train`: the
+penalty of ALPHA_GRID with the best cross-validated AUC), so a refit penalty that suits small data cannot
+lower the target. Active learning starts from ``--initial`` random training trials and
 adds batches of ``--batch`` picked by :mod:`eda_ros.learn.active` (the campaign's own code), refitting
 with :func:`eda_ros.learn.model.fit` after each; random sampling with the same batches is the baseline.
 The machine may be shared: the load average is printed, and ratios are only comparable within one run.
@@ -24,6 +26,7 @@ from sklearn.model_selection import train_test_split
 from eda_ros.learn.active import refit, select_batch, to_unit
 from eda_ros.learn.data import Dataset, load_dataset
 from eda_ros.learn.model import SuccessModel, TrainOptions, scores
+from eda_ros.learn.model import train as train_model  # ``train`` names the training indices below
 from eda_ros.learn.space import CampaignConfig
 
 
@@ -104,11 +107,11 @@ def main() -> None:
         f"{int(data.y.sum())} succeeded"
     )
     t0 = time.perf_counter()
-    full = refit(data.names, data.X[train], data.y[train], opts)
+    full = train_model(Dataset(data.names, data.X[train], data.y[train], None, data.source), opts)
     target = auc_of(full, data.X[test], data.y[test])
     print(
-        f"full training grid: {len(train)} trials -> held-out AUC {target:.4f} on {len(test)} "
-        f"({time.perf_counter() - t0:.1f} s)"
+        f"full training grid: {len(train)} trials, penalty {full.metrics['alpha']:g} by CV -> held-out AUC "
+        f"{target:.4f} on {len(test)} ({time.perf_counter() - t0:.1f} s)"
     )
     budget = max(args.initial, int(args.budget * len(train)))
     for name, active in (("active", True), ("random", False)):
