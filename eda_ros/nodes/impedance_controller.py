@@ -310,6 +310,8 @@ class ImpedanceControllerNode(LifecycleNode):
         ]
         cmd.data = out.law.tau[self._cmd_order].tolist()
         self._pub_cmd.publish(cmd)
+        if self._periods is not None:  # realtime: the time of this command, before the state message
+            self._periods.mark()
         # decimated on the joint-state clock, so lockstep runs publish at the same sim-time rate
         if sample.t - self._last_state_pub >= 1.0 / self.values["state_publish_rate"] - 1e-9:
             self._last_state_pub = sample.t
@@ -356,9 +358,6 @@ class ImpedanceControllerNode(LifecycleNode):
                 if self._watchdog_tripped:
                     self._start_commanding(sample)
                 self._control_step(sample)
-                periods = self._periods
-                if periods is not None:
-                    periods.mark()
 
     def _publish_state(self, t: float) -> None:
         out = self._last_out
