@@ -541,6 +541,10 @@ def test_watchdog_stops_commanding_when_the_bridge_dies() -> None:
         sim.wait_for_output("ready: mode realtime", timeout=90.0)
         ctrl.wait_for_output("commanding", timeout=90.0)
         assert probe.spin_until(lambda: probe.n_cmd > 2000, 60.0), "the realtime loop does not command"
+        # both loop threads took rt_priority (default 80): SCHED_FIFO, or one warning saying why not
+        for node in (ctrl, sim):
+            took = r"loop thread: SCHED_FIFO priority 80|rt_priority: SCHED_FIFO priority 80 refused"
+            assert re.search(took, node.output()), node.output()
         # a loaded machine may starve the executor for 10 ms and trip the watchdog: wait until it re-armed
         assert probe.spin_until(lambda: probe.states and not probe.states[-1].watchdog_tripped, 10.0), (
             "the watchdog stays tripped while the bridge runs"
