@@ -57,7 +57,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray
 
 from eda_ros.config_paths import config_file
-from eda_ros.core.realtime import PeriodStats, prepare_control_process, set_realtime_priority
+from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.core.wrench_estimator import EstimatorConfig, ExternalWrenchEstimator
 from eda_ros.nodes import convert
@@ -348,11 +348,7 @@ class SimBridgeNode(Node):
         """Realtime physics: one step per period on absolute monotonic deadlines."""
         period = self.dt
         timeout = self.values["command_timeout"]
-        refused = set_realtime_priority(self.values["rt_priority"])
-        if refused:
-            self.get_logger().warning(f"rt_priority: {refused}")
-        elif self.values["rt_priority"]:
-            self.get_logger().info(f"loop thread: SCHED_FIFO priority {self.values['rt_priority']}")
+        enter_realtime_loop(self.values["rt_priority"], self.get_logger())
         deadline = time.monotonic()
         last_step = -math.inf  # monotonic [s]
         while self._running:

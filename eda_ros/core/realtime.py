@@ -8,6 +8,7 @@ import os
 import sys
 import time
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -64,6 +65,24 @@ def set_realtime_priority(priority: int) -> str:
         return (f"SCHED_FIFO priority {priority} refused ({exc.strerror}): needs root, CAP_SYS_NICE or an "
                 "rtprio limit; running under the normal scheduler")
     return ""
+
+
+class LoopLogger(Protocol):
+    """What :func:`enter_realtime_loop` logs to (an rclpy node's logger)."""
+
+    def info(self, message: str) -> object: ...
+
+    def warning(self, message: str) -> object: ...
+
+
+def enter_realtime_loop(priority: int, logger: LoopLogger) -> None:
+    """:func:`set_realtime_priority` for the calling loop thread; logs what it got (info), or why not
+    (one warning)."""
+    refused = set_realtime_priority(priority)
+    if refused:
+        logger.warning(f"rt_priority: {refused}")
+    elif priority:
+        logger.info(f"loop thread: SCHED_FIFO priority {priority}")
 
 
 class PeriodStats:

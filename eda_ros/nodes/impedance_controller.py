@@ -30,7 +30,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
-from eda_ros.core.realtime import PeriodStats, prepare_control_process, set_realtime_priority
+from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process
 from eda_ros.nodes import convert, spin
 from eda_ros.nodes.ros_params import declare_schema, read_schema
 from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
@@ -321,11 +321,7 @@ class ImpedanceControllerNode(LifecycleNode):
         """1 kHz loop with absolute deadlines: sleep, then spin the last SPIN_BEFORE_DEADLINE seconds."""
         period = 1.0 / self.values["rate_hz"]
         timeout = self.values["watchdog_timeout"]
-        refused = set_realtime_priority(self.values["rt_priority"])
-        if refused:
-            self.get_logger().warning(f"rt_priority: {refused}")
-        elif self.values["rt_priority"]:
-            self.get_logger().info(f"loop thread: SCHED_FIFO priority {self.values['rt_priority']}")
+        enter_realtime_loop(self.values["rt_priority"], self.get_logger())
         deadline = time.monotonic()
         while self._running:
             if not self._commanding:
