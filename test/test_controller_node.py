@@ -570,6 +570,19 @@ def test_watchdog_stops_commanding_when_the_bridge_dies() -> None:
         assert stop_latency < 0.5, f"commanding went on {stop_latency * 1e3:.1f} ms"
         assert after_kill <= 500, f"{after_kill} torque commands after the bridge died"
         assert not probe.bad_cmds
+        # realtime takes /joint_states serialized and parses it on the loop thread: a bad one is still
+        # rejected, counted and reported, and commanding stays stopped
+        before = probe.states[-1].rejected_inputs
+        js = JointState(name=JOINT_NAMES, position=[0.0] * 7, velocity=[0.0] * 7, effort=[0.0] * 7)
+        js.position[2] = float("nan")
+        js.header.stamp = seconds_to_stamp(1e6)
+        n_cmd = probe.n_cmd
+        probe.pub_js.publish(js)
+        assert probe.spin_until(lambda: probe.states[-1].rejected_inputs == before + 1, 10.0), (
+            f"a NaN joint state in realtime: rejected_inputs {before} -> {probe.states[-1].rejected_inputs}"
+        )
+        assert "position" in probe.states[-1].last_error and probe.states[-1].watchdog_tripped
+        assert probe.n_cmd == n_cmd, "a rejected joint state restarted commanding"
         # the bridge comes back: the controller re-arms from the measured pose
         n = probe.n_cmd
         sim = start_node([*SIM, "mode:=realtime"], "sim_bridge_rt2", env)
