@@ -34,7 +34,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
 from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process
-from eda_ros.core.validation import sum_is_finite
+from eda_ros.core.validation import finite_vector
 from eda_ros.nodes import convert, spin
 from eda_ros.nodes.ros_params import declare_schema, read_schema
 from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
@@ -107,13 +107,14 @@ class ImpedanceControllerNode(LifecycleNode):
         self._cmd_order = np.array([robot.joint_names.index(n) for n in self.values["joint_names"]])
         self._pub_cmd = self.create_publisher(Float64MultiArray, "/eda/joint_torque_command", COMMAND_QOS)
         self._pub_state = self.create_publisher(ControllerState, "/eda/controller_state", 10)
+        realtime = self.values["mode"] == "realtime"
         self._subs = [
             self.create_subscription(
                 JointState,
                 "/joint_states",
-                self._on_joint_state_message,
+                self._keep_raw_state if realtime else self._on_joint_state,
                 qos_profile_sensor_data,
-                raw=self.values["mode"] == "realtime",
+                raw=realtime,
             ),
             self.create_subscription(
                 Submovement, "/eda/submovement", self._guard(self._on_submovement), COMMAND_QOS
@@ -208,12 +209,9 @@ class ImpedanceControllerNode(LifecycleNode):
 
         return callback
 
-    def _on_joint_state_message(self, msg: JointState | bytes) -> None:
-        """Executor thread. Realtime (serialized): keep it for the loop thread; lockstep: handle it."""
-        if isinstance(msg, bytes):
-            self._raw_state = (msg, time.monotonic())  # one reference swap: atomic under the GIL
-        else:
-            self._on_joint_state(msg)
+    def _keep_raw_state(self, msg: bytes) -> None:
+        """Executor thread, realtime: keep the serialized state for the loop thread."""
+        self._raw_state = (msg, time.monotonic())  # one reference swap: atomic under the GIL
 
     def _take_raw_state(self) -> None:
         """Loop thread: parse and handle the newest serialized joint state, once."""
@@ -284,11 +282,7 @@ class ImpedanceControllerNode(LifecycleNode):
             raise ValueError("position/velocity: must have one value per name")
         q = np.asarray(pos, dtype=np.float64)[self._index]
         dq = np.asarray(vel, dtype=np.float64)[self._index]
-        # the cheap sum test first (3.5 us less per message, on the executor thread the loop waits for)
-        cheap = sum_is_finite(q) and sum_is_finite(dq)
-        if not cheap and not (np.isfinite(q).all() and np.isfinite(dq).all()):
-            raise ValueError("position/velocity: must be finite")
-        return q, dq
+        return finite_vector("position", q, len(names)), finite_vector("velocity", dq, len(names))
 
     def _on_submovement(self, msg: Submovement, t: float) -> None:
         assert self.ctrl is not None
