@@ -7,7 +7,7 @@ Subscribes ``/joint_states`` (sensor QoS), ``/eda/submovement``, ``/eda/oscillat
 activate sets x0 to the measured pose, deactivate stops commanding. With ``autostart`` (default) it
 configures and activates itself. Time is the stamp of the joint states (sim time or robot time).
 In realtime mode ``/joint_states`` is taken serialized and parsed by the loop thread at its deadline, so
-the executor thread holds the GIL only briefly (controller p99 period 1.6-1.9 -> 1.4-1.55 ms measured).
+the executor thread holds the GIL only briefly and the loop does not wait behind a joint-state callback.
 """
 
 from __future__ import annotations
