@@ -15,6 +15,8 @@ impedance_controller:
     rate_hz: 1000.0
     # SCHED_FIFO priority of the realtime loop thread, 0 = normal scheduler
     rt_priority: 80
+    # longest sleep of the realtime loop thread, 0 = one sleep per period (keeps a virtual CPU from being descheduled by its host) [s]
+    wake_slice: 0.0001
     # X Y Z [N/m], A B C [Nm/rad] [N/m, Nm/rad]
     stiffness: [800.0, 800.0, 800.0, 80.0, 80.0, 80.0]
     # per DOF

@@ -42,6 +42,9 @@ node:
   command_timeout: 0.05      # [s] realtime: older command => gravity compensation only (drop-out, logged)
   rt_priority: 80            # realtime: SCHED_FIFO priority of the physics thread (1-99; 0 = normal scheduler;
                              #   needs root, CAP_SYS_NICE or an rtprio limit, else a warning and normal)
+  wake_slice: 0.0001         # [s] realtime: longest sleep of the physics thread (0 = one sleep per step); a
+                             #   virtual CPU idle for longer than its host's halt polling (~200 us) loses its
+                             #   caches to the host and the next step costs ~3x
   idle_publish_rate: 10.0    # [Hz] lockstep: state rate before the first command (and after a reset)
   aux_publish_rate: 250.0    # [Hz] (<= 1/timestep) rate of /eda/external_wrench, /sim/contact_wrench, /sim/peg_pose, depth
   gui: false                 # PyBullet GUI window (needs a display)

@@ -57,7 +57,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray
 
 from eda_ros.config_paths import config_file
-from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process
+from eda_ros.core.realtime import (
+    WAKE_SLICE,
+    PeriodStats,
+    enter_realtime_loop,
+    prepare_control_process,
+    sleep_until,
+)
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.core.wrench_estimator import EstimatorConfig, ExternalWrenchEstimator
 from eda_ros.nodes import convert
@@ -82,6 +88,8 @@ NODE_PARAMS = (
           0.001, 10.0),
     Param("rt_priority", "int", 80, "realtime: SCHED_FIFO priority of the physics thread, 0 = normal "
           "scheduler", "", 0, 99),
+    Param("wake_slice", "float", WAKE_SLICE, "realtime: longest sleep of the physics thread, 0 = one "
+          "sleep per step (keeps a virtual CPU from being descheduled by its host)", "s", 0.0, 0.01),
     Param("idle_publish_rate", "float", 10.0, "lockstep: state rate while waiting for commands", "Hz",
           0.1, 1000.0),
     Param("aux_publish_rate", "float", 250.0, "rate of wrench, pose and depth topics", "Hz", 0.1, 10000.0),
@@ -156,7 +164,8 @@ class SimBridgeNode(Node):
         self.sim_config = SimConfig.from_dict({k: v for k, v in self.values.items() if k in sim_fields})
         self.mode: str = self.values["mode"]
         self.dt = self.sim_config.timestep
-        self.world = SimWorld(self.sim_config, gui=gui or self.values["gui"])
+        self._gui = bool(gui or self.values["gui"])
+        self.world = SimWorld(self.sim_config, gui=self._gui)
         self.robot = RobotModel.from_urdf(self.sim_config.urdf_path())
         self.estimator = ExternalWrenchEstimator(
             self.robot,
@@ -201,16 +210,23 @@ class SimBridgeNode(Node):
         self.create_service(Snapshot, "/sim/snapshot", self._on_snapshot)
         if self.mode == "lockstep":
             self.create_timer(1.0 / self.values["idle_publish_rate"], self._on_idle)
-        self._publish_state(force_aux=True)
-        self.get_logger().info(
-            f"ready: mode {self.mode}, workpiece {self.values['workpiece']}, dt {self.dt * 1e3:g} ms, "
-            f"{'GUI' if gui or self.values['gui'] else 'headless'}"
-        )
 
     # ----- lifecycle of the physics thread
     def start(self) -> None:
-        """Start the realtime physics thread (no-op in lockstep)."""
-        if self.mode == "realtime" and self._thread is None:
+        """Say ready, publish the first state and, in realtime mode, start the physics thread.
+
+        Call it after ``prepare_control_process``. A controller may start commanding on the first state,
+        so nothing slow comes between it and the next ones: the collection runs before, the log line
+        (rclpy's first log call at a site costs tens of ms) too.
+        """
+        if self._thread is not None:
+            return
+        self.get_logger().info(
+            f"ready: mode {self.mode}, workpiece {self.values['workpiece']}, dt {self.dt * 1e3:g} ms, "
+            f"{'GUI' if self._gui else 'headless'}"
+        )
+        self._publish_state(force_aux=True)
+        if self.mode == "realtime":
             self._running = True
             self._thread = threading.Thread(target=self._loop, name="sim_bridge_physics", daemon=True)
             self._thread.start()
@@ -348,6 +364,7 @@ class SimBridgeNode(Node):
         """Realtime physics: one step per period on absolute monotonic deadlines."""
         period = self.dt
         timeout = self.values["command_timeout"]
+        wake_slice = self.values["wake_slice"]
         enter_realtime_loop(self.values["rt_priority"], self.get_logger())
         deadline = time.monotonic()
         last_step = -math.inf  # monotonic [s]
@@ -355,7 +372,7 @@ class SimBridgeNode(Node):
             deadline += period
             delay = deadline - time.monotonic()
             if delay > 0.0:
-                time.sleep(delay)
+                sleep_until(deadline, wake_slice)
             elif -delay > BEHIND_RESYNC_STEPS * period:
                 self.overruns += 1
                 self.get_logger().warning(f"physics {-delay * 1e3:.1f} ms behind wall clock, skipping ahead "

@@ -2,15 +2,17 @@
 
 import os
 import threading
+import time
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from eda_ros.core import realtime
 from eda_ros.core.control_law import LawConfig
 from eda_ros.core.controller import EdaController, SafetyLimits
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
-from eda_ros.core.realtime import PeriodStats, set_realtime_priority
+from eda_ros.core.realtime import PeriodStats, set_realtime_priority, sleep_until
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.primitives import Oscillation, Submovement
 
@@ -141,6 +143,28 @@ def test_realtime_priority_applies_to_the_calling_thread_or_says_why_not() -> No
     for bad in (-1, 100, 1.5, True):
         with pytest.raises(ValueError, match="rt_priority"):
             set_realtime_priority(bad)  # type: ignore[arg-type]
+
+
+def test_sleep_until_returns_at_the_deadline_sleeping_in_slices(monkeypatch: pytest.MonkeyPatch) -> None:
+    sleeps: list[float] = []
+    real_sleep = time.sleep
+
+    def recording_sleep(seconds: float) -> None:
+        sleeps.append(seconds)
+        real_sleep(seconds)
+
+    monkeypatch.setattr(realtime.time, "sleep", recording_sleep)
+    deadline = time.monotonic() + 0.003
+    sleep_until(deadline, 1e-4, spin=2e-4)
+    assert time.monotonic() >= deadline
+    assert len(sleeps) >= 3 and max(sleeps) <= 1e-4  # never one long sleep: the vCPU stays
+    sleeps.clear()
+    deadline = time.monotonic() + 0.002
+    sleep_until(deadline, 0.0)  # 0 = one sleep for the whole wait
+    assert time.monotonic() >= deadline and len(sleeps) == 1
+    sleeps.clear()
+    sleep_until(time.monotonic() - 1.0, 1e-4, spin=2e-4)  # already late: no sleep at all
+    assert sleeps == []
 
 
 def test_period_stats_keep_the_newest_periods_and_count_late_ones() -> None:

@@ -15,6 +15,7 @@ from .control_law import IIWA14_TORQUE_LIMIT, LawConfig
 from .controller import EdaController, SafetyLimits
 from .impedance import DAMPING_RATIO_RANGE, CartesianImpedance, JointImpedance
 from .kuka import xyzabc_to_core
+from .realtime import WAKE_SLICE
 from .robot_model import DEFAULT_TCP_FRAME, RobotModel
 
 IIWA14_JOINTS = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
@@ -41,6 +42,16 @@ CONTROLLER_SCHEMA = Schema(
             "",
             0,
             99,
+        ),
+        Param(
+            "wake_slice",
+            "float",
+            WAKE_SLICE,
+            "longest sleep of the realtime loop thread, 0 = one sleep per period (keeps a virtual CPU "
+            "from being descheduled by its host)",
+            "s",
+            0.0,
+            0.01,
         ),
         Param(
             "stiffness",

@@ -20,6 +20,8 @@ RT_PRIORITY_MAX = 99  # highest SCHED_FIFO priority on Linux
 # [s] a thread waiting for the GIL makes the holder drop it after this long (CPython's default is 5 ms):
 # the 1 kHz loop thread then waits at most this for an executor thread that runs Python
 GIL_SWITCH_INTERVAL = 0.0005
+# [s] default longest sleep of a loop thread (the nodes' ``wake_slice``): see :func:`sleep_until`
+WAKE_SLICE = 1e-4
 
 
 def single_threaded_blas() -> None:
@@ -65,6 +67,25 @@ def set_realtime_priority(priority: int) -> str:
         return (f"SCHED_FIFO priority {priority} refused ({exc.strerror}): needs root, CAP_SYS_NICE or an "
                 "rtprio limit; running under the normal scheduler")
     return ""
+
+
+def sleep_until(deadline: float, wake_slice: float, spin: float = 0.0) -> None:
+    """Return at ``deadline`` [s, ``time.monotonic``]: sleep in pieces of at most ``wake_slice`` [s]
+    (0 = one sleep), then busy-wait the last ``spin`` [s].
+
+    Why pieces: a virtual CPU that idles for longer than its host's halt-polling window (about 200 us on
+    the KVM machines measured) is descheduled by the host, and the next control step runs on cold caches:
+    a 1 kHz step that costs 70 us after 150 us sleeps cost 220-250 us after sleeps of 200 us or more
+    (deserialize a JointState + ``EdaController.step``). Waking at least every ``wake_slice`` keeps the
+    vCPU; other threads still run in between. On bare metal it only costs the extra wake-ups.
+    """
+    while True:
+        remaining = deadline - spin - time.monotonic()
+        if remaining <= 0.0:
+            break
+        time.sleep(min(remaining, wake_slice) if wake_slice > 0.0 else remaining)
+    while time.monotonic() < deadline:
+        pass
 
 
 class LoopLogger(Protocol):

@@ -33,7 +33,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
-from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process
+from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process, sleep_until
 from eda_ros.core.validation import finite_vector
 from eda_ros.nodes import convert, spin
 from eda_ros.nodes.ros_params import declare_schema, read_schema
@@ -352,9 +352,10 @@ class ImpedanceControllerNode(LifecycleNode):
             self._publish_state(sample.t)
 
     def _loop(self) -> None:
-        """1 kHz loop with absolute deadlines: sleep, then spin the last SPIN_BEFORE_DEADLINE seconds."""
+        """1 kHz loop on absolute deadlines: sleeps of at most wake_slice, then SPIN_BEFORE_DEADLINE spun."""
         period = 1.0 / self.values["rate_hz"]
         timeout = self.values["watchdog_timeout"]
+        wake_slice = self.values["wake_slice"]
         enter_realtime_loop(self.values["rt_priority"], self.get_logger())
         deadline = time.monotonic()
         while self._running:
@@ -367,10 +368,8 @@ class ImpedanceControllerNode(LifecycleNode):
             now = time.monotonic()
             if now - deadline > 10 * period:
                 deadline = now  # descheduled for long: do not try to catch up
-            elif deadline - now > SPIN_BEFORE_DEADLINE:
-                time.sleep(deadline - now - SPIN_BEFORE_DEADLINE)
-            while time.monotonic() < deadline:
-                pass
+            else:
+                sleep_until(deadline, wake_slice, SPIN_BEFORE_DEADLINE)
             self._take_raw_state()
             with self._lock:
                 sample = self._sample
