@@ -573,6 +573,7 @@ def test_watchdog_stops_commanding_when_the_bridge_dies() -> None:
         # realtime takes /joint_states serialized and parses it on the loop thread: a bad one is still
         # rejected, counted and reported, and commanding stays stopped
         before = probe.states[-1].rejected_inputs
+        last_position, last_stamp = list(probe.js_position), probe.js_stamp  # the bridge's last state
         js = JointState(name=JOINT_NAMES, position=[0.0] * 7, velocity=[0.0] * 7, effort=[0.0] * 7)
         js.position[2] = float("nan")
         js.header.stamp = seconds_to_stamp(1e6)
@@ -583,6 +584,14 @@ def test_watchdog_stops_commanding_when_the_bridge_dies() -> None:
         )
         assert "position" in probe.states[-1].last_error and probe.states[-1].watchdog_tripped
         assert probe.n_cmd == n_cmd, "a rejected joint state restarted commanding"
+        # one good state is no steady stream (STEADY_TIMEOUTS watchdog timeouts without a gap): the
+        # controller stays stopped instead of commanding until the watchdog trips again
+        js.position = last_position
+        js.header.stamp = seconds_to_stamp(last_stamp + 0.001)
+        probe.pub_js.publish(js)
+        probe.spin_until(lambda: False, 0.3)
+        assert probe.n_cmd == n_cmd, f"{probe.n_cmd - n_cmd} commands on a single joint state"
+        assert probe.states[-1].watchdog_tripped and probe.states[-1].rejected_inputs == before + 1
         # the bridge comes back: the controller re-arms from the measured pose
         n = probe.n_cmd
         sim = start_node([*SIM, "mode:=realtime"], "sim_bridge_rt2", env)

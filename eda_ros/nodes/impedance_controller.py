@@ -47,6 +47,10 @@ CLOCK_RESET_AFTER = 3  # consecutive /joint_states older than the last sample =>
 # stalled); it is answered again only this long [s] after the last command (that answer was lost), or
 # two commands would circulate and the simulation would step twice per cycle, on stale torques
 REANSWER_AFTER = 1.5
+# realtime: commanding starts (and resumes after a watchdog trip) once /joint_states have arrived for this
+# many watchdog timeouts with no gap longer than one, as FRI commands only on a good connection: a
+# stream that has just started can still stall while DDS settles, and would trip the watchdog at once
+STEADY_TIMEOUTS = 2.0
 
 
 @dataclass
@@ -81,6 +85,8 @@ class ImpedanceControllerNode(LifecycleNode):
         self._watchdog_tripped = False
         self._tripped_pub = -1e9
         self._backwards = 0
+        self._last_arrival = -1e9  # monotonic [s] of the newest joint state handled
+        self._steady_since = 0.0  # monotonic [s]: joint states arrived without a gap > timeout since
         self._answered_t = -1.0  # lockstep: stamp [s] of the state last answered with a command
         self._answered_at = -1e9  # monotonic [s] of that answer
         self._rejected = 0
@@ -140,11 +146,13 @@ class ImpedanceControllerNode(LifecycleNode):
         prepare_control_process()  # gc.collect() + freeze first: a collection later stalls the loop ~10 ms
         self._take_raw_state()  # realtime: the newest state received while inactive
         with self._lock:
-            if self._sample is not None:
+            lockstep = self.values["mode"] == "lockstep"
+            if self._sample is not None and (lockstep or self._steady()):
                 self._start_commanding(self._sample)
             else:
                 self._pending_activation = True
-                self.get_logger().info("activated: waiting for the first /joint_states to set x0")
+                which = "the first" if lockstep else "a steady stream of"
+                self.get_logger().info(f"activated: waiting for {which} /joint_states to set x0")
         if self.values["mode"] == "realtime":
             self._periods = PeriodStats(1.0 / self.values["rate_hz"])
             self._running = True
@@ -257,14 +265,22 @@ class ImpedanceControllerNode(LifecycleNode):
                     self._pending_activation = True
             self._backwards = 0
             self._seq += 1
-            self._sample = _Sample(q, dq, t, time.monotonic() if received is None else received, self._seq)
-            if self._pending_activation:
+            arrival = time.monotonic() if received is None else received
+            if arrival - self._last_arrival > self.values["watchdog_timeout"]:
+                self._steady_since = arrival
+            self._last_arrival = arrival
+            self._sample = _Sample(q, dq, t, arrival, self._seq)
+            if self._pending_activation and (self.values.get("mode") == "lockstep" or self._steady()):
                 self._start_commanding(self._sample)
             if self.values.get("mode") == "lockstep" and self._commanding:
                 now = time.monotonic()
                 if t != self._answered_t or now - self._answered_at > REANSWER_AFTER:
                     self._answered_t, self._answered_at = t, now
                     self._control_step(self._sample)
+
+    def _steady(self) -> bool:
+        """Realtime: joint states have arrived for STEADY_TIMEOUTS watchdog timeouts without a gap."""
+        return self._last_arrival - self._steady_since >= STEADY_TIMEOUTS * self.values["watchdog_timeout"]
 
     def _parse_joint_state(self, msg: JointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         assert self.ctrl is not None
@@ -387,6 +403,8 @@ class ImpedanceControllerNode(LifecycleNode):
                         self._publish_state(sample.t)
                     continue
                 if self._watchdog_tripped:
+                    if not self._steady():
+                        continue  # states are back, not steady yet
                     self._start_commanding(sample)
                 self._control_step(sample)
 
