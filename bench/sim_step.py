@@ -1,10 +1,13 @@
 """Cost of one SimWorld physics step with the peg pressed into the hole, per workpiece and fixture style.
 
-Each (style, workpiece) world is first driven to the hole floor by the straight-push impedance law, then
-timed in interleaved rounds (so machine load hits all alike); prints the median us per ``step()`` and
-ratios measured in this run. Also sweeps the circle's polygon side count. Then the in-process closed loop:
-one 1 ms cycle = ``joint_state()`` + ``EdaController.step`` (the real law) + ``step()``, with the peg
-pressed on the hole floor, per workpiece, and its real-time factor (1 ms / cycle time).
+Each (style, workpiece) world is first driven to the hole floor by the straight-push impedance law. Then
+``EdaController`` (the real law) holds the peg pressed 10 N on the hole floor, and only ``step()`` is
+timed, in interleaved rounds (so machine load hits all alike): the median us per step, the contact count
+at the end and ratios measured in this run. Also sweeps the circle's polygon side count, and times the
+step under a constant torque (the torque the push ended with, no feedback): the arm then drifts and the
+polygon pegs turn about their axis until their corners touch the walls, the jammed worst case. Then the
+in-process closed loop: one 1 ms cycle = ``joint_state()`` + ``EdaController.step`` + ``step()``, per
+workpiece, and its real-time factor (1 ms / cycle time).
 Run: python bench/sim_step.py [--closed-loop]   (``--closed-loop``: only that part)
 """
 
@@ -42,8 +45,36 @@ def settled(cfg: SimConfig, name: str, sides: int | None = None) -> tuple[SimWor
     return w, ctl.torque()
 
 
-def timed(worlds: dict[str, tuple[SimWorld, np.ndarray]]) -> dict[str, float]:
-    """Median us per step over interleaved rounds."""
+def holding(robot: RobotModel, w: SimWorld) -> EdaController:
+    """The real controller, pressing the settled peg 10 N on the hole floor (x0 5 mm below, 2 kN/m)."""
+    q, _, _ = w.joint_state()
+    z = CartesianImpedance([2000.0] * 3 + [100.0] * 3, [0.7] * 6)
+    ctrl = EdaController(robot, z, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
+    ctrl.activate(q, w.time)
+    p, R = robot.tcp_pose(q)
+    ctrl.set_virtual_pose(p - np.array([0.0, 0.0, 0.005]), R)
+    return ctrl
+
+
+def timed(worlds: dict[str, tuple[SimWorld, np.ndarray]], robot: RobotModel) -> dict[str, float]:
+    """Median us per step over interleaved rounds, the controller holding the peg (it is not timed)."""
+    held = {k: (w, holding(robot, w)) for k, (w, _) in worlds.items()}
+    samples: dict[str, list[float]] = {k: [] for k in worlds}
+    for _ in range(ROUNDS):
+        for key, (w, ctrl) in held.items():
+            spent = 0.0
+            for _ in range(STEPS):
+                q, dq, _ = w.joint_state()
+                tau = ctrl.step(q, dq, w.time).law.tau
+                t0 = time.perf_counter()
+                w.step(tau)
+                spent += time.perf_counter() - t0
+            samples[key].append(spent / STEPS * 1e6)
+    return {k: float(np.median(v)) for k, v in samples.items()}
+
+
+def timed_open_loop(worlds: dict[str, tuple[SimWorld, np.ndarray]]) -> dict[str, float]:
+    """Median us per step over interleaved rounds under the constant torque each world settled with."""
     samples: dict[str, list[float]] = {k: [] for k in worlds}
     for _ in range(ROUNDS):
         for key, (w, tau) in worlds.items():
@@ -60,27 +91,21 @@ def closed_loop(base: SimConfig, names: tuple[str, ...]) -> None:
     loops = {}
     for name in names:
         w, _ = settled(base, name)
-        q, _, _ = w.joint_state()
-        z = CartesianImpedance([2000.0] * 3 + [100.0] * 3, [0.7] * 6)
-        ctrl = EdaController(robot, z, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
-        ctrl.activate(q, w.time)
-        p, R = robot.tcp_pose(q)
-        ctrl.set_virtual_pose(p - np.array([0.0, 0.0, 0.005]), R)  # press 10 N on the floor
-        loops[name] = (w, ctrl)
+        loops[name] = (w, holding(robot, w))
     samples: dict[str, list[float]] = {k: [] for k in loops}
     phys: dict[str, list[float]] = {k: [] for k in loops}
     for _ in range(ROUNDS):
         for name, (w, ctrl) in loops.items():
             t0 = time.perf_counter()
+            spent = 0.0
             for _ in range(STEPS):
                 q, dq, _ = w.joint_state()
-                w.step(ctrl.step(q, dq, w.time).law.tau)
-            samples[name].append((time.perf_counter() - t0) / STEPS * 1e6)
-            tau = ctrl.step(*w.joint_state()[:2], w.time).law.tau
-            t0 = time.perf_counter()
-            for _ in range(STEPS):
+                tau = ctrl.step(q, dq, w.time).law.tau
+                t1 = time.perf_counter()
                 w.step(tau)
-            phys[name].append((time.perf_counter() - t0) / STEPS * 1e6)
+                spent += time.perf_counter() - t1
+            samples[name].append((time.perf_counter() - t0) / STEPS * 1e6)
+            phys[name].append(spent / STEPS * 1e6)
     dt_us = base.timestep * 1e6
     print(f"\nclosed loop in process (joint_state + EdaController.step + SimWorld.step), peg pressed on the "
           f"hole floor, median of {ROUNDS} x {STEPS} cycles of {dt_us:.0f} us")
@@ -116,10 +141,12 @@ def main() -> None:
     circle_r = 0.5 * 0.030
     for n in sweep:
         worlds[f"prisms/circle N={n}"] = settled(base, "circle", sides=n)
-    us = timed(worlds)
+    robot = RobotModel.from_urdf(base.urdf_path())
+    us = timed(worlds, robot)
     default = base.fixture_shapes
-    print(f"SimWorld.step() with the peg pressed on the hole floor, median of {ROUNDS} x {STEPS} steps, "
-          f"dt = {base.timestep} s, {base.solver_iterations} solver iterations (default fixture: {default})")
+    print(f"SimWorld.step() with the peg held on the hole floor by EdaController (10 N), median of "
+          f"{ROUNDS} x {STEPS} steps, dt = {base.timestep} s, {base.solver_iterations} solver iterations "
+          f"(default fixture: {default})")
     print(f"{'world':28s} {'us/step':>8s} {'contacts':>8s} {'max pen [mm]':>12s}")
     for key, (w, _) in worlds.items():
         print(f"{key:28s} {us[key]:8.1f} {len(w.contact_points()):8d} {w.max_penetration() * 1e3:12.4f}")
@@ -138,6 +165,14 @@ def main() -> None:
         val = us[f"{default}/{name}"]
         print(f"goal {name} <= {goal:.0f} us: {val:.1f} us {'met' if val <= goal else 'MISSED'}")
     for w, _ in worlds.values():
+        w.close()
+    jammed = {name: settled(base, name) for name in names}
+    open_us = timed_open_loop(jammed)
+    print(f"\nconstant torque, no feedback ({default}): the arm drifts, polygon pegs turn against the walls")
+    print(f"{'workpiece':10s} {'us/step':>8s} {'contacts':>8s} {'max pen [mm]':>12s}")
+    for name, (w, _) in jammed.items():
+        pen = w.max_penetration() * 1e3
+        print(f"{name:10s} {open_us[name]:8.1f} {len(w.contact_points()):8d} {pen:12.4f}")
         w.close()
     closed_loop(base, names)
 
