@@ -56,20 +56,26 @@ def holding(robot: RobotModel, w: SimWorld) -> EdaController:
     return ctrl
 
 
+def held_cycles(w: SimWorld, ctrl: EdaController) -> tuple[float, float]:
+    """STEPS closed-loop cycles; returns (us per cycle, us per ``step()`` alone)."""
+    t0 = time.perf_counter()
+    spent = 0.0
+    for _ in range(STEPS):
+        q, dq, _ = w.joint_state()
+        tau = ctrl.step(q, dq, w.time).law.tau
+        t1 = time.perf_counter()
+        w.step(tau)
+        spent += time.perf_counter() - t1
+    return (time.perf_counter() - t0) / STEPS * 1e6, spent / STEPS * 1e6
+
+
 def timed(worlds: dict[str, tuple[SimWorld, np.ndarray]], robot: RobotModel) -> dict[str, float]:
     """Median us per step over interleaved rounds, the controller holding the peg (it is not timed)."""
     held = {k: (w, holding(robot, w)) for k, (w, _) in worlds.items()}
     samples: dict[str, list[float]] = {k: [] for k in worlds}
     for _ in range(ROUNDS):
         for key, (w, ctrl) in held.items():
-            spent = 0.0
-            for _ in range(STEPS):
-                q, dq, _ = w.joint_state()
-                tau = ctrl.step(q, dq, w.time).law.tau
-                t0 = time.perf_counter()
-                w.step(tau)
-                spent += time.perf_counter() - t0
-            samples[key].append(spent / STEPS * 1e6)
+            samples[key].append(held_cycles(w, ctrl)[1])
     return {k: float(np.median(v)) for k, v in samples.items()}
 
 
@@ -96,16 +102,9 @@ def closed_loop(base: SimConfig, names: tuple[str, ...]) -> None:
     phys: dict[str, list[float]] = {k: [] for k in loops}
     for _ in range(ROUNDS):
         for name, (w, ctrl) in loops.items():
-            t0 = time.perf_counter()
-            spent = 0.0
-            for _ in range(STEPS):
-                q, dq, _ = w.joint_state()
-                tau = ctrl.step(q, dq, w.time).law.tau
-                t1 = time.perf_counter()
-                w.step(tau)
-                spent += time.perf_counter() - t1
-            samples[name].append((time.perf_counter() - t0) / STEPS * 1e6)
-            phys[name].append(spent / STEPS * 1e6)
+            cycle, physics = held_cycles(w, ctrl)
+            samples[name].append(cycle)
+            phys[name].append(physics)
     dt_us = base.timestep * 1e6
     print(f"\nclosed loop in process (joint_state + EdaController.step + SimWorld.step), peg pressed on the "
           f"hole floor, median of {ROUNDS} x {STEPS} cycles of {dt_us:.0f} us")

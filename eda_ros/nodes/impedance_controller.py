@@ -26,16 +26,15 @@ from numpy.typing import NDArray
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 
 from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
 from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process, sleep_until
 from eda_ros.core.validation import finite_vector
-from eda_ros.nodes import convert, spin
+from eda_ros.nodes import convert, spin, wire
 from eda_ros.nodes.ros_params import declare_schema, read_schema
 from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
@@ -79,7 +78,9 @@ class ImpedanceControllerNode(LifecycleNode):
         self._seq = 0
         self._index: NDArray[np.int64] | None = None
         self._index_names: list[str] = []
+        self._index_key = b""  # realtime: the serialized name sequence self._index was made for
         self._cmd_order: NDArray[np.int64] | None = None
+        self._cmd_encoder: wire.Float64ArrayEncoder | None = None
         self._commanding = False
         self._pending_activation = False
         self._watchdog_tripped = False
@@ -111,6 +112,7 @@ class ImpedanceControllerNode(LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         robot = self.ctrl.robot
         self._cmd_order = np.array([robot.joint_names.index(n) for n in self.values["joint_names"]])
+        self._cmd_encoder = wire.Float64ArrayEncoder(len(self._cmd_order), "joints")
         self._pub_cmd = self.create_publisher(Float64MultiArray, "/eda/joint_torque_command", COMMAND_QOS)
         self._pub_state = self.create_publisher(ControllerState, "/eda/controller_state", 10)
         realtime = self.values["mode"] == "realtime"
@@ -222,29 +224,36 @@ class ImpedanceControllerNode(LifecycleNode):
         self._raw_state = (msg, time.monotonic())  # one reference swap: atomic under the GIL
 
     def _take_raw_state(self) -> None:
-        """Loop thread: parse and handle the newest serialized joint state, once."""
+        """Loop thread: read and handle the newest serialized joint state, once."""
         raw = self._raw_state
         if raw is None or raw is self._raw_taken:
             return
         self._raw_taken = raw
         try:
-            msg = deserialize_message(raw[0], JointState)
-        except Exception as exc:  # noqa: BLE001 - whatever the wire held, it is rejected, not raised
+            js = wire.parse_joint_state(raw[0], self._index_key)
+            q, dq = self._order_state(js)
+        except ValueError as exc:
             with self._lock:
-                self._reject("JointState", ValueError(f"not a JointState: {exc}"))
+                self._reject("JointState", exc)
             return
-        self._on_joint_state(msg, raw[1])
+        self._accept_state(q, dq, js.stamp, raw[1])
 
     def _on_joint_state(self, msg: JointState, received: float | None = None) -> None:
         """Validate a joint state received at ``received`` [monotonic s] (None: now) and make it the
-        sample; activation and, in lockstep, the answer follow from it."""
+        sample (lockstep)."""
         try:
             q, dq = self._parse_joint_state(msg)
         except ValueError as exc:
             with self._lock:
                 self._reject("JointState", exc)
             return
-        t = convert.stamp_to_seconds(msg.header.stamp)
+        self._accept_state(q, dq, convert.stamp_to_seconds(msg.header.stamp), received)
+
+    def _accept_state(
+        self, q: NDArray[np.float64], dq: NDArray[np.float64], t: float, received: float | None
+    ) -> None:
+        """Make a valid state (q [rad], dq [rad/s], stamp t [s]) the sample; activation and, in lockstep,
+        the answer follow from it."""
         with self._lock:
             if self._sample is not None and t < self._sample.t:
                 self._backwards += 1
@@ -282,23 +291,39 @@ class ImpedanceControllerNode(LifecycleNode):
         """Realtime: joint states have arrived for STEADY_TIMEOUTS watchdog timeouts without a gap."""
         return self._last_arrival - self._steady_since >= STEADY_TIMEOUTS * self.values["watchdog_timeout"]
 
-    def _parse_joint_state(self, msg: JointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def _index_for(self, got: list[str]) -> NDArray[np.int64]:
+        """Positions of the robot's joints in the message's name list (cached by the caller)."""
         assert self.ctrl is not None
         names = self.ctrl.robot.joint_names
+        try:
+            return np.array([got.index(n) for n in names])
+        except ValueError:
+            self._index = None
+            raise ValueError(f"name: must contain {names}, got {list(got)}") from None
+
+    def _parse_joint_state(self, msg: JointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         got = msg.name  # a list: compared as it is, copied only when the order changes
         if self._index is None or got != self._index_names:
-            try:
-                self._index = np.array([got.index(n) for n in names])
-                self._index_names = list(got)
-            except ValueError:
-                self._index = None
-                raise ValueError(f"name: must contain {names}, got {list(got)}") from None
+            self._index = self._index_for(got)
+            self._index_names, self._index_key = list(got), b""
         pos, vel = msg.position, msg.velocity
         if len(pos) != len(got) or len(vel) != len(got):
             raise ValueError("position/velocity: must have one value per name")
         q = np.asarray(pos, dtype=np.float64)[self._index]
         dq = np.asarray(vel, dtype=np.float64)[self._index]
-        return finite_vector("position", q, len(names)), finite_vector("velocity", dq, len(names))
+        n = len(self._index)
+        return finite_vector("position", q, n), finite_vector("velocity", dq, n)
+
+    def _order_state(self, js: wire.WireJointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """q, dq in the robot's joint order from a serialized state (the index cached by name bytes)."""
+        if self._index is None or not js.names_key or js.names_key != self._index_key:
+            got = js.decoded_names()
+            self._index = self._index_for(got)
+            self._index_names, self._index_key = list(got), js.names_key
+        n = len(self._index)
+        return finite_vector("position", js.position[self._index], n), finite_vector(
+            "velocity", js.velocity[self._index], n
+        )
 
     def _on_submovement(self, msg: Submovement, t: float) -> None:
         assert self.ctrl is not None
@@ -344,6 +369,7 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _control_step(self, sample: _Sample) -> None:
         assert self.ctrl is not None and self._pub_cmd is not None and self._cmd_order is not None
+        assert self._cmd_encoder is not None
         out = self.ctrl.step(sample.q, sample.dq, sample.t)
         if out.law.error:
             self._last_error = out.law.error
@@ -354,12 +380,7 @@ class ImpedanceControllerNode(LifecycleNode):
                 self.get_logger().error(f"t = {sample.t:.3f} s: {event}")
             events.clear()
         self._last_out = out
-        cmd = Float64MultiArray()
-        cmd.layout.dim = [
-            MultiArrayDimension(label="joints", size=len(self._cmd_order), stride=len(self._cmd_order))
-        ]
-        cmd.data = out.law.tau[self._cmd_order].tolist()
-        self._pub_cmd.publish(cmd)
+        self._pub_cmd.publish(self._cmd_encoder.encode(out.law.tau[self._cmd_order]))  # serialized
         if self._periods is not None:  # realtime: the time of this command, before the state message
             self._periods.mark()
         # decimated on the joint-state clock, so lockstep runs publish at the same sim-time rate
