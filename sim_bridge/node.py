@@ -66,7 +66,7 @@ from eda_ros.core.realtime import (
 )
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.core.wrench_estimator import EstimatorConfig, ExternalWrenchEstimator
-from eda_ros.nodes import convert
+from eda_ros.nodes import convert, wire
 from eda_ros.nodes.ros_params import declare_schema, read_schema
 from eda_ros.params import Param, Schema
 from eda_ros_msgs.srv import ResetSim, Snapshot
@@ -198,6 +198,7 @@ class SimBridgeNode(Node):
         self._reset_world(self.values["workpiece"], self.values["hole_dx"], self.values["hole_dy"],
                           self.values["hole_yaw"], None, self.values["seed"])
         self._pub_js = self.create_publisher(JointState, "/joint_states", qos_profile_sensor_data)
+        self._js_encoder = wire.JointStateEncoder(list(JOINT_NAMES))
         self._pub_ext = self.create_publisher(WrenchStamped, "/eda/external_wrench", 10)
         self._pub_contact = self.create_publisher(WrenchStamped, "/sim/contact_wrench", 10)
         self._pub_pose = self.create_publisher(PoseStamped, "/sim/peg_pose", 10)
@@ -205,7 +206,7 @@ class SimBridgeNode(Node):
         self._pub_clock = self.create_publisher(Clock, "/clock", 10)
         self._pub_dropout = self.create_publisher(Bool, "/sim/command_dropout", LATCHED_QOS)
         self.create_subscription(Float64MultiArray, "/eda/joint_torque_command", self._on_command,
-                                 COMMAND_QOS)
+                                 COMMAND_QOS, raw=True)
         self.create_service(ResetSim, "/sim/reset", self._on_reset)
         self.create_service(Snapshot, "/sim/snapshot", self._on_snapshot)
         if self.mode == "lockstep":
@@ -306,9 +307,10 @@ class SimBridgeNode(Node):
         return res
 
     # ----- commands
-    def _on_command(self, msg: Float64MultiArray) -> None:
+    def _on_command(self, raw: bytes) -> None:
+        """A serialized torque command (read without rclpy's message conversion, eda_ros.nodes.wire)."""
         try:
-            tau = parse_torque_command(msg.data, self.robot.n)
+            tau = parse_torque_command(wire.read_float64_array(raw), self.robot.n)
         except ValueError as exc:
             self.rejected += 1
             self.get_logger().warning(f"torque command rejected ({self.rejected} so far), not applied: {exc}",
@@ -409,11 +411,7 @@ class SimBridgeNode(Node):
         t_sim = self.world.time
         stamp = convert.seconds_to_stamp(self._time_offset + t_sim)
         self._pub_clock.publish(Clock(clock=stamp))
-        js = JointState()
-        js.header.stamp = stamp
-        js.name = list(JOINT_NAMES)
-        js.position, js.velocity, js.effort = q.tolist(), dq.tolist(), tau_m.tolist()
-        self._pub_js.publish(js)
+        self._pub_js.publish(self._js_encoder.encode(stamp, q, dq, tau_m))  # serialized
         if not force_aux and t_sim - self._last_aux < self._aux_period - 1e-9:
             return
         self._last_aux = t_sim

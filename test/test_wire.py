@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from eda_ros.nodes import wire
 
@@ -76,3 +76,28 @@ def test_torque_command_encodes_as_rclpy_does() -> None:
     assert raw == serialize_message(reference)
     with pytest.raises(ValueError, match="data: expected 7"):
         enc.encode(np.zeros(6))
+
+
+def test_torque_commands_read_as_rclpy_wrote_them() -> None:
+    rng = np.random.default_rng(4)
+    for labels in ([], ["joints"], ["a", "joints_x"], ["x" * 5, "y", "z" * 9]):
+        msg = Float64MultiArray(data=rng.normal(size=int(rng.integers(0, 9))).tolist())
+        msg.layout.dim = [MultiArrayDimension(label=lab, size=3, stride=3) for lab in labels]
+        msg.layout.data_offset = 2
+        np.testing.assert_array_equal(wire.read_float64_array(serialize_message(msg)), msg.data)
+    raw = serialize_message(Float64MultiArray(data=[1.0] * 7))
+    with pytest.raises(ValueError, match="data"):
+        wire.read_float64_array(raw[:-8])
+    with pytest.raises(ValueError, match="not a Float64MultiArray"):
+        wire.read_float64_array(b"\x00\x00" + raw[2:6])
+
+
+def test_joint_state_encoder_writes_what_rclpy_writes() -> None:
+    enc = wire.JointStateEncoder(IIWA)
+    rng = np.random.default_rng(5)
+    q, dq, tau = rng.normal(size=7), rng.normal(size=7), rng.normal(size=7)
+    ref = JointState(name=IIWA, position=q.tolist(), velocity=dq.tolist(), effort=tau.tolist())
+    ref.header.stamp.sec, ref.header.stamp.nanosec = 1_797_000_000, 123_456_789
+    assert enc.encode(ref.header.stamp, q, dq, tau) == serialize_message(ref)
+    with pytest.raises(ValueError, match="expected 7 values"):
+        enc.encode(ref.header.stamp, q, dq, tau[:6])

@@ -1,11 +1,11 @@
 """The two messages of the 1 kHz path in their serialized form (CDR, as rmw_fastrtps puts them on the wire).
 
-``sensor_msgs/JointState`` in and ``std_msgs/Float64MultiArray`` out cost the realtime controller about
-15 and 4 us warm through rclpy's message conversion, and several times that on cold caches: the loop
-reads the joint positions and velocities straight from the serialized bytes and writes the command as
-a fixed prefix plus the seven doubles. Only little-endian plain CDR (XCDR1, what Fast DDS sends on
-x86 and ARM) is read here; anything else goes through ``rclpy.serialization``. The tests check both
-against rclpy's own serialization.
+``sensor_msgs/JointState`` and ``std_msgs/Float64MultiArray`` cost about 15 and 4 us each way warm through
+rclpy's message conversion, and several times that on cold caches. The realtime controller reads the joint
+positions and velocities straight from the serialized bytes and writes the command as a fixed prefix plus
+the seven doubles; the bridge reads the command and writes the state the same way. Only little-endian
+plain CDR (XCDR1, what Fast DDS sends on x86 and ARM) is read here; anything else goes through
+``rclpy.serialization``. The tests check all of it against rclpy's own serialization.
 
 Layout: a 4-byte encapsulation header, then the payload, in which every primitive is aligned to its
 size counted from the payload's start; strings are a uint32 length (with the NUL) and the bytes;
@@ -18,6 +18,7 @@ import struct
 from dataclasses import dataclass
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from numpy.typing import NDArray
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
@@ -150,3 +151,63 @@ class Float64ArrayEncoder:
         if data.shape != (self.size,):
             raise ValueError(f"data: expected {self.size} values, got shape {data.shape}")
         return self._prefix + data.tobytes()
+
+
+def read_float64_array(buf: bytes) -> NDArray[np.float64]:
+    """The ``data`` of a serialized Float64MultiArray (layout skipped); ValueError if malformed."""
+    if buf[:2] != CDR_LE:
+        try:
+            return np.asarray(deserialize_message(buf, Float64MultiArray).data, dtype=np.float64)
+        except Exception as exc:  # noqa: BLE001 - rclpy raises its own error types for a bad buffer
+            raise ValueError(f"not a Float64MultiArray: {exc}") from None
+    dims = _u32(buf, _HEADER, "layout.dim")
+    o = _HEADER + 4
+    for i in range(dims):
+        o = _skip_string(buf, o, f"layout.dim[{i}].label")
+        o = _align(o, 4) + 8  # size, stride
+    o = _align(o, 4) + 4  # data_offset
+    data, _ = _doubles(buf, o, "data")
+    return data
+
+
+class JointStateEncoder:
+    """Serialized ``JointState`` with fixed ``names`` and an empty frame_id: a template made by rclpy; the
+    stamp and the position, velocity and effort (one each per name) are written into a copy."""
+
+    def __init__(self, names: list[str]) -> None:
+        n = len(names)
+        msg = JointState(name=list(names), position=[0.0] * n, velocity=[0.0] * n, effort=[0.0] * n)
+        raw = serialize_message(msg)
+        if raw[:2] != CDR_LE:
+            raise RuntimeError("JointState: the middleware does not serialize to little-endian CDR")
+        o = _skip_string(raw, _HEADER + 8, "header.frame_id")
+        o = _align(o, 4) + 4
+        for i in range(n):
+            o = _skip_string(raw, o, f"name[{i}]")
+        self._offsets = []
+        for field in ("position", "velocity", "effort"):
+            _, end = _doubles(raw, o, field)
+            self._offsets.append(end - 8 * n)
+            o = end
+        self._template = raw
+        self.size = n
+        check = JointState(name=list(names), position=[1.0] * n, velocity=[2.0] * n, effort=[3.0] * n)
+        check.header.stamp.sec, check.header.stamp.nanosec = 5, 6
+        ones = np.ones(n)
+        if self.encode(check.header.stamp, ones, 2.0 * ones, 3.0 * ones) != serialize_message(check):
+            raise RuntimeError("JointState: unexpected serialized layout")
+
+    def encode(
+        self, stamp: Time, position: NDArray[np.float64], velocity: NDArray[np.float64],
+        effort: NDArray[np.float64],
+    ) -> bytes:
+        """The message at ``stamp`` with the three (size,) arrays [rad, rad/s, Nm]."""
+        buf = bytearray(self._template)
+        _STAMP.pack_into(buf, _HEADER, stamp.sec, stamp.nanosec)
+        n = self.size
+        for off, values in zip(self._offsets, (position, velocity, effort), strict=True):
+            data = np.ascontiguousarray(values, dtype="<f8")
+            if data.shape != (n,):
+                raise ValueError(f"JointState: expected {n} values per field, got shape {data.shape}")
+            buf[off:off + 8 * n] = data.tobytes()
+        return bytes(buf)
