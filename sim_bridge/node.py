@@ -218,7 +218,7 @@ class SimBridgeNode(Node):
 
         Call it after ``prepare_control_process``. A controller may start commanding on the first state,
         so nothing slow comes between it and the next ones: the collection runs before, the log line
-        (rclpy's first log call at a site costs tens of ms) too.
+        (rclpy's first log call in a process took 18-30 ms) too.
         """
         if self._thread is not None:
             return

@@ -6,8 +6,9 @@ Subscribes ``/joint_states`` (sensor QoS), ``/eda/submovement``, ``/eda/oscillat
 ``/eda/controller_state``. A managed (lifecycle) node: configure loads the model and parameters,
 activate sets x0 to the measured pose, deactivate stops commanding. With ``autostart`` (default) it
 configures and activates itself. Time is the stamp of the joint states (sim time or robot time).
-In realtime mode ``/joint_states`` is taken serialized and parsed by the loop thread at its deadline, so
-the executor thread holds the GIL only briefly and the loop does not wait behind a joint-state callback.
+``/joint_states`` is taken serialized and read with :mod:`eda_ros.nodes.wire`; in realtime mode by the loop
+thread at its deadline, so the executor thread holds the GIL only briefly and the loop does not wait
+behind a joint-state callback.
 """
 
 from __future__ import annotations
@@ -77,8 +78,7 @@ class ImpedanceControllerNode(LifecycleNode):
         self._raw_taken: tuple[bytes, float] | None = None
         self._seq = 0
         self._index: NDArray[np.int64] | None = None
-        self._index_names: list[str] = []
-        self._index_key = b""  # realtime: the serialized name sequence self._index was made for
+        self._index_key = b""  # the serialized name sequence self._index was made for
         self._cmd_order: NDArray[np.int64] | None = None
         self._cmd_encoder: wire.Float64ArrayEncoder | None = None
         self._commanding = False
@@ -122,7 +122,7 @@ class ImpedanceControllerNode(LifecycleNode):
                 "/joint_states",
                 self._keep_raw_state if realtime else self._on_joint_state,
                 qos_profile_sensor_data,
-                raw=realtime,
+                raw=True,
             ),
             self.create_subscription(
                 Submovement, "/eda/submovement", self._guard(self._on_submovement), COMMAND_QOS
@@ -224,30 +224,24 @@ class ImpedanceControllerNode(LifecycleNode):
         self._raw_state = (msg, time.monotonic())  # one reference swap: atomic under the GIL
 
     def _take_raw_state(self) -> None:
-        """Loop thread: read and handle the newest serialized joint state, once."""
+        """Loop thread: handle the newest serialized joint state, once."""
         raw = self._raw_state
         if raw is None or raw is self._raw_taken:
             return
         self._raw_taken = raw
+        self._on_joint_state(raw[0], raw[1])
+
+    def _on_joint_state(self, raw: bytes, received: float | None = None) -> None:
+        """Validate a serialized joint state received at ``received`` [monotonic s] (None: now) and make it
+        the sample (lockstep: the subscription callback)."""
         try:
-            js = wire.parse_joint_state(raw[0], self._index_key)
+            js = wire.parse_joint_state(raw, self._index_key)
             q, dq = self._order_state(js)
         except ValueError as exc:
             with self._lock:
                 self._reject("JointState", exc)
             return
-        self._accept_state(q, dq, js.stamp, raw[1])
-
-    def _on_joint_state(self, msg: JointState, received: float | None = None) -> None:
-        """Validate a joint state received at ``received`` [monotonic s] (None: now) and make it the
-        sample (lockstep)."""
-        try:
-            q, dq = self._parse_joint_state(msg)
-        except ValueError as exc:
-            with self._lock:
-                self._reject("JointState", exc)
-            return
-        self._accept_state(q, dq, convert.stamp_to_seconds(msg.header.stamp), received)
+        self._accept_state(q, dq, js.stamp, received)
 
     def _accept_state(
         self, q: NDArray[np.float64], dq: NDArray[np.float64], t: float, received: float | None
@@ -291,35 +285,17 @@ class ImpedanceControllerNode(LifecycleNode):
         """Realtime: joint states have arrived for STEADY_TIMEOUTS watchdog timeouts without a gap."""
         return self._last_arrival - self._steady_since >= STEADY_TIMEOUTS * self.values["watchdog_timeout"]
 
-    def _index_for(self, got: list[str]) -> NDArray[np.int64]:
-        """Positions of the robot's joints in the message's name list (cached by the caller)."""
-        assert self.ctrl is not None
-        names = self.ctrl.robot.joint_names
-        try:
-            return np.array([got.index(n) for n in names])
-        except ValueError:
-            self._index = None
-            raise ValueError(f"name: must contain {names}, got {list(got)}") from None
-
-    def _parse_joint_state(self, msg: JointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        got = msg.name  # a list: compared as it is, copied only when the order changes
-        if self._index is None or got != self._index_names:
-            self._index = self._index_for(got)
-            self._index_names, self._index_key = list(got), b""
-        pos, vel = msg.position, msg.velocity
-        if len(pos) != len(got) or len(vel) != len(got):
-            raise ValueError("position/velocity: must have one value per name")
-        q = np.asarray(pos, dtype=np.float64)[self._index]
-        dq = np.asarray(vel, dtype=np.float64)[self._index]
-        n = len(self._index)
-        return finite_vector("position", q, n), finite_vector("velocity", dq, n)
-
     def _order_state(self, js: wire.WireJointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """q, dq in the robot's joint order from a serialized state (the index cached by name bytes)."""
+        assert self.ctrl is not None
         if self._index is None or not js.names_key or js.names_key != self._index_key:
-            got = js.decoded_names()
-            self._index = self._index_for(got)
-            self._index_names, self._index_key = list(got), js.names_key
+            got, names = js.decoded_names(), self.ctrl.robot.joint_names
+            try:
+                self._index = np.array([got.index(n) for n in names])
+            except ValueError:
+                self._index = None
+                raise ValueError(f"name: must contain {names}, got {got}") from None
+            self._index_key = js.names_key
         n = len(self._index)
         return finite_vector("position", js.position[self._index], n), finite_vector(
             "velocity", js.velocity[self._index], n
