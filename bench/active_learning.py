@@ -10,6 +10,9 @@ penalty of ALPHA_GRID with the best cross-validated AUC), so a refit penalty tha
 lower the target. Active learning starts from ``--initial`` random training trials and
 adds batches of ``--batch`` picked by :mod:`eda_ros.learn.active` (the campaign's own code), refitting
 with :func:`eda_ros.learn.model.fit` after each; random sampling with the same batches is the baseline.
+``--hole-check`` (a store only) also fits the full training grid with each trial's hole displacement
+(dx, dy, yaw: known in simulation, not recorded on a real robot) as three more inputs and prints its
+held-out AUC: how much of the label noise the random hole displacement explains.
 The machine may be shared: the load average is printed, and ratios are only comparable within one run.
 """
 
@@ -80,6 +83,19 @@ def learning_curve(
             labelled += [int(i) for i in rng.choice(left, size=n, replace=False)]
 
 
+def hole_check(data: Dataset, train: np.ndarray, test: np.ndarray, opts: TrainOptions) -> None:
+    """Held-out AUC of the full-grid model given the hole displacement too (same split, same training)."""
+    assert data.hole is not None and data.y is not None
+    names = [*data.names, "hole_dx_mm", "hole_dy_mm", "hole_yaw_deg"]
+    X = np.column_stack([data.X, data.hole])
+    t0 = time.perf_counter()
+    model = train_model(Dataset(names, X[train], data.y[train], None, data.source), opts)
+    print(
+        f"with the hole displacement (dx, dy, yaw) as inputs too: penalty {model.metrics['alpha']:g} by CV "
+        f"-> held-out AUC {auc_of(model, X[test], data.y[test]):.4f} ({time.perf_counter() - t0:.1f} s)"
+    )
+
+
 def first_reaching(curve: list[tuple[int, float]], level: float) -> int | None:
     return next((n for n, auc in curve if auc >= level), None)
 
@@ -93,10 +109,13 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=32, help="queries per refit (workers x k; default 32)")
     ap.add_argument("--budget", type=float, default=0.4, help="stop at this share of the training grid")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--hole-check", action="store_true", help="also fit with the hole displacement as input")
     args = ap.parse_args()
     if args.synthetic == (args.data is not None):
         ap.error("give a STORE or --synthetic")
     data = synthetic() if args.synthetic else load_dataset(args.data)
+    if args.hole_check and data.hole is None:
+        ap.error("--hole-check: needs a campaign store (a real-robot log records no hole displacement)")
     if data.y is None or len(np.unique(data.y)) < 2:
         ap.error(f"{data.source}: needs labelled trials of both outcomes")
     idx = np.arange(len(data))
@@ -113,6 +132,8 @@ def main() -> None:
         f"full training grid: {len(train)} trials, penalty {full.metrics['alpha']:g} by CV -> held-out AUC "
         f"{target:.4f} on {len(test)} ({time.perf_counter() - t0:.1f} s)"
     )
+    if args.hole_check:
+        hole_check(data, train, test, opts)
     budget = max(args.initial, int(args.budget * len(train)))
     for name, active in (("active", True), ("random", False)):
         t0 = time.perf_counter()

@@ -19,6 +19,7 @@ from eda_ros.learn import (
     SuccessModel,
     TrainOptions,
     find_region,
+    load_dataset,
     overrides_for,
     read_tsv,
     train,
@@ -264,6 +265,7 @@ def test_train_from_a_campaign_store(tmp_path: Path, capsys: pytest.CaptureFixtu
     z, _ = cfg.sample(0, 99)
     store.add(0, 99, z, {"success": 0, "reason": "exception: boom", "error": 1})
     store.close()
+    assert load_dataset(out).hole is None  # these records left the hole displacement out
     model = tmp_path / "m.joblib"
     assert main(["train", str(out), "--out", str(model), "--folds", "3", "--hidden", "16"]) == 0
     text = capsys.readouterr().out

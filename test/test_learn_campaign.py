@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from eda_ros.cli import main
-from eda_ros.learn import CampaignConfig
+from eda_ros.learn import CampaignConfig, load_dataset
 
 REPO = Path(__file__).resolve().parents[1]
 # trials that end fast: no contact within a 4 mm search (~2 s of sim time)
@@ -237,6 +237,8 @@ def test_active_campaign_end_to_end_and_resumed(tmp_path: Path, capsys: pytest.C
     cfg = CampaignConfig.from_yaml(config)
     assert sorted(holes) == sorted(cfg.hole_of(c, s) for c, s in keys)
     assert len({h[2] for h in holes}) == 5  # drawn per trial
+    data = load_dataset(out)  # the training data carries each trial's hole too
+    assert data.hole is not None and sorted(map(tuple, data.hole.tolist())) == sorted(holes)
     # a grid run of the same configuration shares the store: only the 6th cell is left
     assert main([*args, "--strategy", "grid"]) == 0
     assert "(grid, local)" in (err := capsys.readouterr().err) and "running 1 of 6" in err

@@ -23,13 +23,15 @@ _BOOLS = {"true": 1, "false": 0, "1": 1, "0": 0}
 
 @dataclass
 class Dataset:
-    """Z rows (n x d) with column names; labels (n,) or None."""
+    """Z rows (n x d) with column names; labels (n,) or None; for a campaign store also each trial's hole
+    displacement (n x 3: dx [mm], dy [mm], yaw [deg]), which a real-robot log does not record."""
 
     names: list[str]
     X: np.ndarray
     y: np.ndarray | None
     partial: np.ndarray | None
     source: str
+    hole: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.X.shape[0])
@@ -124,10 +126,13 @@ def load_dataset(path: Path, skip_bad: bool = False) -> Dataset:
     if not path.exists():
         raise ValueError(f"{path}: no such file")
     if is_store(path):
-        names, X, y, partial = read_store(path)
+        names, X, y, partial, hole = read_store(path)
         if not X:
             raise ValueError(f"{path}: the store holds no finished trials")
-        return Dataset(names, np.asarray(X), np.asarray(y), np.asarray(partial), str(path))
+        holes = np.asarray(hole, dtype=np.float64)
+        known = bool(np.isfinite(holes).all())  # else some records left the hole out: none is used
+        labels = np.asarray(y), np.asarray(partial)
+        return Dataset(names, np.asarray(X), *labels, str(path), holes if known else None)
     ds, errors = read_tsv(path, skip_bad)
     for n, m in errors:
         print(f"{path}: line {n}: skipped: {m}", file=sys.stderr)

@@ -8,6 +8,7 @@ the campaign configuration and its hash; a store of another configuration is ref
 from __future__ import annotations
 
 import json
+import math
 import sqlite3
 import time
 from pathlib import Path
@@ -128,8 +129,11 @@ class CampaignStore:
         self.db.close()
 
 
-def read_store(path: Path) -> tuple[list[str], list[list[float]], list[int], list[int]]:
-    """(parameter names, Z rows, success labels, partial labels) of a store, trials that raised excluded."""
+def read_store(
+    path: Path,
+) -> tuple[list[str], list[list[float]], list[int], list[int], list[list[float]]]:
+    """(parameter names, Z rows, success labels, partial labels, hole rows (dx [mm], dy [mm], yaw [deg]),
+    nan where a record left them out) of a store, trials that raised excluded."""
     db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
     try:
         row = db.execute("SELECT value FROM meta WHERE key='parameters'").fetchone()
@@ -137,7 +141,8 @@ def read_store(path: Path) -> tuple[list[str], list[list[float]], list[int], lis
             raise ValueError(f"{path}: not a campaign store (no parameter list)")
         names = list(json.loads(row[0]))
         rows = db.execute(
-            f"SELECT {', '.join(names)}, success, partial_success FROM trials "
+            f"SELECT {', '.join(names)}, success, partial_success, hole_dx_mm, hole_dy_mm, hole_yaw_deg "
+            "FROM trials "
             "WHERE error IS NULL OR error = 0 ORDER BY cell, sample"
         ).fetchall()
     except sqlite3.DatabaseError as exc:
@@ -150,4 +155,5 @@ def read_store(path: Path) -> tuple[list[str], list[list[float]], list[int], lis
         [list(map(float, r[:n])) for r in rows],
         [int(r[n] or 0) for r in rows],
         [int(r[n + 1] or 0) for r in rows],
+        [[math.nan if v is None else float(v) for v in r[n + 2 :]] for r in rows],
     )
