@@ -31,6 +31,7 @@ from eda_ros.learn.data import Dataset, load_dataset
 from eda_ros.learn.model import SuccessModel, TrainOptions, scores
 from eda_ros.learn.model import train as train_model  # ``train`` names the training indices below
 from eda_ros.learn.space import CampaignConfig
+from eda_ros.learn.store import HOLE_COLUMNS
 
 
 def synthetic() -> Dataset:
@@ -86,7 +87,7 @@ def learning_curve(
 def hole_check(data: Dataset, train: np.ndarray, test: np.ndarray, opts: TrainOptions) -> None:
     """Held-out AUC of the full-grid model given the hole displacement too (same split, same training)."""
     assert data.hole is not None and data.y is not None
-    names = [*data.names, "hole_dx_mm", "hole_dy_mm", "hole_yaw_deg"]
+    names = [*data.names, *HOLE_COLUMNS]
     X = np.column_stack([data.X, data.hole])
     t0 = time.perf_counter()
     model = train_model(Dataset(names, X[train], data.y[train], None, data.source), opts)

@@ -131,8 +131,9 @@ def load_dataset(path: Path, skip_bad: bool = False) -> Dataset:
             raise ValueError(f"{path}: the store holds no finished trials")
         holes = np.asarray(hole, dtype=np.float64)
         known = bool(np.isfinite(holes).all())  # else some records left the hole out: none is used
-        labels = np.asarray(y), np.asarray(partial)
-        return Dataset(names, np.asarray(X), *labels, str(path), holes if known else None)
+        return Dataset(
+            names, np.asarray(X), np.asarray(y), np.asarray(partial), str(path), holes if known else None
+        )
     ds, errors = read_tsv(path, skip_bad)
     for n, m in errors:
         print(f"{path}: line {n}: skipped: {m}", file=sys.stderr)

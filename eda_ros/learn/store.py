@@ -35,6 +35,8 @@ RESULT_COLUMNS: tuple[tuple[str, str], ...] = (
     ("git_revision", "TEXT"),
     ("finished_unix", "REAL"),
 )
+#: The columns of a trial's hole displacement, in the order ``read_store`` returns them.
+HOLE_COLUMNS = ("hole_dx_mm", "hole_dy_mm", "hole_yaw_deg")
 
 
 class StoreMismatch(ValueError):
@@ -141,8 +143,7 @@ def read_store(
             raise ValueError(f"{path}: not a campaign store (no parameter list)")
         names = list(json.loads(row[0]))
         rows = db.execute(
-            f"SELECT {', '.join(names)}, success, partial_success, hole_dx_mm, hole_dy_mm, hole_yaw_deg "
-            "FROM trials "
+            f"SELECT {', '.join(names)}, success, partial_success, {', '.join(HOLE_COLUMNS)} FROM trials "
             "WHERE error IS NULL OR error = 0 ORDER BY cell, sample"
         ).fetchall()
     except sqlite3.DatabaseError as exc:
