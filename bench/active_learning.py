@@ -3,6 +3,7 @@ on the full grid, as a fraction of the grid.
 
 Run: python bench/active_learning.py STORE            (a campaign store or its directory, or a TSV)
      python bench/active_learning.py --synthetic      (the default 3^8 grid, a known feasible box)
+     ... --seed 0 1 2                                 (one split per seed, then the shares side by side)
 Offline: the stored trials are the pool, a label is revealed when the learner queries its trial.
 A seeded stratified split holds out ``--test-fraction`` of the trials; the full-grid model is fitted on
 the rest (the training grid) as ``eda-ros train`` fits it (:func:`eda_ros.learn.model.train`: the
@@ -32,6 +33,8 @@ from eda_ros.learn.model import SuccessModel, TrainOptions, scores
 from eda_ros.learn.model import train as train_model  # ``train`` names the training indices below
 from eda_ros.learn.space import CampaignConfig
 from eda_ros.learn.store import HOLE_COLUMNS
+
+GOAL = 20.0  # [%] the issue's goal for active learning, a share of the grid
 
 
 def synthetic() -> Dataset:
@@ -97,35 +100,23 @@ def hole_check(data: Dataset, train: np.ndarray, test: np.ndarray, opts: TrainOp
     )
 
 
+def share(n: int | None, of: int) -> float | None:
+    """``n`` as a percentage of ``of`` (None stays None)."""
+    return None if n is None else 100.0 * n / of
+
+
 def first_reaching(curve: list[tuple[int, float]], level: float) -> int | None:
     return next((n for n, auc in curve if auc >= level), None)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("data", type=Path, nargs="?", help="campaign store (or its directory) or real-robot TSV")
-    ap.add_argument("--synthetic", action="store_true", help="the default grid with a known feasible box")
-    ap.add_argument("--test-fraction", type=float, default=0.3, help="held-out share (default 0.3)")
-    ap.add_argument("--initial", type=int, default=64, help="random first batch (default 64)")
-    ap.add_argument("--batch", type=int, default=32, help="queries per refit (workers x k; default 32)")
-    ap.add_argument("--budget", type=float, default=0.4, help="stop at this share of the training grid")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--hole-check", action="store_true", help="also fit with the hole displacement as input")
-    args = ap.parse_args()
-    if args.synthetic == (args.data is not None):
-        ap.error("give a STORE or --synthetic")
-    data = synthetic() if args.synthetic else load_dataset(args.data)
-    if args.hole_check and data.hole is None:
-        ap.error("--hole-check: needs a campaign store (a real-robot log records no hole displacement)")
-    if data.y is None or len(np.unique(data.y)) < 2:
-        ap.error(f"{data.source}: needs labelled trials of both outcomes")
+def run_seed(data: Dataset, args: argparse.Namespace, seed: int) -> tuple[int, dict[str, int | None]]:
+    """One seeded split: the target, then active and random learning curves. Returns the size of the
+    training grid and the trials each strategy needed for the full-grid AUC (None: not within budget)."""
+    assert data.y is not None
     idx = np.arange(len(data))
-    train, test = train_test_split(idx, test_size=args.test_fraction, stratify=data.y, random_state=args.seed)
-    opts = TrainOptions(seed=args.seed)
-    print(
-        f"load average {os.getloadavg()[0]:.2f}; {data.source}: {len(data)} trials, "
-        f"{int(data.y.sum())} succeeded"
-    )
+    train, test = train_test_split(idx, test_size=args.test_fraction, stratify=data.y, random_state=seed)
+    opts = TrainOptions(seed=seed)
+    print(f"seed {seed}:")
     t0 = time.perf_counter()
     full = train_model(Dataset(data.names, data.X[train], data.y[train], None, data.source), opts)
     target = auc_of(full, data.X[test], data.y[test])
@@ -136,6 +127,7 @@ def main() -> None:
     if args.hole_check:
         hole_check(data, train, test, opts)
     budget = max(args.initial, int(args.budget * len(train)))
+    needed: dict[str, int | None] = {}
     for name, active in (("active", True), ("random", False)):
         t0 = time.perf_counter()
         curve = learning_curve(data, train, test, args.initial, args.batch, budget, target, active, opts)
@@ -143,6 +135,8 @@ def main() -> None:
         print(f"{name}: " + ", ".join(f"{n}:{auc:.3f}" for n, auc in curve) + f"  ({took:.0f} s)")
         for level, label in ((target, "the full-grid AUC"), (target - 0.01, "full-grid AUC - 0.01")):
             n = first_reaching(curve, level)
+            if level == target:
+                needed[name] = n
             if n is None:
                 print(f"  {name} did not reach {label} ({level:.4f}) within {budget} trials")
             else:
@@ -150,6 +144,41 @@ def main() -> None:
                     f"  {name} reached {label} ({level:.4f}) with {n} trials = {100 * n / len(train):.1f} % "
                     f"of the training grid ({100 * n / len(data):.1f} % of all {len(data)})"
                 )
+    return len(train), needed
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("data", type=Path, nargs="?", help="campaign store (or its directory) or real-robot TSV")
+    ap.add_argument("--synthetic", action="store_true", help="the default grid with a known feasible box")
+    ap.add_argument("--test-fraction", type=float, default=0.3, help="held-out share (default 0.3)")
+    ap.add_argument("--initial", type=int, default=64, help="random first batch (default 64)")
+    ap.add_argument("--batch", type=int, default=32, help="queries per refit (workers x k; default 32)")
+    ap.add_argument("--budget", type=float, default=0.4, help="stop at this share of the training grid")
+    ap.add_argument("--seed", type=int, nargs="+", default=[0], help="one split per seed (default 0)")
+    ap.add_argument("--hole-check", action="store_true", help="also fit with the hole displacement as input")
+    args = ap.parse_args()
+    if args.synthetic == (args.data is not None):
+        ap.error("give a STORE or --synthetic")
+    data = synthetic() if args.synthetic else load_dataset(args.data)
+    if args.hole_check and data.hole is None:
+        ap.error("--hole-check: needs a campaign store (a real-robot log records no hole displacement)")
+    if data.y is None or len(np.unique(data.y)) < 2:
+        ap.error(f"{data.source}: needs labelled trials of both outcomes")
+    print(
+        f"load average {os.getloadavg()[0]:.2f}; {data.source}: {len(data)} trials, "
+        f"{int(data.y.sum())} succeeded"
+    )
+    runs = {seed: run_seed(data, args, seed) for seed in args.seed}
+    if len(runs) > 1:
+        seeds = " / ".join(map(str, runs))
+        print(f"trials for the full-grid AUC, seeds {seeds} ('-': not within the budget):")
+        for name in ("active", "random"):
+            for label, size in (("of the training grid", 0), (f"of all {len(data)}", len(data))):
+                got = [share(need[name], size or n_train) for n_train, need in runs.values()]
+                text = " / ".join("-" if g is None else f"{g:.1f}" for g in got)
+                met = sum(g is not None and g <= GOAL for g in got)
+                print(f"  {name}, % {label}: {text}  (<= {GOAL:g} % for {met} of {len(got)})")
 
 
 if __name__ == "__main__":
