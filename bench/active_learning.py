@@ -9,7 +9,9 @@ A seeded stratified split holds out ``--test-fraction`` of the trials; the full-
 the rest (the training grid) as ``eda-ros train`` fits it (:func:`eda_ros.learn.model.train`: the
 penalty of ALPHA_GRID with the best cross-validated AUC), so a refit penalty that suits small data cannot
 lower the target. Active learning starts from ``--initial`` random training trials and
-adds batches of ``--batch`` picked by :mod:`eda_ros.learn.active` (the campaign's own code), refitting
+adds batches of ``--batch`` picked by :mod:`eda_ros.learn.active` (the campaign's own code; both
+default to what ``eda-ros campaign --strategy active`` uses on this machine: ``initial_trials`` and
+CPU count x ``batch_per_worker`` of the default campaign config), refitting
 with :func:`eda_ros.learn.model.fit` after each; random sampling with the same batches is the baseline.
 ``--hole-check`` (a store only) also fits the full training grid with each trial's hole displacement
 (dx, dy, yaw: known in simulation, not recorded on a real robot) as three more inputs and prints its
@@ -152,8 +154,20 @@ def main() -> None:
     ap.add_argument("data", type=Path, nargs="?", help="campaign store (or its directory) or real-robot TSV")
     ap.add_argument("--synthetic", action="store_true", help="the default grid with a known feasible box")
     ap.add_argument("--test-fraction", type=float, default=0.3, help="held-out share (default 0.3)")
-    ap.add_argument("--initial", type=int, default=64, help="random first batch (default 64)")
-    ap.add_argument("--batch", type=int, default=32, help="queries per refit (workers x k; default 32)")
+    active = CampaignConfig.from_yaml().active
+    batch = (os.cpu_count() or 1) * active.batch_per_worker  # what `eda-ros campaign` uses here
+    ap.add_argument(
+        "--initial",
+        type=int,
+        default=active.initial_trials,
+        help=f"random first batch (default {active.initial_trials}: the campaign's initial_trials)",
+    )
+    ap.add_argument(
+        "--batch",
+        type=int,
+        default=batch,
+        help=f"queries per refit (default {batch}: the campaign's default workers x batch_per_worker here)",
+    )
     ap.add_argument("--budget", type=float, default=0.4, help="stop at this share of the training grid")
     ap.add_argument("--seed", type=int, nargs="+", default=[0], help="one split per seed (default 0)")
     ap.add_argument("--hole-check", action="store_true", help="also fit with the hole displacement as input")
