@@ -174,6 +174,13 @@ def main() -> None:
     args = ap.parse_args()
     if args.synthetic == (args.data is not None):
         ap.error("give a STORE or --synthetic")
+    for flag, value in (("--initial", args.initial), ("--batch", args.batch)):
+        if value < 1:
+            ap.error(f"{flag}: must be >= 1, got {value}")
+    if not 0.0 < args.test_fraction < 1.0:
+        ap.error(f"--test-fraction: must be within (0, 1), got {args.test_fraction}")
+    if not 0.0 < args.budget <= 1.0:
+        ap.error(f"--budget: must be within (0, 1], got {args.budget}")
     data = synthetic() if args.synthetic else load_dataset(args.data)
     if args.hole_check and data.hole is None:
         ap.error("--hole-check: needs a campaign store (a real-robot log records no hole displacement)")
