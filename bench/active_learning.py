@@ -143,8 +143,8 @@ def run_seed(data: Dataset, args: argparse.Namespace, seed: int) -> tuple[int, d
                 print(f"  {name} did not reach {label} ({level:.4f}) within {budget} trials")
             else:
                 print(
-                    f"  {name} reached {label} ({level:.4f}) with {n} trials = {100 * n / len(train):.1f} % "
-                    f"of the training grid ({100 * n / len(data):.1f} % of all {len(data)})"
+                    f"  {name} reached {label} ({level:.4f}) with {n} trials = {share(n, len(train)):.1f} % "
+                    f"of the training grid ({share(n, len(data)):.1f} % of all {len(data)})"
                 )
     return len(train), needed
 
@@ -195,8 +195,8 @@ def main() -> None:
         seeds = " / ".join(map(str, runs))
         print(f"trials for the full-grid AUC, seeds {seeds} ('-': not within the budget):")
         for name in ("active", "random"):
-            for label, size in (("of the training grid", 0), (f"of all {len(data)}", len(data))):
-                got = [share(need[name], size or n_train) for n_train, need in runs.values()]
+            for label, of_all in (("of the training grid", False), (f"of all {len(data)}", True)):
+                got = [share(need[name], len(data) if of_all else n_train) for n_train, need in runs.values()]
                 text = " / ".join("-" if g is None else f"{g:.1f}" for g in got)
                 met = sum(g is not None and g <= GOAL for g in got)
                 print(f"  {name}, % {label}: {text}  (<= {GOAL:g} % for {met} of {len(got)})")
