@@ -711,6 +711,47 @@ def momentum_observer(
 
 
 @njit(cache=True)
+def low_pass(raw: np.ndarray, alpha: float, y: np.ndarray) -> None:
+    """First-order low-pass in place: y += alpha (raw - y); alpha >= 1 passes ``raw`` through."""
+    if alpha >= 1.0:
+        y[:] = raw
+    else:
+        for i in range(y.shape[0]):
+            y[i] += alpha * (raw[i] - y[i])
+
+
+@njit(cache=True)
+def estimate_wrench(
+    M: np.ndarray,
+    C: np.ndarray,
+    g: np.ndarray,
+    dq: np.ndarray,
+    tau: np.ndarray,
+    dt: float,
+    gain: float,
+    p0: np.ndarray,
+    integral: np.ndarray,
+    tau_ext_prev: np.ndarray,
+    tau_ext: np.ndarray,
+    J: np.ndarray,
+    damping2: float,
+    alpha: float,
+    wrench: np.ndarray,
+) -> int:
+    """:func:`momentum_observer`, then the filtered wrench of :func:`damped_wrench` and :func:`low_pass`
+    into ``wrench``. Returns 0; 1 if ``tau`` is not finite (nothing changed); 2 if the pseudo-inverse is
+    singular (observer advanced, ``wrench`` unchanged: the caller solves it another way)."""
+    if not _finite(tau):
+        return 1
+    momentum_observer(M, C, g, dq, tau, dt, gain, p0, integral, tau_ext_prev, tau_ext)
+    raw = np.empty(6)
+    if not damped_wrench(J, tau_ext, damping2, raw):
+        return 2
+    low_pass(raw, alpha, wrench)
+    return 0
+
+
+@njit(cache=True)
 def path_deviation(e: np.ndarray, R0: np.ndarray, limit: np.ndarray) -> tuple[int, float]:
     """The first DOF whose deviation |[R0^T e_lin, R0^T e_rot]| (x0 axes) exceeds its ``limit`` > 0, and that
     deviation; (-1, 0.0) if none (a limit of 0 is off)."""

@@ -89,10 +89,23 @@ class ExternalWrenchEstimator:
         ``state`` is what :meth:`RobotModel.update` returned (M, g and J are taken from it; only
         C(q, dq)^T dq is computed here). Same result as :meth:`update` up to floating-point rounding.
         """
-        tau = finite_vector("tau_measured", tau_measured, self.robot.n)
+        n = self.robot.n
+        tau = tau_measured
+        if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != (n,):
+            tau = finite_array("tau_measured", tau_measured, (n,))
         C = pin.computeCoriolisMatrix(self.robot.model, self.data, state.q, state.dq)
-        self._observe(state.M, C, state.g, state.dq, tau, dt)
-        return self._map(state.q, self.tau_ext, dt, state.J)
+        damping2, alpha = self._constants(dt)
+        tau_ext = np.empty(n)
+        status = _kernels.estimate_wrench(
+            state.M, C, state.g, state.dq, tau, dt, self.config.observer_gain, self._p0, self._integral,
+            self.tau_ext, tau_ext, state.J, damping2, alpha, self.wrench,
+        )  # fmt: skip
+        if status == 1:
+            finite_array("tau_measured", tau, (n,))  # raises, naming the field
+        self.tau_ext = tau_ext
+        if status == 2:
+            self._filter(self._singular_wrench(state.J, tau_ext), alpha)
+        return self.wrench.copy()
 
     def _observe(
         self,
@@ -131,12 +144,18 @@ class ExternalWrenchEstimator:
         damping2, alpha = self._constants(dt)
         raw = np.empty(6)
         if not _kernels.damped_wrench(J, tau_ext, damping2, raw):  # singular J and no damping
-            raw = np.linalg.lstsq(J @ J.T, J @ tau_ext, rcond=None)[0]
-        if alpha >= 1.0:
-            self.wrench = raw
-        else:
-            self.wrench = self.wrench + alpha * (raw - self.wrench)
+            raw = self._singular_wrench(J, tau_ext)
+        self._filter(raw, alpha)
         return self.wrench.copy()
+
+    @staticmethod
+    def _singular_wrench(J: NDArray[np.float64], tau_ext: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Least-squares F of J^T F = tau_ext where J J^T is singular (no damping)."""
+        return np.asarray(np.linalg.lstsq(J @ J.T, J @ tau_ext, rcond=None)[0], dtype=np.float64)
+
+    def _filter(self, raw: NDArray[np.float64], alpha: float) -> None:
+        """Low-pass ``raw`` into :attr:`wrench` (in place; the update methods return copies)."""
+        _kernels.low_pass(raw, alpha, self.wrench)
 
     def _constants(self, dt: float) -> tuple[float, float]:
         """lambda^2 and the low-pass coefficient, recomputed when the config or dt changes."""
