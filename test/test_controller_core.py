@@ -92,6 +92,60 @@ def test_path_deviation_stop_freezes_x0_at_the_measured_pose(robot):
     assert ctrl.trajectory is not None and ctrl.trajectory.submovements == []
 
 
+@pytest.mark.parametrize(
+    "impedance",
+    [
+        Z,
+        CartesianImpedance([500] * 3 + [40] * 3, [0.6] * 6, frame="world"),
+        Z + CartesianImpedance([100] * 3 + [10] * 3, [0.3] * 6, frame="world"),  # matrices: the other path
+    ],
+    ids=["tool", "world", "sum"],
+)
+def test_the_compiled_step_is_the_law_at_the_evaluated_x0(robot, impedance):
+    """compute_along (x0 and the law in one call) gives what evaluate + compute give."""
+    limits = np.zeros(8)
+    ctrl = _controller(robot)
+    ctrl.add_submovement(Submovement(0.0, 1.0, [0.02, -0.01, -0.03], [0.0, 0.1, 0.0]), 0.0)
+    ctrl.add_oscillation(Oscillation(0.0, np.array([0, 0, 0, 0.0, 0.0, 0.05]), 4.5, rise_time=0.2), 0.0)
+    twin = _controller(robot)
+    twin.add_submovement(Submovement(0.0, 1.0, [0.02, -0.01, -0.03], [0.0, 0.1, 0.0]), 0.0)
+    twin.add_oscillation(Oscillation(0.0, np.array([0, 0, 0, 0.0, 0.0, 0.05]), 4.5, rise_time=0.2), 0.0)
+    q, dq = Q_HOME + 0.05, np.full(7, 0.2)
+    for t in (0.1, 0.35, 0.6):
+        rows = ctrl.trajectory.kernel_inputs(t)
+        out, _, x0, checks = ctrl.law.compute_along(q, dq, rows, impedance, limits)
+        ref_x0 = twin.trajectory.evaluate(t)
+        ref, ref_st = twin.law.compute(q, dq, ref_x0.p, ref_x0.R, ref_x0.twist, impedance)
+        assert np.allclose(x0.p, ref_x0.p, atol=1e-12) and np.allclose(x0.twist, ref_x0.twist, atol=1e-12)
+        assert np.allclose(out.tau, ref.tau, atol=1e-9) and np.allclose(out.wrench, ref.wrench, atol=1e-9)
+        assert np.allclose(out.pose_error, ref.pose_error, atol=1e-12)
+        assert out.energy == pytest.approx(ref.energy)
+        assert np.allclose(checks.twist, ref_st.J @ dq, atol=1e-12) and checks.path_dof == -1
+        assert not checks.too_fast and not out.error
+
+
+def test_a_measured_speed_over_the_limit_freezes_x0(robot):
+    ctrl = _controller(robot, SafetyLimits(max_cartesian_velocity=0.2))
+    ctrl.add_submovement(Submovement(0.0, 2.0, [0.1, 0.0, 0.0]), 0.0)
+    slow = ctrl.step(Q_HOME, np.full(7, 0.01), 0.5)
+    assert not slow.velocity_limited and ctrl.trajectory.submovements
+    fast = ctrl.step(Q_HOME, np.full(7, 1.0), 0.6)
+    assert fast.velocity_limited and np.allclose(fast.p0, fast.p) and not ctrl.trajectory.submovements
+    assert any("velocity limit" in e for e in ctrl.events)
+
+
+def test_a_non_finite_joint_state_gets_the_safe_torque(robot):
+    ctrl = _controller(robot)
+    ctrl.add_submovement(Submovement(0.0, 1.0, [0.0, 0.0, -0.05]), 0.0)
+    good = ctrl.step(Q_HOME, np.zeros(7), 0.1)
+    bad_q = Q_HOME.copy()
+    bad_q[2] = np.nan
+    out = ctrl.step(bad_q, np.zeros(7), 0.101)
+    assert "non-finite" in out.law.error and out.state is None
+    # finite, and within one step of the torque-rate limit (20000 Nm/s over 1 ms) of the last good torque
+    assert np.all(np.isfinite(out.law.tau)) and np.all(np.abs(out.law.tau - good.law.tau) <= 20.0 + 1e-9)
+
+
 def test_submovement_faster_than_the_velocity_limit_is_rejected(robot):
     ctrl = _controller(robot, SafetyLimits(max_cartesian_velocity=0.1))
     with pytest.raises(ValueError, match="max_cartesian_velocity"):

@@ -28,6 +28,12 @@ def all_finite(q: np.ndarray, dq: np.ndarray, p0: np.ndarray, R0: np.ndarray, tw
 
 
 @njit(cache=True)
+def all_finite_pair(a: np.ndarray, b: np.ndarray) -> bool:
+    """True if no element of ``a`` or ``b`` (e.g. q and dq) is NaN or infinite."""
+    return _finite(a) and _finite(b)
+
+
+@njit(cache=True)
 def _finite(a: np.ndarray) -> bool:
     for x in a.flat:
         if not math.isfinite(x):
@@ -763,3 +769,73 @@ def path_deviation(e: np.ndarray, R0: np.ndarray, limit: np.ndarray) -> tuple[in
                 if dev > limit[i]:
                     return i, dev
     return -1, 0.0
+
+
+@njit(cache=True)
+def motion_checks(
+    J: np.ndarray, dq: np.ndarray, e: np.ndarray, R0: np.ndarray, limits: np.ndarray, twist: np.ndarray
+) -> tuple[int, float, bool]:
+    """The controller's checks of one step: TCP twist J dq (6,) into ``twist``; :func:`path_deviation` of the
+    pose error ``e`` against ``limits[:6]``; whether |v| > limits[6] [m/s] or |omega| > limits[7] [rad/s]
+    (a limit of 0 is off). Returns (DOF or -1, its deviation, speed limit exceeded)."""
+    for r in range(6):
+        s = 0.0
+        for j in range(dq.shape[0]):
+            s += J[r, j] * dq[j]
+        twist[r] = s
+    dof, dev = path_deviation(e, R0, limits[:6])
+    v = math.sqrt(twist[0] * twist[0] + twist[1] * twist[1] + twist[2] * twist[2])
+    w = math.sqrt(twist[3] * twist[3] + twist[4] * twist[4] + twist[5] * twist[5])
+    fast = (limits[6] > 0.0 and v > limits[6]) or (limits[7] > 0.0 and w > limits[7])
+    return dof, dev, fast
+
+
+@njit(cache=True)
+def trajectory_law_step(
+    p_base: np.ndarray,
+    R_base: np.ndarray,
+    subs: np.ndarray,
+    oscs: np.ndarray,
+    p0: np.ndarray,
+    R0: np.ndarray,
+    twist0: np.ndarray,
+    accel0: np.ndarray,
+    J: np.ndarray,
+    g: np.ndarray,
+    nle: np.ndarray,
+    M: np.ndarray,
+    Minv: np.ndarray,
+    Lambda: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    p: np.ndarray,
+    R: np.ndarray,
+    stiffness: np.ndarray,
+    damping_ratio: np.ndarray,
+    tool_frame: bool,
+    config: np.ndarray,
+    switches: np.ndarray,
+    q_nullspace: np.ndarray,
+    tau_prev: np.ndarray,
+    has_prev: bool,
+    limits: np.ndarray,
+    tau: np.ndarray,
+    F: np.ndarray,
+    e: np.ndarray,
+    twist: np.ndarray,
+) -> tuple[int, float, int, float, bool]:
+    """One controller step in one call: x0 by :func:`compose_trajectory` into (p0, R0, twist0, accel0), the
+    law (:func:`law_step`, one diagonal impedance in x0 axes if ``tool_frame`` else world axes) and
+    :func:`motion_checks`. Returns (flags, energy, DOF, deviation, speed exceeded); flags is NON_FINITE and
+    nothing else is computed when x0 is not finite."""
+    compose_trajectory(p_base, R_base, subs, oscs, p0, R0, twist0, accel0)
+    if not (_finite(p0) and _finite(R0) and _finite(twist0)):
+        return NON_FINITE, 0.0, -1, 0.0, False
+    K = np.empty((6, 6))
+    D = np.empty((6, 6))
+    flags, energy = law_step(
+        J, g, nle, M, Minv, Lambda, q, dq, p, R, p0, R0, twist0, 0 if tool_frame else 1, stiffness,
+        damping_ratio, K, D, config, switches, q_nullspace, tau_prev, has_prev, tau, F, e,
+    )  # fmt: skip
+    dof, dev, fast = motion_checks(J, dq, e, R0, limits, twist)
+    return flags, energy, dof, dev, fast

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from eda_ros.primitives._trajectory import TrajectoryPoint, TrajectoryRows
+
 from . import _kernels
 from .impedance import CartesianImpedance, ImpedanceSum, JointImpedance
 from .robot_model import RobotModel, RobotState
@@ -184,16 +186,79 @@ class ImpedanceLaw:
             mode, stiffness, ratio = 2, const.zero_6, const.zero_6
             K, D = impedance.matrices(R0, st.Lambda)
         tau, F, e = np.empty(n), np.empty(6), np.empty(6)
-        has_prev = self.tau_prev is not None
         flags, energy = _kernels.law_step(
             st.J, st.g, st.nle, st.M, st.Minv, st.Lambda, q, dq, st.p, st.R, p0, R0, twist0,
-            mode, stiffness, ratio, K, D, const.config,
-            const.switches if self.q_nullspace is not None else const.switches_without_nullspace,
-            self.q_nullspace if self.q_nullspace is not None else q,
-            self.tau_prev if self.tau_prev is not None else tau, has_prev, tau, F, e,
+            mode, stiffness, ratio, K, D, const.config, *self._posture(q, tau), tau, F, e,
         )  # fmt: skip
+        return self._output(q, dq, flags, energy, tau, F, e), st
+
+    def compute_along(
+        self,
+        q: NDArray[np.float64],
+        dq: NDArray[np.float64],
+        x0_rows: TrajectoryRows,
+        impedance: CartesianImpedance | ImpedanceSum,
+        limits: NDArray[np.float64],
+    ) -> tuple[LawOutput, RobotState | None, TrajectoryPoint, MotionChecks]:
+        """:meth:`compute` with x0 composed from ``x0_rows`` (:meth:`VirtualTrajectory.kernel_inputs`) in the
+        same compiled call, plus the controller's checks against ``limits`` (8,) = max path deviation (6,)
+        [m, rad] in x0 axes, max speed [m/s], max angular speed [rad/s] (0 = off); see
+        ``_kernels.motion_checks``. Returns (output, model state, x0, checks)."""
+        n = self.robot.n
+        x0 = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
+        no_checks = MotionChecks(-1, 0.0, False, np.zeros(6))
+        diagonal = isinstance(impedance, CartesianImpedance) and impedance.is_diagonal
+        usable = q.shape == (n,) and dq.shape == (n,) and _kernels.all_finite_pair(q, dq)
+        if not (diagonal and usable):  # the law's own checks, or an impedance given as matrices
+            _kernels.compose_trajectory(*x0_rows, x0.p, x0.R, x0.twist, x0.accel)
+            out, st = self.compute(q, dq, x0.p, x0.R, x0.twist, impedance)
+            if st is None or out.error:
+                return out, st, x0, no_checks
+            twist = np.empty(6)
+            found = _kernels.motion_checks(st.J, dq, out.pose_error, x0.R, limits, twist)
+            return out, st, x0, MotionChecks(*found, twist)
+        assert isinstance(impedance, CartesianImpedance)
+        st = self.robot.update(q, dq)
+        const = self._constants()
+        tau, F, e, twist = np.empty(n), np.empty(6), np.empty(6), np.empty(6)
+        flags, energy, dof, dev, fast = _kernels.trajectory_law_step(
+            *x0_rows, x0.p, x0.R, x0.twist, x0.accel,
+            st.J, st.g, st.nle, st.M, st.Minv, st.Lambda, q, dq, st.p, st.R,
+            impedance.stiffness, impedance.damping_ratio, impedance.frame == "tool", const.config,
+            *self._posture(q, tau), limits, tau, F, e, twist,
+        )  # fmt: skip
+        if flags == _kernels.NON_FINITE and not _kernels.all_finite(q, dq, x0.p, x0.R, x0.twist):
+            return self._safe(q, dq, "non-finite input (q, dq or x0)"), None, x0, no_checks
+        out = self._output(q, dq, flags, energy, tau, F, e)
+        return out, st, x0, (no_checks if out.error else MotionChecks(dof, dev, fast, twist))
+
+    def _posture(
+        self, q: NDArray[np.float64], tau: NDArray[np.float64]
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64], bool]:
+        """(switches, null-space posture, last torque, whether there is one) in ``law_step``'s order;
+        ``q`` and ``tau`` stand in for the posture and the last torque when there is none."""
+        const = self._derived
+        has_ns = self.q_nullspace is not None
+        return (
+            const.switches if has_ns else const.switches_without_nullspace,
+            self.q_nullspace if self.q_nullspace is not None else q,
+            self.tau_prev if self.tau_prev is not None else tau,
+            self.tau_prev is not None,
+        )
+
+    def _output(
+        self,
+        q: NDArray[np.float64],
+        dq: NDArray[np.float64],
+        flags: int,
+        energy: float,
+        tau: NDArray[np.float64],
+        F: NDArray[np.float64],
+        e: NDArray[np.float64],
+    ) -> LawOutput:
+        """The LawOutput of one ``law_step`` (the safe torque if it was not finite); remembers the torque."""
         if flags & _kernels.NON_FINITE:
-            return self._safe(q, dq, "non-finite torque from the law (check the impedance and x0)"), st
+            return self._safe(q, dq, "non-finite torque from the law (check the impedance and x0)")
         out = LawOutput(
             tau,
             F,
@@ -205,7 +270,7 @@ class ImpedanceLaw:
             pose_error=e,
         )
         self.tau_prev = tau
-        return out, st
+        return out
 
     def _limit(self, tau: NDArray[np.float64], out: LawOutput) -> NDArray[np.float64]:
         """``tau`` within the rate step around the last torque and the absolute limit; sets the flags."""
@@ -236,6 +301,18 @@ class ImpedanceLaw:
             self.safe_torque(np.asarray(q, dtype=np.float64), np.asarray(dq, dtype=np.float64)), out
         )
         return out
+
+
+@dataclass(frozen=True)
+class MotionChecks:
+    """The controller's checks of one step (``_kernels.motion_checks``): the first x0 DOF beyond its path
+    deviation limit (-1 if none) and that deviation [m or rad], whether a speed limit was exceeded, and the
+    TCP twist J dq (6,) [m/s, rad/s] they used (zeros when the law could not run)."""
+
+    path_dof: int
+    deviation: float
+    too_fast: bool
+    twist: NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,7 @@ from numpy.typing import NDArray
 from eda_ros.primitives import Oscillation, Submovement, VirtualTrajectory, force_amplitude_to_displacement
 from eda_ros.primitives._basis import min_jerk
 
-from . import _kernels
-from .control_law import ImpedanceLaw, LawConfig, LawOutput
+from .control_law import ImpedanceLaw, LawConfig, LawOutput, MotionChecks
 from .impedance import CartesianImpedance, interpolate
 from .robot_model import RobotModel, RobotState
 from .validation import finite_array, non_negative, non_negative_array
@@ -143,6 +142,19 @@ class EdaController:
         """Replace the safety limits."""
         self.limits = limits
 
+    @property
+    def limits(self) -> SafetyLimits:
+        """The safety limits in force."""
+        return self._limits
+
+    @limits.setter
+    def limits(self, limits: SafetyLimits) -> None:
+        self._limits = limits
+        # the layout of _kernels.motion_checks: path deviation (6,), speed, angular speed
+        self._limit_values = np.array(
+            [*limits.max_path_deviation, limits.max_cartesian_velocity, limits.max_cartesian_angular_velocity]
+        )
+
     def add_submovement(self, sm: Submovement, t: float) -> Submovement:
         """Queue a submovement (a start in the past means now); returns it in world axes."""
         traj = self._require_active()
@@ -203,15 +215,13 @@ class EdaController:
     def step(self, q: NDArray[np.float64], dq: NDArray[np.float64], t: float) -> ControllerOutput:
         """One control step at measured (q [rad], dq [rad/s]) and time ``t`` [s]."""
         traj = self._require_active()
-        x0 = traj.evaluate(t)
         Z = self.impedance_at(t)
-        out, st = self.law.compute(q, dq, x0.p, x0.R, x0.twist, Z)
+        out, st, x0, checks = self.law.compute_along(q, dq, traj.kernel_inputs(t), Z, self._limit_values)
         if st is None:
             z = np.zeros(3)
             return ControllerOutput(out, z, np.eye(3), np.zeros(6), x0.p, x0.R, Z)
-        twist = st.J @ dq
-        res = ControllerOutput(out, st.p, st.R, twist, x0.p, x0.R, Z, state=st)
-        if self._check_path_deviation(out.pose_error, x0.R) or self._check_velocity(twist):
+        res = ControllerOutput(out, st.p, st.R, checks.twist, x0.p, x0.R, Z, state=st)
+        if self._path_deviation_stop(checks) or self._velocity_limited(checks):
             # Freeze x0 at the measured pose, drop primitives, and command from there this very step.
             traj.reset(st.p, st.R)
             out, _ = self.law.compute(q, dq, st.p, st.R, np.zeros(6), Z)
@@ -220,27 +230,24 @@ class EdaController:
         res.velocity_limited = self.velocity_limited
         return res
 
-    def _check_path_deviation(self, e: NDArray[np.float64], R0: NDArray[np.float64]) -> bool:
-        """Stop if the pose error ``e`` (world axes, the law's) exceeds a limit in x0 axes."""
-        lim = self.limits.max_path_deviation
-        i, dev = _kernels.path_deviation(e, R0, lim)
+    def _path_deviation_stop(self, checks: MotionChecks) -> bool:
+        """Stop if the law's pose error exceeded a limit in x0 axes (``checks`` from the law's step)."""
+        i = checks.path_dof
         if i < 0:
             return False
         self.path_deviation_stop = True
-        self.events.append(f"path deviation stop: DOF {i} deviates {dev:.4g} > {lim[i]:.4g}")
+        lim = self.limits.max_path_deviation
+        self.events.append(f"path deviation stop: DOF {i} deviates {checks.deviation:.4g} > {lim[i]:.4g}")
         return True
 
-    def _check_velocity(self, twist: NDArray[np.float64]) -> bool:
-        v_max, w_max = self.limits.max_cartesian_velocity, self.limits.max_cartesian_angular_velocity
-        if v_max <= 0.0 and w_max <= 0.0:
+    def _velocity_limited(self, checks: MotionChecks) -> bool:
+        if not checks.too_fast:
             return False
-        lin, ang = twist[:3], twist[3:]
-        v, w = math.sqrt(lin.dot(lin)), math.sqrt(ang.dot(ang))  # what np.linalg.norm computes
-        if (v_max > 0.0 and v > v_max) or (w_max > 0.0 and w > w_max):
-            self.velocity_limited = True
-            self.events.append(f"Cartesian velocity limit: {v:.3f} m/s, {w:.3f} rad/s")
-            return True
-        return False
+        lin, ang = checks.twist[:3], checks.twist[3:]
+        v, w = math.sqrt(lin.dot(lin)), math.sqrt(ang.dot(ang))
+        self.velocity_limited = True
+        self.events.append(f"Cartesian velocity limit: {v:.3f} m/s, {w:.3f} rad/s")
+        return True
 
     def _require_active(self) -> VirtualTrajectory:
         if self.trajectory is None:

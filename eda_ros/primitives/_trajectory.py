@@ -16,6 +16,10 @@ from ._submovement import Submovement
 _NO_SUBMOVEMENT = np.zeros((0, 9))
 _NO_OSCILLATION = np.zeros((0, _kernels.OSC_COLUMNS))
 
+#: (p_base (3,), R_base (3, 3), submovement rows (m, 9), oscillation rows (k, OSC_COLUMNS)): the inputs of
+#: ``_kernels.compose_trajectory`` at one instant
+TrajectoryRows = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+
 
 @dataclass
 class TrajectoryPoint:
@@ -93,28 +97,34 @@ class VirtualTrajectory:
         Orientation and angular velocity are exact; for oscillations about more than one axis the angular
         acceleration neglects the time derivative of the SO(3) Jacobian (it only feeds forward).
         """
+        p_base, R_base, subs, oscs = rows = self.kernel_inputs(t)
+        if not subs.shape[0] and not oscs.shape[0]:
+            # x0 holds still at the base: nothing to compose
+            return TrajectoryPoint(p_base.copy(), R_base.copy(), np.zeros(6), np.zeros(6))
+        point = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
+        _kernels.compose_trajectory(*rows, point.p, point.R, point.twist, point.accel)
+        return point
+
+    def kernel_inputs(self, t: float) -> TrajectoryRows:
+        """What ``_kernels.compose_trajectory`` needs for x0 at ``t`` [s] (finished primitives folded into the
+        base or dropped first; the same non-decreasing times as :meth:`evaluate`)."""
         if self.submovements:
             self._fold(t)
-        if self.oscillations:
+        if self.oscillations and any(o.finished(t) for o in self.oscillations):
             self.oscillations = [o for o in self.oscillations if not o.finished(t)]
-        if not self.submovements and not self.oscillations:
-            # x0 holds still at the base: nothing to compose
-            return TrajectoryPoint(self.p_base.copy(), self.R_base.copy(), np.zeros(6), np.zeros(6))
         rows = [row for row in (osc.kernel_row(t) for osc in self.oscillations) if row is not None]
-        return self._compose(t, np.array(rows) if rows else _NO_OSCILLATION)
+        return self.p_base, self.R_base, self._sub_rows(t), np.array(rows) if rows else _NO_OSCILLATION
+
+    def _sub_rows(self, t: float) -> NDArray[np.float64]:
+        """The submovement rows of ``_kernels.compose_trajectory`` at ``t`` [s]."""
+        if not self.submovements:
+            return _NO_SUBMOVEMENT
+        return np.array([[*sm.profile(t), *sm.kernel_constants] for sm in self.submovements])
 
     def _compose(self, t: float, oscs: NDArray[np.float64]) -> TrajectoryPoint:
-        subs = [[*sm.profile(t), *sm.kernel_constants] for sm in self.submovements]
         point = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
         _kernels.compose_trajectory(
-            self.p_base,
-            self.R_base,
-            np.array(subs) if subs else _NO_SUBMOVEMENT,
-            oscs,
-            point.p,
-            point.R,
-            point.twist,
-            point.accel,
+            self.p_base, self.R_base, self._sub_rows(t), oscs, point.p, point.R, point.twist, point.accel
         )
         return point
 
