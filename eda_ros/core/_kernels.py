@@ -61,26 +61,65 @@ def task_inertia(J: np.ndarray, Minv: np.ndarray, reg: float, Lambda: np.ndarray
             S[i, j] = s
     for i in range(6):
         S[i, i] += reg
-    # Cholesky S = L L^T (lower triangle of S), then Lambda = L^-T L^-1
-    L = np.zeros((6, 6))
+    return spd_inverse(S, Lambda)
+
+
+@njit(cache=True)
+def spd_inverse(S: np.ndarray, out: np.ndarray) -> bool:
+    """S^-1 of a symmetric positive-definite S (lower triangle used) into ``out``, by Cholesky
+    (S = L L^T, S^-1 = L^-T L^-1); False if S is not positive definite."""
+    m = S.shape[0]
+    L = np.zeros((m, m))
     if not _cholesky(S, L):
         return False
-    Li = np.zeros((6, 6))
-    for j in range(6):
+    Li = np.zeros((m, m))
+    for j in range(m):
         Li[j, j] = 1.0 / L[j, j]
-        for i in range(j + 1, 6):
+        for i in range(j + 1, m):
             s = 0.0
             for k in range(j, i):
                 s -= L[i, k] * Li[k, j]
             Li[i, j] = s / L[i, i]
-    for i in range(6):
+    for i in range(m):
         for j in range(i + 1):
             s = 0.0
-            for k in range(i, 6):
+            for k in range(i, m):
                 s += Li[k, i] * Li[k, j]
-            Lambda[i, j] = s
-            Lambda[j, i] = s
+            out[i, j] = s
+            out[j, i] = s
     return True
+
+
+@njit(cache=True)
+def model_terms(
+    J: np.ndarray,
+    M_src: np.ndarray,
+    nle_src: np.ndarray,
+    g_src: np.ndarray,
+    p_src: np.ndarray,
+    R_src: np.ndarray,
+    reg: float,
+    p: np.ndarray,
+    R: np.ndarray,
+    M: np.ndarray,
+    nle: np.ndarray,
+    g: np.ndarray,
+    Minv: np.ndarray,
+    Lambda: np.ndarray,
+) -> int:
+    """The rest of a RobotState from Pinocchio's buffers (``*_src``: M, nle, g and the TCP pose, copied into
+    p, R, M, nle, g): M^-1 into ``Minv`` and :func:`task_inertia` into ``Lambda``. Returns 0; 1 if M is not
+    positive definite (Minv and Lambda not set); 2 if J M^-1 J^T + reg I is not (Lambda not set)."""
+    p[:] = p_src
+    R[:, :] = R_src
+    M[:, :] = M_src
+    nle[:] = nle_src
+    g[:] = g_src
+    if not spd_inverse(M, Minv):
+        return 1
+    if not task_inertia(J, Minv, reg, Lambda):
+        return 2
+    return 0
 
 
 @njit(cache=True)
@@ -801,15 +840,21 @@ def trajectory_law_step(
     twist0: np.ndarray,
     accel0: np.ndarray,
     J: np.ndarray,
-    g: np.ndarray,
-    nle: np.ndarray,
+    M_src: np.ndarray,
+    nle_src: np.ndarray,
+    g_src: np.ndarray,
+    p_src: np.ndarray,
+    R_src: np.ndarray,
+    reg: float,
+    p: np.ndarray,
+    R: np.ndarray,
     M: np.ndarray,
+    nle: np.ndarray,
+    g: np.ndarray,
     Minv: np.ndarray,
     Lambda: np.ndarray,
     q: np.ndarray,
     dq: np.ndarray,
-    p: np.ndarray,
-    R: np.ndarray,
     stiffness: np.ndarray,
     damping_ratio: np.ndarray,
     tool_frame: bool,
@@ -823,14 +868,20 @@ def trajectory_law_step(
     F: np.ndarray,
     e: np.ndarray,
     twist: np.ndarray,
-) -> tuple[int, float, int, float, bool]:
+) -> tuple[int, int, float, int, float, bool]:
     """One controller step in one call: x0 by :func:`compose_trajectory` into (p0, R0, twist0, accel0), the
-    law (:func:`law_step`, one diagonal impedance in x0 axes if ``tool_frame`` else world axes) and
-    :func:`motion_checks`. Returns (flags, energy, DOF, deviation, speed exceeded); flags is NON_FINITE and
-    nothing else is computed when x0 is not finite."""
+    model state by :func:`model_terms`, the law (:func:`law_step`, one diagonal impedance in x0 axes if
+    ``tool_frame`` else world axes) and :func:`motion_checks`.
+
+    Returns (model status, flags, energy, DOF, deviation, speed exceeded): a model status != 0 is
+    :func:`model_terms`' and stops after it; flags is NON_FINITE and the law is not run when x0 is not
+    finite."""
     compose_trajectory(p_base, R_base, subs, oscs, p0, R0, twist0, accel0)
+    status = model_terms(J, M_src, nle_src, g_src, p_src, R_src, reg, p, R, M, nle, g, Minv, Lambda)
+    if status != 0:
+        return status, 0, 0.0, -1, 0.0, False
     if not (_finite(p0) and _finite(R0) and _finite(twist0)):
-        return NON_FINITE, 0.0, -1, 0.0, False
+        return 0, NON_FINITE, 0.0, -1, 0.0, False
     K = np.empty((6, 6))
     D = np.empty((6, 6))
     flags, energy = law_step(
@@ -838,4 +889,4 @@ def trajectory_law_step(
         damping_ratio, K, D, config, switches, q_nullspace, tau_prev, has_prev, tau, F, e,
     )  # fmt: skip
     dof, dev, fast = motion_checks(J, dq, e, R0, limits, twist)
-    return flags, energy, dof, dev, fast
+    return 0, flags, energy, dof, dev, fast

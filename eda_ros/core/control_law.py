@@ -16,7 +16,7 @@ from eda_ros.primitives._trajectory import TrajectoryPoint, TrajectoryRows
 
 from . import _kernels
 from .impedance import CartesianImpedance, ImpedanceSum, JointImpedance
-from .robot_model import RobotModel, RobotState
+from .robot_model import LAMBDA_REGULARISATION, RobotModel, RobotState
 from .validation import finite_array, non_negative, non_negative_array, positive, sum_is_finite
 
 IIWA14_TORQUE_LIMIT = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # [Nm]
@@ -206,31 +206,37 @@ class ImpedanceLaw:
         ``_kernels.motion_checks``. Returns (output, model state, x0, checks)."""
         n = self.robot.n
         x0 = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
-        no_checks = MotionChecks(-1, 0.0, False, np.zeros(6))
         diagonal = isinstance(impedance, CartesianImpedance) and impedance.is_diagonal
         usable = q.shape == (n,) and dq.shape == (n,) and _kernels.all_finite_pair(q, dq)
-        if not (diagonal and usable):  # the law's own checks, or an impedance given as matrices
+        if diagonal and usable:
+            assert isinstance(impedance, CartesianImpedance)
+            raw = self.robot.raw_terms(q, dq)
+            state = self.robot.new_state(q, dq, raw.J)
+            const = self._constants()
+            tau, F, e, twist = np.empty(n), np.empty(6), np.empty(6), np.empty(6)
+            status, flags, energy, dof, dev, fast = _kernels.trajectory_law_step(
+                *x0_rows, x0.p, x0.R, x0.twist, x0.accel,
+                *raw, LAMBDA_REGULARISATION,
+                state.p, state.R, state.M, state.nle, state.g, state.Minv, state.Lambda, q, dq,
+                impedance.stiffness, impedance.damping_ratio, impedance.frame == "tool", const.config,
+                *self._posture(q, tau), limits, tau, F, e, twist,
+            )  # fmt: skip
+            if status == 0:
+                if flags == _kernels.NON_FINITE and not _kernels.all_finite(q, dq, x0.p, x0.R, x0.twist):
+                    return self._safe(q, dq, "non-finite input (q, dq or x0)"), None, x0, _NO_CHECKS
+                out = self._output(q, dq, flags, energy, tau, F, e)
+                if out.error:  # the safe torque: no pose error to check, the measured speed still counts
+                    dof, dev = -1, 0.0
+                return out, state, x0, MotionChecks(dof, dev, fast, twist)
+        else:  # the law's own checks, or an impedance given as matrices
             _kernels.compose_trajectory(*x0_rows, x0.p, x0.R, x0.twist, x0.accel)
-            out, st = self.compute(q, dq, x0.p, x0.R, x0.twist, impedance)
-            if st is None or out.error:
-                return out, st, x0, no_checks
-            twist = np.empty(6)
-            found = _kernels.motion_checks(st.J, dq, out.pose_error, x0.R, limits, twist)
-            return out, st, x0, MotionChecks(*found, twist)
-        assert isinstance(impedance, CartesianImpedance)
-        st = self.robot.update(q, dq)
-        const = self._constants()
-        tau, F, e, twist = np.empty(n), np.empty(6), np.empty(6), np.empty(6)
-        flags, energy, dof, dev, fast = _kernels.trajectory_law_step(
-            *x0_rows, x0.p, x0.R, x0.twist, x0.accel,
-            st.J, st.g, st.nle, st.M, st.Minv, st.Lambda, q, dq, st.p, st.R,
-            impedance.stiffness, impedance.damping_ratio, impedance.frame == "tool", const.config,
-            *self._posture(q, tau), limits, tau, F, e, twist,
-        )  # fmt: skip
-        if flags == _kernels.NON_FINITE and not _kernels.all_finite(q, dq, x0.p, x0.R, x0.twist):
-            return self._safe(q, dq, "non-finite input (q, dq or x0)"), None, x0, no_checks
-        out = self._output(q, dq, flags, energy, tau, F, e)
-        return out, st, x0, (no_checks if out.error else MotionChecks(dof, dev, fast, twist))
+        # the separate path (also where the model needs Pinocchio's inverse or a pseudo-inverse)
+        out, st = self.compute(q, dq, x0.p, x0.R, x0.twist, impedance)
+        if st is None:
+            return out, st, x0, _NO_CHECKS
+        twist = np.empty(6)
+        found = _kernels.motion_checks(st.J, dq, out.pose_error, x0.R, limits, twist)
+        return out, st, x0, MotionChecks(*found, twist)
 
     def _posture(
         self, q: NDArray[np.float64], tau: NDArray[np.float64]
@@ -313,6 +319,10 @@ class MotionChecks:
     deviation: float
     too_fast: bool
     twist: NDArray[np.float64]
+
+
+_NO_CHECKS = MotionChecks(-1, 0.0, False, np.zeros(6))
+_NO_CHECKS.twist.setflags(write=False)
 
 
 @dataclass(frozen=True)

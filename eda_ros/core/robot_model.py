@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -40,6 +41,18 @@ def frame_jacobian(
 ) -> NDArray[np.float64]:
     """J (6, nv) of frame ``frame_id``, LOCAL_WORLD_ALIGNED."""
     return pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
+
+
+class RawTerms(NamedTuple):
+    """Pinocchio's outputs at one (q, dq), in the argument order of ``_kernels.model_terms``: J (6, n)
+    LOCAL_WORLD_ALIGNED, M (n, n), nle (n,) [Nm], g (n,) [Nm], TCP position (3,) [m] and rotation (3, 3)."""
+
+    J: NDArray[np.float64]
+    M: NDArray[np.float64]
+    nle: NDArray[np.float64]
+    g: NDArray[np.float64]
+    p: NDArray[np.float64]
+    R: NDArray[np.float64]
 
 
 @dataclass
@@ -142,17 +155,40 @@ class RobotModel:
             self.model, self.data, q
         )
 
-    def update(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RobotState:
-        """Every quantity of :class:`RobotState` at (q, dq), inputs assumed finite with shape (n,)."""
+    def raw_terms(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RawTerms:
+        """Pinocchio's quantities at (q, dq) in its own buffers (valid until the next call on this model;
+        J is a fresh array). Inputs assumed finite with shape (n,)."""
         m, d = self.model, self.data
         pin.computeAllTerms(m, d, q, dq)
         oMtcp = pin.updateFramePlacement(m, d, self.tcp_id)
         J = pin.getFrameJacobian(m, d, self.tcp_id, pin.LOCAL_WORLD_ALIGNED)
-        M = d.M.copy()
-        nle = d.nle.copy()
-        g = pin.computeGeneralizedGravity(m, d, q).copy()
-        Minv = pin.computeMinverse(m, d, q).copy()
-        Lambda = np.empty((6, 6))
-        if not _kernels.task_inertia(J, Minv, LAMBDA_REGULARISATION, Lambda):
-            Lambda = np.linalg.pinv(J @ Minv @ J.T + _REG6)
-        return RobotState(q, dq, oMtcp.translation.copy(), oMtcp.rotation.copy(), J, g, nle, M, Minv, Lambda)
+        g = pin.computeGeneralizedGravity(m, d, q)
+        return RawTerms(J, d.M, d.nle, g, oMtcp.translation, oMtcp.rotation)
+
+    def new_state(
+        self, q: NDArray[np.float64], dq: NDArray[np.float64], J: NDArray[np.float64]
+    ) -> RobotState:
+        """A RobotState at (q, dq) with Jacobian J and every other array allocated, not yet set
+        (``_kernels.model_terms`` fills them; then :meth:`complete`)."""
+        n = self.n
+        return RobotState(q, dq, np.empty(3), np.empty((3, 3)), J, np.empty(n), np.empty(n), np.empty((n, n)),
+                          np.empty((n, n)), np.empty((6, 6)))  # fmt: skip
+
+    def complete(self, st: RobotState, status: int) -> RobotState:
+        """Finish ``st`` where ``_kernels.model_terms`` returned ``status`` != 0: M^-1 from Pinocchio (M not
+        positive definite) and the pseudo-inverse task inertia (J M^-1 J^T singular). Returns ``st``."""
+        if status == 1:
+            st.Minv = pin.computeMinverse(self.model, self.data, st.q).copy()
+            status = 0 if _kernels.task_inertia(st.J, st.Minv, LAMBDA_REGULARISATION, st.Lambda) else 2
+        if status == 2:
+            st.Lambda = np.asarray(np.linalg.pinv(st.J @ st.Minv @ st.J.T + _REG6), dtype=np.float64)
+        return st
+
+    def update(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RobotState:
+        """Every quantity of :class:`RobotState` at (q, dq), inputs assumed finite with shape (n,)."""
+        raw = self.raw_terms(q, dq)
+        st = self.new_state(q, dq, raw.J)
+        status = _kernels.model_terms(
+            *raw, LAMBDA_REGULARISATION, st.p, st.R, st.M, st.nle, st.g, st.Minv, st.Lambda
+        )
+        return self.complete(st, status) if status else st
