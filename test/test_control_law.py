@@ -35,6 +35,27 @@ def _simulate(robot, law, q, traj, Z, seconds, dt=1e-3):
     return q, dq, out
 
 
+def test_the_robot_state_is_pinocchios(robot):
+    """RobotModel.update (copies, M^-1 by Cholesky and Lambda in one kernel) against Pinocchio directly."""
+    rng = np.random.default_rng(3)
+    data = robot.model.createData()
+    for _ in range(5):
+        q = robot.lower + rng.uniform(0.1, 0.9, 7) * (robot.upper - robot.lower)
+        dq = rng.uniform(-1.0, 1.0, 7)
+        st = robot.update(q, dq)
+        M = pin.crba(robot.model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        J = pin.computeFrameJacobian(robot.model, data, q, robot.tcp_id, pin.LOCAL_WORLD_ALIGNED)
+        oMtcp = pin.updateFramePlacement(robot.model, data, robot.tcp_id)
+        assert np.allclose(st.M, M, atol=1e-12) and np.allclose(st.J, J, atol=1e-12)
+        assert np.allclose(st.Minv, np.linalg.inv(M), rtol=1e-9, atol=1e-9)
+        assert np.allclose(st.nle, pin.nonLinearEffects(robot.model, data, q, dq), atol=1e-10)
+        assert np.allclose(st.g, pin.computeGeneralizedGravity(robot.model, data, q), atol=1e-10)
+        assert np.allclose(st.p, oMtcp.translation) and np.allclose(st.R, oMtcp.rotation)
+        Lam = np.linalg.inv(J @ np.linalg.inv(M) @ J.T + LAMBDA_REGULARISATION * np.eye(6))
+        assert np.allclose(st.Lambda, Lam, rtol=1e-7, atol=1e-9)
+
+
 def test_submovement_moves_tcp_to_target_without_ik(robot):
     law = ImpedanceLaw(robot, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
     law.reset(Q_HOME)
