@@ -2,7 +2,9 @@
 
 Run: python bench/controller_cycle.py [--cycles N]
 The robot state follows a real closed loop (the law integrated on the Pinocchio model during a
-submovement with an oscillation), so the figures include the same branches as in a trial.
+submovement with an oscillation), so the figures include the same branches as in a trial. Each cycle
+also times ``EdaController.step`` at the same state with the same primitives: x0, the law and the
+safety checks in one compiled call, as the nodes and the trial runner run them.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from eda_ros.core.control_law import ImpedanceLaw, LawConfig
+from eda_ros.core.controller import EdaController
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
 from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.robot_model import RobotModel
@@ -34,11 +37,18 @@ def main() -> None:
     law.reset(q)
     p, R = robot.tcp_pose(q)
     traj = VirtualTrajectory(p, R)
-    traj.add_submovement(Submovement(0.0, 5.0, [0.05, -0.03, -0.05], [0.0, 0.0, 0.3]), 0.0)
-    traj.add_oscillation(
-        Oscillation(0.0, [0, 0, 0, 0, 0, 0.05], 4.5, rise_time=0.2, hold_time=100.0, frame="tool")
+    sm = Submovement(0.0, 5.0, np.array([0.05, -0.03, -0.05]), np.array([0.0, 0.0, 0.3]))
+    osc = Oscillation(
+        0.0, np.array([0, 0, 0, 0, 0, 0.05]), 4.5, rise_time=0.2, hold_time=100.0, frame="tool"
     )
-    Z = CartesianImpedance([400, 400, 400, 5, 100, 100], [0.7] * 6)
+    traj.add_submovement(sm, 0.0)
+    traj.add_oscillation(osc)
+    Z = CartesianImpedance(np.array([400.0, 400, 400, 5, 100, 100]), np.full(6, 0.7))
+    ctrl = EdaController(robot, Z, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
+    ctrl.activate(q, 0.0)
+    ctrl.add_submovement(sm, 0.0)
+    ctrl.add_oscillation(osc, 0.0)
+    step_ns = np.empty(args.cycles)
     data = robot.model.createData()
     law_ns = np.empty(args.cycles)
     traj_ns = np.empty(args.cycles)
@@ -50,19 +60,24 @@ def main() -> None:
         t1 = time.perf_counter_ns()
         out, _ = law.compute(q, dq, x0.p, x0.R, x0.twist, Z)
         t2 = time.perf_counter_ns()
+        ctrl.step(q, dq, k * 1e-3)
+        step_ns[k] = time.perf_counter_ns() - t2
         traj_ns[k] = t1 - t0
         law_ns[k] = t2 - t1
         dq = dq + 1e-3 * pin.aba(robot.model, data, q, dq, out.tau)
         q = q + 1e-3 * dq
-    law_us, traj_us = law_ns / 1e3, traj_ns / 1e3
+    law_us, traj_us, step_us = law_ns / 1e3, traj_ns / 1e3, step_ns / 1e3
     print(f"cycles: {args.cycles}")
     print(f"{'':28} {'median':>8} {'p99':>8} {'max':>8}  [us]")
     for name, v in (
         ("law (update + J + law)", law_us),
         ("x0(t) evaluation", traj_us),
         ("both", law_us + traj_us),
+        ("EdaController.step", step_us),
     ):
         print(f"{name:28} {np.median(v):8.1f} {np.percentile(v, 99):8.1f} {v.max():8.1f}")
+    fused = np.median(step_us) / np.median(law_us + traj_us)
+    print(f"ratio controller step / (x0 + law), medians: {fused:.2f}")
     print(f"ratio p99/median (law): {np.percentile(law_us, 99) / np.median(law_us):.2f}")
     print("goal: law median <= 30 us, p99 <= 100 us")
 
