@@ -241,6 +241,7 @@ class EdaController:
         return True
 
     def _velocity_limited(self, checks: MotionChecks) -> bool:
+        """Freeze if the measured TCP speed exceeded a limit (``checks`` from the law's step)."""
         if not checks.too_fast:
             return False
         lin, ang = checks.twist[:3], checks.twist[3:]

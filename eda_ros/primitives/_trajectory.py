@@ -121,18 +121,14 @@ class VirtualTrajectory:
             return _NO_SUBMOVEMENT
         return np.array([[*sm.profile(t), *sm.kernel_constants] for sm in self.submovements])
 
-    def _compose(self, t: float, oscs: NDArray[np.float64]) -> TrajectoryPoint:
-        point = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
-        _kernels.compose_trajectory(
-            self.p_base, self.R_base, self._sub_rows(t), oscs, point.p, point.R, point.twist, point.accel
-        )
-        return point
-
     def _sub_pose(
         self, t: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        point = self._compose(t, _NO_OSCILLATION)
-        return point.p, point.R, point.twist, point.accel
+        """(p, R, twist, accel) of x0 from the base and submovements only, at ``t`` [s]."""
+        p, R, twist, accel = np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6)
+        subs = self._sub_rows(t)
+        _kernels.compose_trajectory(self.p_base, self.R_base, subs, _NO_OSCILLATION, p, R, twist, accel)
+        return p, R, twist, accel
 
     def _fold(self, t: float) -> None:
         while self.submovements and self.submovements[0].finished(t):
