@@ -183,3 +183,14 @@ def test_a_motion_never_reported_running_ends_in_the_state_timeout():
         seq.update(_obs_ids(t, []))
         t += 0.01
     assert seq.state is State.FAILED and "timeout in APPROACH" in seq.reason
+
+
+def test_depth_is_measured_along_the_hole_axis_from_the_surface():
+    """A tilted hole: depth is the distance below the entry along the axis; sideways motion adds none."""
+    c, s = np.cos(0.3), np.sin(0.3)
+    R_tilted = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]) @ R_DOWN
+    seq = Algorithm1(Algorithm1Params.from_values({}), TaskFrame(HOLE, R_tilted))
+    axis, side = R_tilted[:, 2], R_tilted[:, 0]
+    assert seq.depth_of(HOLE) == pytest.approx(0.0, abs=1e-15)
+    assert seq.depth_of(HOLE + 0.012 * axis + 0.003 * side) == pytest.approx(0.012, abs=1e-12)
+    assert seq.depth_of(HOLE - 0.02 * axis) == pytest.approx(-0.02, abs=1e-12)

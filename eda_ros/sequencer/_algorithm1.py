@@ -318,6 +318,9 @@ class Algorithm1:
     def __init__(self, params: Algorithm1Params, task: TaskFrame) -> None:
         self.p = params
         self.task = task
+        # depth = axis_in . p - axis_in . p_surface, in floats: the check runs at every observation
+        self._axis_in = tuple(task.axis_in.tolist())
+        self._surface_depth = float(task.axis_in @ task.p)
         self.state = State.IDLE
         self.reason = ""
         self.success = False
@@ -397,7 +400,9 @@ class Algorithm1:
 
     def depth_of(self, p: NDArray[np.float64]) -> float:
         """TCP depth below the nominal surface along the hole axis [m] (negative above)."""
-        return float(np.dot(p - self.task.p, self.task.axis_in))
+        x, y, z = p.tolist()
+        a, b, c = self._axis_in
+        return a * x + b * y + c * z - self._surface_depth
 
     def incline_rotation(self) -> NDArray[np.float64]:
         """R of the inclined peg: the final orientation tilted by incline_angle about the tool axis
