@@ -40,11 +40,9 @@ class SafetyLimits:
     max_cartesian_angular_velocity: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self,
-            "max_path_deviation",
-            non_negative_array("max_path_deviation", self.max_path_deviation, (6,)),
-        )
+        dev = non_negative_array("max_path_deviation", self.max_path_deviation, (6,))
+        dev.setflags(write=False)  # the controller caches the limits in the kernel's layout
+        object.__setattr__(self, "max_path_deviation", dev)
         non_negative("max_cartesian_velocity", self.max_cartesian_velocity)
         non_negative("max_cartesian_angular_velocity", self.max_cartesian_angular_velocity)
 
