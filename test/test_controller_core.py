@@ -124,6 +124,16 @@ def test_the_compiled_step_is_the_law_at_the_evaluated_x0(robot, impedance):
         assert not checks.too_fast and not out.error
 
 
+def test_a_non_finite_x0_in_the_compiled_step_gets_the_safe_torque(robot):
+    ctrl = _controller(robot)
+    good = ctrl.step(Q_HOME, np.zeros(7), 0.0)
+    p_base, R_base, subs, oscs = ctrl.trajectory.kernel_inputs(0.001)
+    bad = (np.array([np.nan, 0.0, 0.0]), R_base, subs, oscs)
+    out, st, _, checks = ctrl.law.compute_along(Q_HOME, np.zeros(7), bad, Z, np.zeros(8))
+    assert "non-finite input" in out.error and st is None and checks.path_dof == -1
+    assert np.all(np.isfinite(out.tau)) and np.all(np.abs(out.tau - good.law.tau) <= 20.0 + 1e-9)
+
+
 def test_a_measured_speed_over_the_limit_freezes_x0(robot):
     ctrl = _controller(robot, SafetyLimits(max_cartesian_velocity=0.2))
     ctrl.add_submovement(Submovement(0.0, 2.0, [0.1, 0.0, 0.0]), 0.0)
