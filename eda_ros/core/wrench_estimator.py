@@ -75,11 +75,11 @@ class ExternalWrenchEstimator:
         dq = finite_vector("dq", dq, n)
         tau = finite_vector("tau_measured", tau_measured, n)
         m, d = self.robot.model, self.data
+        J = pin.computeFrameJacobian(m, d, q, self.robot.tcp_id, pin.LOCAL_WORLD_ALIGNED)
         M = pin.crba(m, d, q)
         C = pin.computeCoriolisMatrix(m, d, q, dq)
         g = pin.computeGeneralizedGravity(m, d, q)
-        self._observe(M, C, g, dq, tau, dt)
-        return self._map(q, self.tau_ext, dt)
+        return self._estimate(M, C, g, dq, tau, dt, J)
 
     def update_from_state(
         self, state: RobotState, tau_measured: NDArray[np.float64], dt: float
@@ -94,20 +94,9 @@ class ExternalWrenchEstimator:
         if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != (n,):
             tau = finite_array("tau_measured", tau_measured, (n,))
         C = pin.computeCoriolisMatrix(self.robot.model, self.data, state.q, state.dq)
-        damping2, alpha = self._constants(dt)
-        tau_ext = np.empty(n)
-        status = _kernels.estimate_wrench(
-            state.M, C, state.g, state.dq, tau, dt, self.config.observer_gain, self._p0, self._integral,
-            self.tau_ext, tau_ext, state.J, damping2, alpha, self.wrench,
-        )  # fmt: skip
-        if status == 1:
-            finite_array("tau_measured", tau, (n,))  # raises, naming the field
-        self.tau_ext = tau_ext
-        if status == 2:
-            self._filter(self._singular_wrench(state.J, tau_ext), alpha)
-        return self.wrench.copy()
+        return self._estimate(state.M, C, state.g, state.dq, tau, dt, state.J)
 
-    def _observe(
+    def _estimate(
         self,
         M: NDArray[np.float64],
         C: NDArray[np.float64],
@@ -115,12 +104,22 @@ class ExternalWrenchEstimator:
         dq: NDArray[np.float64],
         tau: NDArray[np.float64],
         dt: float,
-    ) -> None:
+        J: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """One observer step and its filtered wrench (``_kernels.estimate_wrench``); a non-finite ``tau``
+        raises naming ``tau_measured`` and changes nothing. Returns a copy of the wrench (6,)."""
+        damping2, alpha = self._constants(dt)
         tau_ext = np.empty(self.robot.n)
-        _kernels.momentum_observer(
-            M, C, g, dq, tau, dt, self.config.observer_gain, self._p0, self._integral, self.tau_ext, tau_ext
-        )
+        status = _kernels.estimate_wrench(
+            M, C, g, dq, tau, dt, self.config.observer_gain, self._p0, self._integral,
+            self.tau_ext, tau_ext, J, damping2, alpha, self.wrench,
+        )  # fmt: skip
+        if status == 1:
+            finite_array("tau_measured", tau, (self.robot.n,))  # raises, naming the field
         self.tau_ext = tau_ext
+        if status == 2:
+            self._filter(self._singular_wrench(J, tau_ext), alpha)
+        return self.wrench.copy()
 
     def update_from_external_torque(
         self, q: NDArray[np.float64], tau_ext: NDArray[np.float64], dt: float
@@ -130,17 +129,10 @@ class ExternalWrenchEstimator:
         self.tau_ext = finite_array("tau_ext", tau_ext, (self.robot.n,))
         return self._map(q, self.tau_ext, dt)
 
-    def _map(
-        self,
-        q: NDArray[np.float64],
-        tau_ext: NDArray[np.float64],
-        dt: float,
-        J: NDArray[np.float64] | None = None,
-    ) -> NDArray[np.float64]:
-        if J is None:
-            J = pin.computeFrameJacobian(
-                self.robot.model, self.data, q, self.robot.tcp_id, pin.LOCAL_WORLD_ALIGNED
-            )
+    def _map(self, q: NDArray[np.float64], tau_ext: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """The filtered wrench of ``tau_ext`` [Nm] at q (the external-torque path, no observer)."""
+        robot = self.robot
+        J = pin.computeFrameJacobian(robot.model, self.data, q, robot.tcp_id, pin.LOCAL_WORLD_ALIGNED)
         damping2, alpha = self._constants(dt)
         raw = np.empty(6)
         if not _kernels.damped_wrench(J, tau_ext, damping2, raw):  # singular J and no damping
