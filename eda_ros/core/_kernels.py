@@ -873,15 +873,14 @@ def trajectory_law_step(
     model state by :func:`model_terms`, the law (:func:`law_step`, one diagonal impedance in x0 axes if
     ``tool_frame`` else world axes) and :func:`motion_checks`.
 
-    Returns (model status, flags, energy, DOF, deviation, speed exceeded): a model status != 0 is
-    :func:`model_terms`' and stops after it; flags is NON_FINITE and the law is not run when x0 is not
-    finite."""
+    Returns (status, flags, energy, DOF, deviation, speed exceeded). Status 1 and 2 are
+    :func:`model_terms`' and stop after it; 3: x0 is not finite, the law is not run."""
     compose_trajectory(p_base, R_base, subs, oscs, p0, R0, twist0, accel0)
     status = model_terms(J, M_src, nle_src, g_src, p_src, R_src, reg, p, R, M, nle, g, Minv, Lambda)
     if status != 0:
         return status, 0, 0.0, -1, 0.0, False
     if not (_finite(p0) and _finite(R0) and _finite(twist0)):
-        return 0, NON_FINITE, 0.0, -1, 0.0, False
+        return 3, 0, 0.0, -1, 0.0, False
     K = np.empty((6, 6))
     D = np.empty((6, 6))
     flags, energy = law_step(

@@ -221,9 +221,9 @@ class ImpedanceLaw:
                 impedance.stiffness, impedance.damping_ratio, impedance.frame == "tool", const.config,
                 *self._posture(q, tau), limits, tau, F, e, twist,
             )  # fmt: skip
+            if status == 3:
+                return self._safe(q, dq, "non-finite input (q, dq or x0)"), None, x0, _NO_CHECKS
             if status == 0:
-                if flags == _kernels.NON_FINITE and not _kernels.all_finite(q, dq, x0.p, x0.R, x0.twist):
-                    return self._safe(q, dq, "non-finite input (q, dq or x0)"), None, x0, _NO_CHECKS
                 out = self._output(q, dq, flags, energy, tau, F, e)
                 if out.error:  # the safe torque: no pose error to check, the measured speed still counts
                     dof, dev = -1, 0.0
@@ -244,9 +244,8 @@ class ImpedanceLaw:
         """(switches, null-space posture, last torque, whether there is one) in ``law_step``'s order;
         ``q`` and ``tau`` stand in for the posture and the last torque when there is none."""
         const = self._derived
-        has_ns = self.q_nullspace is not None
         return (
-            const.switches if has_ns else const.switches_without_nullspace,
+            const.switches if self.q_nullspace is not None else const.switches_without_nullspace,
             self.q_nullspace if self.q_nullspace is not None else q,
             self.tau_prev if self.tau_prev is not None else tau,
             self.tau_prev is not None,
