@@ -2,7 +2,6 @@
 
 import os
 import threading
-import time
 
 import numpy as np
 import pinocchio as pin
@@ -210,24 +209,31 @@ def test_realtime_priority_applies_to_the_calling_thread_or_says_why_not() -> No
 
 
 def test_sleep_until_returns_at_the_deadline_sleeping_in_slices(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a fake clock (a loaded machine must not change the count): a slept slice advances it by the
+    slice plus 10 us of wake-up latency, each busy-wait read by 1 us."""
+    clock = {"now": 100.0}
     sleeps: list[float] = []
-    real_sleep = time.sleep
 
-    def recording_sleep(seconds: float) -> None:
+    def fake_sleep(seconds: float) -> None:
         sleeps.append(seconds)
-        real_sleep(seconds)
+        clock["now"] += seconds + 1e-5
 
-    monkeypatch.setattr(realtime.time, "sleep", recording_sleep)
-    deadline = time.monotonic() + 0.003
+    def fake_monotonic() -> float:
+        clock["now"] += 1e-6
+        return clock["now"]
+
+    monkeypatch.setattr(realtime.time, "sleep", fake_sleep)
+    monkeypatch.setattr(realtime.time, "monotonic", fake_monotonic)
+    deadline = clock["now"] + 0.003
     sleep_until(deadline, 1e-4, spin=2e-4)
-    assert time.monotonic() >= deadline
-    assert len(sleeps) >= 3 and max(sleeps) <= 1e-4  # never one long sleep: the vCPU stays
+    assert deadline <= clock["now"] < deadline + 1e-5  # returns at the deadline, busy-waiting the end
+    assert len(sleeps) >= 20 and max(sleeps) <= 1e-4  # never one long sleep: the vCPU stays
     sleeps.clear()
-    deadline = time.monotonic() + 0.002
+    deadline = clock["now"] + 0.002
     sleep_until(deadline, 0.0)  # 0 = one sleep for the whole wait
-    assert time.monotonic() >= deadline and len(sleeps) == 1
+    assert clock["now"] >= deadline and len(sleeps) == 1
     sleeps.clear()
-    sleep_until(time.monotonic() - 1.0, 1e-4, spin=2e-4)  # already late: no sleep at all
+    sleep_until(clock["now"] - 1.0, 1e-4, spin=2e-4)  # already late: no sleep at all
     assert sleeps == []
 
 
