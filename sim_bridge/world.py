@@ -458,8 +458,13 @@ class SimWorld:
         about ``peg_tip``; sums normal and friction forces of every contact point of the last step."""
         tip, _ = self.peg_pose()
         w = np.zeros(6)
-        for pt in self.contact_points():
-            f = (pt[9] * np.array(pt[7]) - pt[10] * np.array(pt[11]) - pt[12] * np.array(pt[13]))
+        # Unfiltered, PyBullet reports each point in its manifold's own body order: normal and friction
+        # forces act on body A as given. With a bodyA filter it swaps A and B and negates the normal, but
+        # not the friction directions, so the friction sign would depend on Bullet's pair order.
+        for pt in pb.getContactPoints(physicsClientId=self._cid):
+            if self._robot not in (pt[1], pt[2]):
+                continue
+            f = pt[9] * np.array(pt[7]) + pt[10] * np.array(pt[11]) + pt[12] * np.array(pt[13])
             if pt[1] != self._robot:
                 f = -f
             r = np.array(pt[5] if pt[1] == self._robot else pt[6]) - tip

@@ -142,12 +142,25 @@ def test_straight_push_inserts_to_full_depth(config: SimConfig, name: str, style
     w.close()
 
 
-def test_friction_opposes_sliding(world: SimWorld) -> None:
-    """Peg pressed onto the flat top and dragged along +x: friction on the peg points along -x, ~mu * N."""
+@pytest.mark.parametrize("surface", ["fixture", "plate"])
+def test_friction_opposes_sliding(world: SimWorld, surface: str) -> None:
+    """Peg pressed onto the flat top and dragged along +x: friction on the peg points along -x, ~mu * N.
+    "plate": on a 0.5 mm plate laid on the top after the robot was loaded, so Bullet pairs the bodies in
+    the other order (the contact wrench must not depend on it)."""
     world.reset("square", hole_dx=0.035)
+    top = 0.0
+    if surface == "plate":
+        top = 5e-4
+        cid = world.client_id
+        hp, _ = world.hole_frame()
+        half = [0.01, 0.03, 0.5 * top]
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=cid)
+        plate = pb.createMultiBody(0.0, col, basePosition=[hp[0] - 0.03, hp[1], hp[2] + 0.5 * top],
+                                   physicsClientId=cid)
+        pb.changeDynamics(plate, -1, lateralFriction=1.0, physicsClientId=cid)
     ctl = StraightPush(world, overshoot=-0.0305)  # set point 4.5 mm below the top surface: ~9 N
     ctl.run(ctl.duration + 0.3)
-    assert world.insertion_depth() == pytest.approx(0.0, abs=1e-4)
+    assert world.insertion_depth() == pytest.approx(-top, abs=1e-4)
     x0 = world.peg_pose()[0][0]
     wrenches = []
     for i in range(300):
