@@ -24,6 +24,7 @@ from eda_ros.config_paths import config_dir, config_file
 from eda_ros.core._kernels import limit_torque
 from eda_ros.core.robot_model import default_urdf_path
 from eda_ros.core.validation import finite_array, finite_scalar, finite_vector, non_negative, positive
+from sim_bridge.urdf_merge import MergedFrame, merge_fixed_links
 from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_xyzw
 
 JOINT_NAMES = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
@@ -148,14 +149,29 @@ def _peg_xml(wp: Workpiece, mesh_path: Path | None) -> str:
             f'<material name="PegColor"><color rgba="0.85 0.65 0.2 1"/></material></visual>')
 
 
+def _link_place(infos: list[tuple[Any, ...]], frames: dict[str, MergedFrame],
+                link: str) -> tuple[int, tuple[list[float], list[float]]]:
+    """PyBullet link index carrying URDF link ``link`` and the link's frame on it (position [m],
+    quaternion xyzw); ``infos`` are the robot's ``getJointInfo`` tuples, ``frames`` the merged links."""
+    fr = frames.get(link)
+    host = link if fr is None else fr.host
+    index = next((j for j, info in enumerate(infos) if info[12].decode() == host), None)
+    if index is None:
+        raise ValueError(f"urdf: link {link!r} must hang below a movable joint (it sits on {host!r})")
+    if fr is None:
+        return index, ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
+    return index, (fr.position.tolist(), rotation_to_quat_xyzw(fr.rotation).tolist())
+
+
 def _write_atomic(path: Path, text: str) -> None:
     tmp = path.with_suffix(path.suffix + f".{os.getpid()}.tmp")
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
 
 
-def build_robot_urdf(urdf_path: Path, wp: Workpiece, cache_dir: Path) -> Path:
-    """Write the iiwa URDF with the peg geometry of ``wp`` into ``cache_dir``; returns its path.
+def build_robot_urdf(urdf_path: Path, wp: Workpiece, cache_dir: Path) -> tuple[Path, dict[str, MergedFrame]]:
+    """Write the iiwa URDF with the peg geometry of ``wp`` into ``cache_dir``, its fixed joints collapsed
+    (``sim_bridge.urdf_merge``); returns its path and where each merged link's frame now sits.
 
     Replaces the ``PEG_COLLISION`` marker and makes mesh paths absolute. File names carry a content hash,
     so concurrent processes never see a half-written file.
@@ -172,11 +188,11 @@ def build_robot_urdf(urdf_path: Path, wp: Workpiece, cache_dir: Path) -> Path:
             _write_atomic(mesh_path, obj)
     mesh_dir = (urdf_path.parent / "meshes").resolve()
     text = src.replace(PEG_MARKER, _peg_xml(wp, mesh_path))
-    text = text.replace('filename="meshes/', f'filename="{mesh_dir}/')
+    text, frames = merge_fixed_links(text.replace('filename="meshes/', f'filename="{mesh_dir}/'))
     out = cache_dir / f"iiwa14_{wp.name}_{hashlib.sha1(text.encode()).hexdigest()[:12]}.urdf"
     if not out.exists():
         _write_atomic(out, text)
-    return out
+    return out, frames
 
 
 def write_png(path: str | Path, rgb: NDArray[np.uint8]) -> None:
@@ -220,6 +236,8 @@ class SimWorld:
         self._table = -1
         self._wp: Workpiece | None = None
         self._joint_ids: list[int] = []
+        self._peg_link = self._tip_link = -1
+        self._tip_offset: tuple[list[float], list[float]] = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
         self._effort = np.zeros(7)
         self._tau_applied = np.zeros(7)
         self._clamped = False
@@ -316,16 +334,16 @@ class SimWorld:
             pb.changeDynamics(body, -1, collisionMargin=FIXTURE_MARGIN, lateralFriction=1.0,
                               spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=cid)
 
-        urdf = build_robot_urdf(self._urdf_src, wp, self._cache_dir)
+        urdf, frames = build_robot_urdf(self._urdf_src, wp, self._cache_dir)
         self._robot = pb.loadURDF(str(urdf), basePosition=[0, 0, 0], useFixedBase=True,
                                   flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
-        names = {pb.getJointInfo(self._robot, j, physicsClientId=cid)[1].decode(): j
-                 for j in range(pb.getNumJoints(self._robot, physicsClientId=cid))}
+        infos = [pb.getJointInfo(self._robot, j, physicsClientId=cid)
+                 for j in range(pb.getNumJoints(self._robot, physicsClientId=cid))]
+        names = {info[1].decode(): j for j, info in enumerate(infos)}
         self._joint_ids = [names[n] for n in JOINT_NAMES]
-        self._peg_link = names["peg_mount"]
-        self._tip_link = names["peg_tip_joint"]
-        self._effort = np.array([pb.getJointInfo(self._robot, j, physicsClientId=cid)[10]
-                                 for j in self._joint_ids])
+        self._peg_link, _ = _link_place(infos, frames, "peg")
+        self._tip_link, self._tip_offset = _link_place(infos, frames, "peg_tip")
+        self._effort = np.array([infos[j][10] for j in self._joint_ids])
         for link in range(-1, pb.getNumJoints(self._robot, physicsClientId=cid)):
             pb.changeDynamics(self._robot, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                               physicsClientId=cid)
@@ -431,7 +449,8 @@ class SimWorld:
         self._require_reset()
         ls = pb.getLinkState(self._robot, self._tip_link, computeForwardKinematics=True,
                              physicsClientId=self._cid)
-        return np.array(ls[4]), np.array(ls[5])
+        p, quat = pb.multiplyTransforms(ls[4], ls[5], *self._tip_offset, physicsClientId=self._cid)
+        return np.array(p), np.array(quat)
 
     def hole_frame(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Pose of the hole entry centre on the top surface, +z out of the hole: (position [m], quat xyzw)."""
@@ -522,7 +541,8 @@ class SimWorld:
 
     @property
     def body_ids(self) -> dict[str, Any]:
-        """PyBullet ids: robot, table, fixture bodies, peg and tip link indices."""
+        """PyBullet ids: robot, table, fixture bodies, and the link indices that carry the peg and its tip
+        (the URDF's fixed links are merged: both are link 7)."""
         return {"robot": self._robot, "table": self._table, "fixtures": list(self._fixture_ids),
                 "peg_link": self._peg_link, "tip_link": self._tip_link}
 
