@@ -159,11 +159,12 @@ class RobotModel:
         """Pinocchio's quantities at (q, dq) in its own buffers (valid until the next call on this model;
         J is a fresh array). Inputs assumed finite with shape (n,)."""
         m, d = self.model, self.data
-        pin.computeAllTerms(m, d, q, dq)
-        oMtcp = pin.updateFramePlacement(m, d, self.tcp_id)
-        J = pin.getFrameJacobian(m, d, self.tcp_id, pin.LOCAL_WORLD_ALIGNED)
+        M = pin.crba(m, d, q)  # the full symmetric matrix in Pinocchio >= 3
+        nle = pin.nonLinearEffects(m, d, q, dq)
         g = pin.computeGeneralizedGravity(m, d, q)
-        return RawTerms(J, d.M, d.nle, g, oMtcp.translation, oMtcp.rotation)
+        J = pin.computeFrameJacobian(m, d, q, self.tcp_id, pin.LOCAL_WORLD_ALIGNED)  # also sets oMf[tcp]
+        oMtcp = d.oMf[self.tcp_id]
+        return RawTerms(J, M, nle, g, oMtcp.translation, oMtcp.rotation)
 
     def new_state(
         self, q: NDArray[np.float64], dq: NDArray[np.float64], J: NDArray[np.float64]
