@@ -70,7 +70,7 @@ from eda_ros.nodes import convert, wire
 from eda_ros.nodes.ros_params import declare_schema, read_schema
 from eda_ros.params import Param, Schema
 from eda_ros_msgs.srv import ResetSim, Snapshot
-from sim_bridge.world import JOINT_NAMES, MAX_HOLE_OFFSET, NODE_SECTION, SimConfig, SimWorld
+from sim_bridge.world import JOINT_NAMES, MAX_HOLE_OFFSET, NODE_SECTION, SimConfig, SimWorld, write_png
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(
@@ -167,6 +167,8 @@ class SimBridgeNode(Node):
         self._gui = bool(gui or self.values["gui"])
         self.world = SimWorld(self.sim_config, gui=self._gui)
         self.robot = RobotModel.from_urdf(self.sim_config.urdf_path())
+        # the node's own model (drop-out gravity compensation, wrench estimate) sees the simulated gravity
+        self.robot.model.gravity.linear = np.array([0.0, 0.0, -self.sim_config.gravity])
         self.estimator = ExternalWrenchEstimator(
             self.robot,
             EstimatorConfig(observer_gain=self.values["observer_gain"],
@@ -266,7 +268,8 @@ class SimBridgeNode(Node):
                 raise ValueError(f"joint_positions[{i}]: {q0[i]!r} outside the joint limits "
                                  f"[{self.robot.lower[i]:.4f}, {self.robot.upper[i]:.4f}] rad")
         with self._lock:
-            self._time_offset += self.world.time if self.world.is_reset else 0.0
+            # one step past the last published state: no two states share a stamp across a reset
+            self._time_offset += self.world.time + self.dt if self.world.is_reset else 0.0
             self.world.reset(workpiece, dx, dy, yaw, q0, int(seed))
             q, dq, _ = self.world.joint_state()
             self.estimator.reset(q, dq)
@@ -299,7 +302,12 @@ class SimBridgeNode(Node):
             if not path.parent.is_dir():
                 raise ValueError(f"path: directory {path.parent} does not exist")
             with self._lock:
-                self.world.save_png(path, width, height)
+                if self.mode == "realtime" and self._cmd is not None and self._dropout is False:
+                    raise ValueError("rendering stops the physics for 0.1-1 s, which the commanding "
+                                     "controller would see as a drop-out; use lockstep mode or stop "
+                                     "commanding first")
+                rgb = self.world.snapshot(width, height)
+            write_png(path, rgb)
         except (ValueError, OSError) as exc:
             res.success, res.message = False, str(exc)
             return res

@@ -138,8 +138,9 @@ def test_reset_service_validates_and_resets(ros_process, probe: Probe, robot: Ro
     assert ok.success, ok.message
     n_before = len(probe.poses)
     assert probe.spin_until(lambda: len(probe.poses) > n_before, 5.0)
+    assert probe.spin_until(lambda: round(probe.last_t() * 1e3) == 4, 10.0)  # one step past the last
     _step_gravity(probe, robot, 2)  # time keeps running forward across the reset
-    assert probe.spin_until(lambda: round(probe.last_t() * 1e3) == 5, 10.0)
+    assert probe.spin_until(lambda: round(probe.last_t() * 1e3) == 6, 10.0)
 
 
 def test_realtime_without_commands_holds_under_gravity_compensation(ros_process, probe: Probe) -> None:

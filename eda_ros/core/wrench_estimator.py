@@ -154,7 +154,12 @@ class ExternalWrenchEstimator:
         key = (self.config, dt)
         if self._cached_for is None or key[0] is not self._cached_for[0] or key[1] != self._cached_for[1]:
             fc = self.config.cutoff_hz
-            alpha = 1.0 if fc <= 0.0 else 1.0 - math.exp(-2.0 * math.pi * fc * positive("dt", dt))
+            if self.config.observer_gain * positive("dt", dt) > 1.0:  # explicit Euler: |1 - K_O dt| < 1
+                raise ValueError(
+                    f"observer_gain: K_O * dt must be <= 1 for the discrete observer to converge, got "
+                    f"{self.config.observer_gain:g} 1/s * {dt:g} s = {self.config.observer_gain * dt:g}"
+                )
+            alpha = 1.0 if fc <= 0.0 else 1.0 - math.exp(-2.0 * math.pi * fc * dt)
             self._damping2 = self.config.pinv_damping**2
             self._alpha = alpha
             self._cached_for = key

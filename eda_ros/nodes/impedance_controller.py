@@ -24,7 +24,9 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from numpy.typing import NDArray
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.subscription import Subscription
@@ -36,7 +38,7 @@ from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
 from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process, sleep_until
 from eda_ros.core.validation import finite_vector
 from eda_ros.nodes import convert, spin, wire
-from eda_ros.nodes.ros_params import declare_schema, read_schema
+from eda_ros.nodes.ros_params import check_update, declare_schema, read_schema
 from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 
@@ -67,7 +69,8 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def __init__(self) -> None:
         super().__init__("impedance_controller")
-        declare_schema(self, CONTROLLER_SCHEMA)
+        declare_schema(self, CONTROLLER_SCHEMA, read_only=False)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.ctrl: EdaController | None = None
         self.values: dict[str, Any] = {}
         self._lock = threading.Lock()
@@ -100,6 +103,14 @@ class ImpedanceControllerNode(LifecycleNode):
         self._subs: list[Subscription] = []
         self._pub_cmd: Publisher | None = None
         self._pub_state: Publisher | None = None
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Parameters are read on configure: a set is refused while configured, and checked otherwise."""
+        if self.ctrl is not None:
+            return SetParametersResult(
+                successful=False, reason="read on configure: deactivate and clean up the node first"
+            )
+        return check_update(self, CONTROLLER_SCHEMA, params)
 
     # ----- lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -419,7 +430,12 @@ class ImpedanceControllerNode(LifecycleNode):
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT/SIGTERM; exit code 1 if configuration fails."""
     stop = spin.init(args)
-    node = ImpedanceControllerNode()
+    try:
+        node = ImpedanceControllerNode()
+    except ValueError as exc:  # a -p override of the wrong type or out of range
+        print(f"impedance_controller: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
     if node.get_parameter("autostart").value:
         if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
             node.destroy_node()

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from eda_ros.params import Schema
 
@@ -19,20 +21,41 @@ _TYPES = {
 }
 
 
-def declare_schema(node: Node, schema: Schema) -> None:
-    """Declare every parameter of ``schema`` on ``node`` with its type, doc, unit and range."""
+def declare_schema(node: Node, schema: Schema, read_only: bool = True) -> None:
+    """Declare every parameter of ``schema`` on ``node`` with its type, doc, unit and range.
+
+    ``read_only``: the node reads its parameters once, at start-up, so ROS refuses a later set instead of
+    reporting success for a value that is never used. A lifecycle node that reads them on configure
+    passes False and checks each set with :func:`check_update`. A ``-p`` override of the wrong type or
+    outside the declared range raises ValueError naming the parameter.
+    """
     for p in schema.params.values():
         desc = ParameterDescriptor(
             name=p.name,
             type=_TYPES[p.kind],
             description=f"{p.doc} [{p.unit}]" if p.unit else p.doc,
             additional_constraints=f"one of {', '.join(p.choices)}" if p.choices else "",
+            read_only=read_only,
         )
         if p.kind == "float" and p.low is not None and p.high is not None:
             desc.floating_point_range = [FloatingPointRange(from_value=p.low, to_value=p.high, step=0.0)]
-        node.declare_parameter(p.name, p.default, desc)
+        try:
+            node.declare_parameter(p.name, p.default, desc)
+        except ParameterException as exc:
+            raise ValueError(f"{p.name}: {exc}") from None
 
 
 def read_schema(node: Node, schema: Schema) -> dict[str, Any]:
     """The node's current parameter values, validated (ValueError names the parameter)."""
     return schema.validate({name: node.get_parameter(name).value for name in schema.params})
+
+
+def check_update(node: Node, schema: Schema, params: list[Parameter]) -> SetParametersResult:
+    """Whether a set of ``params`` leaves ``schema`` valid (the reason names the field if not)."""
+    values = {name: node.get_parameter(name).value for name in schema.params}
+    values.update({p.name: p.value for p in params if p.name in schema.params})
+    try:
+        schema.validate(values)
+    except ValueError as exc:
+        return SetParametersResult(successful=False, reason=str(exc))
+    return SetParametersResult(successful=True)
