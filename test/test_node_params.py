@@ -4,6 +4,7 @@ sim node's own model, the snapshot service, stamps across a reset."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -12,8 +13,11 @@ import pybullet as pb
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 
 from eda_ros.nodes.impedance_controller import ImpedanceControllerNode
+from eda_ros.nodes.primitive_sequencer import PrimitiveSequencerNode, overrides_from_goal
+from eda_ros.sequencer import Algorithm1, Algorithm1Params, Observation, State, TaskFrame
 from eda_ros_msgs.srv import Snapshot
 from sim_bridge.node import SimBridgeNode
 
@@ -97,5 +101,45 @@ def test_controller_parameters_checked_when_set_and_locked_while_configured(ros_
         assert node.ctrl is not None
         locked = node.set_parameters([Parameter("rate_hz", value=1000.0)])[0]
         assert not locked.successful and "configure" in locked.reason
+    finally:
+        node.destroy_node()
+
+
+def test_goal_override_index_on_a_scalar_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"force_threshold\[0\]: force_threshold is not a list"):
+        overrides_from_goal(["force_threshold[0]"], [1.0])
+    with pytest.raises(ValueError, match=r"align_stiffness\[0\]: align_stiffness is not a list"):
+        overrides_from_goal(["align_stiffness", "align_stiffness[0]"], [400.0, 1.0])
+
+
+def test_sequencer_final_orientation_parameter(ros_args: list[str]) -> None:
+    _init(ros_args, final_orientation="[0.0,1.0,0.0,0.0]")
+    node = PrimitiveSequencerNode()
+    assert node.values["final_orientation"] == [0.0, 1.0, 0.0, 0.0]
+    node.destroy_node()
+    rclpy.shutdown()
+    rclpy.init(args=["--ros-args", "-p", "final_orientation:=[0.0,1.0,0.0]"])
+    with pytest.raises(ValueError, match="final_orientation: expected"):
+        PrimitiveSequencerNode()
+
+
+def test_sequencer_watchdog_ends_a_trial_when_the_controller_falls_silent(ros_args: list[str]) -> None:
+    _init(ros_args, controller_timeout=0.2)
+    node = PrimitiveSequencerNode()
+    try:
+        assert node.values["final_orientation"] == []
+        R = np.diag([-1.0, 1.0, -1.0])
+        obs = Observation(1.0, np.array([0.58, 0.0, 0.19]), R, np.zeros(6))
+        seq = Algorithm1(Algorithm1Params.from_values({}), TaskFrame(np.array([0.58, 0.0, 0.15]), R))
+        seq.start(obs)
+        node._seq, node._last_obs, node._state_wall = seq, obs, time.monotonic()
+        node._watchdog()
+        assert not seq.done  # a state just arrived
+        node._state_wall -= 0.5
+        node._watchdog()
+        assert seq.done and seq.state is State.FAILED and "no /eda/controller_state for" in seq.reason
+        node._ready = Future()
+        node._on_cancel(None)  # type: ignore[arg-type]
+        assert node._ready.done() and node._ready.result() is False  # a waiting goal stops waiting
     finally:
         node.destroy_node()

@@ -194,3 +194,33 @@ def test_depth_is_measured_along_the_hole_axis_from_the_surface():
     assert seq.depth_of(HOLE) == pytest.approx(0.0, abs=1e-15)
     assert seq.depth_of(HOLE + 0.012 * axis + 0.003 * side) == pytest.approx(0.012, abs=1e-12)
     assert seq.depth_of(HOLE - 0.02 * axis) == pytest.approx(-0.02, abs=1e-12)
+
+
+def test_search_never_goes_beyond_the_search_distance():
+    """45 mm in 6 mm steps: seven full steps and one of 3 mm, 45 mm in all (not 48)."""
+    seq = _seq()
+    cmds = seq.start(_obs(0.0))
+    t, cmds = _run_until(seq, State.SEARCH, 0.0)
+    lateral = []
+    while seq.state is State.SEARCH and t < 100.0:
+        lateral += [np.linalg.norm(c.displacement[:2]) for c in cmds if isinstance(c, SendSubmovement)]
+        cmds = seq.update(_obs(t))
+        t += 0.01
+    assert seq.state is State.FAILED
+    assert sum(lateral) == pytest.approx(0.045) and lateral[-1] == pytest.approx(0.003)
+    assert (State.APPROACH, "|F| >= force_threshold (contact before the search)", State.FAILED, "1") \
+        in TRANSITIONS
+
+
+def test_cross_field_limits_are_checked_before_anything_runs():
+    with pytest.raises(ValueError, match=r"approach_stiffness\[5\]: rotational stiffness at most 2000"):
+        Algorithm1Params.from_values({"approach_stiffness": [800, 800, 800, 150, 150, 5000]})
+    with pytest.raises(ValueError, match=r"oscillation_amplitude: .*align_stiffness\[3\]"):
+        Algorithm1Params.from_values({"align_stiffness": [400, 400, 400, 0, 100, 100]})
+    Algorithm1Params.from_values({"align_stiffness": [400, 400, 400, 0, 100, 100],
+                                  "oscillation_amplitude": 0.0})
+    params = Algorithm1Params.from_values({"retract_distance": 0.01, "retract_speed": 0.3})
+    with pytest.raises(ValueError, match="retract_speed: the submovement peaks at 0.562 m/s"):
+        params.check_speeds(0.5)
+    params.check_speeds(0.0)  # no limit
+    Algorithm1Params.from_values({}).check_speeds(0.5)  # the defaults pass

@@ -32,6 +32,23 @@ def test_a_search_too_short_to_reach_the_wall_fails_with_that_reason():
     assert "no contact within the search distance" in r.reason
 
 
+def test_a_command_the_controller_refuses_ends_the_trial_as_a_failure():
+    """A 50 ms alignment would peak above the controller's speed limit: refused mid-trial, the trial
+    fails with the controller's reason and the depth at that moment (no exception)."""
+    r = run_trial(TrialSpec("square", overrides={"align_duration": 0.05}))
+    assert not r.success and "the controller refused a command in ALIGN" in r.reason
+    assert "max_cartesian_velocity" in r.reason and [s for _, s in r.timeline][-1] == "FAILED"
+
+
+def test_the_sim_time_limit_lets_every_state_timeout_fire():
+    spec = TrialSpec("square", overrides={"timeout_insert": 60.0})
+    params = spec.validate()
+    assert spec.sim_time_limit(params) == pytest.approx(5.0 + 8.0 + 4.0 + 60.0 + 6.0 + 1.0)
+    r = run_trial(TrialSpec("square", max_sim_time=2.0))
+    assert not r.success and "did not finish within 2 s" in r.reason
+    assert [s for _, s in r.timeline][-1] == "FAILED"
+
+
 def _cli(*args):
     return subprocess.run(
         [sys.executable, "-m", "eda_ros.cli", *args], capture_output=True, text=True, timeout=120
@@ -47,6 +64,9 @@ def _cli(*args):
         (["trial", "--shape", "square", "--set", "incline_angle=3"], "incline_angle"),
         (["trial", "--shape", "square", "--set", "incline_angle"], "key=value"),
         (["sweep", "--shape", "square", "--range-mm", "9"], "--range-mm"),
+        (["trial", "--shape", "square", "--seed", "-1"], "seed"),
+        (["trial", "--shape", "square", "--set", "retract_distance=0.01", "--set", "retract_speed=0.3"],
+         "retract_speed"),
     ],
 )
 def test_cli_rejects_bad_input_with_exit_code_2(args, needle):

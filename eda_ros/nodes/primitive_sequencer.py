@@ -12,7 +12,9 @@ up to ``state_timeout`` for it). Subscribes ``/eda/controller_state`` (TCP pose 
 from __future__ import annotations
 
 import json
+import math
 import threading
+import time
 from typing import Any
 
 import numpy as np
@@ -45,6 +47,7 @@ from eda_ros_msgs.msg import Oscillation as OscillationMsg
 from eda_ros_msgs.msg import Submovement as SubmovementMsg
 
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+WATCHDOG_PERIOD = 0.1  # [s] wall clock: checks for a pending cancel and a silent controller
 LATEST_ONLY = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=qos_profile_sensor_data.durability
 )
@@ -79,6 +82,15 @@ NODE_SCHEMA = Schema(
             10.0,
         ),
         Param(
+            "controller_timeout",
+            "float",
+            5.0,
+            "a running trial fails if no /eda/controller_state arrives for this long (wall clock)",
+            "s",
+            0.1,
+            600.0,
+        ),
+        Param(
             "state_timeout",
             "float",
             30.0,
@@ -105,9 +117,12 @@ def overrides_from_goal(keys: list[str], values: list[float]) -> dict[str, Any]:
         if index:
             if not index.endswith("]") or not index[:-1].isdigit():
                 raise ValueError(f"{key}: expected name[index]")
-            seq = list(out.get(name, base[name]))
+            current = out.get(name, base[name])
+            if not isinstance(current, list):
+                raise ValueError(f"{key}: {name} is not a list")
+            seq = list(current)
             i = int(index[:-1])
-            if not isinstance(seq, list) or i >= len(seq):
+            if i >= len(seq):
                 raise ValueError(f"{key}: index out of range")
             seq[i] = value
             out[name] = seq
@@ -124,6 +139,9 @@ class PrimitiveSequencerNode(Node):
         super().__init__("primitive_sequencer")
         declare_schema(self, NODE_SCHEMA)
         self.values = read_schema(self, NODE_SCHEMA)
+        q = self.values["final_orientation"]
+        if q and (len(q) != 4 or abs(float(np.linalg.norm(q)) - 1.0) > 1e-3):
+            raise ValueError(f"final_orientation: expected [] or a unit quaternion x y z w, got {q}")
         self._lock = threading.Lock()
         self._seq: Algorithm1 | None = None
         self._goal_handle: ServerGoalHandle | None = None
@@ -134,6 +152,7 @@ class PrimitiveSequencerNode(Node):
         self._t_start = 0.0
         self._overrides: dict[str, Any] = {}
         self._ready: Future | None = None  # set when the inputs a goal needs have arrived
+        self._state_wall = -math.inf  # monotonic [s] of the newest /eda/controller_state
         self._pubs = {
             "/eda/submovement": self.create_publisher(SubmovementMsg, "/eda/submovement", RELIABLE),
             "/eda/oscillation": self.create_publisher(OscillationMsg, "/eda/oscillation", RELIABLE),
@@ -151,8 +170,35 @@ class PrimitiveSequencerNode(Node):
             "/eda/assemble",
             execute_callback=self._execute,
             goal_callback=self._on_goal,
-            cancel_callback=lambda _: CancelResponse.ACCEPT,
+            cancel_callback=self._on_cancel,
         )
+        # a running trial also ends when the controller falls silent, and a cancel needs no new state
+        self.create_timer(WATCHDOG_PERIOD, self._watchdog)
+
+    def _on_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
+        """Accept; a goal still waiting for its inputs stops waiting."""
+        with self._lock:
+            if self._ready is not None and not self._ready.done():
+                self._ready.set_result(False)
+        return CancelResponse.ACCEPT
+
+    def _watchdog(self) -> None:
+        """End the running trial on a pending cancel or ``controller_timeout`` [s, wall clock] without
+        /eda/controller_state (the states drive everything else)."""
+        with self._lock:
+            seq, gh, obs = self._seq, self._goal_handle, self._last_obs
+            if seq is None or seq.done or obs is None:
+                return
+            silent = time.monotonic() - self._state_wall
+            if gh is not None and gh.is_cancel_requested:
+                cmds = seq.abort("cancelled by the client", obs.t)
+            elif silent > self.values["controller_timeout"]:
+                cmds = seq.abort(f"no /eda/controller_state for {silent:.1f} s (wall clock)", obs.t)
+            else:
+                return
+            self._send(cmds)
+            self._publish_state(seq, obs.t)
+            self._finish(seq, obs.t)
 
     def _on_goal(self, goal: Assemble.Goal) -> GoalResponse:
         try:
@@ -184,6 +230,7 @@ class PrimitiveSequencerNode(Node):
             return
         t = convert.stamp_to_seconds(msg.header.stamp)
         with self._lock:
+            self._state_wall = time.monotonic()
             obs = Observation(t, p, R, self._wrench.copy(), frozenset(msg.active_submovements))
             self._last_obs = obs
             if self._ready is not None and not self._ready.done() and not self._missing_inputs():
@@ -273,6 +320,9 @@ class PrimitiveSequencerNode(Node):
         goal = goal_handle.request
         overrides = overrides_from_goal(list(goal.override_keys), list(goal.override_values))
         missing = await self._wait_for_inputs()
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+            return Assemble.Result(success=False, reason="cancelled by the client before the start")
         if missing:
             self.get_logger().error(f"assemble: {missing}")
             goal_handle.abort()
@@ -281,14 +331,20 @@ class PrimitiveSequencerNode(Node):
             obs = self._last_obs
             assert obs is not None
             q = self.values["final_orientation"]
-            R_final = so3.quat_to_matrix(np.array(q)) if len(q) == 4 else obs.R
+            R_final = so3.quat_to_matrix(np.array(q) / np.linalg.norm(q)) if q else obs.R
             task = TaskFrame(np.array(self.values["hole_position"]), R_final)
             seq = Algorithm1(Algorithm1Params.from_values(overrides), task)
+            try:
+                cmds = seq.start(Observation(obs.t, obs.p, obs.R, self._wrench.copy()))
+            except ValueError as exc:  # nothing sent, no trial left running
+                self.get_logger().error(f"assemble: could not start: {exc}")
+                goal_handle.abort()
+                return Assemble.Result(success=False, reason=f"could not start: {exc}")
             self._seq = seq
             self._t_start = obs.t
             self._goal_handle = goal_handle
             self._done = done = Future()
-            self._send(seq.start(Observation(obs.t, obs.p, obs.R, self._wrench.copy())))
+            self._send(cmds)
         self.get_logger().info(f"assemble: started with overrides {overrides}")
         await done
         with self._lock:

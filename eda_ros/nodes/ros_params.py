@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -19,6 +19,7 @@ _TYPES = {
     "float_list": ParameterType.PARAMETER_DOUBLE_ARRAY,
     "str_list": ParameterType.PARAMETER_STRING_ARRAY,
 }
+_ARRAY_TYPES = {"float_list": Parameter.Type.DOUBLE_ARRAY, "str_list": Parameter.Type.STRING_ARRAY}
 
 
 def declare_schema(node: Node, schema: Schema, read_only: bool = True) -> None:
@@ -39,20 +40,31 @@ def declare_schema(node: Node, schema: Schema, read_only: bool = True) -> None:
         )
         if p.kind == "float" and p.low is not None and p.high is not None:
             desc.floating_point_range = [FloatingPointRange(from_value=p.low, to_value=p.high, step=0.0)]
+        default = p.default
+        if p.kind in _ARRAY_TYPES and not default:  # rclpy would type an empty list as a byte array
+            default = _ARRAY_TYPES[p.kind]
         try:
-            node.declare_parameter(p.name, p.default, desc)
+            node.declare_parameter(p.name, default, desc)
         except ParameterException as exc:
             raise ValueError(f"{p.name}: {exc}") from None
 
 
 def read_schema(node: Node, schema: Schema) -> dict[str, Any]:
     """The node's current parameter values, validated (ValueError names the parameter)."""
-    return schema.validate({name: node.get_parameter(name).value for name in schema.params})
+    return schema.validate({name: _value(node, name, p.default) for name, p in schema.params.items()})
+
+
+def _value(node: Node, name: str, default: Any) -> Any:
+    """The parameter's value; ``default`` for a list declared empty and never set."""
+    try:
+        return node.get_parameter(name).value
+    except ParameterUninitializedException:
+        return default
 
 
 def check_update(node: Node, schema: Schema, params: list[Parameter]) -> SetParametersResult:
     """Whether a set of ``params`` leaves ``schema`` valid (the reason names the field if not)."""
-    values = {name: node.get_parameter(name).value for name in schema.params}
+    values = {name: _value(node, name, p.default) for name, p in schema.params.items()}
     values.update({p.name: p.value for p in params if p.name in schema.params})
     try:
         schema.validate(values)

@@ -33,11 +33,13 @@ from numpy.typing import NDArray
 
 from eda_ros.config_paths import config_file
 from eda_ros.core import so3
-from eda_ros.core.impedance import CartesianImpedance
+from eda_ros.core.impedance import MAX_ROTATIONAL_STIFFNESS, CartesianImpedance
 from eda_ros.core.kuka import xyzabc_to_core
 from eda_ros.params import Param, Schema
+from eda_ros.primitives import Submovement
 
 CONFIG_FILE = "algorithm1.yaml"
+SEARCH_TOLERANCE = 1e-6  # [m] search distance left below which the search counts as exhausted
 
 
 class State(StrEnum):
@@ -58,6 +60,7 @@ class State(StrEnum):
 TRANSITIONS: tuple[tuple[State, str, State, str], ...] = (
     (State.IDLE, "start", State.APPROACH, "1"),
     (State.APPROACH, "approach submovement finished and settled", State.SEARCH, "1 -> 2"),
+    (State.APPROACH, "|F| >= force_threshold (contact before the search)", State.FAILED, "1"),
     (State.SEARCH, "|F| >= force_threshold", State.ALIGN, "2-5 -> 6"),
     (State.SEARCH, "search distance exhausted without contact", State.FAILED, "2-5"),
     (State.ALIGN, "rotation finished and settled", State.INSERT, "6-13 -> 14"),
@@ -230,7 +233,45 @@ class Algorithm1Params:
             raise ValueError(
                 f"partial_depth: must be <= success_depth ({v['success_depth']}), got {v['partial_depth']}"
             )
-        return cls(v)
+        for which in ("approach", "align"):
+            key = f"{which}_stiffness"
+            for i in (3, 4, 5):  # A, B, C
+                if v[key][i] > MAX_ROTATIONAL_STIFFNESS:
+                    raise ValueError(
+                        f"{key}[{i}]: rotational stiffness at most {MAX_ROTATIONAL_STIFFNESS:g} Nm/rad, "
+                        f"got {v[key][i]:g}"
+                    )
+        if v["oscillation_amplitude"] > 0.0 and v["align_stiffness"][3] <= 0.0:
+            raise ValueError(
+                "oscillation_amplitude: a force-type amplitude about A needs align_stiffness[3] (K_A) > 0"
+            )
+        params = cls(v)
+        for which in ("approach", "align"):
+            try:
+                params.impedance(which)
+            except ValueError as exc:
+                raise ValueError(f"{which}_stiffness / {which}_damping: {exc}") from None
+        return params
+
+    def check_speeds(self, max_speed: float) -> None:
+        """ValueError naming the speed whose submovement peaks above ``max_speed`` [m/s] (the controller's
+        max Cartesian velocity, which rejects such a submovement; 0 = no limit)."""
+        if max_speed <= 0.0:
+            return
+        v = self.values
+        moves = [
+            ("search_speed", v["search_step"], v["search_speed"], math.hypot(1.0, v["search_depth_ratio"])),
+            ("insert_speed", v["insert_distance"], v["insert_speed"], 1.0),
+        ]
+        if v["retract_distance"] > 0.0:
+            moves.append(("retract_speed", v["retract_distance"], v["retract_speed"], 1.0))
+        for key, dist, speed, stretch in moves:
+            peak = Submovement(0.0, dist / speed, np.array([dist * stretch, 0.0, 0.0])).peak_speed()
+            if peak > max_speed:
+                raise ValueError(
+                    f"{key}: the submovement peaks at {peak:.3f} m/s, above the controller's "
+                    f"max_cartesian_velocity {max_speed:g} m/s"
+                )
 
     def __getitem__(self, key: str) -> Any:
         return self.values[key]
@@ -355,9 +396,11 @@ class Algorithm1:
         self._handler: Handler = getattr(self, f"_on_{name}", _no_handler)
 
     def abort(self, reason: str, t: float) -> list[Command]:
-        """End the trial now as a failure with ``reason``; returns the commands that stop its primitives."""
+        """End the trial now as a failure with ``reason`` (``final_depth``: the depth at that moment);
+        returns the commands that stop its primitives."""
         self.reason = reason
         self.success = False
+        self.final_depth = self.depth
         self._enter(State.FAILED, t)
         return self._stop_all()
 
@@ -450,7 +493,7 @@ class Algorithm1:
         return [self._search_step(obs.t)]
 
     def _search_step(self, t: float) -> SendSubmovement:
-        step = self.p["search_step"]
+        step = min(self.p["search_step"], self.p["search_distance"] - self._searched)  # never beyond it
         self._searched += step
         lateral = self._search_dir * step
         down = self.task.axis_in * step * self.p["search_depth_ratio"]
@@ -463,7 +506,7 @@ class Algorithm1:
             return cmds + self._align(obs)
         if self._busy(obs):
             return []
-        if self._searched >= self.p["search_distance"] - 1e-12:
+        if self._searched >= self.p["search_distance"] - SEARCH_TOLERANCE:
             return self.abort(f"no contact within the search distance {self.p['search_distance']:g} m", obs.t)
         return [self._search_step(obs.t)]
 

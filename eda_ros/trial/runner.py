@@ -41,7 +41,8 @@ MAX_HOLE_YAW = 0.2  # [rad]
 
 @dataclass
 class TrialSpec:
-    """What to run: workpiece, hole displacement (dx, dy) [m] and yaw [rad], seed, Algorithm 1 overrides."""
+    """What to run: workpiece, hole displacement (dx, dy) [m] and yaw [rad], seed, Algorithm 1 overrides;
+    ``max_sim_time`` [s] None = the sum of the state timeouts plus a second (every timeout can fire)."""
 
     shape: str = "square"
     hole_dx: float = 0.0
@@ -49,20 +50,34 @@ class TrialSpec:
     hole_yaw: float = 0.0
     seed: int = 0
     overrides: dict[str, Any] = field(default_factory=dict)
-    max_sim_time: float = 40.0
+    max_sim_time: float | None = None
 
-    def validate(self) -> None:
-        """Raise ValueError naming the bad field."""
+    def validate(self, max_speed: float | None = None) -> Algorithm1Params:
+        """Raise ValueError naming the bad field; ``max_speed`` [m/s] is the controller's Cartesian speed
+        limit the motions must respect (default: the controller's default). Returns the parameters."""
         if self.shape not in SHAPES:
             raise ValueError(f"shape: must be one of {', '.join(SHAPES)}; got {self.shape!r}")
-        for name, v, lim in (
-            ("hole_dx", self.hole_dx, MAX_HOLE_OFFSET),
-            ("hole_dy", self.hole_dy, MAX_HOLE_OFFSET),
-            ("hole_yaw", self.hole_yaw, MAX_HOLE_YAW),
+        for name, v, lim, unit in (
+            ("hole_dx", self.hole_dx, MAX_HOLE_OFFSET, "m"),
+            ("hole_dy", self.hole_dy, MAX_HOLE_OFFSET, "m"),
+            ("hole_yaw", self.hole_yaw, MAX_HOLE_YAW, "rad"),
         ):
             if not np.isfinite(v) or abs(v) > lim:
-                raise ValueError(f"{name}: must be within +-{lim:g}, got {v:.6g}")
-        Algorithm1Params.from_values(self.overrides)
+                raise ValueError(f"{name}: must be within +-{lim:g} {unit}, got {v:.6g} {unit}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ValueError(f"seed: expected a non-negative integer, got {self.seed!r}")
+        if self.max_sim_time is not None and not (np.isfinite(self.max_sim_time) and self.max_sim_time > 0):
+            raise ValueError(f"max_sim_time: expected a positive time [s], got {self.max_sim_time!r}")
+        params = Algorithm1Params.from_values(self.overrides)
+        params.check_speeds(CONTROLLER_SCHEMA.defaults()["max_cartesian_velocity"] if max_speed is None
+                            else max_speed)
+        return params
+
+    def sim_time_limit(self, params: Algorithm1Params) -> float:
+        """``max_sim_time``, or every state timeout of ``params`` in a row plus 1 s [s]."""
+        if self.max_sim_time is not None:
+            return self.max_sim_time
+        return 1.0 + sum(params[k] for k in params.values if k.startswith("timeout_"))
 
 
 @dataclass
@@ -133,7 +148,7 @@ def run_trial(
 ) -> TrialResult:
     """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step; ``bag`` is the directory
     of a rosbag2 bag to write with every step's topics (it must not exist)."""
-    spec.validate()
+    spec.validate(CONTROLLER_SCHEMA.validate(controller_values or {})["max_cartesian_velocity"])
     single_threaded_blas()
     wall0 = time.perf_counter()
     recorder = None
@@ -182,8 +197,8 @@ def _run(
     on_step: StepHook | None,
     wall0: float,
 ) -> TrialResult:
-    params = Algorithm1Params.from_values(spec.overrides)
     values = CONTROLLER_SCHEMA.validate(controller_values or {})
+    params = spec.validate(values["max_cartesian_velocity"])
     dt = world.config.timestep
     values["rate_hz"] = 1.0 / dt
     ctrl = build_controller(values)
@@ -197,7 +212,8 @@ def _run(
     pending = seq.start(Observation(0.0, p, R, np.zeros(6)))
     apply_commands(ctrl, pending, 0.0)
     t = 0.0
-    n_max = int(round(spec.max_sim_time / dt))
+    limit = spec.sim_time_limit(params)
+    n_max = int(round(limit / dt))
     for _ in range(n_max):
         q, dq, tau_meas = world.joint_state()
         out = ctrl.step(q, dq, t)
@@ -206,7 +222,11 @@ def _run(
         else:
             wrench = estimator.update(q, dq, tau_meas, dt)
         cmds = seq.update(Observation(t, out.p, out.R, wrench))
-        apply_commands(ctrl, cmds, t)
+        try:
+            apply_commands(ctrl, cmds, t)
+        except ValueError as exc:  # the controller refused a primitive: the trial fails, as on a robot
+            cmds = seq.abort(f"the controller refused a command in {seq.state.value}: {exc}", t)
+            apply_commands(ctrl, cmds, t)
         if pending:
             cmds, pending = pending + cmds, []
         if on_step is not None:
@@ -216,10 +236,9 @@ def _run(
         world.step(out.law.tau)
         t += dt
     if not seq.done:
-        seq.reason = (
-            f"trial did not finish within {spec.max_sim_time:g} s of sim time (state {seq.state.value})"
-        )
-        seq.success = False
+        apply_commands(ctrl, seq.abort(
+            f"trial did not finish within {limit:g} s of sim time (state {seq.state.value})", t
+        ), t)
     return TrialResult(
         success=bool(seq.success and seq.done),
         partial_success=bool(seq.partial_success),
