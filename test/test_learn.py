@@ -72,6 +72,14 @@ def test_z_maps_to_algorithm1_overrides() -> None:
         (_cfg(damp_t={"bins": [[0.1, 3.0]]}), "outside the allowed"),
         ({"campaign": {"parameters": {}}}, "non-empty mapping"),
         ({"campaign": {"parameters": {"k_x": {"bins": [[1, 2]]}}, "colour": 1}}, "unknown keys colour"),
+        (_cfg(k_x={"bins": [["100", "200"]]}), r"bins\[0\]: not numbers"),
+        (_cfg(k_x={"bins": [[False, True]]}), r"bins\[0\]: not numbers"),
+        (_cfg(k_x={"bins": [[1, 2]], "sampels": 5}), "parameters.k_x: only bins is allowed, got sampels"),
+        ({"campaign": {"parameters": {"k_x": {"bins": [[1, 2]]}}}, "bogus": 1}, "beside campaign: bogus"),
+        (
+            {"campaign": {"parameters": {"k_x": {"bins": [[1, 2]]}}, "overrides": []}},
+            "overrides: need a mapping",
+        ),
         (
             {"campaign": {"parameters": {"k_x": {"bins": [[1, 2]]}}, "samples_per_cell": 0}},
             "samples_per_cell",
@@ -85,6 +93,29 @@ def test_bad_config_is_refused(data: dict[str, object], message: str, tmp_path: 
     f.write_text(yaml.safe_dump(data))
     with pytest.raises(ValueError, match=str(f)):
         CampaignConfig.from_yaml(f)
+
+
+def test_a_config_file_named_like_the_packaged_one_is_read(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("campaign.yaml").write_text(yaml.safe_dump(_cfg(k_x={"bins": [[50, 300]]})))
+    for path in ("campaign.yaml", "./campaign.yaml"):
+        assert CampaignConfig.from_yaml(Path(path)).n_trials == 1
+    assert CampaignConfig.from_yaml().n_trials == 6561  # None: the packaged file
+
+
+def test_store_refuses_a_file_that_is_not_sqlite(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = CampaignConfig.from_dict(_cfg(k_x={"bins": [[50, 300]]}))
+    path = tmp_path / "campaign.sqlite"
+    path.write_text("not a database")
+    with pytest.raises(ValueError, match="is not a campaign store"):
+        CampaignStore(path, cfg, "square")
+    assert path.read_text() == "not a database"
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert main(["campaign", "--shape", "square", "--out", str(afile), "--limit", "1"]) == 2
+    assert "is a file, not a campaign directory" in capsys.readouterr().err
 
 
 def test_store_refuses_another_configuration_and_duplicates(tmp_path: Path) -> None:
@@ -310,3 +341,62 @@ def test_nothing_is_overwritten_without_force(
     assert (region_dir / "region.json").read_text() == "{}" and not list(region_dir.glob("*.png"))
     assert main([*args, "--force"]) == 0
     assert (region_dir / "region.json").read_text() != "{}"
+    (region_dir / "region.json").unlink()
+    png = region_dir / "slice_k_A_damp_r.png"
+    png.write_bytes(b"precious")  # a slice map alone is protected too
+    assert main(args) == 2
+    assert "slice_k_A_damp_r.png exists (use --force" in capsys.readouterr().err
+    assert png.read_bytes() == b"precious" and not (region_dir / "region.json").exists()
+    (tmp_path / "afile").write_text("x")
+    assert main([*args[:3], str(tmp_path / "afile"), *args[4:]]) == 2
+    assert "is a file, not a directory" in capsys.readouterr().err
+
+
+def test_predict_set_rejects_repeated_and_non_finite_values(
+    tmp_path: Path, synthetic_model: SuccessModel, capsys: pytest.CaptureFixture[str]
+) -> None:
+    model = tmp_path / "m.joblib"
+    synthetic_model.save(model)
+    base = ["predict", str(model), "--set", "k_x=500", "k_A=10"]
+    assert main([*base, "damp_r=0.6", "k_x=900"]) == 2
+    assert "k_x: given twice" in capsys.readouterr().err
+    assert main([*base, "damp_r=nan"]) == 2
+    assert "damp_r: not finite" in capsys.readouterr().err
+    assert main([*base, "damp_r=0.6", "--threshold", "7"]) == 2
+    assert "--threshold" in capsys.readouterr().err
+    assert main([*base, "damp_r=0.6", "--out", str(tmp_path / "p.csv")]) == 2
+    assert "--out: only with --data" in capsys.readouterr().err
+
+
+def test_tsv_comments_bom_form_feed_and_encoding(tmp_path: Path) -> None:
+    """# lines are comments (also before the header), a UTF-8 BOM is skipped, a form feed inside a row
+    does not shift the reported line numbers, 1_00 is not a number, non-UTF-8 text is named."""
+    f = tmp_path / "log.tsv"
+    f.write_bytes(b"\xef\xbb\xbf# exported from the robot\nk_x k_A damp_r success\n100 10 0.5 true\n"
+                  b"# a note\n200 20 0.6\x0c false\n1_00 10 0.5 true\n")
+    with pytest.raises(MalformedData) as err:
+        read_tsv(f)
+    assert err.value.errors == [(6, "k_x: not a number: '1_00'")]
+    data, bad = read_tsv(f, skip_bad=True)
+    assert len(data) == 2 and bad == [(6, "k_x: not a number: '1_00'")]
+    latin = tmp_path / "latin.tsv"
+    latin.write_bytes("k_x k_A damp_r\n100 10 0.5 # caf\xe9\n".encode("latin-1"))
+    with pytest.raises(ValueError, match="latin.tsv: not UTF-8 text"):
+        read_tsv(latin)
+
+
+def test_a_log_outside_the_campaign_bins_keeps_its_own_range(tmp_path: Path) -> None:
+    """A real-robot log beyond the packaged bins (k_x 1500-3000 N/m): the model's bins are the data's
+    range, so eda-ros region cannot report a box where no trial was run."""
+    rng = np.random.default_rng(0)
+    rows = []
+    for _ in range(120):
+        k_x, k_a, d = rng.uniform(1500, 3000), rng.uniform(5, 200), rng.uniform(0.1, 0.9)
+        ok = "true" if k_a < 60 else "false"
+        rows.append(f"{k_x:.1f} 400 400 {k_a:.1f} 100 100 0.7 {d:.3f} {ok} false")
+    tsv = tmp_path / "robot.tsv"
+    tsv.write_text(f"{HEADER}\n" + "\n".join(rows) + "\n")
+    out = tmp_path / "m.joblib"
+    assert main(["train", str(tsv), "--out", str(out), "--folds", "2"]) == 0
+    lo, hi = SuccessModel.load(out).bins["k_x"][0][0], SuccessModel.load(out).bins["k_x"][-1][1]
+    assert 1500 <= lo < 1600 and 2900 < hi <= 3000

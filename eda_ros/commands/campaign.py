@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_shape_and_overrides(parser)
     parser.add_argument("--out", type=Path, required=True, help=f"campaign directory (holds {STORE_NAME})")
     parser.add_argument(
-        "--config", type=Path, default=Path(DEFAULT_CONFIG), help="campaign YAML (default %(default)s)"
+        "--config", type=Path, default=None, help=f"campaign YAML (default: the packaged {DEFAULT_CONFIG})"
     )
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel trials")
     parser.add_argument(
@@ -76,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
     cfg = dataclasses.replace(cfg, strategy=args.strategy or cfg.strategy, overrides=fixed)
     base = {**fixed, "align_stiffness": values["align_stiffness"], "align_damping": values["align_damping"]}
     out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {out} is a file, not a campaign directory")
     path = out / STORE_NAME
     if args.force:
         for suffix in ("", "-wal", "-shm"):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
 from pathlib import Path
 
 import numpy as np
@@ -37,10 +38,15 @@ def parse_z(model: SuccessModel, items: list[str]) -> np.ndarray:
         name, sep, text = item.partition("=")
         if not sep:
             raise ValueError(f"--set: {item!r}: expected NAME=VALUE")
+        name = name.strip()
+        if name in z:
+            raise ValueError(f"--set: {name}: given twice")
         try:
-            z[name.strip()] = float(text)
+            z[name] = float(text)
         except ValueError:
             raise ValueError(f"--set: {name}: not a number: {text!r}") from None
+        if not math.isfinite(z[name]):
+            raise ValueError(f"--set: {name}: not finite: {text!r}")
     unknown = [n for n in z if n not in model.names]
     if unknown:
         raise ValueError(
@@ -56,6 +62,10 @@ def run(args: argparse.Namespace) -> int:
     model = SuccessModel.load(args.model)
     if (args.values is None) == (args.data is None):
         raise ValueError("give exactly one of --set NAME=VALUE ... or --data FILE")
+    if not 0.0 < args.threshold < 1.0:
+        raise ValueError(f"--threshold: must be within (0, 1), got {args.threshold}")
+    if args.out is not None and args.data is None:
+        raise ValueError("--out: only with --data (a single --set Z prints its probability)")
     if args.values is not None:
         p_one = float(model.predict(parse_z(model, args.values))[0])
         print(f"P(success) = {p_one:.4f}")
@@ -64,8 +74,11 @@ def run(args: argparse.Namespace) -> int:
     model.check_names(data.names, str(args.data))
     p = model.predict(model.columns(data.names, data.X))
     if args.out is not None:
+        if args.out.is_dir():
+            raise ValueError(f"--out: {args.out} is a directory")
         if args.out.exists() and not args.force:
             raise ValueError(f"--out: {args.out} exists (use --force to overwrite)")
+        args.out.parent.mkdir(parents=True, exist_ok=True)
         with open(args.out, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow([*data.names, *(["success"] if data.y is not None else []), "p_success"])

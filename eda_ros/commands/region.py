@@ -38,8 +38,15 @@ def run(args: argparse.Namespace) -> int:
             if bad or a == b:
                 raise ValueError(f"--pairs: {item!r}: need two different names of {', '.join(model.names)}")
             pairs.append((a, b))
-    if args.out is not None and (args.out / "region.json").exists() and not args.force:
-        raise ValueError(f"--out: {args.out / 'region.json'} exists (use --force to overwrite)")
+    if args.out is not None:
+        if args.out.exists() and not args.out.is_dir():
+            raise ValueError(f"--out: {args.out} is a file, not a directory")
+        targets = [args.out / "region.json", *(args.out / f"slice_{a}_{b}.png" for a, b in pairs)]
+        existing = [str(t) for t in targets if t.exists()]
+        if existing and not args.force:
+            shown = ", ".join(existing[:3]) + (" ..." if len(existing) > 3 else "")
+            verb = "exists" if len(existing) == 1 else "exist"
+            raise ValueError(f"--out: {shown} {verb} (use --force to overwrite)")
     region = find_region(model, args.threshold, args.ticks)
     if region.box is None:
         print(f"no Z with P(success) >= {args.threshold:g} found (best {region.min_probability:.3f})")

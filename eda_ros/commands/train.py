@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from eda_ros.learn.data import load_dataset
+from eda_ros.learn.data import Dataset, load_dataset
 from eda_ros.learn.model import ALPHA_GRID, TrainOptions, train
 
 
@@ -49,15 +49,24 @@ def _bins_from_store(path: Path) -> dict[str, list[list[float]]] | None:
     return {n: spec["bins"] for n, spec in cfg["parameters"].items()}
 
 
-def _default_bins(names: list[str]) -> dict[str, list[list[float]]]:
+def _default_bins(data: Dataset) -> dict[str, list[list[float]]] | None:
+    """The packaged campaign's bins if every parameter of ``data`` lies inside them (a log of the same
+    grid); else None, and the model keeps the data's own range (``region`` then searches only there)."""
     from eda_ros.learn.space import CampaignConfig
 
     cfg = CampaignConfig.from_yaml()
     known = {p.name: [list(b) for b in p.bins] for p in cfg.parameters}
-    return {n: known[n] for n in names if n in known}
+    for i, n in enumerate(data.names):
+        if n not in known or len(data) == 0:
+            return None
+        if data.X[:, i].min() < known[n][0][0] or data.X[:, i].max() > known[n][-1][1]:
+            return None
+    return {n: known[n] for n in data.names}
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.out.is_dir():
+        raise ValueError(f"--out: {args.out} is a directory, not a model file")
     if args.out.exists() and not args.force:
         raise ValueError(f"--out: {args.out} exists (use --force to overwrite)")
     if args.folds < 2:
@@ -73,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.alpha is not None and not args.alpha >= 0.0:
         raise ValueError(f"--alpha: must be >= 0, got {args.alpha:g}")
-    bins: dict[str, list[list[float]]] | None = _bins_from_store(args.data) or _default_bins(data.names)
+    bins: dict[str, list[list[float]]] | None = _bins_from_store(args.data) or _default_bins(data)
     if bins is not None and len(bins) != len(data.names):
         bins = None
     n_pos = int(data.y.sum()) if data.y is not None else 0

@@ -1,8 +1,9 @@
 """Training data: a campaign store (SQLite) or the real-robot TSV export.
 
 TSV: a header ``k_x k_y k_z k_A k_B k_C damp_t damp_r success partialSuccess`` (whitespace or tab
-separated), booleans ``true``/``false``; the label columns may be missing for data to predict on.
-Malformed rows are reported with their line numbers.
+separated), booleans ``true``/``false`` (any case; ``1``/``0`` too); the label columns may be missing for
+data to predict on. Lines whose first character (after blanks) is ``#`` are comments, before the header
+too. UTF-8, with or without a byte-order mark. Malformed rows are reported with their line numbers.
 """
 
 from __future__ import annotations
@@ -47,13 +48,21 @@ class MalformedData(ValueError):
         super().__init__(f"{path}: {len(errors)} malformed row(s): {shown}{more}")
 
 
+def _comment(line: str) -> bool:
+    return line.lstrip().startswith("#")
+
+
 def read_tsv(path: Path, skip_bad: bool = False) -> tuple[Dataset, list[tuple[int, str]]]:
     """The TSV as a dataset and the malformed rows (raise MalformedData on any unless ``skip_bad``)."""
     try:
-        lines = path.read_text().splitlines()
+        # split at newlines only: splitlines() also splits at form feeds and other separators, and then
+        # the line numbers of the messages would be wrong
+        lines = path.read_text(encoding="utf-8-sig").split("\n")
     except OSError as exc:
         raise ValueError(f"{path}: cannot read: {exc.strerror}") from None
-    header_at = next((i for i, ln in enumerate(lines) if ln.strip()), None)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason})") from None
+    header_at = next((i for i, ln in enumerate(lines) if ln.strip() and not _comment(ln)), None)
     if header_at is None:
         raise ValueError(f"{path}: empty file")
     header = lines[header_at].split()
@@ -75,7 +84,7 @@ def read_tsv(path: Path, skip_bad: bool = False) -> tuple[Dataset, list[tuple[in
     errors: list[tuple[int, str]] = []
     for i in range(header_at + 1, len(lines)):
         fields = lines[i].split()
-        if not fields or fields[0].startswith("#"):
+        if not fields or _comment(lines[i]):
             continue
         lineno = i + 1
         if len(fields) != len(header):
@@ -86,6 +95,8 @@ def read_tsv(path: Path, skip_bad: bool = False) -> tuple[Dataset, list[tuple[in
             z = []
             for n in names:
                 try:
+                    if "_" in row[n]:  # float() reads 1_00 as 100
+                        raise ValueError
                     v = float(row[n])
                 except ValueError:
                     raise ValueError(f"{n}: not a number: {row[n]!r}") from None

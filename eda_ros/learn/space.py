@@ -60,10 +60,9 @@ def _parse_bins(name: str, raw: Any) -> tuple[tuple[float, float], ...]:
     for i, b in enumerate(raw):
         if not isinstance(b, list | tuple) or len(b) != 2:
             raise ValueError(f"parameters.{name}.bins[{i}]: need [low, high], got {b!r}")
-        try:
-            lo, hi = float(b[0]), float(b[1])
-        except (TypeError, ValueError):
-            raise ValueError(f"parameters.{name}.bins[{i}]: not numbers: {b!r}") from None
+        if any(isinstance(v, bool) or not isinstance(v, int | float) for v in b):
+            raise ValueError(f"parameters.{name}.bins[{i}]: not numbers: {b!r}")
+        lo, hi = float(b[0]), float(b[1])
         if not (math.isfinite(lo) and math.isfinite(hi)):
             raise ValueError(f"parameters.{name}.bins[{i}]: not finite: {b!r}")
         if lo >= hi:
@@ -208,6 +207,9 @@ class CampaignConfig:
     def from_dict(cls, data: Any) -> CampaignConfig:
         """Validated configuration; ValueError names the bad field."""
         if isinstance(data, dict) and "campaign" in data:
+            beside = sorted(str(k) for k in data if k != "campaign")
+            if beside:
+                raise ValueError(f"campaign config: unknown keys beside campaign: {', '.join(beside)}")
             data = data["campaign"]
         if not isinstance(data, dict):
             raise ValueError(f"campaign config: need a mapping, got {type(data).__name__}")
@@ -239,6 +241,11 @@ class CampaignConfig:
         for name in KNOWN_PARAMETERS:  # fixed order, whatever the file's order
             if name in raw_params:
                 spec = raw_params[name]
+                if isinstance(spec, dict) and set(spec) != {"bins"}:
+                    extra_keys = sorted(str(k) for k in set(spec) - {"bins"})
+                    raise ValueError(
+                        f"parameters.{name}: only bins is allowed, got {', '.join(extra_keys) or 'no bins'}"
+                    )
                 raw_bins = spec.get("bins") if isinstance(spec, dict) else spec
                 params.append(Parameter(name, _parse_bins(name, raw_bins)))
         spc = data.get("samples_per_cell", 1)
@@ -253,22 +260,27 @@ class CampaignConfig:
         hole = HoleDistribution.from_config(
             data.get("hole_offset_mm", [0.0, 0.0]), data.get("hole_yaw_deg", 0.0)
         )
-        overrides = data.get("overrides") or {}
+        overrides = data.get("overrides")
+        if overrides is None:
+            overrides = {}
         if not isinstance(overrides, dict):
             raise ValueError(f"overrides: need a mapping of Algorithm 1 keys, got {overrides!r}")
         active = ActiveSettings.from_config(data.get("active"))
         return cls(tuple(params), spc, seed, strategy, hole, dict(overrides), active)
 
     @classmethod
-    def from_yaml(cls, path: str | Path = DEFAULT_CONFIG) -> CampaignConfig:
-        file = Path(path)
-        if str(path) == DEFAULT_CONFIG:
+    def from_yaml(cls, path: str | Path | None = None) -> CampaignConfig:
+        """``path``, or the packaged ``config/campaign.yaml`` when None (a file of that name elsewhere is
+        read as given)."""
+        if path is None:
             from eda_ros.config_paths import config_file
 
             try:
                 file = config_file(DEFAULT_CONFIG)
             except FileNotFoundError as exc:
                 raise ValueError(str(exc)) from None
+        else:
+            file = Path(path)
         try:
             data = yaml.safe_load(file.read_text())
         except OSError as exc:

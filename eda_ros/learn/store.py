@@ -60,6 +60,8 @@ class CampaignStore:
         self.config = config
         self.names = config.names
         self.config_hash = config.config_hash(shape)
+        if path.exists() and path.stat().st_size > 0 and not is_store(path):
+            raise ValueError(f"{path}: exists and is not a campaign store (SQLite); use another --out")
         self.db = sqlite3.connect(str(path), timeout=30.0, isolation_level=None)
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=NORMAL")
