@@ -4,7 +4,7 @@ Run: ``ros2 run eda_ros sim_bridge`` or ``python -m sim_bridge.node [--gui] [--r
 Parameters: every key of ``sim_bridge.yaml`` (flat names; defaults from that file, found through
 ``eda_ros.config_paths``), e.g. ``mode``, ``command_timeout``, ``timestep``, ``torque_noise_std``.
 
-Publishes (stamps are sim time [s], monotonic across resets; frame ``world``):
+Publishes (stamps are sim time [s], monotonic across resets; poses and wrenches in frame ``world``):
 - ``/joint_states`` sensor_msgs/JointState, sensor-data QoS: position [rad], velocity [rad/s],
   effort = measured joint torque [Nm] (applied torque after clamping, plus configured sensor noise);
 - ``/eda/external_wrench`` geometry_msgs/WrenchStamped [N, Nm]: the wrench the environment applies to

@@ -265,6 +265,12 @@ def test_cli_train_predict_region_and_bad_input(
     assert main(["train", str(f), "--out", str(tmp_path / "t.joblib")]) == 2  # no overwrite without --force
     assert "exists" in capsys.readouterr().err
     assert main(["train", str(tmp_path / "bad.tsv"), "--out", str(tmp_path / "u.joblib")]) == 2
+    for flags, needle in ((["--hidden", "0"], "--hidden"), (["--max-iter", "0"], "--max-iter"),
+                          (["--alpha", "inf"], "--alpha")):
+        assert main(["train", str(f), "--out", str(tmp_path / "v.joblib"), *flags]) == 2
+        assert needle in capsys.readouterr().err
+    assert main(["train", str(f), "--out", str(tmp_path), "--force"]) == 2
+    assert "is a directory" in capsys.readouterr().err
     assert main(["predict", str(tsv), "--set", "k_x=1"]) == 2
     assert "not a model file" in capsys.readouterr().err
 

@@ -71,6 +71,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out: {args.out} exists (use --force to overwrite)")
     if args.folds < 2:
         raise ValueError(f"--folds: must be >= 2, got {args.folds}")
+    if not args.hidden or min(args.hidden) < 1:
+        raise ValueError(f"--hidden: layer sizes must be >= 1, got {args.hidden}")
+    if args.max_iter < 1:
+        raise ValueError(f"--max-iter: must be >= 1, got {args.max_iter}")
+    if args.alpha is not None and not (math.isfinite(args.alpha) and args.alpha >= 0.0):
+        raise ValueError(f"--alpha: must be finite and >= 0, got {args.alpha:g}")
     data = load_dataset(args.data, args.skip_bad)
     opts = TrainOptions(
         tuple(args.hidden),
@@ -80,8 +86,6 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         oversample=not args.no_oversample,
     )
-    if args.alpha is not None and not args.alpha >= 0.0:
-        raise ValueError(f"--alpha: must be >= 0, got {args.alpha:g}")
     bins: dict[str, list[list[float]]] | None = _bins_from_store(args.data) or _default_bins(data)
     if bins is not None and len(bins) != len(data.names):
         bins = None

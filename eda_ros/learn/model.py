@@ -98,7 +98,7 @@ class SuccessModel:
         except FileNotFoundError:
             raise ValueError(f"{path}: no such model file") from None
         except Exception as exc:  # noqa: BLE001 - anything unpicklable is "not a model"
-            raise ValueError(f"{path}: not a model file: {exc}") from None
+            raise ValueError(f"{path}: not a model file ({type(exc).__name__}: {exc})") from None
         if not isinstance(blob, dict) or blob.get("format") != MODEL_FORMAT:
             raise ValueError(f"{path}: not an eda-ros model file (format {MODEL_FORMAT})")
         return cls(blob["pipeline"], list(blob["names"]), blob["bins"], blob["metrics"], blob["trained_on"])
