@@ -257,3 +257,57 @@ def test_period_stats_keep_the_newest_periods_and_count_late_ones() -> None:
     assert stats.count == 2 and stats.periods().shape == (1,) and stats.periods()[0] >= 0.0
     stats.reset()
     assert stats.count == 0 and stats.periods().size == 0
+
+
+def test_an_impedance_that_cannot_be_blended_is_refused_when_set(robot):
+    """A damping ratio blended into an explicit damping matrix has no meaning: refused by set_impedance
+    (it used to pass and raise at every later step); with no transition it is a plain switch."""
+    ctrl = _controller(robot)
+    explicit = CartesianImpedance([800] * 3 + [80] * 3, [0.7] * 6, damping_matrix=np.eye(6) * 20.0)
+    with pytest.raises(ValueError, match="cannot blend an explicit damping matrix"):
+        ctrl.set_impedance(explicit, 0.5, 0.0)
+    assert ctrl.impedance_at(1.0) is Z
+    ctrl.set_impedance(explicit, 0.0, 0.0)
+    assert np.all(np.isfinite(ctrl.step(Q_HOME, np.zeros(7), 0.001).law.tau))
+
+
+def test_a_safety_stop_keeps_the_torque_rate_limit(robot):
+    """The stop recomputes the torque from the measured pose; its rate limit starts from the torque last
+    sent, not from the discarded first computation (which allowed twice the step)."""
+    ctrl = _controller(robot, SafetyLimits(max_cartesian_velocity=0.5))
+    cfg = ctrl.law.config
+    allowed = cfg.torque_rate_limit * cfg.dt
+    prev = ctrl.step(Q_HOME, np.zeros(7), 0.0).law.tau
+    worst = 0.0
+    for k in range(1, 30):
+        q, dq = Q_HOME.copy(), np.zeros(7)
+        if k >= 5:
+            q[1] += 0.25  # measured away from x0
+        if k == 5:
+            dq[1] = 3.0  # and fast: the velocity stop
+        tau = ctrl.step(q, dq, 1e-3 * k).law.tau
+        worst = max(worst, float(np.max(np.abs(tau - prev) / allowed)))
+        prev = tau
+    assert ctrl.velocity_limited
+    assert worst <= 1.0 + 1e-9
+
+
+def test_re_arming_during_a_blend_holds_the_impedance_in_force(robot):
+    ctrl = _controller(robot)
+    soft = CartesianImpedance([200] * 3 + [20] * 3, [0.7] * 6)
+    ctrl.set_impedance(soft, 1.0, 0.0)
+    k_mid = ctrl.impedance_at(0.95).stiffness[0]
+    ctrl.deactivate()
+    ctrl.activate(Q_HOME, 0.95)
+    assert ctrl.impedance_at(0.951).stiffness[0] == pytest.approx(k_mid)  # no jump back to 800
+    assert ctrl.impedance_at(5.0).stiffness[0] == pytest.approx(k_mid)
+
+
+def test_force_type_amplitude_uses_the_full_stiffness_matrix(robot):
+    ctrl = _controller(robot)
+    full = CartesianImpedance(
+        [800] * 3 + [80] * 3, [0.7] * 6, stiffness_matrix=np.diag([2000.0] * 3 + [80.0] * 3)
+    )
+    ctrl.set_impedance(full, 0.0, 0.0)
+    amp = ctrl.displacement_amplitude(np.array([10.0, 0, 0, 0, 0, 0]))
+    assert amp[0] == pytest.approx(10.0 / 2000.0)

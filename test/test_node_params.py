@@ -15,9 +15,13 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
+from eda_ros.nodes import convert
 from eda_ros.nodes.impedance_controller import ImpedanceControllerNode
 from eda_ros.nodes.primitive_sequencer import PrimitiveSequencerNode, overrides_from_goal
+from eda_ros.primitives import Submovement
 from eda_ros.sequencer import Algorithm1, Algorithm1Params, Observation, State, TaskFrame
+from eda_ros_msgs.msg import Cancel as CancelMsg
+from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 from eda_ros_msgs.srv import Snapshot
 from sim_bridge.node import SimBridgeNode
 
@@ -141,5 +145,30 @@ def test_sequencer_watchdog_ends_a_trial_when_the_controller_falls_silent(ros_ar
         node._ready = Future()
         node._on_cancel(None)  # type: ignore[arg-type]
         assert node._ready.done() and node._ready.result() is False  # a waiting goal stops waiting
+    finally:
+        node.destroy_node()
+
+
+def test_controller_empty_cancel_and_default_frame(ros_args: list[str]) -> None:
+    """Cancel with no ids and all = false cancels nothing (Cancel.msg); an impedance with an empty
+    frame_id is in the node's stiffness_frame."""
+    _init(ros_args, mode="lockstep", stiffness_frame="world")
+    node = ImpedanceControllerNode()
+    try:
+        node.trigger_configure()
+        ctrl = node.ctrl
+        assert ctrl is not None
+        ctrl.activate(np.array([0.0, 0.6, 0.0, -1.2, 0.0, 1.2, 0.0]), 0.0)
+        ctrl.add_submovement(Submovement(0.0, 5.0, np.array([0.0, 0.0, 0.01])), 0.0)
+        node._on_cancel(CancelMsg(ids=[], all=False), 0.1)
+        (sm,) = ctrl.trajectory.submovements  # type: ignore[union-attr]
+        assert sm.cancel_time is None
+        node._on_cancel(CancelMsg(ids=[], all=True), 0.1)
+        assert ctrl.trajectory.submovements[0].cancel_time == pytest.approx(0.1)  # type: ignore[union-attr]
+        msg = ImpedanceMsg(stiffness=[500.0] * 3 + [50.0] * 3, damping_ratio=[0.7] * 6,
+                           max_control_force=[100.0] * 3 + [20.0] * 3)
+        z, *_ = convert.impedance_from_msg(msg, node.values["stiffness_frame"])
+        assert z.frame == "world"
+        assert convert.impedance_from_msg(msg)[0].frame == "tool"
     finally:
         node.destroy_node()

@@ -100,7 +100,10 @@ class EdaController:
         p, R = self.robot.tcp_pose(q)
         self.trajectory = VirtualTrajectory(p, R)
         self.law.reset(q)
-        self._z_t0 = t
+        # the impedance in force goes on from here: a blend cut short by a re-arm does not restart
+        held = self.impedance_at(t) if t >= self._z_t0 else self._z_to
+        self._z_from = self._z_to = held
+        self._z_t0, self._z_T = t, 0.0
         self.path_deviation_stop = False
         self.velocity_limited = False
 
@@ -132,8 +135,8 @@ class EdaController:
         """Blend from the impedance in force at ``t`` to ``impedance`` over ``transition_time`` [s]."""
         T = non_negative("transition_time", transition_time)
         current = self.impedance_at(t)
-        if current.frame != impedance.frame:
-            raise ValueError(f"impedance.frame: cannot blend {current.frame!r} into {impedance.frame!r}")
+        if T > 0.0:  # what cannot be blended is refused now, not at every later step
+            interpolate(current, impedance, 0.5)
         self._z_from, self._z_to, self._z_t0, self._z_T = current, impedance, t, T
 
     def set_limits(self, limits: SafetyLimits) -> None:
@@ -200,7 +203,7 @@ class EdaController:
 
     def displacement_amplitude(self, force_amplitude: NDArray[np.float64]) -> NDArray[np.float64]:
         """Force-type amplitude (6,) [N, Nm] as displacement [m, rad] through the target stiffness."""
-        return force_amplitude_to_displacement(force_amplitude, self._z_to.stiffness)
+        return force_amplitude_to_displacement(force_amplitude, np.diag(self._z_to.K_frame))
 
     def cancel(self, ids: set[int] | None, t: float) -> list[int]:
         """Stop primitives by id (None = all)."""
@@ -214,6 +217,7 @@ class EdaController:
         """One control step at measured (q [rad], dq [rad/s]) and time ``t`` [s]."""
         traj = self._require_active()
         Z = self.impedance_at(t)
+        tau_before = self.law.tau_prev  # the last torque sent: a stop's recomputation is limited from it
         out, st, x0, checks = self.law.compute_along(q, dq, traj.kernel_inputs(t), Z, self._limit_values)
         if st is None:
             z = np.zeros(3)
@@ -222,6 +226,7 @@ class EdaController:
         if self._path_deviation_stop(checks) or self._velocity_limited(checks):
             # Freeze x0 at the measured pose, drop primitives, and command from there this very step.
             traj.reset(st.p, st.R)
+            self.law.tau_prev = tau_before
             out, _ = self.law.compute(q, dq, st.p, st.R, np.zeros(6), Z)
             res.law, res.p0, res.R0 = out, st.p, st.R
         res.path_deviation_stop = self.path_deviation_stop

@@ -27,7 +27,7 @@ from eda_ros_msgs.msg import ControllerState, SequencerState
 from eda_ros_msgs.msg import Oscillation as OscillationMsg
 from eda_ros_msgs.msg import Submovement as SubmovementMsg
 
-FRAME_ALIASES = {"": "tool", "tool": "tool", "world": "world"}
+FRAMES = ("tool", "world")
 
 # The limits the sequencer sends with every impedance: the controller's defaults
 _DEFAULTS = CONTROLLER_SCHEMA.defaults()
@@ -107,12 +107,13 @@ def wrench_from_msg(name: str, w: Wrench) -> NDArray[np.float64]:
 
 
 def impedance_from_msg(
-    msg: ImpedanceMsg,
+    msg: ImpedanceMsg, default_frame: str = "tool"
 ) -> tuple[CartesianImpedance, float, SafetyLimits, NDArray[np.float64], JointImpedance | None]:
     """(impedance, transition_time [s], limits, max_control_force (6,) core order, null-space impedance or
-    None when nullspace_stiffness is 0 = keep the configured one) from the message."""
-    frame = FRAME_ALIASES.get(msg.header.frame_id)
-    if frame is None:
+    None when nullspace_stiffness is 0 = keep the configured one) from the message; an empty frame_id is
+    ``default_frame`` (the controller's ``stiffness_frame``)."""
+    frame = msg.header.frame_id or default_frame
+    if frame not in FRAMES:
         raise ValueError(
             f"impedance.header.frame_id: must be '', 'tool' or 'world', got {msg.header.frame_id!r}"
         )

@@ -322,7 +322,9 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _on_impedance(self, msg: ImpedanceMsg, t: float) -> None:
         assert self.ctrl is not None
-        z, transition, limits, max_force, nullspace = convert.impedance_from_msg(msg)
+        z, transition, limits, max_force, nullspace = convert.impedance_from_msg(
+            msg, self.values["stiffness_frame"]
+        )
         self.ctrl.set_impedance(z, transition, t)
         self.ctrl.set_limits(limits)
         self.ctrl.law.set_max_control_force(max_force)
@@ -338,8 +340,9 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _on_cancel(self, msg: Cancel, t: float) -> None:
         assert self.ctrl is not None
-        ids = None if msg.all or not msg.ids else {int(i) for i in msg.ids}
-        self.ctrl.cancel(ids, t)
+        if not msg.all and not msg.ids:
+            return  # Cancel.msg: empty ids with all = false cancel nothing
+        self.ctrl.cancel(None if msg.all else {int(i) for i in msg.ids}, t)
 
     # ----- control
     def _start_commanding(self, sample: _Sample) -> None:
@@ -357,7 +360,14 @@ class ImpedanceControllerNode(LifecycleNode):
     def _control_step(self, sample: _Sample) -> None:
         assert self.ctrl is not None and self._pub_cmd is not None and self._cmd_order is not None
         assert self._cmd_encoder is not None
-        out = self.ctrl.step(sample.q, sample.dq, sample.t)
+        try:
+            out = self.ctrl.step(sample.q, sample.dq, sample.t)
+        except ValueError as exc:  # a defect, not an input: stop commanding and say so, keep the loop
+            self._commanding = False
+            self._last_error = f"controller step failed at t = {sample.t:.3f} s: {exc}; stopped commanding"
+            self.get_logger().error(self._last_error)
+            self._publish_state(sample.t)
+            return
         if out.law.error:
             self._last_error = out.law.error
         events = self.ctrl.events

@@ -1,6 +1,7 @@
 # Cartesian impedance of the TCP, KUKA Sunrise style.
 # DOF order for every 6-array: X, Y, Z (translations), A, B, C (rotations about Z, Y, X, as on KUKA).
-# header.frame_id: frame in which the stiffness is expressed ("world" or "tool"); empty = "world".
+# header.frame_id: frame in which the stiffness is expressed ("world" or "tool"); empty = the
+# controller's stiffness_frame parameter (default "tool").
 std_msgs/Header header
 
 # Diagonal stiffness: X, Y, Z [N/m]; A, B, C [Nm/rad].
