@@ -45,11 +45,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Parse ``argv`` and run the subcommand; returns the process exit code."""
+    from eda_ros.recording.bag import RecordingError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args._run(args) or 0)
-    except ValueError as exc:
+    except (ValueError, RecordingError) as exc:  # bad input, or a bag that cannot be written
         print(f"eda-ros {args.command}: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

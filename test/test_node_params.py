@@ -18,7 +18,9 @@ from rclpy.task import Future
 from eda_ros.nodes import convert
 from eda_ros.nodes.impedance_controller import ImpedanceControllerNode
 from eda_ros.nodes.primitive_sequencer import PrimitiveSequencerNode, overrides_from_goal
+from eda_ros.nodes.trial_recorder import TrialRecorderNode
 from eda_ros.primitives import Submovement
+from eda_ros.recording import RecordingError
 from eda_ros.sequencer import Algorithm1, Algorithm1Params, Observation, State, TaskFrame
 from eda_ros_msgs.msg import Cancel as CancelMsg
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
@@ -172,3 +174,16 @@ def test_controller_empty_cancel_and_default_frame(ros_args: list[str]) -> None:
         assert convert.impedance_from_msg(msg)[0].frame == "tool"
     finally:
         node.destroy_node()
+
+
+def test_trial_recorder_checks_its_output_dir_at_start(ros_args: list[str], tmp_path: Path) -> None:
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    _init(ros_args, output_dir=str(blocker / "bags"))
+    with pytest.raises(RecordingError, match="is not a directory"):
+        TrialRecorderNode()
+    rclpy.shutdown()
+    (tmp_path / "bags" / "run").mkdir(parents=True)  # a bag of that id is there already
+    rclpy.init(args=["--ros-args", "-p", f"output_dir:={tmp_path / 'bags'}", "-p", "trial_id:=run"])
+    with pytest.raises(RecordingError, match="exists already"):
+        TrialRecorderNode()

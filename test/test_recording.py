@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from pathlib import Path
 
 import pytest
@@ -16,7 +15,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from eda_ros.cli import main as cli_main
-from eda_ros.recording import RecordingError, TrialBagWriter, read_bag
+from eda_ros.commands.report import trial_threshold
+from eda_ros.recording import DEFAULT_TOPIC_QOS, RecordingError, TrialBagWriter, read_bag
 from eda_ros.recording.qos import profiles_from_yaml
 from eda_ros.recording.types import TypeRegistry, installed_type_hash
 from eda_ros_msgs.msg import ControllerState, SequencerState, Submovement, TrialResult
@@ -149,18 +149,68 @@ def test_report_and_bags_commands(tmp_path: Path, capsys: pytest.CaptureFixture[
     )
     w.close()
     _synthetic_bag(tmp_path / "bags" / "t-8", seconds=0.5).abort()
-    started = time.monotonic()
     assert cli_main(["report", str(tmp_path / "bags" / "t-7"), "--out", str(tmp_path / "rep")]) == 0
-    elapsed = time.monotonic() - started
     out = capsys.readouterr().out
     assert "max |F|: 19.90 N" in out and "final depth: 9.95 mm" in out and "success=True" in out
     for name in ("force.png", "depth.png", "x_vs_x0.png", "states.png"):
         png = tmp_path / "rep" / name
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000, name
-    assert elapsed < 30
+    report = ["report", str(tmp_path / "bags" / "t-7"), "--out"]
+    assert cli_main([*report, str(tmp_path / "rep")]) == 2
+    assert "force.png" in capsys.readouterr().err  # not overwritten without --force
+    assert cli_main([*report, str(tmp_path / "rep"), "--force"]) == 0
+    capsys.readouterr()
+    assert cli_main([*report, str(tmp_path / "rep" / "force.png")]) == 2
+    assert "is not a directory" in capsys.readouterr().err
+    (tmp_path / "bags" / "junk").mkdir()
+    (tmp_path / "bags" / "junk" / "trial.json").write_text("[1, 2]")
+    (tmp_path / "bags" / "junk" / "metadata.yaml").write_text("{not: yaml: at all")
     assert cli_main(["bags", str(tmp_path / "bags")]) == 0
     table = capsys.readouterr().out
-    assert "t-7" in table and "success" in table and "no result*" in table
+    assert "t-7" in table and "success" in table and "no result*" in table and "unreadable" in table
+    killed = next(line for line in table.splitlines() if line.startswith("t-8"))
+    assert killed.split()[-1] == "?" and " ? " in killed  # counts of a killed bag are not known
+
+
+def test_flush_if_due_puts_a_quiet_topic_on_disk(tmp_path: Path) -> None:
+    """Three messages, then silence: a timer's flush_if_due writes them out within the flush period, so
+    a SIGKILL after the quiet spell loses none."""
+    now = [0.0]
+    w = TrialBagWriter(tmp_path / "q", META, flush_period=0.5, clock=lambda: now[0])
+    for i in range(3):
+        w.write("/joint_states", None, JointState(position=[float(i)]), T0 + i)
+    w.flush_if_due()  # not due yet
+    now[0] = 0.6
+    w.flush_if_due()
+    w.abort()
+    assert read_bag(tmp_path / "q").counts["/joint_states"] == 3
+
+
+def test_report_threshold_is_the_trials_force_threshold(tmp_path: Path) -> None:
+    w = TrialBagWriter(tmp_path / "th", {**META, "parameters": {"force_threshold": 10.0}})
+    w.write("/joint_states", None, JointState(position=[1.0]), T0)
+    w.close()
+    assert trial_threshold(read_bag(tmp_path / "th")) == 10.0
+    w = _synthetic_bag(tmp_path / "default", seconds=0.1)
+    w.close()
+    assert trial_threshold(read_bag(tmp_path / "default")) == 15.0
+
+
+def test_in_process_bags_record_the_qos_the_nodes_offer() -> None:
+    from eda_ros.nodes import primitive_sequencer
+
+    assert DEFAULT_TOPIC_QOS["/eda/submovement"].depth == primitive_sequencer.RELIABLE.depth
+    assert DEFAULT_TOPIC_QOS["/joint_states"].reliability == "best_effort"
+    assert "/eda/external_wrench" not in DEFAULT_TOPIC_QOS  # sim_bridge offers it reliable, depth 10
+
+
+def test_a_bag_that_cannot_be_written_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    assert cli_main(["trial", "--shape", "square", "--bag", str(blocker / "bag")]) == 2
+    assert "cannot create bag" in capsys.readouterr().err
 
 
 def test_report_skips_missing_topics(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

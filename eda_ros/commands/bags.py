@@ -25,21 +25,34 @@ def trial_info(bag: Path) -> dict[str, Any] | None:
     if sidecar.is_file():
         try:
             data = json.loads(sidecar.read_text(encoding="utf-8"))
-            return {"name": bag.name, "result": data.get("result"), "complete": data.get("complete"),
-                    "messages": data.get("message_count"), "duration_s": data.get("duration_ns", 0) * 1e-9}
-        except ValueError:
-            pass
+        except (ValueError, OSError):
+            data = None
+        if isinstance(data, dict):
+            done = data.get("complete") is not False  # a killed bag's counts are those at its opening
+            result = data.get("result")
+            return {"name": bag.name, "result": result if isinstance(result, dict) else None,
+                    "complete": data.get("complete"), "messages": data.get("message_count") if done else None,
+                    "duration_s": data.get("duration_ns", 0) * 1e-9 if done else None}
     meta = bag / "metadata.yaml"
     if not meta.is_file():
         return None
-    info = (yaml.safe_load(meta.read_text(encoding="utf-8")) or {}).get("rosbag2_bagfile_information", {})
+    try:
+        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, OSError, UnicodeDecodeError):
+        doc = None
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        return {"name": bag.name, "result": None, "complete": None, "messages": None, "duration_s": None,
+                "unreadable": True}
     raw = (info.get("custom_data") or {}).get("result", "null")
     try:
-        result = json.loads(raw)
+        result = json.loads(raw) if isinstance(raw, str) else None
     except ValueError:
         result = None
-    return {"name": bag.name, "result": result, "complete": None, "messages": info.get("message_count"),
-            "duration_s": info.get("duration", {}).get("nanoseconds", 0) * 1e-9}
+    duration = info.get("duration")
+    return {"name": bag.name, "result": result if isinstance(result, dict) else None, "complete": None,
+            "messages": info.get("message_count"),
+            "duration_s": duration.get("nanoseconds", 0) * 1e-9 if isinstance(duration, dict) else None}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,13 +69,15 @@ def run(args: argparse.Namespace) -> int:
     for row in rows:
         r = row["result"] or {}
         outcome = "success" if r.get("success") else "partial" if r.get("partial_success") else (
-            "failure" if r else "no result")
+            "failure" if r else "unreadable" if row.get("unreadable") else "no result")
         if row["complete"] is False:
             outcome += "*"
         max_f = f"{r['max_force']:.1f}" if isinstance(r.get("max_force"), int | float) else "-"
+        duration = "?" if row["duration_s"] is None else f"{row['duration_s']:.2f}"
         print(f"{row['name']:28s} {str(r.get('trial_id', '-')):14s} {str(r.get('shape', '-')):9s} "
-              f"{outcome:10s} {str(r.get('reason', '-'))[:14]:14s} {row['duration_s']:8.2f} {max_f:>9s} "
-              f"{row['messages'] if row['messages'] is not None else '-':>8}")
+              f"{outcome:10s} {str(r.get('reason', '-'))[:14]:14s} {duration:>8s} {max_f:>9s} "
+              f"{row['messages'] if row['messages'] is not None else '?':>8}")
     if any(row["complete"] is False for row in rows):
-        print("* bag not closed cleanly (recorder killed or still running)")
+        print("* bag not closed cleanly (recorder killed or still running): `eda-ros report BAG` recovers "
+              "its messages; '?' = not counted")
     return 0

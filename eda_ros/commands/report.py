@@ -8,6 +8,7 @@ topic is missing from the bag is skipped with a note.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of the report."""
     parser.add_argument("bag", type=Path, help="bag directory (or .mcap file)")
     parser.add_argument("--out", type=Path, default=None, help="output directory (default: BAG/report)")
-    parser.add_argument("--threshold", type=float, default=15.0, help="force-condition threshold [N]")
+    parser.add_argument(
+        "--threshold",
+        type=float,
+        default=None,
+        help="force-condition threshold [N] (default: the trial's force_threshold, else 15)",
+    )
+    parser.add_argument("--force", action="store_true", help="overwrite plots already in --out")
 
 
 def _force(msg: Any) -> float:
@@ -42,6 +49,23 @@ def _depth(msg: Any) -> float:
 def _series(bag: TrialBag, topic: str, value: Any, t0: int) -> tuple[list[float], list[float]]:
     items = bag.messages(topic)
     return [(t - t0) * 1e-9 for t, _ in items], [value(m) for _, m in items]
+
+
+PLOTS = ("force.png", "depth.png", "x_vs_x0.png", "states.png")
+
+
+def trial_threshold(bag: TrialBag) -> float:
+    """The trial's force_threshold [N] (its result, else the bag's custom data), else 15 N."""
+    for source in (bag.result or {}, bag.custom_data):
+        params = source.get("parameters") if isinstance(source, dict) else None
+        if isinstance(params, str):
+            try:
+                params = json.loads(params)
+            except ValueError:
+                params = None
+        if isinstance(params, dict) and isinstance(params.get("force_threshold"), int | float):
+            return float(params["force_threshold"])
+    return 15.0
 
 
 def render(bag: TrialBag, out: Path, threshold: float) -> tuple[list[Path], list[str]]:
@@ -152,8 +176,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"eda-ros report: {exc}")
         return 1
     out = args.out or (args.bag if args.bag.is_dir() else args.bag.parent) / "report"
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {out} is not a directory")
+    existing = [str(out / name) for name in PLOTS if (out / name).exists()]
+    if existing and not args.force:
+        raise ValueError(f"--out: {', '.join(existing)} exist(s) (use --force to overwrite)")
+    threshold = trial_threshold(bag) if args.threshold is None else args.threshold
     print(summary(bag))
-    written, notes = render(bag, out, args.threshold)
+    written, notes = render(bag, out, threshold)
     for note in notes:
         print(f"note: {note}")
     for path in written:

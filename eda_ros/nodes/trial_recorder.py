@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
-from eda_ros.recording.bag import RecordingError, TrialBagWriter, bag_dir
+from eda_ros.recording.bag import RecordingError, TrialBagWriter, bag_dir, check_bag_target
 from eda_ros.recording.qos import QosProfile
 from eda_ros.recording.reader import message_class
 from eda_ros.recording.types import TypeRegistry
@@ -100,7 +100,12 @@ class TrialRecorderNode(Node):
         self._types: dict[str, str] = {}
         self._offered: dict[str, list[QosProfile]] = {}
         self._result_cls = message_class("eda_ros_msgs/msg/TrialResult")
+        # the first bag's target is checked now: an unusable output_dir is an error at start, not when the
+        # trial begins (RecordingError, main exits 1)
+        check_bag_target(bag_dir(self.output_dir, self.base_id), int(self.min_free_mb * 2**20))
         self.create_timer(discovery_period, self._discover)
+        # a chunk whose topics fell quiet reaches the disk within the flush period too
+        self.create_timer(max(self.flush_period / 2.0, 0.01), self._flush_if_due)
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.output_dir}/{self.base_id}")
 
     # ----- discovery and subscriptions
@@ -171,6 +176,16 @@ class TrialRecorderNode(Node):
         self.closed_bags.append(writer.path)
         print(f"CLOSED {writer.path} {json.dumps(writer.counts, sort_keys=True)}", flush=True)
 
+    def _flush_if_due(self) -> None:
+        if self.writer is None or self.failure is not None:
+            return
+        try:
+            self.writer.flush_if_due()
+        except RecordingError as exc:
+            self.failure = str(exc)
+            self.get_logger().error(f"recording stopped: {exc}")
+            self.context.try_shutdown()
+
     def _on_message(self, topic: str, data: bytes) -> None:
         if self.failure is not None:
             return
@@ -191,7 +206,12 @@ class TrialRecorderNode(Node):
 def main(argv: list[str] | None = None) -> int:
     """Run the node until SIGINT/SIGTERM; 0 on a clean stop, 1 if a bag could not be written."""
     rclpy.init(args=argv if argv is not None else sys.argv)
-    node = TrialRecorderNode()
+    try:
+        node = TrialRecorderNode()
+    except RecordingError as exc:
+        print(f"trial_recorder: {exc}", file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        return 1
     executor = EventsExecutor()
     executor.add_node(node)
     print("READY", flush=True)

@@ -46,13 +46,16 @@ MIN_FREE_BYTES = 50 * 1024 * 1024  # [B] refuse to open a bag with less free spa
 SIDECAR = "trial.json"
 RESERVED_KEYS = ("package_version", "git_revision", "result")
 
-# Offered QoS of the eda_ros publishers, used when a topic is written without profiles (in-process trials).
+# Offered QoS of the eda_ros publishers (sim_bridge/node.py, eda_ros/nodes/*.py), used when a topic is
+# written without profiles (in-process trials), so in-process and --ros bags agree. Others: RELIABLE.
+_SEQUENCER = QosProfile(depth=50)  # primitive_sequencer's command and result publishers
 DEFAULT_TOPIC_QOS: dict[str, QosProfile] = {
     "/joint_states": SENSOR_DATA,
-    "/eda/external_wrench": SENSOR_DATA,
-    "/sim/contact_wrench": SENSOR_DATA,
-    "/sim/peg_pose": SENSOR_DATA,
-    "/sim/insertion_depth": SENSOR_DATA,
+    "/eda/submovement": _SEQUENCER,
+    "/eda/oscillation": _SEQUENCER,
+    "/eda/impedance": _SEQUENCER,
+    "/eda/cancel": _SEQUENCER,
+    "/eda/trial_result": _SEQUENCER,
 }
 
 
@@ -85,6 +88,28 @@ class _FlushingStream:
 
     def flush(self) -> None:
         self._handle.flush()
+
+
+def check_bag_target(path: Path, min_free_bytes: int = MIN_FREE_BYTES) -> None:
+    """RecordingError unless a bag can be created at ``path``: it must not exist, its nearest existing
+    parent must be a writable directory with ``min_free_bytes`` [B] free."""
+    if path.exists():
+        raise RecordingError(f"cannot create bag {path}: it exists already (not overwriting)")
+    existing = path.parent
+    while not existing.exists():
+        if existing.parent == existing:
+            break
+        existing = existing.parent
+    if not existing.is_dir():
+        raise RecordingError(f"cannot create bag {path}: {existing} is not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise RecordingError(f"cannot create bag {path}: directory {existing} is not writable")
+    free = shutil.disk_usage(existing).free
+    if free < min_free_bytes:
+        raise RecordingError(
+            f"cannot create bag {path}: only {free / 2**20:.1f} MiB free on the file system of "
+            f"{existing}, need at least {min_free_bytes / 2**20:.1f} MiB"
+        )
 
 
 def bag_dir(output_dir: str | os.PathLike[str], trial_id: str) -> Path:
@@ -248,6 +273,12 @@ class TrialBagWriter:
         self._guard(self._writer.flush)
         self._last_flush = self._clock()
 
+    def flush_if_due(self) -> None:
+        """:meth:`flush` if the flush period has passed since the last one: call it from a timer, so the
+        last messages before a quiet spell are on disk within the period too."""
+        if not self.closed and self._clock() - self._last_flush >= self._flush_period:
+            self.flush()
+
     def set_result(self, result: Mapping[str, Any]) -> None:
         """Set the trial result (JSON-serializable); written at ``close``."""
         try:
@@ -299,23 +330,7 @@ class TrialBagWriter:
 
     # ----- internals
     def _check_target(self, min_free_bytes: int) -> None:
-        if self.path.exists():
-            raise RecordingError(f"cannot create bag {self.path}: it exists already (not overwriting)")
-        existing = self.path.parent
-        while not existing.exists():
-            if existing.parent == existing:
-                break
-            existing = existing.parent
-        if not existing.is_dir():
-            raise RecordingError(f"cannot create bag {self.path}: {existing} is not a directory")
-        if not os.access(existing, os.W_OK | os.X_OK):
-            raise RecordingError(f"cannot create bag {self.path}: directory {existing} is not writable")
-        free = shutil.disk_usage(existing).free
-        if free < min_free_bytes:
-            raise RecordingError(
-                f"cannot create bag {self.path}: only {free / 2**20:.1f} MiB free on the file system of "
-                f"{existing}, need at least {min_free_bytes / 2**20:.1f} MiB"
-            )
+        check_bag_target(self.path, min_free_bytes)
 
     def _require_open(self) -> None:
         if self.closed:
