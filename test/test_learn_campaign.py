@@ -285,3 +285,54 @@ def test_ray_campaign_driver_killed_and_resumed(tmp_path: Path) -> None:
     assert f"running {LIMIT - len(after_kill)} of {LIMIT}" in done.stderr
     keys = _keys(db)
     assert len(keys) == len(set(keys)) == LIMIT and set(after_kill) <= set(keys)
+
+
+def _alive(pid: int) -> bool:
+    """Running (a zombie waiting for its reaper counts as gone)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
+@pytest.mark.timeout(300)
+def test_workers_die_with_a_killed_driver(tmp_path: Path) -> None:
+    """SIGKILL to the driver alone (not its process group): the kernel ends its workers too."""
+    proc = subprocess.Popen(
+        _cmd(tmp_path / "camp", "--limit", "4"),
+        cwd=REPO,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    workers: list[int] = []
+    try:
+        t0 = time.monotonic()
+        while len(workers) < 2 and time.monotonic() - t0 < 60:
+            assert proc.poll() is None
+            workers = _workers(proc.pid)
+            time.sleep(0.1)
+        time.sleep(1.0)  # past their initializer
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        t0 = time.monotonic()
+        while any(_alive(w) for w in workers) and time.monotonic() - t0 < 30:
+            time.sleep(0.1)
+        assert workers and not any(_alive(w) for w in workers), "workers outlived the driver"
+    finally:
+        if proc.poll() is None or any(_alive(w) for w in workers):
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def test_the_store_hash_covers_every_algorithm1_value_in_one_spelling() -> None:
+    from eda_ros.commands.campaign import effective_config
+
+    cfg = CampaignConfig.from_yaml()
+    same = {effective_config(cfg, o, None).config_hash("square")
+            for o in ({}, {"timeout_search": 8}, {"timeout_search": 8.0})}  # 8 s is the default
+    assert len(same) == 1
+    other = effective_config(cfg, {"timeout_search": 9.0}, None)
+    assert other.config_hash("square") not in same
+    assert other.overrides["force_threshold"] == 15.0  # config/algorithm1.yaml's values are in it
+    assert set(other.inputs) == {"sim_bridge.yaml", "workpieces.yaml", "urdf"}

@@ -6,6 +6,7 @@ jobs of a worker that died (at most ``MAX_RESTARTS`` times per run); the driver 
 
 from __future__ import annotations
 
+import os
 import sys
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -53,7 +54,9 @@ class LocalBackend:
 
     def submit(self, job: Job) -> None:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(self.workers, get_context("spawn"), initializer=init_worker)
+            self._pool = ProcessPoolExecutor(
+                self.workers, get_context("spawn"), initializer=init_worker, initargs=(os.getpid(),)
+            )
         self._jobs[self._pool.submit(run_job, job)] = job
 
     def pending(self) -> int:

@@ -27,9 +27,11 @@ class RunSummary:
     wall_time_s: float
 
 
-def _progress(done: int, total: int, ok: int, ran: int, t0: float) -> None:
-    elapsed = time.monotonic() - t0
-    eta = elapsed / ran * (total - done) if ran else float("nan")
+def _progress(done: int, total: int, ok: int, ran: int, t0: float, t_first: float) -> None:
+    """The bar; the ETA from the rate since the first result (start-up of the workers left out)."""
+    now = time.monotonic()
+    elapsed = now - t0
+    eta = (now - t_first) / (ran - 1) * (total - done) if ran > 1 else float("nan")
     bar = "#" * int(30 * done / max(total, 1))
     sys.stderr.write(
         f"\r[{bar:<30}] {done}/{total} trials, {ok} succeeded, {elapsed:.0f} s, ETA {eta:.0f} s   "
@@ -52,6 +54,7 @@ def run_campaign(
     done = strategy.done(store)
     ok = store.successes()
     ran = ran_ok = 0
+    t_first = t0
     try:
         while batch := strategy.next_batch(store, backend.workers):
             queue = deque(batch)
@@ -65,8 +68,10 @@ def run_campaign(
                     ran += 1
                     ok += int(row["success"])
                     ran_ok += int(row["success"])
+                    if ran == 1:
+                        t_first = time.monotonic()
                     if progress:
-                        _progress(done, strategy.total, ok, ran, t0)
+                        _progress(done, strategy.total, ok, ran, t0, t_first)
     finally:
         if progress:
             sys.stderr.write("\n")

@@ -6,12 +6,18 @@ mm and yaw in degrees, as stored; converted to m and rad for the trial.
 
 from __future__ import annotations
 
+import ctypes
 import math
+import os
+import signal
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any
 
 from eda_ros.learn.space import CampaignConfig, overrides_for
+
+PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h): the signal the process gets when its parent exits
 
 _WORLD: Any = None
 
@@ -37,11 +43,22 @@ def make_job(cfg: CampaignConfig, shape: str, base: dict[str, Any], cell: int, s
     return Job(cell, sample, shape, dx, dy, yaw, seed, overrides_for(z, base))
 
 
-def init_worker() -> None:
-    """Once per worker process: single-threaded BLAS (workers already use every core)."""
+def init_worker(driver_pid: int | None = None) -> None:
+    """Once per worker process: single-threaded BLAS (workers already use every core); with the
+    ``driver_pid`` of a local pool, the worker dies with the driver (Linux: the kernel sends it SIGKILL
+    when its parent exits), so a killed campaign leaves no workers behind."""
     from eda_ros.core.realtime import single_threaded_blas
 
     single_threaded_blas()
+    if driver_pid is not None:
+        _die_with_parent(driver_pid)
+
+
+def _die_with_parent(driver_pid: int) -> None:
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != driver_pid:  # the driver died before prctl took effect
+        os._exit(1)
 
 
 def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:

@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from eda_ros.campaign.backends import BACKENDS
 from eda_ros.learn.space import DEFAULT_CONFIG, STRATEGIES, CampaignConfig
@@ -53,13 +55,43 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def trial_inputs() -> dict[str, str]:
+    """sha256 (16 hex digits) of the files besides the campaign config that decide a trial: the
+    simulator's config, its workpieces and the robot URDF."""
+    from sim_bridge.world import SimConfig, default_config_path
+
+    sim = SimConfig.from_yaml()
+    files = {
+        "sim_bridge.yaml": default_config_path(),
+        "workpieces.yaml": sim.resolve(sim.workpieces_file),
+        "urdf": sim.urdf_path(),
+    }
+    return {name: hashlib.sha256(path.read_bytes()).hexdigest()[:16] for name, path in files.items()}
+
+
+def effective_config(
+    cfg: CampaignConfig, cli_overrides: dict[str, Any], strategy: str | None
+) -> CampaignConfig:
+    """``cfg`` as the store identifies it: every Algorithm 1 value the trials use, validated (the
+    config's and the command line's overrides over config/algorithm1.yaml, one spelling per value), and
+    the digests of the simulator's files (:func:`trial_inputs`)."""
+    from eda_ros.sequencer import Algorithm1Params
+
+    try:
+        values = Algorithm1Params.from_values({**cfg.overrides, **cli_overrides}).values
+    except ValueError as exc:
+        raise ValueError(f"overrides: {exc}") from None
+    return dataclasses.replace(
+        cfg, strategy=strategy or cfg.strategy, overrides=dict(values), inputs=trial_inputs()
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     from eda_ros.campaign.backends import make_backend
     from eda_ros.campaign.driver import run_campaign
     from eda_ros.campaign.strategy import make_strategy
     from eda_ros.commands._trial_args import parse_overrides
     from eda_ros.learn.store import CampaignStore
-    from eda_ros.sequencer import Algorithm1Params
 
     cfg = CampaignConfig.from_yaml(args.config)
     if args.workers < 1:
@@ -68,13 +100,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--limit: must be >= 1, got {args.limit}")
     if args.ray_address and args.backend != "ray":
         raise ValueError("--ray-address: only with --backend ray")
-    fixed = {**cfg.overrides, **parse_overrides(args.overrides)}
-    try:
-        values = Algorithm1Params.from_values(fixed).values
-    except ValueError as exc:
-        raise ValueError(f"overrides: {exc}") from None
-    cfg = dataclasses.replace(cfg, strategy=args.strategy or cfg.strategy, overrides=fixed)
-    base = {**fixed, "align_stiffness": values["align_stiffness"], "align_damping": values["align_damping"]}
+    cfg = effective_config(cfg, parse_overrides(args.overrides), args.strategy)
+    base = dict(cfg.overrides)
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out: {out} is a file, not a campaign directory")

@@ -190,6 +190,9 @@ class CampaignConfig:
     hole: HoleDistribution = field(default_factory=HoleDistribution)
     overrides: dict[str, Any] = field(default_factory=dict)
     active: ActiveSettings = field(default_factory=ActiveSettings)
+    # digests of the other files that decide a trial (simulator config, workpieces, URDF), set by
+    # eda-ros campaign so that editing one of them is a different configuration
+    inputs: dict[str, str] = field(default_factory=dict)
 
     @property
     def names(self) -> list[str]:
@@ -301,6 +304,7 @@ class CampaignConfig:
             "seed": self.seed,
             **self.hole.to_dict(),
             "overrides": self.overrides,
+            **({"inputs": self.inputs} if self.inputs else {}),
         }
 
     def to_dict(self) -> dict[str, Any]:
