@@ -35,7 +35,12 @@ class Param:
         if self.kind == "float":
             return self._number(self.name, value)
         if self.kind == "int":
-            if isinstance(value, bool) or not isinstance(value, int | float) or int(value) != value:
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+                or int(value) != value
+            ):
                 raise ValueError(f"{self.name}: expected an integer, got {value!r}")
             return int(self._number(self.name, value))
         if self.kind == "bool":

@@ -264,3 +264,29 @@ def test_kuka_abc_are_z_y_x_rotations_and_round_trip():
     assert np.allclose(so3.matrix_to_kuka_abc(R), [a, b, c])
     q = so3.matrix_to_quat(R)
     assert np.allclose(so3.quat_to_matrix(q), R)
+
+
+def test_oscillation_without_fall_time_still_falls_when_cancelled():
+    """fall_time 0 (as Algorithm 1 sends it): the cancel falls over max(rise_time, one period), x0 and the
+    envelope continuous (it used to drop to zero in one step)."""
+    osc = Oscillation(0.0, np.array([0, 0, 0, 0, 0, 0.03]), 4.5, rise_time=0.2)
+    osc.cancel(1.0)
+    e_before, _, _ = osc.envelope(1.0 - 1e-7)
+    e_after, _, _ = osc.envelope(1.0 + 1e-7)
+    assert e_before == pytest.approx(1.0) and e_after == pytest.approx(1.0, abs=1e-6)
+    fall = max(0.2, 1.0 / 4.5)  # the rise time or one period
+    assert not osc.finished(1.0 + fall - 1e-3) and osc.finished(1.0 + fall + 1e-9)
+    fast = Oscillation(0.0, np.array([0, 0, 0, 0, 0, 0.03]), 2.0)
+    fast.cancel(1.0)
+    assert fast.end_time == pytest.approx(1.5)  # one period of 2 Hz
+    o_before, _, _ = fast.evaluate(1.0 - 1e-7)
+    o_after, _, _ = fast.evaluate(1.0 + 1e-7)
+    assert np.allclose(o_before, o_after, atol=1e-6)
+
+
+@pytest.mark.parametrize("bad", [True, "0.5", np.bool_(False)])
+def test_booleans_and_strings_are_not_numbers(bad):
+    with pytest.raises(ValueError, match="submovement.duration|expected a number"):
+        Submovement(0.0, bad, np.array([0.0, 0.0, 0.01]))
+    with pytest.raises(ValueError, match="expected numbers"):
+        Submovement(0.0, 1.0, np.array([bad, 0.0, 0.01], dtype=object))

@@ -224,3 +224,13 @@ def test_cross_field_limits_are_checked_before_anything_runs():
         params.check_speeds(0.5)
     params.check_speeds(0.0)  # no limit
     Algorithm1Params.from_values({}).check_speeds(0.5)  # the defaults pass
+
+
+def test_integer_parameters_refuse_inf_and_nan_naming_the_key():
+    from eda_ros.params import Param
+
+    p = Param("seed", "int", 0, "seed", "", 0, 100)
+    for bad in (float("inf"), float("nan")):
+        with pytest.raises(ValueError, match="seed: expected an integer"):
+            p.validate(bad)
+    assert p.validate(7.0) == 7

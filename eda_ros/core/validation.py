@@ -17,7 +17,10 @@ def finite_array(name: str, value: ArrayLike, shape: tuple[int, ...] | None = No
         ValueError: wrong shape, non-numeric content, NaN or inf; the message names ``name``.
     """
     try:
-        arr = np.array(value, dtype=np.float64)
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "iuf":  # not booleans, strings or objects read as numbers
+            raise TypeError
+        arr = np.array(raw, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name}: expected numbers, got {value!r}") from exc
     if shape is not None and arr.shape != shape:
@@ -47,7 +50,9 @@ def finite_vector(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
 
 
 def finite_scalar(name: str, value: Any) -> float:
-    """Return ``value`` as a finite float."""
+    """Return ``value`` as a finite float (booleans and strings are not numbers here)."""
+    if isinstance(value, bool | str | bytes | np.bool_):
+        raise ValueError(f"{name}: expected a number, got {value!r}")
     try:
         out = float(value)
     except (TypeError, ValueError) as exc:

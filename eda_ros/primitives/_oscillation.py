@@ -86,7 +86,7 @@ class Oscillation:
             self._length = self.rise_time + self.hold_time + self.fall_time
         else:
             self._length = None
-        self._cancel: tuple[float, float] | None = None
+        self._cancel: tuple[float, float, float] | None = None
         a, b = self.axes
         self._constants = [
             float(PATTERNS.index(self.pattern)), 2.0 * math.pi * self.frequency, self.ratio, self.growth,
@@ -98,13 +98,16 @@ class Oscillation:
     def end_time(self) -> float:
         """Time [s] after which the offset is zero for good (inf while it runs until cancelled)."""
         if self._cancel is not None:
-            return self._cancel[0] + self.fall_time
+            return self._cancel[0] + self._cancel[2]
         return math.inf if self._length is None else self.start_time + self._length
 
     def cancel(self, t: float) -> None:
-        """Start the fall at ``t`` [s] from the envelope value there (no jump in x0)."""
+        """Start the fall at ``t`` [s] from the envelope value there (no jump in x0). Without a
+        ``fall_time`` the fall lasts the rise time or one period, whichever is longer: a cancel is never a
+        step."""
         if self._cancel is None and t < self.end_time:
-            self._cancel = (max(t, self.start_time), self.envelope(t)[0])
+            fall = self.fall_time if self.fall_time > 0.0 else max(self.rise_time, 1.0 / self.frequency)
+            self._cancel = (max(t, self.start_time), self.envelope(t)[0], fall)
 
     def finished(self, t: float) -> bool:
         """True once the oscillation contributes nothing more."""
@@ -116,7 +119,7 @@ class Oscillation:
         if tau <= 0.0 or t >= self.end_time:
             return 0.0, 0.0, 0.0
         if self._cancel is not None and t >= self._cancel[0]:
-            return _fall(t - self._cancel[0], self.fall_time, self._cancel[1])
+            return _fall(t - self._cancel[0], self._cancel[2], self._cancel[1])
         if self._length is not None and self.fall_time > 0.0 and tau > self._length - self.fall_time:
             return _fall(tau - (self._length - self.fall_time), self.fall_time, 1.0)
         if self.rise_time > 0.0 and tau < self.rise_time:
