@@ -93,3 +93,33 @@ def test_cli_trial_json_is_one_object():
     ):
         assert key in data
     assert data["parameters"]["search_distance"] == 0.004
+
+
+def test_sweep_and_demo_refuse_to_overwrite_and_check_before_running(tmp_path):
+    out = tmp_path / "sw"
+    out.mkdir()
+    (out / "sweep_square.png").write_bytes(b"precious")
+    proc = _cli("sweep", "--shape", "square", "--range-mm", "0", "--out", str(out))
+    assert proc.returncode == 2 and "sweep_square.png exists" in proc.stderr
+    assert (out / "sweep_square.png").read_bytes() == b"precious"
+    proc = _cli("sweep", "--shape", "square", "--range-mm", "0", "--out", str(tmp_path / "new"),
+                "--set", "retract_distance=0.01", "--set", "retract_speed=0.3")
+    assert proc.returncode == 2 and "retract_speed" in proc.stderr and not (tmp_path / "new").exists()
+    (tmp_path / "afile").write_text("x")
+    for cmd in (["sweep", "--shape", "square", "--range-mm", "0"], ["demo"]):
+        proc = _cli(*cmd, "--out", str(tmp_path / "afile"))
+        assert proc.returncode == 2 and "is not a directory" in proc.stderr
+    demo = tmp_path / "demo"
+    demo.mkdir()
+    (demo / "square_result.json").write_text("{}")
+    proc = _cli("demo", "--out", str(demo))
+    assert proc.returncode == 2 and "square_result.json exists from an earlier demo" in proc.stderr
+    proc = _cli("trial", "--shape", "square", "--seed", str(2**32))
+    assert proc.returncode == 2 and "--seed: seed: expected an integer in [0, 4294967295]" in proc.stderr
+
+
+def test_sweep_ticks_are_exact_multiples():
+    from eda_ros.commands.sweep import grid
+
+    ticks = sorted({dx for dx, _ in grid(0.3, 0.1)})
+    assert ticks == [-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3]

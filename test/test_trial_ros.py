@@ -1,5 +1,14 @@
 """`eda-ros trial --ros`: sim_bridge, impedance_controller and primitive_sequencer as separate processes."""
 
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
 from eda_ros.trial import TrialSpec
 from eda_ros.trial.ros_runner import run_ros_trial
 
@@ -9,3 +18,52 @@ def test_one_trial_over_dds_inserts_the_square_peg():
     assert res["success"], f"{res['reason']} (logs: {res['logs']})"
     assert res["true_depth_mm"] > 30.0
     assert res["runner"] == "ros"
+
+
+def _descendants(pid: int) -> list[int]:
+    ps = subprocess.run(["ps", "-e", "-o", "pid=,ppid="], capture_output=True, text=True).stdout.split()
+    children: dict[int, list[int]] = {}
+    for child, parent in zip(ps[::2], ps[1::2], strict=True):
+        children.setdefault(int(parent), []).append(int(child))
+    out, todo = [], [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
+@pytest.mark.timeout(180)
+def test_ctrl_c_during_a_ros_trial_stops_every_node():
+    """SIGINT to the driver of `eda-ros trial --ros` (what Ctrl-C does): exit 130, no node left running
+    (rclpy's own signal handler used to shut the context down and skip the cleanup)."""
+    proc = subprocess.Popen([sys.executable, "-m", "eda_ros.cli", "trial", "--shape", "square", "--ros"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    nodes: list[int] = []
+    try:
+        t0 = time.monotonic()
+        while len(nodes) < 3 and time.monotonic() - t0 < 60:
+            nodes = [p for p in _descendants(proc.pid) if _alive(p)]
+            time.sleep(0.2)
+        assert len(nodes) >= 3, "the three nodes did not start"
+        time.sleep(3.0)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130, err
+        t0 = time.monotonic()
+        while any(_alive(p) for p in nodes) and time.monotonic() - t0 < 20:
+            time.sleep(0.2)
+        assert not any(_alive(p) for p in nodes), "nodes outlived the interrupted trial"
+    finally:
+        for p in nodes:
+            if _alive(p):
+                os.kill(p, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()

@@ -6,18 +6,15 @@ mm and yaw in degrees, as stored; converted to m and rad for the trial.
 
 from __future__ import annotations
 
-import ctypes
 import math
 import os
 import signal
-import sys
 import time
 from dataclasses import dataclass
 from typing import Any
 
 from eda_ros.learn.space import CampaignConfig, overrides_for
-
-PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h): the signal the process gets when its parent exits
+from eda_ros.processes import die_with_parent
 
 _WORLD: Any = None
 
@@ -55,8 +52,7 @@ def init_worker(driver_pid: int | None = None) -> None:
 
 
 def _die_with_parent(driver_pid: int) -> None:
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    die_with_parent(signal.SIGKILL)
     if os.getppid() != driver_pid:  # the driver died before prctl took effect
         os._exit(1)
 

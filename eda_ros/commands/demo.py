@@ -98,10 +98,15 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ValueError(f"--workers: must be >= 1, got {args.workers}")
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {out} is not a directory")
     old_bags = [out / "bags" / f"demo_{s}" for s in SHAPES if (out / "bags" / f"demo_{s}").exists()]
-    if old_bags and not args.force:
-        raise ValueError(f"--out: {old_bags[0]} exists from an earlier demo (use --force to replace)")
+    old_files = [out / f"{s}{suffix}" for s in SHAPES for suffix in ("_result.json", "_force_depth.png",
+                                                                     "_scene.png")]
+    earlier = old_bags + [p for p in old_files if p.exists()]
+    if earlier and not args.force:
+        raise ValueError(f"--out: {earlier[0]} exists from an earlier demo (use --force to replace)")
+    out.mkdir(parents=True, exist_ok=True)
     for path in old_bags:
         shutil.rmtree(path)
     print(f"Algorithm 1 (peg-in-hole, no vision) on {', '.join(SHAPES)} at zero offset; output in {out}/")

@@ -37,7 +37,7 @@ def grid(range_mm: float, step_mm: float) -> list[tuple[float, float]]:
     n = int(round(range_mm / step_mm))
     if abs(n * step_mm - range_mm) > 1e-9:
         raise ValueError(f"--range-mm: must be a multiple of --step-mm ({step_mm:g}), got {range_mm:g}")
-    ticks = [k * step_mm for k in range(-n, n + 1)]
+    ticks = [round(k * step_mm, 9) for k in range(-n, n + 1)]  # 3 * 0.1 is 0.30000000000000004
     return [(dx, dy) for dy in ticks for dx in ticks]
 
 
@@ -57,9 +57,11 @@ def _one(job: tuple[str, float, float, dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def _progress(done: int, total: int, ok: int, t0: float) -> None:
-    elapsed = time.monotonic() - t0
-    eta = elapsed / done * (total - done) if done else 0.0
+def _progress(done: int, total: int, ok: int, t0: float, t_first: float) -> None:
+    """The bar; the ETA from the rate since the first result (the workers' start-up left out)."""
+    now = time.monotonic()
+    elapsed = now - t0
+    eta = (now - t_first) / (done - 1) * (total - done) if done > 1 else float("nan")
     bar = "#" * int(30 * done / total)
     sys.stderr.write(f"\r[{bar:<30}] {done}/{total} trials, {ok} succeeded, {elapsed:.0f} s, ETA {eta:.0f} s")
     sys.stderr.flush()
@@ -97,18 +99,24 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ValueError(f"--workers: must be >= 1, got {args.workers}")
     points = grid(rng, step)
+    TrialSpec(args.shape, overrides=overrides).validate()  # what a trial would refuse, before any runs
     out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {out} is not a directory")
     result_json = out / f"sweep_{args.shape}.json"
-    if result_json.exists() and not args.force:
-        raise ValueError(f"--out: {result_json} exists (use --force to overwrite)")
+    for target in (result_json, out / f"sweep_{args.shape}.png"):
+        if target.exists() and not args.force:
+            raise ValueError(f"--out: {target} exists (use --force to overwrite)")
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(args.shape, dx, dy, overrides) for dx, dy in points]
     results: list[dict[str, Any]] = []
-    t0 = time.monotonic()
+    t0 = t_first = time.monotonic()
     with mp.get_context("spawn").Pool(min(args.workers, len(jobs))) as pool:
         for res in pool.imap_unordered(_one, jobs):
             results.append(res)
-            _progress(len(results), len(jobs), sum(r["success"] for r in results), t0)
+            if len(results) == 1:
+                t_first = time.monotonic()
+            _progress(len(results), len(jobs), sum(r["success"] for r in results), t0, t_first)
     sys.stderr.write("\n")
     results.sort(key=lambda r: (r["dy_mm"], r["dx_mm"]))
     n_ok = sum(r["success"] for r in results)

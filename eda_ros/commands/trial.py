@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 from eda_ros.commands._trial_args import add_shape_and_overrides, parse_overrides
@@ -54,7 +55,10 @@ def spec_from_args(args: argparse.Namespace) -> TrialSpec:
     try:
         spec.validate()
     except ValueError as exc:
-        raise ValueError(f"--hole-offset-mm/--hole-yaw-deg: {exc}") from None
+        flags = {"hole_dx": "--hole-offset-mm", "hole_dy": "--hole-offset-mm", "hole_yaw": "--hole-yaw-deg",
+                 "seed": "--seed"}
+        flag = flags.get(str(exc).split(":", 1)[0])
+        raise ValueError(f"{flag}: {exc}" if flag else str(exc)) from None
     return spec
 
 
@@ -72,14 +76,18 @@ def print_summary(r: TrialResult) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the trial; exit 0 on success, 1 on failure."""
+    """Run the trial; exit 0 on success, 1 on failure, 3 if the --ros nodes could not run it."""
     spec = spec_from_args(args)
     if args.ros:
         if args.bag is not None:
             raise ValueError("--bag: with --ros, record with `ros2 run eda_ros trial_recorder` alongside")
         from eda_ros.trial.ros_runner import run_ros_trial
 
-        res = run_ros_trial(spec)
+        try:
+            res = run_ros_trial(spec)
+        except (RuntimeError, TimeoutError) as exc:  # a node failed or timed out: not the trial's outcome
+            print(f"eda-ros trial: {exc}", file=sys.stderr)
+            return 3
         if args.json:
             print(json.dumps(res))
         else:

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from eda_ros.processes import die_with_parent
 from eda_ros.trial.runner import TrialSpec
 
 NODES = {
@@ -27,11 +28,20 @@ NODES = {
 
 
 def _start(module: str, params: dict[str, Any], env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
+    """A node in its own session (a terminal's Ctrl-C reaches only this driver, which stops it), ended by
+    the kernel with SIGTERM if this driver dies without stopping it."""
     argv = [sys.executable, "-m", module, "--ros-args"]
     for key, value in params.items():
         argv += ["-p", f"{key}:={value}"]
     handle = open(log, "wb")  # noqa: SIM115 (closed with the process)
-    return subprocess.Popen(argv, stdout=handle, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    return subprocess.Popen(
+        argv,
+        stdout=handle,
+        stderr=subprocess.STDOUT,
+        env=env,
+        start_new_session=True,
+        preexec_fn=lambda: die_with_parent(signal.SIGTERM),
+    )
 
 
 def _stop(procs: list[subprocess.Popen[bytes]]) -> None:
@@ -73,26 +83,43 @@ def free_domain_id(rng: random.Random, probe_seconds: float = 1.0, tries: int = 
 
 def run_ros_trial(spec: TrialSpec, timeout: float = 600.0, domain_id: int | None = None) -> dict[str, Any]:
     """Run ``spec`` over DDS; returns the result fields of ``eda-ros trial --json`` (``runner: ros``)."""
-    spec.validate()
-    import rclpy
-    from rclpy.action import ActionClient
-    from std_msgs.msg import Float64
-
-    from eda_ros.sequencer import Algorithm1Params
-    from eda_ros_msgs.action import Assemble
-
-    params = Algorithm1Params.from_values(spec.overrides).values
+    params = spec.validate().values
     domain = (
         domain_id if domain_id is not None else random.Random(os.getpid() ^ time.time_ns()).randrange(1, 230)
     )
     env = dict(
         os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1"
     )
-    os.environ["ROS_DOMAIN_ID"] = str(domain)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     logs = Path(tempfile.mkdtemp(prefix="eda_ros_trial_"))
     wall0 = time.perf_counter()
-    procs = [
+    procs: list[subprocess.Popen[bytes]] = []
+    try:
+        return _run(spec, params, domain, env, logs, wall0, timeout, procs)
+    finally:
+        _stop(procs)  # also after Ctrl-C, a timeout or a node that failed
+
+
+def _run(
+    spec: TrialSpec,
+    params: dict[str, Any],
+    domain: int,
+    env: dict[str, str],
+    logs: Path,
+    wall0: float,
+    timeout: float,
+    procs: list[subprocess.Popen[bytes]],
+) -> dict[str, Any]:
+    """Start the nodes into ``procs``, run the goal on a private rclpy context, return the result."""
+    import rclpy
+    from rclpy.action import ActionClient
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import Float64
+
+    from eda_ros_msgs.action import Assemble
+
+    procs += [
         _start(
             NODES["sim_bridge"],
             {
@@ -109,8 +136,13 @@ def run_ros_trial(spec: TrialSpec, timeout: float = 600.0, domain_id: int | None
         _start(NODES["impedance_controller"], {"mode": "lockstep"}, env, logs / "impedance_controller.log"),
         _start(NODES["primitive_sequencer"], {"shape": spec.shape}, env, logs / "primitive_sequencer.log"),
     ]
-    rclpy.init()
-    node = rclpy.create_node("eda_ros_trial_client")
+    # our own context on the trial's domain, without rclpy's signal handlers: Ctrl-C is a
+    # KeyboardInterrupt here, and the caller's finally stops the nodes
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("eda_ros_trial_client", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
     depth = [float("nan")]
 
     def on_depth(msg: Float64) -> None:
@@ -130,7 +162,7 @@ def run_ros_trial(spec: TrialSpec, timeout: float = 600.0, domain_id: int | None
                         raise RuntimeError(
                             f"--ros: {name} exited with {p.returncode} (log: {logs / (name + '.log')})"
                         )
-                rclpy.spin_once(node, timeout_sec=0.05)
+                executor.spin_once(timeout_sec=0.05)
 
         spin_until(lambda: client.server_is_ready(), "the /eda/assemble action server")
         keys, values = [], []
@@ -152,11 +184,11 @@ def run_ros_trial(spec: TrialSpec, timeout: float = 600.0, domain_id: int | None
         spin_until(result_future.done, "the trial result")
         res = result_future.result().result
         for _ in range(20):
-            rclpy.spin_once(node, timeout_sec=0.01)
+            executor.spin_once(timeout_sec=0.01)
     finally:
+        executor.shutdown()
         node.destroy_node()
-        rclpy.shutdown()
-        _stop(procs)
+        ctx.try_shutdown()
     return {
         "runner": "ros",
         "success": bool(res.success),

@@ -37,6 +37,7 @@ from sim_bridge.world import SimConfig, SimWorld
 SHAPES = ("square", "hexagon", "circle", "triangle")
 MAX_HOLE_OFFSET = 0.005  # [m] per axis; the fixture and the search are built for +-5 mm
 MAX_HOLE_YAW = 0.2  # [rad]
+MAX_SEED = 2**32 - 1  # sim_bridge's seed parameter range (the same trial runs in-process and over DDS)
 
 
 @dataclass
@@ -64,8 +65,9 @@ class TrialSpec:
         ):
             if not np.isfinite(v) or abs(v) > lim:
                 raise ValueError(f"{name}: must be within +-{lim:g} {unit}, got {v:.6g} {unit}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ValueError(f"seed: expected a non-negative integer, got {self.seed!r}")
+        if (isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer))
+                or not 0 <= self.seed <= MAX_SEED):
+            raise ValueError(f"seed: expected an integer in [0, {MAX_SEED}], got {self.seed!r}")
         if self.max_sim_time is not None and not (np.isfinite(self.max_sim_time) and self.max_sim_time > 0):
             raise ValueError(f"max_sim_time: expected a positive time [s], got {self.max_sim_time!r}")
         params = Algorithm1Params.from_values(self.overrides)
