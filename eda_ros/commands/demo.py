@@ -30,7 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Demo options."""
     parser.add_argument("--out", type=Path, default=Path("eda_ros_demo"), help="output directory")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel trials")
-    parser.add_argument("--force", action="store_true", help="replace the bags of an earlier demo in --out")
+    parser.add_argument(
+        "--force", action="store_true", help="replace an earlier demo's bags, results and plots in --out"
+    )
 
 
 def _trial(job: tuple[str, str]) -> dict[str, Any]:
