@@ -1,9 +1,10 @@
-"""Helpers shared by tests that drive real nodes from a test-side rclpy node."""
+"""Helpers shared by tests that drive real nodes from a test-side rclpy node or run them as processes."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 
@@ -15,3 +16,11 @@ def spin_until(executor: Any, cond: Callable[[], bool], timeout: float, slice_s:
             return True
         executor.spin_once(timeout_sec=slice_s)
     return cond()
+
+
+def alive(pid: int) -> bool:
+    """Process ``pid`` is running (a zombie waiting for its reaper counts as gone)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
+    except (OSError, IndexError):
+        return False

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from ros_helpers import alive
 
 from eda_ros.cli import main
 from eda_ros.learn import CampaignConfig, load_dataset
@@ -287,14 +288,6 @@ def test_ray_campaign_driver_killed_and_resumed(tmp_path: Path) -> None:
     assert len(keys) == len(set(keys)) == LIMIT and set(after_kill) <= set(keys)
 
 
-def _alive(pid: int) -> bool:
-    """Running (a zombie waiting for its reaper counts as gone)."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
-    except (OSError, IndexError):
-        return False
-
-
 @pytest.mark.timeout(300)
 def test_workers_die_with_a_killed_driver(tmp_path: Path) -> None:
     """SIGKILL to the driver alone (not its process group): the kernel ends its workers too."""
@@ -316,11 +309,11 @@ def test_workers_die_with_a_killed_driver(tmp_path: Path) -> None:
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
         t0 = time.monotonic()
-        while any(_alive(w) for w in workers) and time.monotonic() - t0 < 30:
+        while any(alive(w) for w in workers) and time.monotonic() - t0 < 30:
             time.sleep(0.1)
-        assert workers and not any(_alive(w) for w in workers), "workers outlived the driver"
+        assert workers and not any(alive(w) for w in workers), "workers outlived the driver"
     finally:
-        if proc.poll() is None or any(_alive(w) for w in workers):
+        if proc.poll() is None or any(alive(w) for w in workers):
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
 

@@ -5,9 +5,9 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
+from ros_helpers import alive
 
 from eda_ros.trial import TrialSpec
 from eda_ros.trial.ros_runner import run_ros_trial
@@ -33,13 +33,6 @@ def _descendants(pid: int) -> list[int]:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
-    except (OSError, IndexError):
-        return False
-
-
 @pytest.mark.timeout(180)
 def test_ctrl_c_during_a_ros_trial_stops_every_node():
     """SIGINT to the driver of `eda-ros trial --ros` (what Ctrl-C does): exit 130, no node left running
@@ -50,7 +43,7 @@ def test_ctrl_c_during_a_ros_trial_stops_every_node():
     try:
         t0 = time.monotonic()
         while len(nodes) < 3 and time.monotonic() - t0 < 60:
-            nodes = [p for p in _descendants(proc.pid) if _alive(p)]
+            nodes = [p for p in _descendants(proc.pid) if alive(p)]
             time.sleep(0.2)
         assert len(nodes) >= 3, "the three nodes did not start"
         time.sleep(3.0)
@@ -58,12 +51,12 @@ def test_ctrl_c_during_a_ros_trial_stops_every_node():
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 130, err
         t0 = time.monotonic()
-        while any(_alive(p) for p in nodes) and time.monotonic() - t0 < 20:
+        while any(alive(p) for p in nodes) and time.monotonic() - t0 < 20:
             time.sleep(0.2)
-        assert not any(_alive(p) for p in nodes), "nodes outlived the interrupted trial"
+        assert not any(alive(p) for p in nodes), "nodes outlived the interrupted trial"
     finally:
         for p in nodes:
-            if _alive(p):
+            if alive(p):
                 os.kill(p, signal.SIGKILL)
         if proc.poll() is None:
             proc.kill()
