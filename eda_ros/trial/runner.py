@@ -150,7 +150,8 @@ def run_trial(
 ) -> TrialResult:
     """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step; ``bag`` is the directory
     of a rosbag2 bag to write with every step's topics (it must not exist)."""
-    spec.validate(CONTROLLER_SCHEMA.validate(controller_values or {})["max_cartesian_velocity"])
+    values = CONTROLLER_SCHEMA.validate(controller_values or {})
+    params = spec.validate(values["max_cartesian_velocity"])
     single_threaded_blas()
     wall0 = time.perf_counter()
     recorder = None
@@ -164,7 +165,7 @@ def run_trial(
             "hole_offset": [spec.hole_dx, spec.hole_dy],
             "hole_yaw": spec.hole_yaw,
             "seed": spec.seed,
-            "parameters": Algorithm1Params.from_values(spec.overrides).values,
+            "parameters": params.values,
             "runner": "in-process lockstep",
         }
         recorder = InProcessRecorder(TrialBagWriter(bag, meta), [f"lbr_iiwa_joint_{i}" for i in range(1, 8)])
@@ -179,7 +180,7 @@ def run_trial(
     own_world = world is None
     world = world or SimWorld(SimConfig.from_yaml())
     try:
-        result = _run(spec, world, controller_values, on_step, wall0)
+        result = _run(spec, params, world, values, on_step, wall0)
     except BaseException:
         if recorder is not None:
             recorder.writer.close()
@@ -194,13 +195,13 @@ def run_trial(
 
 def _run(
     spec: TrialSpec,
+    params: Algorithm1Params,
     world: SimWorld,
-    controller_values: dict[str, Any] | None,
+    values: dict[str, Any],
     on_step: StepHook | None,
     wall0: float,
 ) -> TrialResult:
-    values = CONTROLLER_SCHEMA.validate(controller_values or {})
-    params = spec.validate(values["max_cartesian_velocity"])
+    """The trial of the validated ``spec`` / ``params`` with the validated controller ``values``."""
     dt = world.config.timestep
     values["rate_hz"] = 1.0 / dt
     ctrl = build_controller(values)
