@@ -194,7 +194,7 @@ class TrialBagWriter:
         self._start_ns: int | None = None
         self._end_ns = 0
         self._flush_period = flush_period
-        self._check_target(min_free_bytes)
+        check_bag_target(self.path, min_free_bytes)
         self.mcap_path = self.path / f"{self.path.name}_0.mcap"
         try:
             self.path.mkdir(parents=True)
@@ -329,9 +329,6 @@ class TrialBagWriter:
         self.close()
 
     # ----- internals
-    def _check_target(self, min_free_bytes: int) -> None:
-        check_bag_target(self.path, min_free_bytes)
-
     def _require_open(self) -> None:
         if self.closed:
             raise RecordingError(f"bag {self.path} is closed")
