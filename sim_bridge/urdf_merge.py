@@ -11,11 +11,11 @@ merged link's frame is reported relative to the link that now carries it. Units 
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 #: Off-diagonal inertia below this share of the trace is written as a diagonal tensor.
@@ -34,21 +34,12 @@ class MergedFrame:
 
 def rpy_to_matrix(rpy: NDArray[np.float64]) -> NDArray[np.float64]:
     """URDF roll-pitch-yaw [rad] (fixed axes X, then Y, then Z) as a rotation matrix Rz Ry Rx."""
-    r, p, y = (float(a) for a in rpy)
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    return np.asarray(pin.rpy.rpyToMatrix(np.asarray(rpy, dtype=np.float64)))
 
 
 def matrix_to_rpy(R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Inverse of :func:`rpy_to_matrix` (pitch in [-pi/2, pi/2]; at the singularity roll is 0) [rad]."""
-    sp = -float(np.clip(R[2, 0], -1.0, 1.0))
-    if abs(sp) > 1.0 - 1e-12:
-        return np.array([0.0, math.copysign(math.pi / 2, sp), math.atan2(-R[0, 1], R[1, 1])])
-    return np.array([math.atan2(R[2, 1], R[2, 2]), math.asin(sp), math.atan2(R[1, 0], R[0, 0])])
+    """Inverse of :func:`rpy_to_matrix` (pitch in [-pi/2, pi/2]) [rad]."""
+    return np.asarray(pin.rpy.matrixToRpy(np.asarray(R, dtype=np.float64)))
 
 
 def _floats(text: str | None, n: int, what: str) -> NDArray[np.float64]:
