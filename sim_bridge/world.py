@@ -13,6 +13,7 @@ import struct
 import tempfile
 import zlib
 from dataclasses import dataclass
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
@@ -21,9 +22,9 @@ import pybullet as pb
 from numpy.typing import ArrayLike, NDArray
 
 from eda_ros.config_paths import config_dir, config_file
-from eda_ros.core._kernels import limit_torque
+from eda_ros.core._kernels import NON_FINITE, clamped_copy
 from eda_ros.core.robot_model import default_urdf_path
-from eda_ros.core.validation import finite_array, finite_scalar, finite_vector, non_negative, positive
+from eda_ros.core.validation import finite_array, finite_scalar, non_negative, positive
 from sim_bridge.urdf_merge import MergedFrame, merge_fixed_links
 from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_xyzw
 
@@ -37,6 +38,8 @@ FIXTURE_MARGIN = 1e-5
 NODE_SECTION = "node"
 #: Largest hole offset from the nominal position along x and y accepted by ``reset`` [m].
 MAX_HOLE_OFFSET = 0.1
+_JOINT_POSITION, _JOINT_VELOCITY = itemgetter(0), itemgetter(1)  # fields of pb.getJointStates
+_CONTACT_DISTANCE = itemgetter(8)  # field of pb.getContactPoints [m], negative = penetration
 
 
 def default_config_path() -> Path:
@@ -396,8 +399,13 @@ class SimWorld:
         clamped; ``torque_clamped`` tells whether this step clamped.
         """
         self._require_reset()
-        applied = finite_vector("tau", tau, 7).copy()
-        self._clamped = bool(limit_torque(applied, applied, False, self._effort, self._effort))
+        if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != (7,):
+            tau = finite_array("tau", tau, (7,))
+        applied = np.empty(7)
+        flags = clamped_copy(tau, self._effort, applied)
+        if flags & NON_FINITE:
+            finite_array("tau", tau, (7,))  # raises, naming the field
+        self._clamped = bool(flags)
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.TORQUE_CONTROL, forces=applied.tolist(),
                                      physicsClientId=self._cid)
         pb.stepSimulation(physicsClientId=self._cid)
@@ -410,7 +418,7 @@ class SimWorld:
         if self.config.track_penetration:
             pts = pb.getContactPoints(bodyA=self._robot, physicsClientId=self._cid)
             if pts:
-                self._max_pen = max(self._max_pen, -min(pt[8] for pt in pts))
+                self._max_pen = max(self._max_pen, -min(map(_CONTACT_DISTANCE, pts)))
 
     @property
     def torque_clamped(self) -> bool:
@@ -440,8 +448,8 @@ class SimWorld:
         torque after clamping plus the configured sensor noise."""
         self._require_reset()
         st = pb.getJointStates(self._robot, self._joint_ids, physicsClientId=self._cid)
-        q = np.array([s[0] for s in st])
-        dq = np.array([s[1] for s in st])
+        q = np.fromiter(map(_JOINT_POSITION, st), np.float64, 7)
+        dq = np.fromiter(map(_JOINT_VELOCITY, st), np.float64, 7)
         return q, dq, self._tau_measured.copy()
 
     def peg_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -236,7 +236,8 @@ def test_lockstep_determinism(config: SimConfig) -> None:
 
 
 @pytest.mark.parametrize("bad", [[0.0] * 6, [0.0] * 8, [np.nan] + [0.0] * 6, [np.inf] + [0.0] * 6,
-                                 ["x"] * 7, np.zeros((7, 1))])
+                                 ["x"] * 7, np.zeros((7, 1)), np.array([0.0] * 6 + [np.nan]),
+                                 np.array([-np.inf] + [0.0] * 6)])
 def test_bad_torque_rejected(world: SimWorld, bad: object) -> None:
     world.reset("square")
     with pytest.raises(ValueError, match="tau"):

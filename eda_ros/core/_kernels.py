@@ -388,6 +388,16 @@ def limit_torque(
 
 
 @njit(cache=True)
+def clamped_copy(tau: np.ndarray, torque_limit: np.ndarray, out: np.ndarray) -> int:
+    """``tau`` clamped to +-torque_limit [Nm] into ``out``: TORQUE_LIMITED if it clamped, NON_FINITE (``out``
+    unspecified) if an element of ``tau`` is NaN or infinite."""
+    if not _finite(tau):
+        return NON_FINITE
+    out[:] = tau
+    return limit_torque(out, out, False, torque_limit, torque_limit)
+
+
+@njit(cache=True)
 def exp3(w: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of the rotation vector ``w`` [rad] (Rodrigues; series below 1e-8 rad)."""
     w0, w1, w2 = w[0], w[1], w[2]

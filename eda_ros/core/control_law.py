@@ -8,6 +8,7 @@ yields the safe torque (gravity compensation plus joint damping, or the last saf
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -308,8 +309,7 @@ class ImpedanceLaw:
         return out
 
 
-@dataclass(frozen=True)
-class MotionChecks:
+class MotionChecks(NamedTuple):
     """The controller's checks of one step (``_kernels.motion_checks``): the first x0 DOF beyond its path
     deviation limit (-1 if none) and that deviation [m or rad], whether a speed limit was exceeded, and the
     TCP twist J dq (6,) [m/s, rad/s] they used (zeros when the law could not run)."""

@@ -50,7 +50,8 @@ class ExternalWrenchEstimator:
         self.wrench = np.zeros(6)
         self._integral = np.zeros(robot.n)
         self._p0 = np.zeros(robot.n)
-        self._cached_for: tuple[EstimatorConfig, float] | None = None  # (config, dt) of the two below
+        self._cached_config: EstimatorConfig | None = None  # the config and dt of the two below
+        self._cached_dt = 0.0
         self._damping2 = 0.0
         self._alpha = 1.0
 
@@ -151,8 +152,7 @@ class ExternalWrenchEstimator:
 
     def _constants(self, dt: float) -> tuple[float, float]:
         """lambda^2 and the low-pass coefficient, recomputed when the config or dt changes."""
-        key = (self.config, dt)
-        if self._cached_for is None or key[0] is not self._cached_for[0] or key[1] != self._cached_for[1]:
+        if self.config is not self._cached_config or dt != self._cached_dt:
             fc = self.config.cutoff_hz
             if self.config.observer_gain * positive("dt", dt) > 1.0:  # explicit Euler: |1 - K_O dt| < 1
                 raise ValueError(
@@ -162,5 +162,5 @@ class ExternalWrenchEstimator:
             alpha = 1.0 if fc <= 0.0 else 1.0 - math.exp(-2.0 * math.pi * fc * dt)
             self._damping2 = self.config.pinv_damping**2
             self._alpha = alpha
-            self._cached_for = key
+            self._cached_config, self._cached_dt = self.config, dt
         return self._damping2, self._alpha
