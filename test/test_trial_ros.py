@@ -9,7 +9,7 @@ import time
 import pytest
 from ros_helpers import alive
 
-from eda_ros.trial import TrialSpec
+from eda_ros.trial import TrialSpec, run_trial
 from eda_ros.trial.ros_runner import run_ros_trial
 
 
@@ -18,6 +18,14 @@ def test_one_trial_over_dds_inserts_the_square_peg():
     assert res["success"], f"{res['reason']} (logs: {res['logs']})"
     assert res["true_depth_mm"] > 30.0
     assert res["runner"] == "ros"
+    # the JSON of the in-process runner: same states in the same order, times from the start of the goal
+    local = run_trial(TrialSpec("square")).to_dict()
+    assert set(local) - set(res) == {"max_penetration_mm"}
+    assert [s for _, s in res["timeline"]] == [s for _, s in local["timeline"]]
+    times = [t for t, _ in res["timeline"]]
+    assert times[0] == 0.0 and times == sorted(times)
+    assert times[-1] == pytest.approx(res["sim_time_s"], abs=1e-3)
+    assert res["partial_success"] is local["partial_success"] is True  # deeper than partial_depth too
 
 
 def _descendants(pid: int) -> list[int]:

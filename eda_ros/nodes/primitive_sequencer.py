@@ -341,7 +341,7 @@ class PrimitiveSequencerNode(Node):
                 goal_handle.abort()
                 return Assemble.Result(success=False, reason=f"could not start: {exc}")
             self._seq = seq
-            self._t_start = obs.t
+            self._t_start = t_start = obs.t
             self._goal_handle = goal_handle
             self._done = done = Future()
             self._send(cmds)
@@ -352,9 +352,12 @@ class PrimitiveSequencerNode(Node):
         result = Assemble.Result(
             success=seq.success,
             reason=seq.reason,
-            duration=seq.timeline[-1][0] - self._t_start,
+            duration=seq.timeline[-1][0] - t_start,
             final_depth=seq.final_depth,
             max_force=seq.max_force,
+            partial_success=seq.partial_success,
+            timeline_states=[state for _, state in seq.timeline],
+            timeline_times=[t - t_start for t, _ in seq.timeline],
         )
         if goal_handle.is_cancel_requested:
             goal_handle.canceled()

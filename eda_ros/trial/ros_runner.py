@@ -198,11 +198,15 @@ def _run(
         "final_depth_mm": round(1e3 * res.final_depth, 3),
         "true_depth_mm": round(1e3 * depth[0], 3),
         "max_force_n": round(res.max_force, 3),
+        "partial_success": bool(res.partial_success),
         "shape": spec.shape,
         "hole_offset_mm": (1e3 * spec.hole_dx, 1e3 * spec.hole_dy),
         "hole_yaw_deg": math.degrees(spec.hole_yaw),
         "seed": spec.seed,
         "parameters": params,
+        "timeline": [
+            (round(t, 4), state) for t, state in zip(res.timeline_times, res.timeline_states, strict=True)
+        ],
         "ros_domain_id": domain,
         "logs": str(logs),
     }

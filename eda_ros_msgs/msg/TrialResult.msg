@@ -11,7 +11,7 @@ float64[2] hole_offset
 float64 hole_yaw
 # Full insertion reached.
 bool success
-# Peg entered the hole but did not reach full depth.
+# Final depth reached the partial-success depth (partial_depth, shallower than full depth; so also true on success).
 bool partial_success
 # Human-readable reason of the outcome (e.g. "timeout", "inserted").
 string reason
