@@ -5,7 +5,6 @@ impossible and the strategy skips every stored key on the next run."""
 
 from __future__ import annotations
 
-import sys
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -16,6 +15,7 @@ from eda_ros.campaign.job import make_job
 from eda_ros.campaign.strategy import Strategy
 from eda_ros.learn.space import CampaignConfig
 from eda_ros.learn.store import CampaignStore
+from eda_ros.progress import ProgressBar
 
 QUEUED_PER_WORKER = 2  # jobs handed to the backend per worker, so no worker waits for the driver
 
@@ -25,18 +25,6 @@ class RunSummary:
     ran: int
     succeeded: int
     wall_time_s: float
-
-
-def _progress(done: int, total: int, ok: int, ran: int, t0: float, t_first: float) -> None:
-    """The bar; the ETA from the rate since the first result (start-up of the workers left out)."""
-    now = time.monotonic()
-    elapsed = now - t0
-    eta = (now - t_first) / (ran - 1) * (total - done) if ran > 1 else float("nan")
-    bar = "#" * int(30 * done / max(total, 1))
-    sys.stderr.write(
-        f"\r[{bar:<30}] {done}/{total} trials, {ok} succeeded, {elapsed:.0f} s, ETA {eta:.0f} s   "
-    )
-    sys.stderr.flush()
 
 
 def run_campaign(
@@ -54,7 +42,7 @@ def run_campaign(
     done = strategy.done(store)
     ok = store.successes()
     ran = ran_ok = 0
-    t_first = t0
+    bar = ProgressBar(strategy.total, backend.workers) if progress else None
     try:
         while batch := strategy.next_batch(store, backend.workers):
             queue = deque(batch)
@@ -68,11 +56,9 @@ def run_campaign(
                     ran += 1
                     ok += int(row["success"])
                     ran_ok += int(row["success"])
-                    if ran == 1:
-                        t_first = time.monotonic()
-                    if progress:
-                        _progress(done, strategy.total, ok, ran, t0, t_first)
+                    if bar is not None:
+                        bar.update(done, ok)
     finally:
-        if progress:
-            sys.stderr.write("\n")
+        if bar is not None:
+            bar.close()
     return RunSummary(ran, ran_ok, time.monotonic() - t0)

@@ -9,7 +9,6 @@ import argparse
 import json
 import multiprocessing as mp
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ import numpy as np
 
 from eda_ros.commands._trial_args import add_shape_and_overrides, parse_overrides
 from eda_ros.core.validation import positive
+from eda_ros.progress import ProgressBar
 from eda_ros.trial import TrialSpec, run_trial
 from eda_ros.trial.runner import MAX_HOLE_OFFSET
 
@@ -55,16 +55,6 @@ def _one(job: tuple[str, float, float, dict[str, Any]]) -> dict[str, Any]:
         "sim_time_s": r.sim_time_s,
         "wall_time_s": r.wall_time_s,
     }
-
-
-def _progress(done: int, total: int, ok: int, t0: float, t_first: float) -> None:
-    """The bar; the ETA from the rate since the first result (the workers' start-up left out)."""
-    now = time.monotonic()
-    elapsed = now - t0
-    eta = (now - t_first) / (done - 1) * (total - done) if done > 1 else float("nan")
-    bar = "#" * int(30 * done / total)
-    sys.stderr.write(f"\r[{bar:<30}] {done}/{total} trials, {ok} succeeded, {elapsed:.0f} s, ETA {eta:.0f} s")
-    sys.stderr.flush()
 
 
 def plot(results: list[dict[str, Any]], shape: str, path: Path) -> None:
@@ -110,14 +100,14 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(args.shape, dx, dy, overrides) for dx, dy in points]
     results: list[dict[str, Any]] = []
-    t0 = t_first = time.monotonic()
-    with mp.get_context("spawn").Pool(min(args.workers, len(jobs))) as pool:
+    t0 = time.monotonic()
+    workers = min(args.workers, len(jobs))
+    bar = ProgressBar(len(jobs), workers)
+    with mp.get_context("spawn").Pool(workers) as pool:
         for res in pool.imap_unordered(_one, jobs):
             results.append(res)
-            if len(results) == 1:
-                t_first = time.monotonic()
-            _progress(len(results), len(jobs), sum(r["success"] for r in results), t0, t_first)
-    sys.stderr.write("\n")
+            bar.update(len(results), sum(r["success"] for r in results))
+    bar.close()
     results.sort(key=lambda r: (r["dy_mm"], r["dx_mm"]))
     n_ok = sum(r["success"] for r in results)
     summary = {
