@@ -141,6 +141,19 @@ def test_cancel_freezes_a_submovement():
     assert traj.active_ids(2.0) == ([], [])
 
 
+@pytest.mark.parametrize("basis", ["min_jerk", "bump"])
+def test_a_submovement_cancelled_before_its_start_is_done_at_once(basis: str) -> None:
+    traj = VirtualTrajectory(np.zeros(3), np.eye(3))
+    traj.add_submovement(Submovement(2.0, 1.0, [0.1, 0, 0], [0, 0, 0.2], basis=basis, id=3), 0.0)
+    assert traj.active_ids(0.4) == ([3], [])
+    assert traj.cancel({3}, 0.5) == [3]
+    assert traj.active_ids(0.5) == ([], [])  # not listed until its start time (2 s) any more
+    for t in (0.6, 2.5, 4.0):
+        x0 = traj.evaluate(t)
+        assert np.array_equal(x0.p, np.zeros(3)) and np.array_equal(x0.R, np.eye(3))
+        assert not x0.twist.any()
+
+
 def test_oscillation_is_periodic_during_hold():
     osc = Oscillation(0.0, [0.001, 0, 0, 0, 0, 0.1], 4.5, rise_time=0.2, hold_time=5.0, fall_time=0.2)
     period = 1.0 / 4.5

@@ -93,9 +93,10 @@ class Submovement:
         )
 
     def cancel(self, t: float) -> None:
-        """Freeze the profile at its value at time ``t`` [s] (x0 stops there, as Sunrise stops a motion)."""
+        """Freeze the profile at its value at time ``t`` [s] (x0 stops there, as Sunrise stops a motion);
+        cancelled before its start, it never moves x0 and is finished from ``t`` on."""
         if self.cancel_time is None or t < self.cancel_time:
-            self.cancel_time = max(t, self.start_time)
+            self.cancel_time = t
 
     def profile(self, t: float) -> tuple[float, float, float]:
         """(s, ds/dt [1/s], d2s/dt2 [1/s^2]) at time ``t`` [s]."""
