@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from eda_ros.core import so3
+from eda_ros.core import _kernels, so3
 from eda_ros.primitives import (
     BASES,
     Oscillation,
@@ -219,6 +219,52 @@ def test_tool_frame_oscillation_in_trajectory_matches_finite_difference():
         plus, mid, minus = (make().evaluate(t + s) for s in (h, 0.0, -h))
         assert np.allclose(mid.twist[:3], (plus.p - minus.p) / (2 * h), atol=1e-6)
         assert np.allclose(mid.twist[3:], so3.log3(plus.R @ minus.R.T) / (2 * h), atol=1e-6)
+
+
+@pytest.mark.parametrize("frames", [("world",), ("tool",), ("tool", "tool"), ("world", "tool")])
+def test_oscillations_about_several_axes_twist_and_accel_match_finite_differences(frames):
+    """Angular acceleration exact for oscillations about several axes at once (the d/dt J_l(o) term),
+    tool-frame ones in the submovements' axes whatever other oscillations are overlaid."""
+
+    def make():
+        traj = VirtualTrajectory(np.array([0.5, 0.0, 0.3]), so3.exp3(np.array([math.pi, 0.0, 0.0])))
+        traj.add_submovement(Submovement(0.0, 2.0, [0.0, 0.01, -0.02], [0.1, 0.0, 0.3]), 0.0)
+        for i, frame in enumerate(frames):
+            amp = [0.001, 0, 0.0005, 0.08, 0.05, 0.12] if i == 0 else [0, 0.0007, 0, 0.0, 0.1, 0.06]
+            phase = [0.0, 0.5, 1.0, 0.0, 1.2, 2.1] if i == 0 else [0.3, 0.0, 0.0, 0.0, 0.0, 1.7]
+            traj.add_oscillation(
+                Oscillation(0.1, amp, 4.5 + 1.3 * i, phase=phase, rise_time=0.2, hold_time=3.0, frame=frame)
+            )
+        return traj
+
+    for t in (0.15, 0.6, 1.3, 1.9):
+        h = 1e-5
+        plus, mid, minus = (make().evaluate(t + s) for s in (h, 0.0, -h))
+        assert np.allclose(mid.twist[:3], (plus.p - minus.p) / (2 * h), atol=1e-6)
+        assert np.allclose(mid.twist[3:], so3.log3(plus.R @ minus.R.T) / (2 * h), atol=1e-6)
+        assert np.allclose(mid.accel, (plus.twist - minus.twist) / (2 * h), atol=1e-4)
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.1, 0.02, 0.0])  # 0.02: the series branch
+def test_left_jacobian_rate_is_the_derivative_of_the_left_jacobian(scale: float) -> None:
+    w, w_dot, h = scale * np.array([0.9, -0.4, 1.3]), np.array([0.7, 0.2, -0.5]), 1e-5
+    jl = _kernels.left_jacobian
+    numeric = (jl(w + h * w_dot) - jl(w - h * w_dot)) / (2 * h) @ w_dot
+    assert np.allclose(_kernels.left_jacobian_rate(w, w_dot), numeric, atol=1e-8)
+
+
+def test_two_tool_frame_oscillations_use_the_submovement_axes():
+    """A tool-frame oscillation's axes are x0's without the oscillations: a second one is not turned by
+    the first (the offsets compose in the order they were added)."""
+    R0 = so3.exp3(np.array([math.pi, 0.0, 0.0]))
+    first = Oscillation(0.0, [0, 0, 0, 0, 0, 0.3], 1.0, phase=[0, 0, 0, 0, 0, math.pi / 2], frame="tool")
+    second = Oscillation(0.0, [0.002, 0, 0, 0, 0, 0], 1.0, phase=[math.pi / 2, 0, 0, 0, 0, 0], frame="tool")
+    traj = VirtualTrajectory(np.zeros(3), R0)
+    traj.add_oscillation(first)
+    traj.add_oscillation(second)
+    x0 = traj.evaluate(2.0)  # both at their peak: 0.3 rad about tool z, 2 mm along tool x
+    assert np.allclose(x0.p, R0 @ [0.002, 0.0, 0.0], atol=1e-12)
+    assert np.allclose(x0.R, so3.exp3(R0 @ np.array([0.0, 0.0, 0.3])) @ R0, atol=1e-12)
 
 
 def test_force_amplitude_converts_through_stiffness():

@@ -423,6 +423,31 @@ def left_jacobian(w: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def left_jacobian_rate(w: np.ndarray, w_dot: np.ndarray) -> np.ndarray:
+    """(d/dt J_l(w)) w_dot (3,): the angular acceleration of exp(w(t)) beyond J_l(w) w_ddot. With
+    J_l = I + a [w]x + b [w]x^2, theta = |w|, u = w x w_dot: a'(theta) theta_dot u
+    + b'(theta) theta_dot w x u + b w_dot x u (zero when w and w_dot are parallel; series below 0.05 rad)."""
+    theta = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    if theta < 0.05:
+        t2 = theta * theta
+        da, db, b = -1.0 / 12.0 + t2 / 180.0, -1.0 / 60.0 + t2 / 1260.0, 1.0 / 6.0 - t2 / 120.0
+    else:  # a'(theta) / theta, b'(theta) / theta and b(theta)
+        sn, cs = math.sin(theta), math.cos(theta)
+        t4 = theta**4
+        da = (theta * sn - 2.0 * (1.0 - cs)) / t4
+        db = ((1.0 - cs) * theta - 3.0 * (theta - sn)) / (t4 * theta)
+        b = (theta - sn) / (theta**3)
+    c = w[0] * w_dot[0] + w[1] * w_dot[1] + w[2] * w_dot[2]  # theta theta_dot
+    u = _cross(w, w_dot)
+    wu = _cross(w, u)
+    wdu = _cross(w_dot, u)
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = da * c * u[i] + db * c * wu[i] + b * wdu[i]
+    return out
+
+
+@njit(cache=True)
 def _rodrigues(w0: float, w1: float, w2: float, a: float, b: float) -> np.ndarray:
     """I + a [w]x + b [w]x^2."""
     out = np.empty((3, 3))
@@ -550,8 +575,9 @@ def compose_trajectory(
 
     ``subs`` (m, 9), in start-time order: s, ds/dt, d2s/dt2 of the profile, displacement D (3,) [m] and
     rotation omega (3,) [rad] in world axes; x0 += s D, R = exp(s omega) R. ``oscs`` (k, OSC_COLUMNS), rows
-    of :func:`oscillation_offset`: the offset o is in tool axes (rotated by the submovement pose and its
-    motion) or world axes (OSC_FRAME); p += o_lin, R = exp(o_rot) R.
+    of :func:`oscillation_offset`: the offset o is in tool axes (those of the base and submovements, and
+    their motion, whatever other oscillations add) or world axes (OSC_FRAME); p += o_lin,
+    R = exp(o_rot) R in row order. Twist and acceleration are exact.
     """
     pp = p_base.copy()
     RR = R_base.copy()
@@ -579,17 +605,20 @@ def compose_trajectory(
     o = np.empty(6)
     do = np.empty(6)
     ddo = np.empty(6)
+    # tool axes of the oscillations: x0 of the base and submovements, turning at (w_sub, alpha_sub)
+    R_sub, w_sub, alpha_sub = RR.copy(), w.copy(), alpha.copy()
     for i in range(oscs.shape[0]):
         oscillation_offset(oscs[i], o, do, ddo)
         if oscs[i, OSC_FRAME] != 0.0:
-            # tool-frame offset: express it (and its derivatives) in world axes of a frame turning at w, alpha
+            # tool-frame offset: express it (and its derivatives) in world axes
             for b in range(2):
                 sl = slice(3 * b, 3 * b + 3)
-                ow = _mv(RR, o[sl])
-                dow = _mv(RR, do[sl])
-                ddow = _mv(RR, ddo[sl]) + 2.0 * _cross(w, dow) + _cross(alpha, ow) + _cross(w, _cross(w, ow))
+                ow = _mv(R_sub, o[sl])
+                dow = _mv(R_sub, do[sl])
+                ddow = (_mv(R_sub, ddo[sl]) + 2.0 * _cross(w_sub, dow) + _cross(alpha_sub, ow)
+                        + _cross(w_sub, _cross(w_sub, ow)))  # fmt: skip
                 o[sl] = ow
-                do[sl] = dow + _cross(w, ow)
+                do[sl] = dow + _cross(w_sub, ow)
                 ddo[sl] = ddow
         E = exp3(o[3:])
         Jl = left_jacobian(o[3:])
@@ -597,7 +626,8 @@ def compose_trajectory(
         w_rot = _mv(E, w)
         pp += o[:3]
         RR = _mm(E, RR)
-        alpha = _mv(Jl, ddo[3:]) + _mv(E, alpha) + _cross(w_osc, w_rot)
+        alpha = (_mv(Jl, ddo[3:]) + left_jacobian_rate(o[3:], do[3:]) + _mv(E, alpha)
+                 + _cross(w_osc, w_rot))  # fmt: skip
         a += ddo[:3]
         v += do[:3]
         w = w_osc + w_rot

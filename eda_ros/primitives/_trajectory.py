@@ -92,11 +92,7 @@ class VirtualTrajectory:
         return p, R
 
     def evaluate(self, t: float) -> TrajectoryPoint:
-        """x0, its twist and acceleration at ``t`` [s].
-
-        Orientation and angular velocity are exact; for oscillations about more than one axis the angular
-        acceleration neglects the time derivative of the SO(3) Jacobian (it only feeds forward).
-        """
+        """x0, its twist and acceleration at ``t`` [s], all exact (analytic derivatives)."""
         p_base, R_base, subs, oscs = rows = self.kernel_inputs(t)
         if not subs.shape[0] and not oscs.shape[0]:
             # x0 holds still at the base: nothing to compose
