@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet as pb
 from numpy.typing import ArrayLike, NDArray
 
 from eda_ros.config_paths import config_dir, config_file
@@ -27,6 +26,25 @@ from eda_ros.core.robot_model import default_urdf_path
 from eda_ros.core.validation import finite_array, finite_scalar, non_negative, positive
 from sim_bridge.urdf_merge import MergedFrame, merge_fixed_links
 from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_xyzw
+
+
+def _import_pybullet() -> Any:
+    """The pybullet module, imported with file descriptor 2 on /dev/null: its module init writes a
+    'pybullet build time' line to stderr, which every command (``eda-ros --help`` too) printed."""
+    saved = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        import pybullet
+
+        return pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+
+
+pb = _import_pybullet()
 
 JOINT_NAMES = tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8))
 PEG_MARKER = "<!-- PEG_COLLISION -->"

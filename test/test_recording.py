@@ -168,8 +168,16 @@ def test_report_and_bags_commands(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert cli_main(["bags", str(tmp_path / "bags")]) == 0
     table = capsys.readouterr().out
     assert "t-7" in table and "success" in table and "no result*" in table and "unreadable" in table
-    killed = next(line for line in table.splitlines() if line.startswith("t-8"))
-    assert killed.split()[-1] == "?" and " ? " in killed  # counts of a killed bag are not known
+    header, *lines = table.splitlines()
+    assert header.split()[:4] == ["bag", "trial", "shape", "outcome"] and header.endswith("reason")
+    done = next(line for line in lines if line.startswith("t-7"))
+    assert done.endswith(" inserted") and done.index("success") == header.index("outcome")  # aligned
+    killed = next(line for line in lines if line.startswith("t-8"))
+    assert killed.split()[-2:] == ["?", "-"] and " ? " in killed  # counts of a killed bag are not known
+    assert cli_main(["bags", str(tmp_path / "nowhere")]) == 2
+    assert "nowhere: not a directory" in capsys.readouterr().err
+    assert cli_main(["report", str(tmp_path / "nowhere")]) == 2
+    assert "nowhere" in capsys.readouterr().err
 
 
 def test_flush_if_due_puts_a_quiet_topic_on_disk(tmp_path: Path) -> None:

@@ -55,28 +55,47 @@ def trial_info(bag: Path) -> dict[str, Any] | None:
             "duration_s": duration.get("nanoseconds", 0) * 1e-9 if isinstance(duration, dict) else None}
 
 
+COLUMNS = ("bag", "trial", "shape", "outcome", "dur [s]", "max F [N]", "msgs", "reason")
+RIGHT_ALIGNED = {"dur [s]", "max F [N]", "msgs"}
+
+
+def table_row(row: dict[str, Any]) -> list[str]:
+    """The cells of one bag in COLUMNS order ('?' where a count is not known, '-' where nothing is)."""
+    r = row["result"] or {}
+    outcome = "success" if r.get("success") else "partial" if r.get("partial_success") else (
+        "failure" if r else "unreadable" if row.get("unreadable") else "no result")
+    if row["complete"] is False:
+        outcome += "*"
+    max_f = f"{r['max_force']:.1f}" if isinstance(r.get("max_force"), int | float) else "-"
+    duration = "?" if row["duration_s"] is None else f"{row['duration_s']:.2f}"
+    messages = "?" if row["messages"] is None else str(row["messages"])
+    return [row["name"], str(r.get("trial_id", "-")), str(r.get("shape", "-")), outcome, duration, max_f,
+            messages, str(r.get("reason", "-"))]
+
+
+def format_table(cells: list[list[str]]) -> list[str]:
+    """Lines of a table with COLUMNS as header, each column as wide as its widest cell."""
+    rows = [list(COLUMNS), *cells]
+    widths = [max(len(row[i]) for row in rows) for i in range(len(COLUMNS))]
+    return [
+        " ".join(
+            (cell.rjust(w) if name in RIGHT_ALIGNED else cell.ljust(w))
+            for cell, w, name in zip(row, widths, COLUMNS, strict=True)
+        ).rstrip()
+        for row in rows
+    ]
+
+
 def run(args: argparse.Namespace) -> int:
-    """Print the table; 1 if DIR does not exist."""
+    """Print the table; ValueError (exit 2) if DIR is not a directory."""
     if not args.dir.is_dir():
-        print(f"eda-ros bags: {args.dir}: not a directory")
-        return 1
+        raise ValueError(f"{args.dir}: not a directory")
     rows = [info for bag in sorted(args.dir.iterdir()) if bag.is_dir() and (info := trial_info(bag))]
     if not rows:
         print(f"no bags in {args.dir}")
         return 0
-    print(f"{'bag':28s} {'trial':14s} {'shape':9s} {'outcome':10s} {'reason':14s} {'dur [s]':>8s} "
-          f"{'max F [N]':>9s} {'msgs':>8s}")
-    for row in rows:
-        r = row["result"] or {}
-        outcome = "success" if r.get("success") else "partial" if r.get("partial_success") else (
-            "failure" if r else "unreadable" if row.get("unreadable") else "no result")
-        if row["complete"] is False:
-            outcome += "*"
-        max_f = f"{r['max_force']:.1f}" if isinstance(r.get("max_force"), int | float) else "-"
-        duration = "?" if row["duration_s"] is None else f"{row['duration_s']:.2f}"
-        print(f"{row['name']:28s} {str(r.get('trial_id', '-')):14s} {str(r.get('shape', '-')):9s} "
-              f"{outcome:10s} {str(r.get('reason', '-'))[:14]:14s} {duration:>8s} {max_f:>9s} "
-              f"{row['messages'] if row['messages'] is not None else '?':>8}")
+    for line in format_table([table_row(row) for row in rows]):
+        print(line)
     if any(row["complete"] is False for row in rows):
         print("* bag not closed cleanly (recorder killed or still running): `eda-ros report BAG` recovers "
               "its messages; '?' = not counted")

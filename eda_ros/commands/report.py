@@ -169,12 +169,11 @@ def summary(bag: TrialBag) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the summary and write the plots; 1 if the bag cannot be read."""
+    """Print the summary and write the plots; ValueError (exit 2) if there is no bag at BAG."""
     try:
         bag = read_bag(args.bag)
     except FileNotFoundError as exc:
-        print(f"eda-ros report: {exc}")
-        return 1
+        raise ValueError(str(exc)) from exc
     out = args.out or (args.bag if args.bag.is_dir() else args.bag.parent) / "report"
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out: {out} is not a directory")
