@@ -47,8 +47,8 @@ algorithm1:
     insert_speed: 0.01
     # force-type amplitude about A (line 17: 0.6 on the real robot; 0.15 here, see config) [Nm]
     # Sunrise's sine overlay semantics: 0.15 Nm / K_A (5 Nm/rad) = 0.03 rad of x0. With the paper's 0.6
-    # (0.12 rad) the simulated square and hexagon jammed at 8-15 mm: the simulated wrist has no drive
-    # friction and only link 7's inertia plus 0.03 kg m^2 standing for the rotor (see the URDF).
+    # (0.12 rad) the simulated square and hexagon jam at 10.6 and 16.4 mm (zero offset): the simulated
+    # wrist has no drive friction and only link 7's inertia plus 0.03 kg m^2 standing for the rotor (see the URDF).
     oscillation_amplitude: 0.15
     # oscillation about A (line 17) [Hz]
     oscillation_frequency: 4.5

@@ -12,7 +12,7 @@ campaign:
   strategy: grid
   # hole displacement [mm]: fixed [dx, dy], or {uniform: [low, high]} drawn per trial for dx and dy
   # (seeded by the trial key); within +-5 mm. Yaw of the hole about its axis [deg]: a number or
-  # {uniform: [low, high]}; within +-11.46 deg (0.2 rad). Measured on the square (8 trials each):
+  # {uniform: [low, high]}; within +-0.2 rad (11.459 deg). Measured on the square (8 trials each):
   # fixed [0, 0] inserted 8 of 8 (and 32 of 32 over the four shapes): Z hardly matters there;
   # +-2 mm and +-2 deg: 4 of 8; +-3 mm and +-5 deg: 0 of 8. The default is the task on which Z matters.
   hole_offset_mm: {uniform: [-2.0, 2.0]}
