@@ -67,7 +67,7 @@ from eda_ros.core.realtime import (
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.core.wrench_estimator import EstimatorConfig, ExternalWrenchEstimator
 from eda_ros.nodes import convert, wire
-from eda_ros.nodes.ros_params import declare_schema, read_schema
+from eda_ros.nodes.ros_params import declare_schema, read_schema, refuse_undeclared_overrides
 from eda_ros.params import Param, Schema
 from eda_ros_msgs.srv import ResetSim, Snapshot
 from sim_bridge.world import JOINT_NAMES, MAX_HOLE_OFFSET, NODE_SECTION, SimConfig, SimWorld, write_png
@@ -159,6 +159,7 @@ class SimBridgeNode(Node):
         super().__init__("sim_bridge")
         self.schema = build_schema()
         declare_schema(self, self.schema)
+        refuse_undeclared_overrides(self)
         self.values = read_schema(self, self.schema)
         sim_fields = {f.name for f in dataclasses.fields(SimConfig)}
         self.sim_config = SimConfig.from_dict({k: v for k, v in self.values.items() if k in sim_fields})

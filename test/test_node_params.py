@@ -1,17 +1,19 @@
 """Node parameters and services at the boundary, on real rclpy nodes built in this process: start-up
-overrides checked with the field named, runtime sets refused or validated, the simulated gravity in the
-sim node's own model, the snapshot service, stamps across a reset."""
+overrides checked with the field named (overrides of undeclared parameters refused too), runtime sets
+refused or validated, the simulated gravity in the sim node's own model, the snapshot service, stamps
+across a reset; and each node's main exiting with 1 on such an override."""
 
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 import pybullet as pb
 import pytest
 import rclpy
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
@@ -19,6 +21,7 @@ from eda_ros.nodes import convert
 from eda_ros.nodes.impedance_controller import ImpedanceControllerNode
 from eda_ros.nodes.primitive_sequencer import PrimitiveSequencerNode, overrides_from_goal
 from eda_ros.nodes.trial_recorder import TrialRecorderNode
+from eda_ros.nodes.trial_recorder import main as recorder_main
 from eda_ros.primitives import Submovement
 from eda_ros.recording import RecordingError
 from eda_ros.sequencer import Algorithm1, Algorithm1Params, Observation, State, TaskFrame
@@ -187,3 +190,97 @@ def test_trial_recorder_checks_its_output_dir_at_start(ros_args: list[str], tmp_
     rclpy.init(args=["--ros-args", "-p", f"output_dir:={tmp_path / 'bags'}", "-p", "trial_id:=run"])
     with pytest.raises(RecordingError, match="exists already"):
         TrialRecorderNode()
+
+
+NODES: dict[str, Callable[[], Node]] = {
+    "sim_bridge": SimBridgeNode,
+    "impedance_controller": ImpedanceControllerNode,
+    "primitive_sequencer": PrimitiveSequencerNode,
+    "trial_recorder": TrialRecorderNode,
+}
+MODULES = {
+    "sim_bridge": "sim_bridge.node",
+    "impedance_controller": "eda_ros.nodes.impedance_controller",
+    "primitive_sequencer": "eda_ros.nodes.primitive_sequencer",
+    "trial_recorder": "eda_ros.nodes.trial_recorder",
+}
+DECLARED = {"sim_bridge": "mode", "impedance_controller": "mode", "primitive_sequencer": "shape",
+            "trial_recorder": "output_dir"}  # a parameter each node declares (a string)
+
+
+@pytest.mark.parametrize("name", NODES)
+def test_undeclared_overrides_are_refused_naming_them(name: str, ros_args: list[str], tmp_path: Path) -> None:
+    """Global and node-specific ``-p`` and a params file: each undeclared name in the error, a declared one
+    and ROS's own ``use_sim_time`` (also from a ``/**`` section) pass."""
+    declared = f"{DECLARED[name]}:={tmp_path / 'bags' if name == 'trial_recorder' else 'lockstep'}"
+    params = tmp_path / "params.yaml"
+    params.write_text(f"/**:\n  ros__parameters:\n    use_sim_time: false\n"
+                      f"{name}:\n  ros__parameters:\n    from_file: 1.0\n")
+    ros_args += ["--ros-args", "--params-file", str(params), "-p", declared, "-p", "use_sim_time:=false",
+                 "-p", "no_such_param:=1.0", "-p", f"{name}:own_bogus:=2", "-p", "other_node:elsewhere:=3"]
+    rclpy.init(args=ros_args)
+    with pytest.raises(ValueError, match=rf"^from_file, no_such_param, own_bogus: not parameters of {name} "
+                                         r"\(declared: [^)]*\buse_sim_time\b") as info:
+        NODES[name]()
+    assert "elsewhere" not in str(info.value) and f"{DECLARED[name]}," in str(info.value)
+    rclpy.shutdown()
+    params.write_text("/**:\n  ros__parameters:\n    use_sim_time: false\n")
+    rclpy.init(args=["--ros-args", "--params-file", str(params), "-p", f"{name}:{declared}"])
+    node = NODES[name]()
+    assert node.get_parameter("use_sim_time").value is False
+    node.destroy_node()
+
+def test_sequencer_names_algorithm1_keys_goal_overrides(ros_args: list[str]) -> None:
+    _init(ros_args, force_threshold=-5.0)
+    with pytest.raises(ValueError, match="force_threshold: not a parameter of primitive_sequencer .*"
+                                         "per-goal overrides of /eda/assemble"):
+        PrimitiveSequencerNode()
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("flush_period:=-1.0", "flush_period"),
+        ("flush_period:=0.0", "flush_period"),
+        ("flush_period:=1", "flush_period"),  # an int where a double is declared
+        ("min_free_mb:=-5.0", "min_free_mb"),
+        ("discovery_period:=0.0", "discovery_period"),
+        ("topics:=['']", "topics: expected a list of topic names"),
+        ("split_on_result:=maybe", "split_on_result"),
+    ],
+)
+def test_trial_recorder_refuses_bad_values(override: str, message: str, ros_args: list[str],
+                                           tmp_path: Path) -> None:
+    ros_args += ["--ros-args", "-p", f"output_dir:={tmp_path}", "-p", override]
+    rclpy.init(args=ros_args)
+    with pytest.raises(ValueError, match=message):
+        TrialRecorderNode()
+
+
+def test_trial_recorder_parameters_are_read_only(ros_args: list[str], tmp_path: Path) -> None:
+    _init(ros_args, output_dir=tmp_path, flush_period=0.2)
+    node = TrialRecorderNode()
+    try:
+        assert node.flush_period == 0.2 and node.topics[-1] == "/clock"
+        result = node.set_parameters([Parameter("flush_period", value=1.0)])[0]
+        assert not result.successful and "read-only" in result.reason
+    finally:
+        node.destroy_node()
+
+
+def test_trial_recorder_main_exits_1_on_a_bad_value(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    try:
+        assert recorder_main(["trial_recorder", "--ros-args", "-p", f"output_dir:={tmp_path}",
+                              "-p", "min_free_mb:=-5.0"]) == 1
+    finally:
+        rclpy.try_shutdown()
+    assert "min_free_mb" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_node_main_exits_1_on_an_undeclared_override(name: str, ros_process: Callable[..., object]) -> None:
+    proc = ros_process(["-m", MODULES[name], "--ros-args", "-p", "no_such_param:=1.0"], name=name)
+    code = proc.popen.wait(timeout=60)  # type: ignore[attr-defined]
+    out = proc.output()  # type: ignore[attr-defined]
+    assert code == 1 and "no_such_param: not a parameter of" in out, out

@@ -38,7 +38,7 @@ from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
 from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process, sleep_until
 from eda_ros.core.validation import finite_vector
 from eda_ros.nodes import convert, spin, wire
-from eda_ros.nodes.ros_params import check_update, declare_schema, read_schema
+from eda_ros.nodes.ros_params import check_update, declare_schema, read_schema, refuse_undeclared_overrides
 from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 
@@ -70,6 +70,7 @@ class ImpedanceControllerNode(LifecycleNode):
     def __init__(self) -> None:
         super().__init__("impedance_controller")
         declare_schema(self, CONTROLLER_SCHEMA, read_only=False)
+        refuse_undeclared_overrides(self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.ctrl: EdaController | None = None
         self.values: dict[str, Any] = {}
@@ -442,7 +443,7 @@ def main(args: list[str] | None = None) -> int:
     stop = spin.init(args)
     try:
         node = ImpedanceControllerNode()
-    except ValueError as exc:  # a -p override of the wrong type or out of range
+    except ValueError as exc:  # a -p override of the wrong type, out of range or not declared
         print(f"impedance_controller: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 1

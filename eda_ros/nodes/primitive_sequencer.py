@@ -29,7 +29,7 @@ from rclpy.task import Future
 
 from eda_ros.core import so3
 from eda_ros.nodes import convert, spin
-from eda_ros.nodes.ros_params import declare_schema, read_schema
+from eda_ros.nodes.ros_params import declare_schema, read_schema, refuse_undeclared_overrides
 from eda_ros.params import Param, Schema
 from eda_ros.sequencer import (
     ALGORITHM1_SCHEMA,
@@ -138,6 +138,9 @@ class PrimitiveSequencerNode(Node):
     def __init__(self) -> None:
         super().__init__("primitive_sequencer")
         declare_schema(self, NODE_SCHEMA)
+        refuse_undeclared_overrides(
+            self, "Algorithm 1 parameters are per-goal overrides of /eda/assemble (override_keys/values)"
+        )
         self.values = read_schema(self, NODE_SCHEMA)
         q = self.values["final_orientation"]
         if q and (len(q) != 4 or abs(float(np.linalg.norm(q)) - 1.0) > 1e-3):

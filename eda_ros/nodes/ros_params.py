@@ -1,4 +1,5 @@
-"""Declare a :class:`eda_ros.params.Schema` as ROS parameters (with descriptors); read it back validated."""
+"""Declare a :class:`eda_ros.params.Schema` as ROS parameters (with descriptors); read it back validated;
+refuse start-up overrides of parameters a node does not declare."""
 
 from __future__ import annotations
 
@@ -47,6 +48,22 @@ def declare_schema(node: Node, schema: Schema, read_only: bool = True) -> None:
             node.declare_parameter(p.name, default, desc)
         except ParameterException as exc:
             raise ValueError(f"{p.name}: {exc}") from None
+
+
+def refuse_undeclared_overrides(node: Node, hint: str = "") -> None:
+    """ValueError naming each start-up override (``--ros-args -p``, ``--params-file``) of ``node`` that it
+    has not declared, with the declared names and ``hint``; call once every parameter is declared.
+
+    rclpy keeps such an override unused and says nothing. ROS's own parameters (``use_sim_time``, ...) are
+    declared by rclpy's Node itself, so their overrides pass.
+    """
+    declared = sorted(node.list_parameters([], 0).names)
+    unknown = sorted(set(node._parameter_overrides) - set(declared))
+    if not unknown:
+        return
+    what = "not a parameter" if len(unknown) == 1 else "not parameters"
+    message = f"{', '.join(unknown)}: {what} of {node.get_name()} (declared: {', '.join(declared)})"
+    raise ValueError(f"{message}; {hint}" if hint else message)
 
 
 def read_schema(node: Node, schema: Schema) -> dict[str, Any]:

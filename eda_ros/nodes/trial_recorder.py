@@ -10,6 +10,9 @@ is written, sets the result and closes the bag; the next message opens the next 
 ``<trial_id>`` (parameter, default a UTC timestamp), then ``<trial_id>_1``, ``<trial_id>_2``, ... in
 ``output_dir``. SIGINT/SIGTERM close the open bag with its metadata. An error of the bag (disk full, ...)
 is logged and ends the node with exit code 1.
+
+Parameters: :data:`NODE_SCHEMA`, read once at start and declared read-only; a bad value, an override of
+an undeclared parameter or an unusable ``output_dir`` ends the node at start with exit code 1.
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
+from eda_ros.nodes.ros_params import declare_schema, read_schema, refuse_undeclared_overrides
+from eda_ros.params import Param, Schema
 from eda_ros.recording.bag import RecordingError, TrialBagWriter, bag_dir, check_bag_target
 from eda_ros.recording.qos import QosProfile
 from eda_ros.recording.reader import message_class
@@ -53,6 +58,44 @@ TRIAL_TOPICS = [
     "/clock",
 ]
 SUBSCRIPTION_DEPTH = 1000  # [-] history of each subscription: > 1 s of a 1 kHz stream
+MIN_PERIOD = 0.01  # [s] shortest flush and discovery period (timer resolution of this node)
+
+NODE_SCHEMA = Schema(
+    "trial_recorder",
+    [
+        Param("output_dir", "str", "bags", "directory the trial bags are written into"),
+        Param("trial_id", "str", "", "name of the first bag, then <trial_id>_1, ...; empty = UTC time"),
+        Param("topics", "str_list", TRIAL_TOPICS, "topics recorded (subscribed once a publisher appears)"),
+        Param("split_on_result", "bool", True, f"a message on {TRIAL_RESULT_TOPIC} closes the bag"),
+        Param(
+            "flush_period",
+            "float",
+            0.5,
+            "the open chunk reaches the disk within this time (what a SIGKILL can lose)",
+            "s",
+            MIN_PERIOD,
+            3600.0,
+        ),
+        Param(
+            "min_free_mb",
+            "float",
+            50.0,
+            "a bag is not opened with less free space than this on its file system",
+            "MiB",
+            0.0,
+            1e7,
+        ),
+        Param(
+            "discovery_period",
+            "float",
+            0.1,
+            "how often the graph is searched for publishers of the topics not yet subscribed",
+            "s",
+            MIN_PERIOD,
+            60.0,
+        ),
+    ],
+)
 
 
 def result_from_msg(msg: Any) -> dict[str, Any]:
@@ -82,14 +125,17 @@ class TrialRecorderNode(Node):
 
     def __init__(self) -> None:
         super().__init__("trial_recorder")
-        self.output_dir = Path(str(self.declare_parameter("output_dir", "bags").value))
-        default_id = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
-        self.base_id = str(self.declare_parameter("trial_id", "").value) or default_id
-        self.topics = list(self.declare_parameter("topics", TRIAL_TOPICS).value or [])
-        self.split_on_result = bool(self.declare_parameter("split_on_result", True).value)
-        self.flush_period = float(self.declare_parameter("flush_period", 0.5).value)
-        self.min_free_mb = float(self.declare_parameter("min_free_mb", 50.0).value)
-        discovery_period = float(self.declare_parameter("discovery_period", 0.1).value)
+        declare_schema(self, NODE_SCHEMA)
+        refuse_undeclared_overrides(self)
+        values = read_schema(self, NODE_SCHEMA)
+        if not values["topics"] or not all(values["topics"]):
+            raise ValueError(f"topics: expected a list of topic names, got {values['topics']}")
+        self.output_dir = Path(values["output_dir"])
+        self.base_id = values["trial_id"] or datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+        self.topics: list[str] = values["topics"]
+        self.split_on_result: bool = values["split_on_result"]
+        self.flush_period: float = values["flush_period"]
+        self.min_free_mb: float = values["min_free_mb"]
         self.registry = TypeRegistry()
         self.writer: TrialBagWriter | None = None
         self.bag_index = 0
@@ -103,9 +149,9 @@ class TrialRecorderNode(Node):
         # the first bag's target is checked now: an unusable output_dir is an error at start, not when the
         # trial begins (RecordingError, main exits 1)
         check_bag_target(bag_dir(self.output_dir, self.base_id), int(self.min_free_mb * 2**20))
-        self.create_timer(discovery_period, self._discover)
+        self.create_timer(values["discovery_period"], self._discover)
         # a chunk whose topics fell quiet reaches the disk within the flush period too
-        self.create_timer(max(self.flush_period / 2.0, 0.01), self._flush_if_due)
+        self.create_timer(max(self.flush_period / 2.0, MIN_PERIOD), self._flush_if_due)
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.output_dir}/{self.base_id}")
 
     # ----- discovery and subscriptions
@@ -204,11 +250,12 @@ class TrialRecorderNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the node until SIGINT/SIGTERM; 0 on a clean stop, 1 if a bag could not be written."""
+    """Run the node until SIGINT/SIGTERM; 0 on a clean stop, 1 on a bad parameter or if a bag could not be
+    written."""
     rclpy.init(args=argv if argv is not None else sys.argv)
     try:
         node = TrialRecorderNode()
-    except RecordingError as exc:
+    except (ValueError, RecordingError) as exc:
         print(f"trial_recorder: {exc}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 1
