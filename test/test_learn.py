@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sqlite3
 from pathlib import Path
 
@@ -406,3 +407,106 @@ def test_a_log_outside_the_campaign_bins_keeps_its_own_range(tmp_path: Path) -> 
     assert main(["train", str(tsv), "--out", str(out), "--folds", "2"]) == 0
     lo, hi = SuccessModel.load(out).bins["k_x"][0][0], SuccessModel.load(out).bins["k_x"][-1][1]
     assert 1500 <= lo < 1600 and 2900 < hi <= 3000
+
+
+class _Surface:
+    """A stand-in for the fitted pipeline: P(success) = ``f(X)`` (predict_proba's second column)."""
+
+    def __init__(self, f: object) -> None:
+        self.f = f
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        p = np.asarray(self.f(X))  # type: ignore[operator]
+        return np.column_stack([1.0 - p, p])
+
+
+def _surface_model(f: object) -> SuccessModel:
+    return SuccessModel(_Surface(f), ["k_x", "k_A"], {"k_x": [[-1.0, 1.0]], "k_A": [[-1.0, 1.0]]})  # type: ignore[arg-type]
+
+
+def _check_box(model: SuccessModel, box: list[tuple[float, float]], threshold: float) -> float:
+    """Minimum P over a dense grid of the box."""
+    axes = [np.linspace(lo, hi, 41) for lo, hi in box]
+    pts = np.array(np.meshgrid(*axes)).reshape(len(box), -1).T
+    return float(model.predict(pts).min())
+
+
+def test_region_of_a_feasible_set_that_is_not_a_box() -> None:
+    """An L: the runs through its corner span both whole axes, whose middle (0, 0) is infeasible.
+    Re-centring there once collapsed the box to that point, reported with P 0.1 < threshold."""
+    def f(X: np.ndarray) -> np.ndarray:
+        return np.where((X[:, 0] < -0.5) | (X[:, 1] < -0.5), 0.9 - 0.01 * (X[:, 0] + X[:, 1]), 0.1)
+
+    model = _surface_model(f)
+    region = find_region(model, 0.5)
+    assert region.box is not None and region.min_probability >= 0.5
+    (x0, x1), (y0, y1) = region.box
+    assert x1 < -0.5 or y1 < -0.5  # one arm of the L
+    assert (x1 - x0) * (y1 - y0) > 0.4 * 2.0  # most of the arm (0.5 x 2)
+    assert _check_box(model, region.box, 0.5) >= 0.5
+
+
+def test_region_check_excludes_an_infeasible_pocket_between_the_probe_points() -> None:
+    """A pocket at (0.3, 0.3) that the probe grid (-1, 0, 1 per axis) misses: the random check points
+    find it, and the box shrinks until it is out instead of being reported with min P 0.1."""
+    def f(X: np.ndarray) -> np.ndarray:
+        pocket = np.hypot(X[:, 0] - 0.3, X[:, 1] - 0.3) < 0.1
+        return np.where(pocket, 0.1, 0.9 - 0.01 * (X[:, 0] + X[:, 1]))
+
+    model = _surface_model(f)
+    region = find_region(model, 0.5)
+    assert region.box is not None and region.min_probability >= 0.5
+    (x0, x1), (y0, y1) = region.box
+    assert min(x1, y1) <= 0.2 + 1e-9 or max(x0, y0) >= 0.4 - 1e-9  # the pocket is outside
+    assert (x1 - x0) * (y1 - y0) > 0.5 * 4.0
+    assert _check_box(model, region.box, 0.5) >= 0.5
+    # nothing feasible: no box, the best P found reported
+    none = find_region(_surface_model(lambda X: np.full(len(X), 0.3)), 0.5)
+    assert none.box is None and none.min_probability == pytest.approx(0.3)
+
+
+def test_region_of_a_model_of_16_trials_is_feasible(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A model of 16 campaign trials (random outcomes): eda-ros region reported a box of single points
+    with min P 0.041 < 0.5 (the re-centred point of the runs through the start was infeasible)."""
+    cfg = CampaignConfig.from_yaml()
+    keys = cfg.keys(16)
+    X = np.array([[cfg.sample(c, s)[0][n] for n in cfg.names] for c, s in keys])
+    y = (np.random.default_rng(0).random(16) < 0.3).astype(np.int64)
+    bins = {p.name: [list(b) for b in p.bins] for p in cfg.parameters}
+    model = train(Dataset(cfg.names, X, y, None, "16 trials"), TrainOptions(folds=2, seed=0), bins)
+    path = tmp_path / "m.joblib"
+    model.save(path)
+    out = tmp_path / "region"
+    code = main(["region", str(path), "--threshold", "0.5", "--out", str(out), "--pairs", "k_x,k_A"])
+    text = capsys.readouterr().out
+    saved = json.loads((out / "region.json").read_text())
+    if saved["box"] is None:
+        assert code == 1 and ("no feasible box" in text or "no Z with" in text)
+        return
+    assert code == 0 and "largest feasible box" in text
+    assert saved["min_probability_in_box"] >= 0.5
+    box = [tuple(saved["box"][n]) for n in cfg.names]
+    assert any(hi > lo for lo, hi in box)  # not a single point
+    centre = np.array([[saved["centre"][n] for n in cfg.names]])
+    assert model.predict(centre)[0] >= 0.5
+    corners = np.array([[b[(k >> i) & 1] for i, b in enumerate(box)] for k in range(2 ** len(box))])
+    assert model.predict(corners).min() >= 0.5
+
+
+def test_region_feasible_only_between_the_ticks(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """P >= 0.5 only on a strip narrower than a tick (0.05 apart): no box, and the message says that the
+    grid missed it (not that no Z is feasible)."""
+    model = _surface_model(lambda X: np.where(np.abs(X[:, 0] - 0.0125) < 0.005, 0.9, 0.2))
+    region = find_region(model, 0.5)
+    assert region.box is None and region.best_sampled == pytest.approx(0.9)
+    assert region.min_probability == pytest.approx(0.2)
+    monkeypatch.setattr(SuccessModel, "load", classmethod(lambda cls, path: model))
+    assert main(["region", str(tmp_path / "m.joblib")]) == 1
+    out = capsys.readouterr().out
+    assert "no feasible box on the grid of 41 ticks" in out and "best sampled 0.900" in out
+    assert main(["region", str(tmp_path / "m.joblib"), "--threshold", "0.95"]) == 1
+    assert "no Z with P(success) >= 0.95 found (best 0.900)" in capsys.readouterr().out

@@ -48,8 +48,14 @@ def run(args: argparse.Namespace) -> int:
             verb = "exists" if len(existing) == 1 else "exist"
             raise ValueError(f"--out: {shown} {verb} (use --force to overwrite)")
     region = find_region(model, args.threshold, args.ticks)
-    if region.box is None:
-        print(f"no Z with P(success) >= {args.threshold:g} found (best {region.min_probability:.3f})")
+    if region.box is None and region.best_sampled >= args.threshold:
+        print(
+            f"no feasible box on the grid of {args.ticks} ticks per parameter: P(success) >= "
+            f"{args.threshold:g} only off its ticks (best sampled {region.best_sampled:.3f}, on the grid "
+            f"{region.min_probability:.3f}); more --ticks may find one"
+        )
+    elif region.box is None:
+        print(f"no Z with P(success) >= {args.threshold:g} found (best {region.best_sampled:.3f})")
     else:
         print(
             f"largest feasible box (P >= {args.threshold:g}; "

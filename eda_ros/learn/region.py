@@ -1,11 +1,13 @@
 """The feasible region of a success model: the largest axis-aligned box it predicts feasible.
 
-On a per-parameter tick grid over the bins' full range: start at the most probable of a seeded random
-sample of Z; take per axis the feasible run of ticks through the centre (others at the centre),
-re-centred a few times; shrink faces one tick at a time until every point of the box's probe grid
-(``probe`` points low/middle/high per axis) has P >= threshold; then grow greedily: move out, one tick
-at a time, the face whose new slab (probe grid) has the highest minimum P, while that is >= threshold.
-The final box is checked on a probe grid with random interior points and the minimum reported.
+On a per-parameter tick grid over the bins' full range: start at the most probable tick point of a
+seeded random sample of Z snapped to the grid; take per axis the feasible run of ticks through the
+centre (others at the centre), re-centred a few times while the new centre is feasible; shrink faces one
+tick at a time until every point of the box's probe grid (``probe`` points low/middle/high per axis) has
+P >= threshold; then grow greedily: move out, one tick at a time, the face whose new slab (probe grid)
+has the highest minimum P, while that is >= threshold. The final box is checked on its probe grid and
+random interior points; faces move in (never past the feasible centre) until every check point has
+P >= threshold, so the reported minimum is never below it.
 """
 
 from __future__ import annotations
@@ -27,6 +29,9 @@ class Region:
     min_probability: float
     slice_intervals: dict[str, list[tuple[float, float]]]
     threshold: float
+    # the highest P of the random sample of Z (off the tick grid): >= threshold with box None means the
+    # feasible part lies between the ticks
+    best_sampled: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -34,6 +39,7 @@ class Region:
             "box": None if self.box is None else dict(zip(self.names, self.box, strict=True)),
             "centre": None if self.centre is None else dict(zip(self.names, self.centre, strict=True)),
             "min_probability_in_box": self.min_probability,
+            "best_sampled_probability": self.best_sampled,
             "slice_intervals_through_centre": self.slice_intervals,
         }
 
@@ -74,8 +80,10 @@ def _intervals(values: np.ndarray, ok: np.ndarray) -> list[tuple[float, float]]:
 
 def _cross(
     model: SuccessModel, ticks: list[np.ndarray], start: np.ndarray, threshold: float, rounds: int = 4
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per axis the run of feasible ticks through the centre (others at the centre), re-centred."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per axis the run of feasible ticks through the centre (others at the centre), re-centred on the
+    runs' middles while that point is feasible; (lo, hi, centre) tick indices. ``start`` must be
+    feasible; so is the centre returned, which every run contains."""
     d = len(ticks)
     centre = start.copy()
     lo_i, hi_i = start.copy(), start.copy()
@@ -85,9 +93,6 @@ def _cross(
             pts = np.tile(point, (len(ticks[i]), 1))
             pts[:, i] = ticks[i]
             ok = model.predict(pts) >= threshold
-            if not ok[centre[i]]:
-                lo_i[i] = hi_i[i] = centre[i]
-                continue
             lo, hi = centre[i], centre[i]
             while lo > 0 and ok[lo - 1]:
                 lo -= 1
@@ -97,8 +102,13 @@ def _cross(
         new_centre = (lo_i + hi_i) // 2
         if np.array_equal(new_centre, centre):
             break
+        # the middles of runs through one point need not be feasible together (a feasible set that is
+        # not a box); re-centring there would collapse every run to that infeasible point
+        new_point = np.array([[ticks[i][new_centre[i]] for i in range(d)]])
+        if model.predict(new_point)[0] < threshold:
+            break
         centre = new_centre
-    return lo_i, hi_i
+    return lo_i, hi_i, centre
 
 
 def _shrink(
@@ -108,9 +118,11 @@ def _shrink(
     hi_i: np.ndarray,
     threshold: float,
     probe: int,
+    keep: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Move faces in, one tick at a time, until P >= threshold on the box's probe grid: at the worst probe
-    point, of the faces it lies on whose move raises P there by >= 0.01, move the widest (least volume)."""
+    point, of the faces it lies on whose move raises P there by >= 0.01, move the widest (least volume).
+    No face moves past the tick point ``keep`` (indices)."""
     lo_i, hi_i = lo_i.copy(), hi_i.copy()
     while True:
         pts = _grid(_probe_points(ticks, lo_i, hi_i, probe))
@@ -123,6 +135,8 @@ def _shrink(
             if lo_i[i] == hi_i[i]:
                 continue
             for side, edge in ((1, lo_i[i]), (-1, hi_i[i])):
+                if edge == keep[i]:
+                    continue
                 if np.isclose(pts[w, i], ticks[i][edge]):
                     q = pts[w].copy()
                     q[i] = ticks[i][edge + side]
@@ -137,6 +151,45 @@ def _shrink(
         else:
             k = int(np.argmax(pm))
         i, side, _ = moves[k]
+        if side > 0:
+            lo_i[i] += 1
+        else:
+            hi_i[i] -= 1
+
+
+def _check(
+    model: SuccessModel,
+    ticks: list[np.ndarray],
+    lo_i: np.ndarray,
+    hi_i: np.ndarray,
+    keep: np.ndarray,
+    threshold: float,
+    probe: int,
+    rng: np.random.Generator,
+    n_random: int = 4000,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """(lo, hi, min P) once P >= threshold on the box's probe grid and ``n_random`` random interior
+    points (drawn anew per round): while some point is below, the face nearest to the worst one (in
+    ticks) on an axis where it differs from the feasible tick point ``keep`` moves in one tick."""
+    lo_i, hi_i = lo_i.copy(), hi_i.copy()
+    d = len(ticks)
+    step = np.array([t[1] - t[0] for t in ticks])
+    while True:
+        blo = np.array([ticks[i][lo_i[i]] for i in range(d)])
+        bhi = np.array([ticks[i][hi_i[i]] for i in range(d)])
+        inside = rng.uniform(blo, bhi, size=(n_random, d))
+        pts = np.vstack([_grid(_probe_points(ticks, lo_i, hi_i, probe)), inside])
+        p = model.predict(pts)
+        w = int(np.argmin(p))
+        if p[w] >= threshold:
+            return lo_i, hi_i, float(p[w])
+        q = pts[w]
+        at = np.array([ticks[i][keep[i]] for i in range(d)])
+        moves = [((bhi[i] - q[i]) / step[i], i, -1) for i in range(d) if q[i] > at[i]]
+        moves += [((q[i] - blo[i]) / step[i], i, 1) for i in range(d) if q[i] < at[i]]
+        if not moves:  # the worst point is ``keep`` itself: not feasible after all
+            return keep.copy(), keep.copy(), float(p[w])
+        _, i, side = min(moves)
         if side > 0:
             lo_i[i] += 1
         else:
@@ -158,16 +211,16 @@ def find_region(
     ticks = [np.linspace(lo[i], hi[i], n_ticks) for i in range(d)]
     rng = np.random.default_rng(seed)
     cand = rng.uniform(lo, hi, size=(20000, d))
-    p = model.predict(cand)
+    best_sampled = float(model.predict(cand).max())
+    # the sample snapped to the tick grid: the start is a feasible tick point, or there is none
+    span = np.where(hi > lo, hi - lo, 1.0)
+    snapped = np.rint((cand - lo) / span * (n_ticks - 1)).astype(int).clip(0, n_ticks - 1)
+    p = model.predict(np.column_stack([ticks[i][snapped[:, i]] for i in range(d)]))
     best = int(np.argmax(p))
     if p[best] < threshold:
-        return Region(model.names, None, None, float(p[best]), {}, threshold)
-    start = np.array([int(np.argmin(np.abs(ticks[i] - cand[best, i]))) for i in range(d)])
-    if model.predict(np.array([[ticks[i][start[i]] for i in range(d)]]))[0] < threshold:
-        start_pt = cand[best]  # the snapped tick fell outside; search ticks near the sample point
-        start = np.array([int(np.searchsorted(ticks[i], start_pt[i]).clip(0, n_ticks - 1)) for i in range(d)])
-    lo_i, hi_i = _cross(model, ticks, start, threshold)
-    lo_i, hi_i = _shrink(model, ticks, lo_i, hi_i, threshold, probe)
+        return Region(model.names, None, None, float(p[best]), {}, threshold, best_sampled)
+    lo_i, hi_i, centre_i = _cross(model, ticks, snapped[best], threshold)
+    lo_i, hi_i = _shrink(model, ticks, lo_i, hi_i, threshold, probe, centre_i)
     # best first: of every face moved out by one tick, take the one whose new slab has the highest
     # minimum P (>= threshold); parameters the model is indifferent to grow before the ones near a
     # boundary, so the box does not trade whole axes for a sliver more of a boundary
@@ -197,10 +250,11 @@ def find_region(
             lo_i[dim] -= 1
         else:
             hi_i[dim] += 1
+    lo_i, hi_i, pmin = _check(model, ticks, lo_i, hi_i, centre_i, threshold, probe, rng)
+    if pmin < threshold:
+        return Region(model.names, None, None, pmin, {}, threshold, best_sampled)
     box = [(float(ticks[i][lo_i[i]]), float(ticks[i][hi_i[i]])) for i in range(d)]
     blo, bhi = np.array([b[0] for b in box]), np.array([b[1] for b in box])
-    check = np.vstack([_grid(_probe_points(ticks, lo_i, hi_i, probe)), rng.uniform(blo, bhi, size=(4000, d))])
-    pmin = float(model.predict(check).min())
     centre = (0.5 * (blo + bhi)).tolist()
     slices: dict[str, list[tuple[float, float]]] = {}
     for i, n in enumerate(model.names):
@@ -208,7 +262,7 @@ def find_region(
         pts = np.tile(centre, (len(vals), 1))
         pts[:, i] = vals
         slices[n] = _intervals(vals, model.predict(pts) >= threshold)
-    return Region(model.names, box, centre, pmin, slices, threshold)
+    return Region(model.names, box, centre, pmin, slices, threshold, best_sampled)
 
 
 def slice_map(model: SuccessModel, region: Region, a: str, b: str, path: Any, resolution: int = 80) -> None:
