@@ -14,7 +14,8 @@ campaign:
   active:
     initial_trials: 64
     batch_per_worker: 4
-  # fixed Algorithm 1 overrides of every trial (eda-ros campaign --set adds to them)
+  # fixed Algorithm 1 overrides of every trial (eda-ros campaign --set adds to them); not a key that the
+  # parameters set per trial (align_stiffness, align_damping here): refused, Z would replace it
   overrides: {}
   parameters:
     k_x: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m

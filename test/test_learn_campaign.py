@@ -329,3 +329,39 @@ def test_the_store_hash_covers_every_algorithm1_value_in_one_spelling() -> None:
     assert other.config_hash("square") not in same
     assert other.overrides["force_threshold"] == 15.0  # config/algorithm1.yaml's values are in it
     assert set(other.inputs) == {"sim_bridge.yaml", "workpieces.yaml", "urdf"}
+
+
+def test_overrides_of_what_z_sets_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """align_stiffness / align_damping given by --set or the config's overrides, while the campaign's
+    parameters set them per trial, were silently replaced by Z (and changed the hash): refused, exit 2,
+    nothing run."""
+    from eda_ros.commands.campaign import effective_config
+
+    out = tmp_path / "camp"
+    base = ["campaign", "--shape", "square", "--out", str(out), "--limit", "1"]
+    assert main([*base, "--set", "align_stiffness=[100,100,100,5,100,100]"]) == 2
+    err = capsys.readouterr().err
+    assert "--set align_stiffness: set per trial by the campaign parameters k_x, k_y, k_z, k_A, k_B, k_C" in (
+        err
+    )
+    assert main([*base, *FAST, "--set", "align_damping=[0.5,0.5,0.5,0.5,0.5,0.5]"]) == 2
+    assert "--set align_damping: set per trial by the campaign parameters damp_t, damp_r" in (
+        capsys.readouterr().err
+    )
+    assert not out.exists()
+
+    config = tmp_path / "c.yaml"
+    config.write_text(
+        "campaign:\n  overrides: {align_damping: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5], search_step: 0.004}\n"
+        "  parameters:\n    damp_r: {bins: [[0.1, 0.3]]}\n"
+    )
+    assert main([*base, "--config", str(config)]) == 2
+    err = capsys.readouterr().err
+    assert f"{config}: overrides.align_damping: set per trial by the campaign parameters damp_r" in err
+    assert "search_step" not in err and not out.exists()
+    # a key no parameter sets stays allowed, in the config and on the command line
+    cfg = CampaignConfig.from_dict(
+        {"campaign": {"overrides": {"align_damping": [0.5] * 6}, "parameters": {"k_A": {"bins": [[5, 10]]}}}}
+    )
+    eff = effective_config(cfg, {"align_damping": [0.6] * 6}, None)
+    assert eff.overrides["align_damping"] == [0.6] * 6

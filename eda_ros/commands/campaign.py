@@ -74,9 +74,12 @@ def effective_config(
 ) -> CampaignConfig:
     """``cfg`` as the store identifies it: every Algorithm 1 value the trials use, validated (the
     config's and the command line's overrides over config/algorithm1.yaml, one spelling per value), and
-    the digests of the simulator's files (:func:`trial_inputs`)."""
+    the digests of the simulator's files (:func:`trial_inputs`). A ``--set`` of a key that the campaign's
+    parameters set per trial (align_stiffness, align_damping) is refused: Z would replace it."""
+    from eda_ros.learn.space import check_not_set_by_z
     from eda_ros.sequencer import Algorithm1Params
 
+    check_not_set_by_z("--set ", cli_overrides, cfg.names)
     try:
         values = Algorithm1Params.from_values({**cfg.overrides, **cli_overrides}).values
     except ValueError as exc:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -268,6 +269,7 @@ class CampaignConfig:
             overrides = {}
         if not isinstance(overrides, dict):
             raise ValueError(f"overrides: need a mapping of Algorithm 1 keys, got {overrides!r}")
+        check_not_set_by_z("overrides.", overrides, [p.name for p in params])
         active = ActiveSettings.from_config(data.get("active"))
         return cls(tuple(params), spc, seed, strategy, hole, dict(overrides), active)
 
@@ -375,3 +377,27 @@ def overrides_for(z: dict[str, float], base: dict[str, Any]) -> dict[str, Any]:
             vec[i] = float(value)
         out[key] = vec
     return out
+
+
+def keys_set_by(names: Iterable[str]) -> dict[str, list[str]]:
+    """Algorithm 1 key -> the parameters among ``names`` that set (entries of) it in every trial."""
+    out: dict[str, list[str]] = {}
+    for name in names:
+        out.setdefault(KNOWN_PARAMETERS[name][0], []).append(name)
+    return out
+
+
+def check_not_set_by_z(where: str, keys: Iterable[str], names: Iterable[str]) -> None:
+    """ValueError naming each of ``keys`` (overrides given at ``where``, e.g. ``--set ``) that the campaign
+    parameters ``names`` set per trial: Z would replace the value, silently."""
+    set_by = keys_set_by(names)
+    clashes = [
+        f"{where}{k}: set per trial by the campaign parameters {', '.join(set_by[k])}"
+        for k in keys
+        if k in set_by
+    ]
+    if clashes:
+        raise ValueError(
+            "; ".join(clashes) + " (Z replaces the value: leave it out, or take those parameters out of "
+            "the campaign)"
+        )
