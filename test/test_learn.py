@@ -244,7 +244,7 @@ def test_cli_train_predict_region_and_bad_input(
     assert main(["predict", str(model), "--data", str(tsv)]) == 2
     assert "do not match the model's" in capsys.readouterr().err
 
-    # labelled data with the model's parameters: held-out metrics and a CSV
+    # labelled data with the model's parameters: metrics on it and a CSV
     test = _synthetic(400, seed=2)
     rows = "\n".join(
         " ".join(f"{v:.6g}" for v in x) + (" true" if t else " false")
@@ -254,7 +254,7 @@ def test_cli_train_predict_region_and_bad_input(
     f.write_text("k_x k_A damp_r success\n" + rows + "\n")
     assert main(["predict", str(model), "--data", str(f), "--out", str(tmp_path / "p.csv")]) == 0
     out = capsys.readouterr().out
-    assert "held out: ROC AUC" in out
+    assert f"on {f} (400 rows): ROC AUC" in out and "held out" not in out
     assert len((tmp_path / "p.csv").read_text().splitlines()) == 401
 
     # train from TSV: CV metrics printed, the model file carries names and bins
@@ -510,3 +510,43 @@ def test_region_feasible_only_between_the_ticks(
     assert "no feasible box on the grid of 41 ticks" in out and "best sampled 0.900" in out
     assert main(["region", str(tmp_path / "m.joblib"), "--threshold", "0.95"]) == 1
     assert "no Z with P(success) >= 0.95 found (best 0.900)" in capsys.readouterr().out
+
+
+def test_predict_says_when_the_data_is_the_training_data(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """predict --data printed "held out: ROC AUC" for any data, the training file too."""
+    test = _synthetic(300, seed=4)
+    assert test.y is not None
+    rows = "".join(
+        " ".join(f"{v:.6g}" for v in x) + (" true\n" if t else " false\n")
+        for x, t in zip(test.X, test.y, strict=True)
+    )
+    f = tmp_path / "train.tsv"
+    f.write_text("k_x k_A damp_r success\n" + rows)
+    model = tmp_path / "m.joblib"
+    assert main(["train", str(f), "--out", str(model), "--folds", "2", "--hidden", "8"]) == 0
+    capsys.readouterr()
+    loaded = SuccessModel.load(model)
+    assert loaded.trained_on == str(f) and loaded.trained_digest == load_dataset(f).digest()
+
+    def metrics_line(data: Path) -> str:
+        assert main(["predict", str(model), "--data", str(data)]) == 0
+        (line,) = [ln for ln in capsys.readouterr().out.splitlines() if "ROC AUC" in ln]
+        return line
+
+    line = metrics_line(f)
+    assert line.startswith(f"on {f} (300 rows; the data the model was trained on: not held out): ROC AUC")
+    copy = tmp_path / "copy.tsv"
+    copy.write_text("# the same rows\n" + f.read_text())
+    assert "the data the model was trained on: not held out" in metrics_line(copy)
+    other = tmp_path / "other.tsv"
+    other.write_text("k_x k_A damp_r success\n" + rows.split("\n", 1)[1])
+    assert metrics_line(other).startswith(f"on {other} (299 rows): ROC AUC")
+    f.write_text(f.read_text() + "500 10 0.6 true\n")  # the training file grew
+    line = metrics_line(f)
+    assert "(301 rows; the file the model was trained on, changed since: its rows of then are not" in line
+    # a model file from before the digest: the path alone tells
+    loaded.trained_digest = ""
+    loaded.save(model)
+    assert "(301 rows; the file the model was trained on: not held out)" in metrics_line(f)

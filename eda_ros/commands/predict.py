@@ -12,6 +12,14 @@ import numpy as np
 from eda_ros.learn.data import load_dataset
 from eda_ros.learn.model import SuccessModel, scores
 
+# what the metrics of --data are, by SuccessModel.trained_on_data
+TRAINING_NOTE: dict[str | None, str] = {
+    "same": "; the data the model was trained on: not held out",
+    "changed": "; the file the model was trained on, changed since: its rows of then are not held out",
+    "file": "; the file the model was trained on: not held out",
+    None: "",
+}
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", type=Path, help="model file from eda-ros train")
@@ -94,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
     if data.y is not None:
         s = scores(data.y, p, args.threshold)
         print(
-            f"held out: ROC AUC {s['roc_auc']:.3f}, balanced accuracy {s['balanced_accuracy']:.3f}, "
+            f"on {args.data} ({len(data)} rows{TRAINING_NOTE[model.trained_on_data(data)]}): "
+            f"ROC AUC {s['roc_auc']:.3f}, balanced accuracy {s['balanced_accuracy']:.3f}, "
             f"F1 {s['f1']:.3f}, Brier {s['brier']:.3f} ({s['positives']}/{s['n']} succeeded)"
         )
     return 0

@@ -8,6 +8,7 @@ too. UTF-8, with or without a byte-order mark. Malformed rows are reported with 
 
 from __future__ import annotations
 
+import hashlib
 import math
 import sys
 from dataclasses import dataclass
@@ -36,6 +37,15 @@ class Dataset:
 
     def __len__(self) -> int:
         return int(self.X.shape[0])
+
+    def digest(self) -> str:
+        """sha256 (16 hex digits) of the names, Z rows and labels: the same data read again, from any path,
+        gives the same digest."""
+        h = hashlib.sha256("\t".join(self.names).encode())
+        h.update(np.ascontiguousarray(self.X, dtype=np.float64).tobytes())
+        if self.y is not None:
+            h.update(np.ascontiguousarray(self.y, dtype=np.int64).tobytes())
+        return h.hexdigest()[:16]
 
 
 class MalformedData(ValueError):

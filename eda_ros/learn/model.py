@@ -52,7 +52,8 @@ class SuccessModel:
     names: list[str]
     bins: dict[str, list[list[float]]]
     metrics: dict[str, Any] = field(default_factory=dict)
-    trained_on: str = ""
+    trained_on: str = ""  # the training data's source (a path as given to eda-ros train)
+    trained_digest: str = ""  # Dataset.digest() of the training data ("" in model files before it)
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         """P(success) per row of X (columns in ``names`` order)."""
@@ -87,6 +88,7 @@ class SuccessModel:
                 "bins": self.bins,
                 "metrics": self.metrics,
                 "trained_on": self.trained_on,
+                "trained_digest": self.trained_digest,
             },
             path,
         )
@@ -101,7 +103,29 @@ class SuccessModel:
             raise ValueError(f"{path}: not a model file ({type(exc).__name__}: {exc})") from None
         if not isinstance(blob, dict) or blob.get("format") != MODEL_FORMAT:
             raise ValueError(f"{path}: not an eda-ros model file (format {MODEL_FORMAT})")
-        return cls(blob["pipeline"], list(blob["names"]), blob["bins"], blob["metrics"], blob["trained_on"])
+        return cls(
+            blob["pipeline"],
+            list(blob["names"]),
+            blob["bins"],
+            blob["metrics"],
+            blob["trained_on"],
+            blob.get("trained_digest", ""),
+        )
+
+    def trained_on_data(self, data: Dataset) -> str | None:
+        """How ``data`` relates to the training data: "same" (the same rows and labels), "changed" (the
+        file trained on, which holds other rows since), "file" (the file trained on, by a model file that
+        recorded no digest), None (other data as far as the model file tells)."""
+        if self.trained_digest and self.trained_digest == data.digest():
+            return "same"
+        if self.trained_on and data.source:
+            try:
+                same_file = Path(self.trained_on).resolve() == Path(data.source).resolve()
+            except OSError:
+                return None
+            if same_file:
+                return "changed" if self.trained_digest else "file"
+        return None
 
 
 def oversample(X: np.ndarray, y: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -183,7 +207,7 @@ def fit(data: Dataset, opts: TrainOptions, bins: dict[str, list[list[float]]] | 
     pipe = _fit(data.X, _labels(data), opts)
     if bins is None:
         bins = {n: [[float(data.X[:, i].min()), float(data.X[:, i].max())]] for i, n in enumerate(data.names)}
-    return SuccessModel(pipe, list(data.names), bins, {}, data.source)
+    return SuccessModel(pipe, list(data.names), bins, {}, data.source, data.digest())
 
 
 def train(
