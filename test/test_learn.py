@@ -136,6 +136,43 @@ def test_store_refuses_another_configuration_and_duplicates(tmp_path: Path) -> N
         CampaignStore(path, other, "square")
 
 
+def test_store_mismatch_names_what_differs(tmp_path: Path) -> None:
+    """The refusal dumped the whole stored configuration (~2 KB of JSON); now the values that differ."""
+    import dataclasses
+
+    from eda_ros.commands.campaign import effective_config
+
+    cfg = effective_config(CampaignConfig.from_yaml(), {}, None)
+    path = tmp_path / "campaign.sqlite"
+    CampaignStore(path, cfg, "square").close()
+
+    def refusal(config: CampaignConfig, shape: str = "square") -> str:
+        with pytest.raises(StoreMismatch) as err:
+            CampaignStore(path, config, shape)
+        text = str(err.value)
+        assert text.startswith(f"{path}: made by another campaign configuration (")
+        assert text.endswith("; use another --out or --force to start over") and len(text) < 600
+        return text
+
+    text = refusal(effective_config(cfg, {"force_threshold": 20.0}, None))
+    assert "(overrides.force_threshold: store 15.0, now 20.0);" in text
+    assert "(shape: store square, now circle);" in refusal(cfg, "circle")
+    wider = ((5.0, 10.0), (11.0, 90.0), (91.0, 200.0))
+    bins = [p if p.name != "k_A" else dataclasses.replace(p, bins=wider) for p in cfg.parameters]
+    text = refusal(dataclasses.replace(cfg, parameters=tuple(bins)))
+    assert "(parameters.k_A.bins[1][1]: store 80.0, now 90.0; parameters.k_A.bins[2][0]: store 81.0, " in text
+    stiff = {**cfg.overrides, "align_stiffness": [400.0, 400.0, 400.0, 7.0, 100.0, 100.0]}
+    text = refusal(dataclasses.replace(cfg, overrides=stiff, inputs={**cfg.inputs, "urdf": "0" * 16}))
+    assert "inputs.urdf: store " in text and ", now 0000000000000000" in text
+    assert "overrides.align_stiffness[3]: store 5.0, now 7.0" in text
+    fewer = dataclasses.replace(cfg, parameters=cfg.parameters[:7], seed=3, samples_per_cell=2)
+    text = refusal(fewer)
+    assert 'parameters.damp_r: store {"bins": [[0.1, 0.3], [0.4, 0.7], [0.8, 0.9]]}, now not set' in text
+    assert "samples_per_cell: store 1, now 2" in text and "seed: store 0, now 3" in text
+    text = refusal(dataclasses.replace(cfg, overrides={}))  # every Algorithm 1 value: six named
+    assert text.count(": store ") == 6 and f"; and {len(cfg.overrides) - 6} more)" in text
+
+
 def test_tsv_import_valid_and_malformed_lines(tmp_path: Path) -> None:
     good = tmp_path / "good.tsv"
     good.write_text(

@@ -2,7 +2,8 @@
 
 The primary key makes a duplicate impossible; each result is its own transaction, so a killed driver
 loses at most the trials still running, and a re-run skips every key already present. The store holds
-the campaign configuration and its hash; a store of another configuration is refused.
+the campaign configuration and its hash; a store of another configuration is refused, naming the values
+that differ.
 """
 
 from __future__ import annotations
@@ -37,6 +38,41 @@ RESULT_COLUMNS: tuple[tuple[str, str], ...] = (
 )
 #: The columns of a trial's hole displacement, in the order ``read_store`` returns them.
 HOLE_COLUMNS = ("hole_dx_mm", "hole_dy_mm", "hole_yaw_deg")
+
+
+MAX_DIFFERENCES = 6  # differing values a StoreMismatch names
+_MAX_VALUE_CHARS = 60
+
+
+def _short(value: Any) -> str:
+    text = value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+    return text if len(text) <= _MAX_VALUE_CHARS else text[: _MAX_VALUE_CHARS - 3] + "..."
+
+
+def config_differences(stored: Any, now: Any, key: str = "") -> list[str]:
+    """``key: store A, now B`` for each value of two configurations (JSON values) that differs, keys
+    dotted (``overrides.force_threshold``), list entries indexed where both lists have the same length;
+    8 and 8.0 differ (they hash differently)."""
+    if isinstance(stored, dict) and isinstance(now, dict):
+        out: list[str] = []
+        for k in sorted(set(stored) | set(now), key=str):
+            sub = f"{key}.{k}" if key else str(k)
+            if k not in stored:
+                out.append(f"{sub}: store not set, now {_short(now[k])}")
+            elif k not in now:
+                out.append(f"{sub}: store {_short(stored[k])}, now not set")
+            else:
+                out += config_differences(stored[k], now[k], sub)
+        return out
+    if isinstance(stored, list) and isinstance(now, list) and len(stored) == len(now):
+        return [
+            d
+            for i, (a, b) in enumerate(zip(stored, now, strict=True))
+            for d in config_differences(a, b, f"{key}[{i}]")
+        ]
+    if stored != now or type(stored) is not type(now):
+        return [f"{key or 'configuration'}: store {_short(stored)}, now {_short(now)}"]
+    return []
 
 
 class StoreMismatch(ValueError):
@@ -74,8 +110,8 @@ class CampaignStore:
             elif row[0] != self.config_hash:
                 other = self.db.execute("SELECT value FROM meta WHERE key='config'").fetchone()
                 raise StoreMismatch(
-                    f"{path}: made by another campaign configuration (hash {row[0]}, this one "
-                    f"{self.config_hash}); its configuration: {other[0] if other else '?'}; "
+                    f"{path}: made by another campaign configuration "
+                    f"({self._differences(other[0] if other else None, row[0], shape)}); "
                     "use another --out or --force to start over"
                 )
             self.db.execute("COMMIT")
@@ -83,6 +119,20 @@ class CampaignStore:
             self.db.execute("ROLLBACK")
             self.db.close()
             raise
+
+    def _differences(self, stored: str | None, stored_hash: str, shape: str) -> str:
+        """The values of the stored configuration (JSON) that differ from this one, short; the two hashes
+        if it cannot be read or nothing differs."""
+        now = json.loads(json.dumps({"shape": shape, **self.config.design_dict()}))
+        try:
+            diffs = config_differences(json.loads(stored), now) if stored is not None else []
+        except ValueError:
+            diffs = []
+        if not diffs:
+            return f"hash {stored_hash}, this one {self.config_hash}"
+        shown = "; ".join(diffs[:MAX_DIFFERENCES])
+        more = f"; and {len(diffs) - MAX_DIFFERENCES} more" if len(diffs) > MAX_DIFFERENCES else ""
+        return shown + more
 
     def _create(self, shape: str) -> None:
         params = ", ".join(f"{n} REAL NOT NULL" for n in self.names)
