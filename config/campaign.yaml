@@ -21,8 +21,9 @@ campaign:
   active:
     initial_trials: 64
     batch_per_worker: 4
-  # fixed Algorithm 1 overrides of every trial (eda-ros campaign --set adds to them); not a key that the
-  # parameters set per trial (align_stiffness, align_damping here): refused, Z would replace it
+  # fixed Algorithm 1 overrides of every trial (eda-ros campaign --set adds to them). A key whose every
+  # entry the parameters set per trial (align_stiffness, align_damping here) is refused: Z would replace
+  # it; of a key they set in part (e.g. only k_A), Z replaces those entries and the others stay
   overrides: {}
   parameters:
     k_x: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m

@@ -15,6 +15,7 @@ from ros_helpers import alive
 
 from eda_ros.cli import main
 from eda_ros.learn import CampaignConfig, load_dataset
+from eda_ros.learn.space import overrides_for
 
 REPO = Path(__file__).resolve().parents[1]
 # trials that end fast: no contact within a 4 mm search (~2 s of sim time)
@@ -353,11 +354,13 @@ def test_overrides_of_what_z_sets_are_refused(tmp_path: Path, capsys: pytest.Cap
     config = tmp_path / "c.yaml"
     config.write_text(
         "campaign:\n  overrides: {align_damping: [0.5, 0.5, 0.5, 0.5, 0.5, 0.5], search_step: 0.004}\n"
-        "  parameters:\n    damp_r: {bins: [[0.1, 0.3]]}\n"
+        "  parameters:\n    damp_t: {bins: [[0.1, 0.3]]}\n    damp_r: {bins: [[0.1, 0.3]]}\n"
     )
     assert main([*base, "--config", str(config)]) == 2
     err = capsys.readouterr().err
-    assert f"{config}: overrides.align_damping: set per trial by the campaign parameters damp_r" in err
+    assert f"{config}: overrides.align_damping: set per trial by the campaign parameters damp_t, damp_r" in (
+        err
+    )
     assert "search_step" not in err and not out.exists()
     # a key no parameter sets stays allowed, in the config and on the command line
     cfg = CampaignConfig.from_dict(
@@ -365,3 +368,7 @@ def test_overrides_of_what_z_sets_are_refused(tmp_path: Path, capsys: pytest.Cap
     )
     eff = effective_config(cfg, {"align_damping": [0.6] * 6}, None)
     assert eff.overrides["align_damping"] == [0.6] * 6
+    # so is one whose other entries it sets: a campaign over K_A alone keeps k_x = 500 from --set
+    eff = effective_config(cfg, {"align_stiffness": [500.0, 400, 400, 5, 100, 100]}, None)
+    z, _ = eff.sample(*next(iter(eff.keys())))
+    assert overrides_for(z, eff.overrides)["align_stiffness"] == [500.0, 400, 400, z["k_A"], 100, 100]

@@ -380,16 +380,23 @@ def overrides_for(z: dict[str, float], base: dict[str, Any]) -> dict[str, Any]:
 
 
 def keys_set_by(names: Iterable[str]) -> dict[str, list[str]]:
-    """Algorithm 1 key -> the parameters among ``names`` that set (entries of) it in every trial."""
-    out: dict[str, list[str]] = {}
+    """Algorithm 1 key -> the parameters among ``names`` that set every entry of it in every trial (a key
+    of which they set only some entries keeps the others from the overrides, so it is not listed)."""
+    entries: dict[str, set[int]] = {}
+    for key, idx, _, _ in KNOWN_PARAMETERS.values():
+        entries.setdefault(key, set()).update(idx)
+    setters: dict[str, list[str]] = {}
+    covered: dict[str, set[int]] = {}
     for name in names:
-        out.setdefault(KNOWN_PARAMETERS[name][0], []).append(name)
-    return out
+        key, idx, _, _ = KNOWN_PARAMETERS[name]
+        setters.setdefault(key, []).append(name)
+        covered.setdefault(key, set()).update(idx)
+    return {key: setters[key] for key in setters if covered[key] == entries[key]}
 
 
 def check_not_set_by_z(where: str, keys: Iterable[str], names: Iterable[str]) -> None:
-    """ValueError naming each of ``keys`` (overrides given at ``where``, e.g. ``--set ``) that the campaign
-    parameters ``names`` set per trial: Z would replace the value, silently."""
+    """ValueError naming each of ``keys`` (overrides given at ``where``, e.g. ``--set ``) whose every entry
+    the campaign parameters ``names`` set per trial: Z would replace the whole value, silently."""
     set_by = keys_set_by(names)
     clashes = [
         f"{where}{k}: set per trial by the campaign parameters {', '.join(set_by[k])}"
