@@ -1,6 +1,7 @@
 """Analytic checks of the EDA primitives: bases, submovements, oscillations, superposition."""
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -91,6 +92,20 @@ def test_rotations_about_one_axis_add_and_others_compose_on_so3():
     assert np.allclose(R @ R.T, np.eye(3), atol=1e-12)
 
 
+def _check_against_finite_differences(
+    make: Callable[[], VirtualTrajectory], times: tuple[float, ...], h: float, atol: float,
+    atol_accel: float | None = None,
+) -> None:
+    """x0's twist (and acceleration, with ``atol_accel``) at each of ``times`` [s] against central differences
+    of fresh trajectories from ``make`` at t +- h."""
+    for t in times:
+        plus, mid, minus = (make().evaluate(t + s) for s in (h, 0.0, -h))
+        assert np.allclose(mid.twist[:3], (plus.p - minus.p) / (2 * h), atol=atol)
+        assert np.allclose(mid.twist[3:], so3.log3(plus.R @ minus.R.T) / (2 * h), atol=atol)
+        if atol_accel is not None:
+            assert np.allclose(mid.accel, (plus.twist - minus.twist) / (2 * h), atol=atol_accel)
+
+
 def test_twist_and_accel_match_finite_differences_with_overlapping_rotations():
     def make():
         traj = VirtualTrajectory(np.array([0.5, 0.0, 0.4]), so3.exp3(np.array([math.pi, 0.0, 0.0])))
@@ -98,12 +113,7 @@ def test_twist_and_accel_match_finite_differences_with_overlapping_rotations():
         traj.add_submovement(Submovement(0.3, 0.9, [0.0, 0.01, 0.0], [0.0, -0.3, 0.0], basis="bump"), 0.0)
         return traj
 
-    for t in (0.2, 0.5, 0.8, 1.1):
-        h = 1e-5
-        plus, mid, minus = (make().evaluate(t + s) for s in (h, 0.0, -h))
-        assert np.allclose(mid.twist[:3], (plus.p - minus.p) / (2 * h), atol=1e-7)
-        assert np.allclose(mid.twist[3:], so3.log3(plus.R @ minus.R.T) / (2 * h), atol=1e-7)
-        assert np.allclose(mid.accel, (plus.twist - minus.twist) / (2 * h), atol=1e-5)
+    _check_against_finite_differences(make, (0.2, 0.5, 0.8, 1.1), 1e-5, 1e-7, 1e-5)
 
 
 def test_tool_frame_submovement_uses_x0_axes():
@@ -214,11 +224,7 @@ def test_tool_frame_oscillation_in_trajectory_matches_finite_difference():
         )
         return traj
 
-    for t in (0.15, 0.6, 1.3):
-        h = 1e-6
-        plus, mid, minus = (make().evaluate(t + s) for s in (h, 0.0, -h))
-        assert np.allclose(mid.twist[:3], (plus.p - minus.p) / (2 * h), atol=1e-6)
-        assert np.allclose(mid.twist[3:], so3.log3(plus.R @ minus.R.T) / (2 * h), atol=1e-6)
+    _check_against_finite_differences(make, (0.15, 0.6, 1.3), 1e-6, 1e-6)
 
 
 @pytest.mark.parametrize("frames", [("world",), ("tool",), ("tool", "tool"), ("world", "tool")])
@@ -237,12 +243,7 @@ def test_oscillations_about_several_axes_twist_and_accel_match_finite_difference
             )
         return traj
 
-    for t in (0.15, 0.6, 1.3, 1.9):
-        h = 1e-5
-        plus, mid, minus = (make().evaluate(t + s) for s in (h, 0.0, -h))
-        assert np.allclose(mid.twist[:3], (plus.p - minus.p) / (2 * h), atol=1e-6)
-        assert np.allclose(mid.twist[3:], so3.log3(plus.R @ minus.R.T) / (2 * h), atol=1e-6)
-        assert np.allclose(mid.accel, (plus.twist - minus.twist) / (2 * h), atol=1e-4)
+    _check_against_finite_differences(make, (0.15, 0.6, 1.3, 1.9), 1e-5, 1e-6, 1e-4)
 
 
 @pytest.mark.parametrize("scale", [1.0, 0.1, 0.02, 0.0])  # 0.02: the series branch
