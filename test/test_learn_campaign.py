@@ -372,3 +372,43 @@ def test_overrides_of_what_z_sets_are_refused(tmp_path: Path, capsys: pytest.Cap
     eff = effective_config(cfg, {"align_stiffness": [500.0, 400, 400, 5, 100, 100]}, None)
     z, _ = eff.sample(*next(iter(eff.keys())))
     assert overrides_for(z, eff.overrides)["align_stiffness"] == [500.0, 400, 400, z["k_A"], 100, 100]
+
+
+def test_campaign_records_a_bag_per_trial_and_the_store_keeps_its_path(tmp_path: Path) -> None:
+    """--bags DIR: every trial's rosbag2 bag, its path in the store; a bag left by a trial killed in flight
+    is replaced when its key runs again; a store made before the bag_path column gets it."""
+    import json
+    import sqlite3
+
+    from eda_ros.recording import read_bag
+
+    out, bags = tmp_path / "camp", tmp_path / "bags"
+    cell, sample = CampaignConfig.from_yaml().keys(1)[0]  # the grid's first key
+    leftover = bags / f"cell{cell}_sample{sample}"
+    leftover.mkdir(parents=True)  # what its trial killed in flight could leave behind
+    (leftover / "junk").write_text("partial")
+    args = ["campaign", "--shape", "square", "--out", str(out), "--limit", "2", "--workers", "1", *FAST]
+    assert main([*args, "--bags", str(bags)]) == 0
+    db = sqlite3.connect(out / "campaign.sqlite")
+    rows = db.execute("SELECT cell, sample, success, reason, bag_path FROM trials").fetchall()
+    db.close()
+    assert len(rows) == 2
+    for cell, sample, success, reason, bag_path in rows:
+        assert bag_path == str((bags / f"cell{cell}_sample{sample}").resolve())
+        bag = read_bag(bag_path)
+        assert bag.counts["/joint_states"] > 1000 and bag.counts["/eda/trial_result"] == 1
+        result = json.loads((Path(bag_path) / "trial.json").read_text())["result"]
+        assert result["success"] == bool(success) and result["reason"] == reason
+    assert not (leftover / "junk").exists()
+    assert main([*args, "--bags", str(tmp_path / "camp" / "campaign.sqlite")]) == 2  # a file
+
+    # an older store without the column: opened, the column added, earlier rows NULL
+    db = sqlite3.connect(out / "campaign.sqlite")
+    db.execute("ALTER TABLE trials DROP COLUMN bag_path")
+    db.commit()
+    db.close()
+    assert main([*args[:-4], "--limit", "3", *FAST]) == 0
+    db = sqlite3.connect(out / "campaign.sqlite")
+    paths = [r[0] for r in db.execute("SELECT bag_path FROM trials ORDER BY finished_unix")]
+    db.close()
+    assert paths == [None, None, None]

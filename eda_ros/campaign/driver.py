@@ -35,9 +35,10 @@ def run_campaign(
     strategy: Strategy,
     backend: Backend,
     progress: bool = True,
+    bag_dir: str | None = None,
 ) -> RunSummary:
     """Run the strategy's batches on the backend until it has none left; ``base`` holds the Algorithm 1
-    overrides Z does not set."""
+    overrides Z does not set; with ``bag_dir`` every trial records a bag there."""
     t0 = time.monotonic()
     done = strategy.done(store)
     ok = store.successes()
@@ -48,7 +49,7 @@ def run_campaign(
             queue = deque(batch)
             while queue or backend.pending():
                 while queue and backend.pending() < QUEUED_PER_WORKER * backend.workers:
-                    backend.submit(make_job(cfg, shape, base, *queue.popleft()))
+                    backend.submit(make_job(cfg, shape, base, *queue.popleft(), bag_dir))
                 for cell, sample, row in backend.wait():
                     z, _ = cfg.sample(cell, sample)
                     store.add(cell, sample, z, row)

@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import signal
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from eda_ros.learn.space import CampaignConfig, overrides_for
@@ -21,7 +23,8 @@ _WORLD: Any = None
 
 @dataclass(frozen=True)
 class Job:
-    """What one trial key runs: the workpiece, hole (mm, mm, deg), simulator seed, Algorithm 1 overrides."""
+    """What one trial key runs: the workpiece, hole (mm, mm, deg), simulator seed, Algorithm 1 overrides,
+    and the directory of its bag (None: not recorded)."""
 
     cell: int
     sample: int
@@ -31,13 +34,22 @@ class Job:
     hole_yaw_deg: float
     seed: int
     overrides: dict[str, Any]
+    bag_dir: str | None = None
 
 
-def make_job(cfg: CampaignConfig, shape: str, base: dict[str, Any], cell: int, sample: int) -> Job:
-    """The job of key (cell, sample): Z over ``base`` overrides, the key's hole and seed."""
+def make_job(
+    cfg: CampaignConfig, shape: str, base: dict[str, Any], cell: int, sample: int, bag_dir: str | None = None
+) -> Job:
+    """The job of key (cell, sample): Z over ``base`` overrides, the key's hole and seed; its bag goes
+    into ``bag_dir`` when given."""
     z, seed = cfg.sample(cell, sample)
     dx, dy, yaw = cfg.hole_of(cell, sample)
-    return Job(cell, sample, shape, dx, dy, yaw, seed, overrides_for(z, base))
+    return Job(cell, sample, shape, dx, dy, yaw, seed, overrides_for(z, base), bag_dir)
+
+
+def bag_of(job: Job) -> Path | None:
+    """Where the trial of ``job`` records its bag (None: not recorded)."""
+    return None if job.bag_dir is None else Path(job.bag_dir) / f"cell{job.cell}_sample{job.sample}"
 
 
 def init_worker(driver_pid: int | None = None) -> None:
@@ -82,9 +94,13 @@ def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
         seed=job.seed,
         overrides=job.overrides,
     )
+    bag = bag_of(job)
+    if bag is not None and bag.exists():  # left by this key's trial killed in flight: never stored
+        shutil.rmtree(bag)
+    res["bag_path"] = None if bag is None else str(bag)
     cpu0 = time.process_time()
     try:
-        r = run_trial(spec, world=_WORLD)
+        r = run_trial(spec, world=_WORLD, bag=bag)
         res.update(
             success=int(r.success),
             partial_success=int(r.partial_success),

@@ -53,6 +53,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--force", action="store_true", help="delete an existing store in --out and start over"
     )
+    parser.add_argument(
+        "--bags",
+        type=Path,
+        default=None,
+        help="record a rosbag2 bag of every trial into this directory (cell<N>_sample<M>; ~5-10 MB and "
+        "several times the wall time per trial); the store keeps each path",
+    )
 
 
 def trial_inputs() -> dict[str, str]:
@@ -112,6 +119,14 @@ def run(args: argparse.Namespace) -> int:
     if args.force:
         for suffix in ("", "-wal", "-shm"):
             Path(str(path) + suffix).unlink(missing_ok=True)
+    bag_dir = None
+    if args.bags is not None:
+        from eda_ros.recording.bag import check_bag_target
+
+        if args.bags.exists() and not args.bags.is_dir():
+            raise ValueError(f"--bags: {args.bags} is not a directory")
+        check_bag_target(args.bags / "probe")  # writable, with room for bags (RecordingError: exit 2)
+        bag_dir = str(args.bags.resolve())
     out.mkdir(parents=True, exist_ok=True)
     store = CampaignStore(path, cfg, args.shape)
     try:
@@ -125,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
         if done < strategy.total:
             backend = make_backend(args.backend, min(args.workers, strategy.total - done), args.ray_address)
             try:
-                run_campaign(cfg, args.shape, base, store, strategy, backend)
+                run_campaign(cfg, args.shape, base, store, strategy, backend, bag_dir=bag_dir)
             finally:
                 backend.close()
         count, ok = store.count(), store.successes()

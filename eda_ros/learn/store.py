@@ -35,6 +35,7 @@ RESULT_COLUMNS: tuple[tuple[str, str], ...] = (
     ("package_version", "TEXT"),
     ("git_revision", "TEXT"),
     ("finished_unix", "REAL"),
+    ("bag_path", "TEXT"),  # the trial's rosbag2 bag (eda-ros campaign --bags), NULL when not recorded
 )
 #: The columns of a trial's hole displacement, in the order ``read_store`` returns them.
 HOLE_COLUMNS = ("hole_dx_mm", "hole_dy_mm", "hole_yaw_deg")
@@ -107,7 +108,9 @@ class CampaignStore:
             row = self.db.execute("SELECT value FROM meta WHERE key='config_hash'").fetchone()
             if row is None:
                 self._create(shape)
-            elif row[0] != self.config_hash:
+            elif row[0] == self.config_hash:
+                self._add_missing_columns()
+            else:
                 other = self.db.execute("SELECT value FROM meta WHERE key='config'").fetchone()
                 raise StoreMismatch(
                     f"{path}: made by another campaign configuration "
@@ -133,6 +136,13 @@ class CampaignStore:
         shown = "; ".join(diffs[:MAX_DIFFERENCES])
         more = f"; and {len(diffs) - MAX_DIFFERENCES} more" if len(diffs) > MAX_DIFFERENCES else ""
         return shown + more
+
+    def _add_missing_columns(self) -> None:
+        """Result columns added since the store was made (e.g. bag_path), NULL in its earlier rows."""
+        have = {str(r[1]) for r in self.db.execute("PRAGMA table_info(trials)")}
+        for name, kind in RESULT_COLUMNS:
+            if name not in have:
+                self.db.execute(f"ALTER TABLE trials ADD COLUMN {name} {kind}")
 
     def _create(self, shape: str) -> None:
         params = ", ".join(f"{n} REAL NOT NULL" for n in self.names)
