@@ -123,10 +123,14 @@ class CampaignStore:
             self.db.close()
             raise
 
+    def _config_json(self, shape: str) -> str:
+        """The configuration as the store keeps it (meta ``config``): the shape and the design, JSON."""
+        return json.dumps({"shape": shape, **self.config.design_dict()}, sort_keys=True)
+
     def _differences(self, stored: str | None, stored_hash: str, shape: str) -> str:
         """The values of the stored configuration (JSON) that differ from this one, short; the two hashes
         if it cannot be read or nothing differs."""
-        now = json.loads(json.dumps({"shape": shape, **self.config.design_dict()}))
+        now = json.loads(self._config_json(shape))
         try:
             diffs = config_differences(json.loads(stored), now) if stored is not None else []
         except ValueError:
@@ -153,7 +157,7 @@ class CampaignStore:
         )
         meta = {
             "config_hash": self.config_hash,
-            "config": json.dumps({"shape": shape, **self.config.design_dict()}, sort_keys=True),
+            "config": self._config_json(shape),
             "parameters": json.dumps(self.names),
             "created_unix": str(time.time()),
         }
