@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ._rigid_body import rigid_body_terms
+
 # Flags returned by law_torque (bit mask).
 FORCE_LIMITED = 1
 JOINT_LIMIT_ACTIVE = 2
@@ -92,29 +94,30 @@ def spd_inverse(S: np.ndarray, out: np.ndarray) -> bool:
 
 @njit(cache=True)
 def model_terms(
-    J: np.ndarray,
-    M_src: np.ndarray,
-    nle_src: np.ndarray,
-    g_src: np.ndarray,
-    p_src: np.ndarray,
-    R_src: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    parents: np.ndarray,
+    frames: np.ndarray,
+    axes: np.ndarray,
+    inertias: np.ndarray,
+    gravity: np.ndarray,
+    armature: np.ndarray,
     reg: float,
     p: np.ndarray,
     R: np.ndarray,
+    J: np.ndarray,
     M: np.ndarray,
     nle: np.ndarray,
     g: np.ndarray,
+    ctdq: np.ndarray,
     Minv: np.ndarray,
     Lambda: np.ndarray,
 ) -> int:
-    """The rest of a RobotState from Pinocchio's buffers (``*_src``: M, nle, g and the TCP pose, copied into
-    p, R, M, nle, g): M^-1 into ``Minv`` and :func:`task_inertia` into ``Lambda``. Returns 0; 1 if M is not
-    positive definite (Minv and Lambda not set); 2 if J M^-1 J^T + reg I is not (Lambda not set)."""
-    p[:] = p_src
-    R[:, :] = R_src
-    M[:, :] = M_src
-    nle[:] = nle_src
-    g[:] = g_src
+    """Every array of a RobotState at (q, dq): the TCP pose, J, M, nle, g and C^T dq by
+    ``_rigid_body.rigid_body_terms`` (model arrays ``parents`` .. ``armature``), M^-1 into ``Minv`` and
+    :func:`task_inertia` into ``Lambda``. Returns 0; 1 if M is not positive definite (Minv and Lambda not
+    set); 2 if J M^-1 J^T + reg I is not (Lambda not set)."""
+    rigid_body_terms(q, dq, parents, frames, axes, inertias, gravity, armature, p, R, J, M, nle, g, ctdq)
     if not spd_inverse(M, Minv):
         return 1
     if not task_inertia(J, Minv, reg, Lambda):
@@ -400,18 +403,33 @@ def clamped_copy(tau: np.ndarray, torque_limit: np.ndarray, out: np.ndarray) -> 
 @njit(cache=True)
 def exp3(w: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of the rotation vector ``w`` [rad] (Rodrigues; series below 1e-8 rad)."""
-    w0, w1, w2 = w[0], w[1], w[2]
+    out = np.empty((3, 3))
+    _exp3_into(w[0], w[1], w[2], out)
+    return out
+
+
+@njit(cache=True)
+def _exp3_into(w0: float, w1: float, w2: float, out: np.ndarray) -> None:
+    """:func:`exp3` of (w0, w1, w2) into ``out`` (3, 3)."""
     theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
     if theta < 1e-8:
         a, b = 1.0, 0.5
     else:
         a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / (theta * theta)
-    return _rodrigues(w0, w1, w2, a, b)
+    _rodrigues_into(w0, w1, w2, a, b, out)
 
 
 @njit(cache=True)
 def left_jacobian(w: np.ndarray) -> np.ndarray:
     """J_l(w) (3, 3): d/dt exp(w) exp(w)^T = [J_l(w) w_dot]x (series below 1e-5 rad)."""
+    out = np.empty((3, 3))
+    _left_jacobian_into(w, out)
+    return out
+
+
+@njit(cache=True)
+def _left_jacobian_into(w: np.ndarray, out: np.ndarray) -> None:
+    """:func:`left_jacobian` into ``out`` (3, 3)."""
     w0, w1, w2 = w[0], w[1], w[2]
     theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
     if theta < 1e-5:
@@ -419,7 +437,7 @@ def left_jacobian(w: np.ndarray) -> np.ndarray:
     else:
         t2 = theta * theta
         a, b = (1.0 - math.cos(theta)) / t2, (theta - math.sin(theta)) / (t2 * theta)
-    return _rodrigues(w0, w1, w2, a, b)
+    _rodrigues_into(w0, w1, w2, a, b, out)
 
 
 @njit(cache=True)
@@ -427,6 +445,14 @@ def left_jacobian_rate(w: np.ndarray, w_dot: np.ndarray) -> np.ndarray:
     """(d/dt J_l(w)) w_dot (3,): the angular acceleration of exp(w(t)) beyond J_l(w) w_ddot. With
     J_l = I + a [w]x + b [w]x^2, theta = |w|, u = w x w_dot: a'(theta) theta_dot u
     + b'(theta) theta_dot w x u + b w_dot x u (zero when w and w_dot are parallel; series below 0.05 rad)."""
+    out = np.empty(3)
+    _left_jacobian_rate_into(w, w_dot, out)
+    return out
+
+
+@njit(cache=True)
+def _left_jacobian_rate_into(w: np.ndarray, w_dot: np.ndarray, out: np.ndarray) -> None:
+    """:func:`left_jacobian_rate` into ``out`` (3,)."""
     theta = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
     if theta < 0.05:
         t2 = theta * theta
@@ -438,19 +464,25 @@ def left_jacobian_rate(w: np.ndarray, w_dot: np.ndarray) -> np.ndarray:
         db = ((1.0 - cs) * theta - 3.0 * (theta - sn)) / (t4 * theta)
         b = (theta - sn) / (theta**3)
     c = w[0] * w_dot[0] + w[1] * w_dot[1] + w[2] * w_dot[2]  # theta theta_dot
-    u = _cross(w, w_dot)
-    wu = _cross(w, u)
-    wdu = _cross(w_dot, u)
-    out = np.empty(3)
+    u0, u1, u2 = _cross3(w[0], w[1], w[2], w_dot[0], w_dot[1], w_dot[2])
+    wu = _cross3(w[0], w[1], w[2], u0, u1, u2)
+    wdu = _cross3(w_dot[0], w_dot[1], w_dot[2], u0, u1, u2)
+    u = (u0, u1, u2)
     for i in range(3):
         out[i] = da * c * u[i] + db * c * wu[i] + b * wdu[i]
-    return out
 
 
 @njit(cache=True)
 def _rodrigues(w0: float, w1: float, w2: float, a: float, b: float) -> np.ndarray:
     """I + a [w]x + b [w]x^2."""
     out = np.empty((3, 3))
+    _rodrigues_into(w0, w1, w2, a, b, out)
+    return out
+
+
+@njit(cache=True)
+def _rodrigues_into(w0: float, w1: float, w2: float, a: float, b: float, out: np.ndarray) -> None:
+    """I + a [w]x + b [w]x^2 into ``out`` (3, 3)."""
     out[0, 0] = 1.0 - b * (w1 * w1 + w2 * w2)
     out[1, 1] = 1.0 - b * (w0 * w0 + w2 * w2)
     out[2, 2] = 1.0 - b * (w0 * w0 + w1 * w1)
@@ -460,33 +492,41 @@ def _rodrigues(w0: float, w1: float, w2: float, a: float, b: float) -> np.ndarra
     out[2, 0] = -a * w1 + b * w0 * w2
     out[1, 2] = -a * w0 + b * w1 * w2
     out[2, 1] = a * w0 + b * w1 * w2
-    return out
 
 
 @njit(cache=True)
 def _mv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
     out = np.empty(3)
-    for i in range(3):
-        out[i] = A[i, 0] * v[0] + A[i, 1] * v[1] + A[i, 2] * v[2]
+    _mv_into(A, v, out)
     return out
 
 
 @njit(cache=True)
-def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    out = np.empty((3, 3))
+def _mv_into(A: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+    """out = A v (3,); ``out`` must not be ``v``."""
+    for i in range(3):
+        out[i] = A[i, 0] * v[0] + A[i, 1] * v[1] + A[i, 2] * v[2]
+
+
+@njit(cache=True)
+def _mm_into(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
+    """out = A B (3, 3); ``out`` must be neither ``A`` nor ``B``."""
     for i in range(3):
         for j in range(3):
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
-    return out
 
 
 @njit(cache=True)
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
+    out[0], out[1], out[2] = _cross3(a[0], a[1], a[2], b[0], b[1], b[2])
     return out
+
+
+@njit(cache=True)
+def _cross3(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float) -> tuple[float, float, float]:
+    """a x b of two 3-vectors given by their components."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 # Oscillation rows of compose_trajectory / oscillation_offset: the envelope at t and the time since the
@@ -531,9 +571,10 @@ def oscillation_offset(row: np.ndarray, o: np.ndarray, do: np.ndarray, ddo: np.n
     tau = row[OSC_TAU]
     pattern = int(row[OSC_PATTERN])
     om = row[OSC_OMEGA]
-    p = np.zeros(6)
-    dp = np.zeros(6)
-    ddp = np.zeros(6)
+    # the pattern P(tau) and its derivatives first, in the outputs, then times the envelope
+    p, dp, ddp = o, do, ddo
+    for i in range(6):
+        p[i] = dp[i] = ddp[i] = 0.0
     if pattern == PATTERN_SINE:
         for i in range(6):
             _sinusoid(row, i, om, tau, p, dp, ddp)
@@ -555,9 +596,9 @@ def oscillation_offset(row: np.ndarray, o: np.ndarray, do: np.ndarray, ddo: np.n
             dp[i] = A * (growth * f + g * om * df)
             ddp[i] = A * (2.0 * growth * om * df - g * om * om * f)
     for i in range(6):
-        o[i] = e * p[i]
-        do[i] = de * p[i] + e * dp[i]
         ddo[i] = dde * p[i] + 2.0 * de * dp[i] + e * ddp[i]
+        do[i] = de * p[i] + e * dp[i]
+        o[i] = e * p[i]
 
 
 @njit(cache=True)
@@ -579,12 +620,17 @@ def compose_trajectory(
     their motion, whatever other oscillations add) or world axes (OSC_FRAME); p += o_lin,
     R = exp(o_rot) R in row order. Twist and acceleration are exact.
     """
-    pp = p_base.copy()
-    RR = R_base.copy()
-    v = np.zeros(3)
-    a = np.zeros(3)
-    w = np.zeros(3)
-    alpha = np.zeros(3)
+    # accumulated in the outputs: x0 of the base, then each submovement and oscillation on top
+    p[:] = p_base
+    R[:, :] = R_base
+    v, w = twist[:3], twist[3:]
+    a, alpha = accel[:3], accel[3:]
+    for j in range(6):
+        twist[j] = accel[j] = 0.0
+    E = np.empty((3, 3))
+    RR = np.empty((3, 3))  # E R before it is copied into R
+    Jl = np.empty((3, 3))
+    vec = np.empty((6, 3))  # 3-vector scratch
     for i in range(subs.shape[0]):
         s, ds, dds = subs[i, 0], subs[i, 1], subs[i, 2]
         if s == 0.0 and ds == 0.0:
@@ -592,51 +638,61 @@ def compose_trajectory(
         D = subs[i, 3:6]
         rot = subs[i, 6:9]
         for j in range(3):
-            pp[j] += s * D[j]
+            p[j] += s * D[j]
             v[j] += ds * D[j]
             a[j] += dds * D[j]
         # left-multiplying by E = exp(s omega): the previous angular velocity is rotated, the new one adds
-        E = exp3(s * rot)
-        RR = _mm(E, RR)
-        w_prev = _mv(E, w)
-        w_i = ds * rot
-        alpha = _mv(E, alpha) + _cross(w_i, w_prev) + dds * rot
-        w = w_prev + w_i
+        _exp3_into(s * rot[0], s * rot[1], s * rot[2], E)
+        _mm_into(E, R, RR)
+        R[:, :] = RR
+        w_prev, E_alpha = vec[0], vec[1]
+        _mv_into(E, w, w_prev)
+        _mv_into(E, alpha, E_alpha)
+        c = _cross3(ds * rot[0], ds * rot[1], ds * rot[2], w_prev[0], w_prev[1], w_prev[2])
+        for j in range(3):
+            alpha[j] = E_alpha[j] + c[j] + dds * rot[j]
+            w[j] = w_prev[j] + ds * rot[j]
     o = np.empty(6)
     do = np.empty(6)
     ddo = np.empty(6)
     # tool axes of the oscillations: x0 of the base and submovements, turning at (w_sub, alpha_sub)
-    R_sub, w_sub, alpha_sub = RR.copy(), w.copy(), alpha.copy()
+    R_sub, w_sub, alpha_sub = R.copy(), w.copy(), alpha.copy()
     for i in range(oscs.shape[0]):
         oscillation_offset(oscs[i], o, do, ddo)
         if oscs[i, OSC_FRAME] != 0.0:
             # tool-frame offset: express it (and its derivatives) in world axes
+            ow, dow, ddow = vec[0], vec[1], vec[2]
             for b in range(2):
                 sl = slice(3 * b, 3 * b + 3)
-                ow = _mv(R_sub, o[sl])
-                dow = _mv(R_sub, do[sl])
-                ddow = (_mv(R_sub, ddo[sl]) + 2.0 * _cross(w_sub, dow) + _cross(alpha_sub, ow)
-                        + _cross(w_sub, _cross(w_sub, ow)))  # fmt: skip
-                o[sl] = ow
-                do[sl] = dow + _cross(w_sub, ow)
-                ddo[sl] = ddow
-        E = exp3(o[3:])
-        Jl = left_jacobian(o[3:])
-        w_osc = _mv(Jl, do[3:])
-        w_rot = _mv(E, w)
-        pp += o[:3]
-        RR = _mm(E, RR)
-        alpha = (_mv(Jl, ddo[3:]) + left_jacobian_rate(o[3:], do[3:]) + _mv(E, alpha)
-                 + _cross(w_osc, w_rot))  # fmt: skip
-        a += ddo[:3]
-        v += do[:3]
-        w = w_osc + w_rot
-    p[:] = pp
-    R[:, :] = RR
-    twist[:3] = v
-    twist[3:] = w
-    accel[:3] = a
-    accel[3:] = alpha
+                _mv_into(R_sub, o[sl], ow)
+                _mv_into(R_sub, do[sl], dow)
+                _mv_into(R_sub, ddo[sl], ddow)
+                c1 = _cross3(w_sub[0], w_sub[1], w_sub[2], dow[0], dow[1], dow[2])
+                c2 = _cross3(alpha_sub[0], alpha_sub[1], alpha_sub[2], ow[0], ow[1], ow[2])
+                c3 = _cross3(w_sub[0], w_sub[1], w_sub[2], ow[0], ow[1], ow[2])
+                c4 = _cross3(w_sub[0], w_sub[1], w_sub[2], c3[0], c3[1], c3[2])
+                for j in range(3):
+                    o[3 * b + j] = ow[j]
+                    do[3 * b + j] = dow[j] + c3[j]
+                    ddo[3 * b + j] = ddow[j] + 2.0 * c1[j] + c2[j] + c4[j]
+        o_rot, do_rot, ddo_rot = o[3:], do[3:], ddo[3:]
+        _exp3_into(o_rot[0], o_rot[1], o_rot[2], E)
+        _left_jacobian_into(o_rot, Jl)
+        w_osc, w_rot, Jl_ddo, rate, E_alpha = vec[0], vec[1], vec[2], vec[3], vec[4]
+        _mv_into(Jl, do_rot, w_osc)
+        _mv_into(E, w, w_rot)
+        _mm_into(E, R, RR)
+        R[:, :] = RR
+        _mv_into(Jl, ddo_rot, Jl_ddo)
+        _left_jacobian_rate_into(o_rot, do_rot, rate)
+        _mv_into(E, alpha, E_alpha)
+        c = _cross3(w_osc[0], w_osc[1], w_osc[2], w_rot[0], w_rot[1], w_rot[2])
+        for j in range(3):
+            p[j] += o[j]
+            alpha[j] = Jl_ddo[j] + rate[j] + E_alpha[j] + c[j]
+            a[j] += ddo[j]
+            v[j] += do[j]
+            w[j] = w_osc[j] + w_rot[j]
 
 
 @njit(cache=True)
@@ -771,7 +827,7 @@ def law_step(
 @njit(cache=True)
 def momentum_observer(
     M: np.ndarray,
-    C: np.ndarray,
+    ctdq: np.ndarray,
     g: np.ndarray,
     dq: np.ndarray,
     tau: np.ndarray,
@@ -782,16 +838,15 @@ def momentum_observer(
     tau_ext_prev: np.ndarray,
     tau_ext: np.ndarray,
 ) -> None:
-    """One step of r = K_O (M dq - integral(tau - g + C^T dq + r) dt - p0): ``integral`` is advanced in place
-    with the previous residual ``tau_ext_prev`` (explicit Euler), the new residual goes into ``tau_ext``."""
+    """One step of r = K_O (M dq - integral(tau - g + C^T dq + r) dt - p0), ``ctdq`` = C(q, dq)^T dq:
+    ``integral`` is advanced in place with the previous residual ``tau_ext_prev`` (explicit Euler), the new
+    residual goes into ``tau_ext``."""
     n = dq.shape[0]
     for i in range(n):
-        ct = 0.0
         mom = 0.0
         for j in range(n):
-            ct += C[j, i] * dq[j]
             mom += M[i, j] * dq[j]
-        integral[i] += (tau[i] - g[i] + ct + tau_ext_prev[i]) * dt
+        integral[i] += (tau[i] - g[i] + ctdq[i] + tau_ext_prev[i]) * dt
         tau_ext[i] = gain * (mom - integral[i] - p0[i])
 
 
@@ -808,7 +863,7 @@ def low_pass(raw: np.ndarray, alpha: float, y: np.ndarray) -> None:
 @njit(cache=True)
 def estimate_wrench(
     M: np.ndarray,
-    C: np.ndarray,
+    ctdq: np.ndarray,
     g: np.ndarray,
     dq: np.ndarray,
     tau: np.ndarray,
@@ -828,7 +883,7 @@ def estimate_wrench(
     singular (observer advanced, ``wrench`` unchanged: the caller solves it another way)."""
     if not _finite(tau):
         return 1
-    momentum_observer(M, C, g, dq, tau, dt, gain, p0, integral, tau_ext_prev, tau_ext)
+    momentum_observer(M, ctdq, g, dq, tau, dt, gain, p0, integral, tau_ext_prev, tau_ext)
     raw = np.empty(6)
     if not damped_wrench(J, tau_ext, damping2, raw):
         return 2
@@ -879,22 +934,24 @@ def trajectory_law_step(
     R0: np.ndarray,
     twist0: np.ndarray,
     accel0: np.ndarray,
-    J: np.ndarray,
-    M_src: np.ndarray,
-    nle_src: np.ndarray,
-    g_src: np.ndarray,
-    p_src: np.ndarray,
-    R_src: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    parents: np.ndarray,
+    frames: np.ndarray,
+    axes: np.ndarray,
+    inertias: np.ndarray,
+    gravity: np.ndarray,
+    armature: np.ndarray,
     reg: float,
     p: np.ndarray,
     R: np.ndarray,
+    J: np.ndarray,
     M: np.ndarray,
     nle: np.ndarray,
     g: np.ndarray,
+    ctdq: np.ndarray,
     Minv: np.ndarray,
     Lambda: np.ndarray,
-    q: np.ndarray,
-    dq: np.ndarray,
     stiffness: np.ndarray,
     damping_ratio: np.ndarray,
     tool_frame: bool,
@@ -910,13 +967,15 @@ def trajectory_law_step(
     twist: np.ndarray,
 ) -> tuple[int, int, float, int, float, bool]:
     """One controller step in one call: x0 by :func:`compose_trajectory` into (p0, R0, twist0, accel0), the
-    model state by :func:`model_terms`, the law (:func:`law_step`, one diagonal impedance in x0 axes if
-    ``tool_frame`` else world axes) and :func:`motion_checks`.
+    model state at (q, dq) by :func:`model_terms`, the law (:func:`law_step`, one diagonal impedance in x0
+    axes if ``tool_frame`` else world axes) and :func:`motion_checks`.
 
     Returns (status, flags, energy, DOF, deviation, speed exceeded). Status 1 and 2 are
     :func:`model_terms`' and stop after it; 3: x0 is not finite, the law is not run."""
     compose_trajectory(p_base, R_base, subs, oscs, p0, R0, twist0, accel0)
-    status = model_terms(J, M_src, nle_src, g_src, p_src, R_src, reg, p, R, M, nle, g, Minv, Lambda)
+    status = model_terms(
+        q, dq, parents, frames, axes, inertias, gravity, armature, reg, p, R, J, M, nle, g, ctdq, Minv, Lambda
+    )
     if status != 0:
         return status, 0, 0.0, -1, 0.0, False
     if not (_finite(p0) and _finite(R0) and _finite(twist0)):

@@ -211,14 +211,13 @@ class ImpedanceLaw:
         usable = q.shape == (n,) and dq.shape == (n,) and _kernels.all_finite_pair(q, dq)
         if diagonal and usable:
             assert isinstance(impedance, CartesianImpedance)
-            raw = self.robot.raw_terms(q, dq)
-            state = self.robot.new_state(q, dq, raw.J)
+            robot = self.robot
+            state = robot.new_state(q, dq)
             const = self._constants()
             tau, F, e, twist = np.empty(n), np.empty(6), np.empty(6), np.empty(6)
             status, flags, energy, dof, dev, fast = _kernels.trajectory_law_step(
-                *x0_rows, x0.p, x0.R, x0.twist, x0.accel,
-                *raw, LAMBDA_REGULARISATION,
-                state.p, state.R, state.M, state.nle, state.g, state.Minv, state.Lambda, q, dq,
+                *x0_rows, x0.p, x0.R, x0.twist, x0.accel, q, dq, *robot.rigid_body, LAMBDA_REGULARISATION,
+                state.p, state.R, state.J, state.M, state.nle, state.g, state.ctdq, state.Minv, state.Lambda,
                 impedance.stiffness, impedance.damping_ratio, impedance.frame == "tool", const.config,
                 *self._posture(q, tau), limits, tau, F, e, twist,
             )  # fmt: skip

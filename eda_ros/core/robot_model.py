@@ -1,7 +1,10 @@
 """Robot model: a thin Pinocchio wrapper over one URDF, with a configurable TCP frame.
 
 Free functions take (model, data, ...) in Pinocchio style; :class:`RobotModel` bundles them for the
-control loop and returns a :class:`RobotState` with everything the law needs in one pass.
+control loop and returns a :class:`RobotState` with everything the law needs in one pass: Pinocchio
+parses the URDF and builds the model, and the control loop evaluates that model with one compiled pass
+(``_rigid_body``, checked against Pinocchio's algorithms in test/test_rigid_body.py) instead of four
+calls through Pinocchio's bindings.
 Jacobians are LOCAL_WORLD_ALIGNED: rows [v_tcp (world axes), omega (world axes)].
 """
 
@@ -16,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from . import _kernels
+from . import _kernels, _rigid_body
 from .validation import finite_array
 
 DEFAULT_TCP_FRAME = "peg_tip"
@@ -28,6 +31,52 @@ _REG6.setflags(write=False)
 def default_urdf_path() -> Path:
     """The iiwa 14 URDF shipped with eda_ros (also loaded by sim_bridge)."""
     return Path(str(resources.files("eda_ros") / "resources" / "urdf" / "iiwa14.urdf"))
+
+
+class RigidBodyParams(NamedTuple):
+    """The model in the layout of ``_rigid_body.rigid_body_terms`` (see that module's docstring)."""
+
+    parents: NDArray[np.int64]
+    frames: NDArray[np.float64]
+    axes: NDArray[np.float64]
+    inertias: NDArray[np.float64]
+    gravity: NDArray[np.float64]
+    armature: NDArray[np.float64]
+
+
+_UNIT_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+
+
+def rigid_body_params(model: pin.Model, frame_id: int) -> RigidBodyParams:
+    """The arrays of ``rigid_body_terms`` for ``model`` (revolute and prismatic joints only, else
+    ValueError naming the joint) with the TCP at frame ``frame_id``."""
+    n = model.njoints - 1
+    axes = np.zeros((n, 4))
+    for i in range(1, model.njoints):
+        kind = model.joints[i].shortname()
+        if kind[:-1] in ("JointModelR", "JointModelP") and kind[-1] in _UNIT_AXES:
+            axes[i - 1, :3] = _UNIT_AXES[kind[-1]]
+        elif kind in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
+            axes[i - 1, :3] = model.joints[i].extract().axis
+        else:
+            raise ValueError(f"model: joint {model.names[i]!r} is a {kind}; only revolute and prismatic "
+                             f"joints are supported")
+        axes[i - 1, 3] = _rigid_body.PRISMATIC if kind.startswith("JointModelP") else 0.0
+    frame = model.frames[frame_id]
+    if frame.parentJoint == 0:
+        raise ValueError(f"tcp_frame: {frame.name!r} is fixed to the base, not carried by a joint")
+    parents = np.array([*(model.parents[i] - 1 for i in range(1, model.njoints)), frame.parentJoint - 1])
+    placements = [model.jointPlacements[i] for i in range(1, model.njoints)] + [frame.placement]
+    frames = np.array([np.hstack([X.rotation, X.translation[:, None]]) for X in placements])
+    inertias = np.zeros((n, 10))
+    for i in range(1, model.njoints):
+        Y = model.inertias[i]
+        inertia = Y.inertia
+        inertias[i - 1] = [Y.mass, *Y.lever, inertia[0, 0], inertia[0, 1], inertia[0, 2], inertia[1, 1],
+                           inertia[1, 2], inertia[2, 2]]
+    return RigidBodyParams(parents.astype(np.int64), frames, axes, inertias,
+                           np.array(model.gravity.linear, dtype=np.float64),
+                           np.array(model.armature, dtype=np.float64))
 
 
 def frame_pose(model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int) -> pin.SE3:
@@ -43,24 +92,13 @@ def frame_jacobian(
     return pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
 
 
-class RawTerms(NamedTuple):
-    """Pinocchio's outputs at one (q, dq), in the argument order of ``_kernels.model_terms``: J (6, n)
-    LOCAL_WORLD_ALIGNED, M (n, n), nle (n,) [Nm], g (n,) [Nm], TCP position (3,) [m] and rotation (3, 3)."""
-
-    J: NDArray[np.float64]
-    M: NDArray[np.float64]
-    nle: NDArray[np.float64]
-    g: NDArray[np.float64]
-    p: NDArray[np.float64]
-    R: NDArray[np.float64]
-
-
 @dataclass
 class RobotState:
     """Model quantities at (q, dq). Shapes: n = number of joints.
 
     p (3,) [m] and R (3, 3): TCP pose in world (oMtcp); J (6, n) LOCAL_WORLD_ALIGNED; g (n,) gravity
-    torque [Nm]; nle (n,) = C(q, dq) dq + g [Nm]; M, Minv (n, n); Lambda (6, 6) task-space inertia.
+    torque [Nm]; nle (n,) = C(q, dq) dq + g [Nm]; M, Minv (n, n); Lambda (6, 6) task-space inertia;
+    ctdq (n,) = C(q, dq)^T dq [Nm] (for the momentum observer).
     """
 
     q: NDArray[np.float64]
@@ -73,6 +111,7 @@ class RobotState:
     M: NDArray[np.float64]
     Minv: NDArray[np.float64]
     Lambda: NDArray[np.float64]
+    ctdq: NDArray[np.float64]
 
     @property
     def twist(self) -> NDArray[np.float64]:
@@ -108,6 +147,8 @@ class RobotModel:
         self.model = model
         self.data = model.createData()
         self.tcp_id = fid
+        # the model in the layout of the compiled pass (_rigid_body) that evaluates it at every step
+        self.rigid_body = rigid_body_params(model, fid)
         self.n = model.nv
         self.joint_names = [model.names[i] for i in range(1, model.njoints)]
         self.effort_limit = np.array(model.effortLimit, dtype=np.float64)
@@ -155,25 +196,12 @@ class RobotModel:
             self.model, self.data, q
         )
 
-    def raw_terms(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RawTerms:
-        """Pinocchio's quantities at (q, dq) in its own buffers (valid until the next call on this model;
-        J is a fresh array). Inputs assumed finite with shape (n,)."""
-        m, d = self.model, self.data
-        M = pin.crba(m, d, q)  # the full symmetric matrix in Pinocchio >= 3
-        nle = pin.nonLinearEffects(m, d, q, dq)
-        g = pin.computeGeneralizedGravity(m, d, q)
-        J = pin.computeFrameJacobian(m, d, q, self.tcp_id, pin.LOCAL_WORLD_ALIGNED)  # also sets oMf[tcp]
-        oMtcp = d.oMf[self.tcp_id]
-        return RawTerms(J, M, nle, g, oMtcp.translation, oMtcp.rotation)
-
-    def new_state(
-        self, q: NDArray[np.float64], dq: NDArray[np.float64], J: NDArray[np.float64]
-    ) -> RobotState:
-        """A RobotState at (q, dq) with Jacobian J and every other array allocated, not yet set
-        (``_kernels.model_terms`` fills them; then :meth:`complete`)."""
+    def new_state(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RobotState:
+        """A RobotState at (q, dq) with every other array allocated, not yet set (``_kernels.model_terms``
+        fills them; then :meth:`complete`)."""
         n = self.n
-        return RobotState(q, dq, np.empty(3), np.empty((3, 3)), J, np.empty(n), np.empty(n), np.empty((n, n)),
-                          np.empty((n, n)), np.empty((6, 6)))  # fmt: skip
+        return RobotState(q, dq, np.empty(3), np.empty((3, 3)), np.empty((6, n)), np.empty(n), np.empty(n),
+                          np.empty((n, n)), np.empty((n, n)), np.empty((6, 6)), np.empty(n))  # fmt: skip
 
     def complete(self, st: RobotState, status: int) -> RobotState:
         """Finish ``st`` where ``_kernels.model_terms`` returned ``status`` != 0: M^-1 from Pinocchio (M not
@@ -187,9 +215,9 @@ class RobotModel:
 
     def update(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RobotState:
         """Every quantity of :class:`RobotState` at (q, dq), inputs assumed finite with shape (n,)."""
-        raw = self.raw_terms(q, dq)
-        st = self.new_state(q, dq, raw.J)
+        st = self.new_state(q, dq)
         status = _kernels.model_terms(
-            *raw, LAMBDA_REGULARISATION, st.p, st.R, st.M, st.nle, st.g, st.Minv, st.Lambda
-        )
+            q, dq, *self.rigid_body, LAMBDA_REGULARISATION,
+            st.p, st.R, st.J, st.M, st.nle, st.g, st.ctdq, st.Minv, st.Lambda,
+        )  # fmt: skip
         return self.complete(st, status) if status else st

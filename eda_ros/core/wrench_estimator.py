@@ -75,32 +75,27 @@ class ExternalWrenchEstimator:
         q = finite_vector("q", q, n)
         dq = finite_vector("dq", dq, n)
         tau = finite_vector("tau_measured", tau_measured, n)
-        m, d = self.robot.model, self.data
-        J = pin.computeFrameJacobian(m, d, q, self.robot.tcp_id, pin.LOCAL_WORLD_ALIGNED)
-        M = pin.crba(m, d, q)
-        C = pin.computeCoriolisMatrix(m, d, q, dq)
-        g = pin.computeGeneralizedGravity(m, d, q)
-        return self._estimate(M, C, g, dq, tau, dt, J)
+        st = self.robot.update(q, dq)
+        return self._estimate(st.M, st.ctdq, st.g, st.dq, tau, dt, st.J)
 
     def update_from_state(
         self, state: RobotState, tau_measured: NDArray[np.float64], dt: float
     ) -> NDArray[np.float64]:
         """:meth:`update` reusing the model quantities the controller computed at the same (q, dq).
 
-        ``state`` is what :meth:`RobotModel.update` returned (M, g and J are taken from it; only
-        C(q, dq)^T dq is computed here). Same result as :meth:`update` up to floating-point rounding.
+        ``state`` is what :meth:`RobotModel.update` returned (M, C^T dq, g and J are taken from it): the
+        same result as :meth:`update`.
         """
         n = self.robot.n
         tau = tau_measured
         if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != (n,):
             tau = finite_array("tau_measured", tau_measured, (n,))
-        C = pin.computeCoriolisMatrix(self.robot.model, self.data, state.q, state.dq)
-        return self._estimate(state.M, C, state.g, state.dq, tau, dt, state.J)
+        return self._estimate(state.M, state.ctdq, state.g, state.dq, tau, dt, state.J)
 
     def _estimate(
         self,
         M: NDArray[np.float64],
-        C: NDArray[np.float64],
+        ctdq: NDArray[np.float64],
         g: NDArray[np.float64],
         dq: NDArray[np.float64],
         tau: NDArray[np.float64],
@@ -112,7 +107,7 @@ class ExternalWrenchEstimator:
         damping2, alpha = self._constants(dt)
         tau_ext = np.empty(self.robot.n)
         status = _kernels.estimate_wrench(
-            M, C, g, dq, tau, dt, self.config.observer_gain, self._p0, self._integral,
+            M, ctdq, g, dq, tau, dt, self.config.observer_gain, self._p0, self._integral,
             self.tau_ext, tau_ext, J, damping2, alpha, self.wrench,
         )  # fmt: skip
         if status == 1:

@@ -88,7 +88,7 @@ class Oscillation:
             self._length = None
         self._cancel: tuple[float, float, float] | None = None
         a, b = self.axes
-        self._constants = [
+        self.kernel_constants = [
             float(PATTERNS.index(self.pattern)), 2.0 * math.pi * self.frequency, self.ratio, self.growth,
             float(a), float(b), 1.0 if self.frame == "tool" else 0.0, *self.amplitude.tolist(),
             *self.phase.tolist(),
@@ -144,7 +144,7 @@ class Oscillation:
         e, de, dde = self.envelope(t)
         if e == 0.0 and de == 0.0 and dde == 0.0:
             return None
-        return [e, de, dde, t - self.start_time, *self._constants]
+        return [e, de, dde, t - self.start_time, *self.kernel_constants]
 
 
 def _fall(dt: float, fall_time: float, start_value: float) -> tuple[float, float, float]:

@@ -56,6 +56,9 @@ class VirtualTrajectory:
         self.R_base = R
         self.submovements: list[Submovement] = []
         self.oscillations: list[Oscillation] = []
+        # the rows of kernel_inputs, constants filled in, built again whenever a list changes
+        self._sub_table: NDArray[np.float64] | None = None
+        self._osc_table: NDArray[np.float64] | None = None
 
     def add_submovement(self, sm: Submovement, t_now: float) -> Submovement:
         """Add ``sm`` (a tool-frame one in x0 axes at max(t_now, start)); returns it in world axes."""
@@ -63,11 +66,13 @@ class VirtualTrajectory:
             sm = sm.in_world(self._sub_pose(max(t_now, sm.start_time))[1])
         self.submovements.append(sm)
         self.submovements.sort(key=lambda m: m.start_time)
+        self._sub_table = None
         return sm
 
     def add_oscillation(self, osc: Oscillation) -> None:
         """Overlay ``osc``."""
         self.oscillations.append(osc)
+        self._osc_table = None
 
     def cancel(self, ids: set[int] | None, t: float) -> list[int]:
         """Stop primitives whose id is in ``ids`` (None = all) at ``t`` [s]; returns the ids stopped."""
@@ -103,19 +108,43 @@ class VirtualTrajectory:
 
     def kernel_inputs(self, t: float) -> TrajectoryRows:
         """What ``_kernels.compose_trajectory`` needs for x0 at ``t`` [s] (finished primitives folded into the
-        base or dropped first; the same non-decreasing times as :meth:`evaluate`)."""
+        base or dropped first; the same non-decreasing times as :meth:`evaluate`). The row arrays are this
+        trajectory's own: the next call overwrites them."""
         if self.submovements:
             self._fold(t)
         if self.oscillations and any(o.finished(t) for o in self.oscillations):
             self.oscillations = [o for o in self.oscillations if not o.finished(t)]
-        rows = [row for row in (osc.kernel_row(t) for osc in self.oscillations) if row is not None]
-        return self.p_base, self.R_base, self._sub_rows(t), np.array(rows) if rows else _NO_OSCILLATION
+            self._osc_table = None
+        return self.p_base, self.R_base, self._sub_rows(t), self._osc_rows(t)
 
     def _sub_rows(self, t: float) -> NDArray[np.float64]:
         """The submovement rows of ``_kernels.compose_trajectory`` at ``t`` [s]."""
-        if not self.submovements:
+        subs = self.submovements
+        if not subs:
             return _NO_SUBMOVEMENT
-        return np.array([[*sm.profile(t), *sm.kernel_constants] for sm in self.submovements])
+        table = self._sub_table
+        if table is None:
+            table = self._sub_table = np.array([[0.0, 0.0, 0.0, *sm.kernel_constants] for sm in subs])
+        for i, sm in enumerate(subs):
+            table[i, :3] = sm.profile(t)
+        return table
+
+    def _osc_rows(self, t: float) -> NDArray[np.float64]:
+        """The oscillation rows of ``_kernels.compose_trajectory`` at ``t`` [s]: one per oscillation whose
+        envelope is not zero there."""
+        oscs = self.oscillations
+        if not oscs:
+            return _NO_OSCILLATION
+        table = self._osc_table
+        if table is None:
+            table = self._osc_table = np.array([[0.0] * 4 + osc.kernel_constants for osc in oscs])
+        for i, osc in enumerate(oscs):
+            e, de, dde = osc.envelope(t)
+            if e == 0.0 and de == 0.0 and dde == 0.0:  # one has not started (or has just ended): the others
+                rows = [row for row in (o.kernel_row(t) for o in oscs) if row is not None]
+                return np.array(rows) if rows else _NO_OSCILLATION
+            table[i, :4] = e, de, dde, t - osc.start_time
+        return table
 
     def _sub_pose(
         self, t: float
@@ -129,6 +158,7 @@ class VirtualTrajectory:
     def _fold(self, t: float) -> None:
         while self.submovements and self.submovements[0].finished(t):
             sm = self.submovements.pop(0)
+            self._sub_table = None
             s = sm.profile(t)[0]
             self.p_base = self.p_base + s * sm.displacement
             self.R_base = so3.exp3(s * sm.rotation) @ self.R_base
