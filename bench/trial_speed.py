@@ -6,7 +6,9 @@ all shapes (as a campaign worker does) after a 10 ms warm-up trial (compiled ker
 built). The per-step breakdown wraps the runner's calls (physics step, joint-state read, estimator,
 controller, sequencer) with perf_counter in this process only; the wrappers themselves cost well under
 1 us per call, and ``--no-breakdown`` runs without them. The machine may be shared: the load average
-is printed with the figures, and ratios are only comparable within one run.
+is printed with the figures, and the column ``stolen`` is the share of the run's CPU time the hypervisor
+gave to other guests (``steal`` of /proc/stat, on the cores this process may use); ratios are only
+comparable within one run.
 """
 
 from __future__ import annotations
@@ -34,6 +36,24 @@ PARTS: tuple[tuple[str, Any, str], ...] = (
     ("sequencer", Algorithm1, "update"),
     ("commands", runner, "apply_commands"),
 )
+
+
+def cpu_jiffies() -> tuple[int, int]:
+    """(stolen, total) jiffies of /proc/stat summed over the cores this process may run on; (0, 0) where
+    there is no /proc/stat."""
+    cores = {f"cpu{c}" for c in os.sched_getaffinity(0)}
+    stolen = total = 0
+    try:
+        with open("/proc/stat", encoding="ascii") as f:
+            for line in f:
+                name, *fields = line.split()
+                if name in cores:
+                    values = [int(x) for x in fields[:8]]  # user nice system idle iowait irq softirq steal
+                    stolen += values[7]
+                    total += sum(values)
+    except OSError:
+        return 0, 0
+    return stolen, total
 
 
 @contextmanager
@@ -72,6 +92,7 @@ def main() -> None:
     for shape in args.shapes:
         run_trial(TrialSpec(shape, max_sim_time=0.01), world=world)  # warm-up: load kernels, build URDF
         totals: dict[str, float] = {}
+        cpu0 = cpu_jiffies()
         t0 = time.perf_counter()
         if args.no_breakdown:
             res = run_trial(TrialSpec(shape), world=world)
@@ -79,23 +100,25 @@ def main() -> None:
             with timed_parts(totals):
                 res = run_trial(TrialSpec(shape), world=world)
         wall = time.perf_counter() - t0
-        rows.append((shape, res, wall, totals))
+        cpu1 = cpu_jiffies()
+        stolen = (cpu1[0] - cpu0[0]) / max(1, cpu1[1] - cpu0[1])
+        rows.append((shape, res, wall, totals, stolen))
     print()
     header = f"{'shape':10} {'sim_time_s':>10} {'wall_time_s':>11} {'ratio':>7} {'steps':>7} {'us/step':>8}"
-    print(header + "  outcome")
-    for shape, res, wall, _ in rows:
+    print(header + f" {'stolen':>7}  outcome")
+    for shape, res, wall, _, stolen in rows:
         steps = max(1, round(res.sim_time_s * 1000.0))
         outcome = f"{'success' if res.success else 'failure'}, depth {res.final_depth_mm:.3f} mm"
         print(
             f"{shape:10} {res.sim_time_s:10.3f} {wall:11.3f} {res.sim_time_s / wall:7.2f} {steps:7d} "
-            f"{1e6 * wall / steps:8.1f}  {outcome}"
+            f"{1e6 * wall / steps:8.1f} {100.0 * stolen:6.1f}%  {outcome}"
         )
     if not args.no_breakdown:
         labels = [label for label, _, _ in PARTS] + ["other"]
         print()
         print("per-step breakdown [us/step] ('other': the runner's own loop and the world reset):")
         print(f"{'shape':10} " + " ".join(f"{label:>11}" for label in labels))
-        for shape, res, wall, totals in rows:
+        for shape, res, wall, totals, _ in rows:
             steps = max(1, round(res.sim_time_s * 1000.0))
             other = wall - sum(totals.values())
             vals = [totals[label] for label, _, _ in PARTS] + [other]

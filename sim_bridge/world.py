@@ -57,6 +57,11 @@ NODE_SECTION = "node"
 #: Largest hole offset from the nominal position along x and y accepted by ``reset`` [m].
 MAX_HOLE_OFFSET = 0.1
 _JOINT_POSITION, _JOINT_VELOCITY = itemgetter(0), itemgetter(1)  # fields of pb.getJointStates
+# The table and the prism fixture are static rigid bodies, not multibodies with a fixed base: the same
+# contacts (depth, force and penetration of the trials agree to 1 um / 1 mN, all sweeps succeed), 5-15 %
+# less time per contact step (bench/trial_speed.py). The compounds of the "boxes" fixture stay
+# multibodies: as rigid bodies their chamfer edges were found 0.16 mm off (test_sim_world.py).
+_STATIC: dict[str, Any] = {"useMaximalCoordinates": True}
 _CONTACT_DISTANCE = itemgetter(8)  # field of pb.getContactPoints [m], negative = penetration
 
 
@@ -328,7 +333,8 @@ class SimWorld:
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=th.tolist(), physicsClientId=cid)
         vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=th.tolist(), rgbaColor=[0.55, 0.45, 0.35, 1],
                                    physicsClientId=cid)
-        self._table = pb.createMultiBody(0.0, col, vis, basePosition=table_pos, physicsClientId=cid)
+        self._table = pb.createMultiBody(0.0, col, vis, basePosition=table_pos, **_STATIC,
+                                         physicsClientId=cid)
 
         self._fixture_ids = []
         if cfg.fixture_shapes == "prisms":
@@ -395,7 +401,7 @@ class SimWorld:
         pos = self._hole_pos.tolist()
         for verts in wp.side_prisms(inset=FIXTURE_MARGIN):
             col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts.tolist(), physicsClientId=cid)
-            self._fixture_ids.append(pb.createMultiBody(0.0, col, -1, basePosition=pos,
+            self._fixture_ids.append(pb.createMultiBody(0.0, col, -1, basePosition=pos, **_STATIC,
                                                         baseOrientation=hole_q.tolist(), physicsClientId=cid))
         floor = wp.floor_box()
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=floor.half_extents.tolist(),
@@ -406,7 +412,7 @@ class SimWorld:
             visualFramePositions=[b.centre.tolist() for b in boxes],
             visualFrameOrientations=[b.quaternion_xyzw().tolist() for b in boxes],
             rgbaColors=[[0.3, 0.45, 0.7, 1.0]] * len(boxes), physicsClientId=cid)
-        self._fixture_ids.append(pb.createMultiBody(0.0, col, vis, basePosition=pos,
+        self._fixture_ids.append(pb.createMultiBody(0.0, col, vis, basePosition=pos, **_STATIC,
                                                     baseOrientation=hole_q.tolist(), physicsClientId=cid))
 
     # ------------------------------------------------------------------ stepping

@@ -30,12 +30,6 @@ def all_finite(q: np.ndarray, dq: np.ndarray, p0: np.ndarray, R0: np.ndarray, tw
 
 
 @njit(cache=True)
-def all_finite_pair(a: np.ndarray, b: np.ndarray) -> bool:
-    """True if no element of ``a`` or ``b`` (e.g. q and dq) is NaN or infinite."""
-    return _finite(a) and _finite(b)
-
-
-@njit(cache=True)
 def _finite(a: np.ndarray) -> bool:
     for x in a.flat:
         if not math.isfinite(x):
@@ -971,7 +965,10 @@ def trajectory_law_step(
     axes if ``tool_frame`` else world axes) and :func:`motion_checks`.
 
     Returns (status, flags, energy, DOF, deviation, speed exceeded). Status 1 and 2 are
-    :func:`model_terms`' and stop after it; 3: x0 is not finite, the law is not run."""
+    :func:`model_terms`' and stop after it; 3: x0 is not finite, the law is not run; 4: q or dq is not
+    finite, nothing is run."""
+    if not (_finite(q) and _finite(dq)):
+        return 4, 0, 0.0, -1, 0.0, False
     compose_trajectory(p_base, R_base, subs, oscs, p0, R0, twist0, accel0)
     status = model_terms(
         q, dq, parents, frames, axes, inertias, gravity, armature, reg, p, R, J, M, nle, g, ctdq, Minv, Lambda

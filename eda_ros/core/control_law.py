@@ -208,8 +208,7 @@ class ImpedanceLaw:
         n = self.robot.n
         x0 = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
         diagonal = isinstance(impedance, CartesianImpedance) and impedance.is_diagonal
-        usable = q.shape == (n,) and dq.shape == (n,) and _kernels.all_finite_pair(q, dq)
-        if diagonal and usable:
+        if diagonal and q.shape == (n,) and dq.shape == (n,):
             assert isinstance(impedance, CartesianImpedance)
             robot = self.robot
             state = robot.new_state(q, dq)
@@ -228,6 +227,8 @@ class ImpedanceLaw:
                 if out.error:  # the safe torque: no pose error to check, the measured speed still counts
                     dof, dev = -1, 0.0
                 return out, state, x0, MotionChecks(dof, dev, fast, twist)
+            if status == 4:  # q or dq not finite: x0 was not composed
+                _kernels.compose_trajectory(*x0_rows, x0.p, x0.R, x0.twist, x0.accel)
         else:  # the law's own checks, or an impedance given as matrices
             _kernels.compose_trajectory(*x0_rows, x0.p, x0.R, x0.twist, x0.accel)
         # the separate path (also where the model needs Pinocchio's inverse or a pseudo-inverse)

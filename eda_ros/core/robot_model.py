@@ -122,8 +122,11 @@ class RobotState:
 class RobotModel:
     """A fixed-base serial robot with a TCP frame.
 
+    The model's parameters are read once, here, into :attr:`rigid_body` (the arrays :meth:`update`
+    evaluates): build a new RobotModel after changing ``model``.
+
     Args:
-        model: Pinocchio model.
+        model: Pinocchio model (revolute and prismatic joints).
         tcp_frame: name of the TCP frame in the URDF.
         tcp_offset: optional extra fixed transform from that frame to the TCP (a new frame ``tcp`` is added).
     """
