@@ -112,9 +112,11 @@ class VirtualTrajectory:
         trajectory's own: the next call overwrites them."""
         if self.submovements:
             self._fold(t)
-        if self.oscillations and any(o.finished(t) for o in self.oscillations):
-            self.oscillations = [o for o in self.oscillations if not o.finished(t)]
-            self._osc_table = None
+        for osc in self.oscillations:
+            if osc.finished(t):
+                self.oscillations = [o for o in self.oscillations if not o.finished(t)]
+                self._osc_table = None
+                break
         return self.p_base, self.R_base, self._sub_rows(t), self._osc_rows(t)
 
     def _sub_rows(self, t: float) -> NDArray[np.float64]:
@@ -126,7 +128,7 @@ class VirtualTrajectory:
         if table is None:
             table = self._sub_table = np.array([[0.0, 0.0, 0.0, *sm.kernel_constants] for sm in subs])
         for i, sm in enumerate(subs):
-            table[i, :3] = sm.profile(t)
+            table[i, 0], table[i, 1], table[i, 2] = sm.profile(t)
         return table
 
     def _osc_rows(self, t: float) -> NDArray[np.float64]:
@@ -143,7 +145,7 @@ class VirtualTrajectory:
             if e == 0.0 and de == 0.0 and dde == 0.0:  # one has not started (or has just ended): the others
                 rows = [row for row in (o.kernel_row(t) for o in oscs) if row is not None]
                 return np.array(rows) if rows else _NO_OSCILLATION
-            table[i, :4] = e, de, dde, t - osc.start_time
+            table[i, 0], table[i, 1], table[i, 2], table[i, 3] = e, de, dde, t - osc.start_time
         return table
 
     def _sub_pose(
