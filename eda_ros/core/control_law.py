@@ -265,15 +265,16 @@ class ImpedanceLaw:
         """The LawOutput of one ``law_step`` (the safe torque if it was not finite); remembers the torque."""
         if flags & _kernels.NON_FINITE:
             return self._safe(q, dq, "non-finite torque from the law (check the impedance and x0)")
-        out = LawOutput(
+        out = LawOutput(  # positional: this runs at every step
             tau,
             F,
             energy,
-            torque_limited=bool(flags & _kernels.TORQUE_LIMITED),
-            torque_rate_limited=bool(flags & _kernels.TORQUE_RATE_LIMITED),
-            force_limited=bool(flags & _kernels.FORCE_LIMITED),
-            joint_limit_active=bool(flags & _kernels.JOINT_LIMIT_ACTIVE),
-            pose_error=e,
+            flags & _kernels.TORQUE_LIMITED != 0,
+            flags & _kernels.TORQUE_RATE_LIMITED != 0,
+            flags & _kernels.FORCE_LIMITED != 0,
+            flags & _kernels.JOINT_LIMIT_ACTIVE != 0,
+            "",
+            e,
         )
         self.tau_prev = tau
         return out
