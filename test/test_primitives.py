@@ -151,6 +151,36 @@ def test_cancel_freezes_a_submovement():
     assert traj.active_ids(2.0) == ([], [])
 
 
+def test_rows_kept_between_steps_follow_every_change_of_the_primitives():
+    """x0 evaluated at every step (rows kept and updated in place) equals a trajectory built afresh for
+    each sample from the same primitives: through adds, folds, a cancel, and an oscillation before its
+    start (its envelope is zero, so its row is left out)."""
+    ops = [
+        (0.0, lambda tr: tr.add_submovement(Submovement(0.0, 0.5, [0.02, 0, 0], [0, 0, 0.1], id=1), 0.0)),
+        (0.2, lambda tr: tr.add_oscillation(
+            Oscillation(0.4, np.array([0.0, 0.003, 0, 0, 0, 0.02]), 4.0, rise_time=0.1, frame="tool", id=2))),
+        (0.3, lambda tr: tr.add_submovement(Submovement(0.3, 0.7, [0, 0.01, -0.01], [0.05, 0, 0], id=3), 0.3)),
+        (0.5, lambda tr: tr.add_oscillation(Oscillation(0.5, np.array([0.002, 0, 0, 0, 0, 0]), 3.0, id=5))),
+        (0.7, lambda tr: tr.cancel({2}, 0.7)),
+        (1.2, lambda tr: tr.add_submovement(Submovement(1.2, 0.4, [0, 0, 0.01], [0, 0.1, 0], id=4), 1.2)),
+    ]
+    stepped = VirtualTrajectory(np.zeros(3), np.eye(3))
+    done = 0
+    for k in range(1800):
+        t = k * 1e-3
+        while done < len(ops) and ops[done][0] <= t:
+            ops[done][1](stepped)
+            done += 1
+        x0 = stepped.evaluate(t)
+        if k % 97 == 0:
+            fresh = VirtualTrajectory(np.zeros(3), np.eye(3))
+            for t_op, op in ops[:done]:
+                op(fresh)
+            ref = fresh.evaluate(t)
+            for a, b in ((x0.p, ref.p), (x0.R, ref.R), (x0.twist, ref.twist), (x0.accel, ref.accel)):
+                np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12, err_msg=f"t = {t}")
+
+
 @pytest.mark.parametrize("basis", ["min_jerk", "bump"])
 def test_a_submovement_cancelled_before_its_start_is_done_at_once(basis: str) -> None:
     traj = VirtualTrajectory(np.zeros(3), np.eye(3))
