@@ -159,7 +159,8 @@ def test_rows_kept_between_steps_follow_every_change_of_the_primitives():
         (0.0, lambda tr: tr.add_submovement(Submovement(0.0, 0.5, [0.02, 0, 0], [0, 0, 0.1], id=1), 0.0)),
         (0.2, lambda tr: tr.add_oscillation(
             Oscillation(0.4, np.array([0.0, 0.003, 0, 0, 0, 0.02]), 4.0, rise_time=0.1, frame="tool", id=2))),
-        (0.3, lambda tr: tr.add_submovement(Submovement(0.3, 0.7, [0, 0.01, -0.01], [0.05, 0, 0], id=3), 0.3)),
+        (0.3, lambda tr: tr.add_submovement(Submovement(0.3, 0.7, [0, 0.01, -0.01], [0.05, 0, 0], id=3),
+                                            0.3)),
         (0.5, lambda tr: tr.add_oscillation(Oscillation(0.5, np.array([0.002, 0, 0, 0, 0, 0]), 3.0, id=5))),
         (0.7, lambda tr: tr.cancel({2}, 0.7)),
         (1.2, lambda tr: tr.add_submovement(Submovement(1.2, 0.4, [0, 0, 0.01], [0, 0.1, 0], id=4), 1.2)),
@@ -174,7 +175,7 @@ def test_rows_kept_between_steps_follow_every_change_of_the_primitives():
         x0 = stepped.evaluate(t)
         if k % 97 == 0:
             fresh = VirtualTrajectory(np.zeros(3), np.eye(3))
-            for t_op, op in ops[:done]:
+            for _, op in ops[:done]:
                 op(fresh)
             ref = fresh.evaluate(t)
             for a, b in ((x0.p, ref.p), (x0.R, ref.R), (x0.twist, ref.twist), (x0.accel, ref.accel)):
