@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._rigid_body import rigid_body_terms
+from . import _rigid_body  # a module, not its names: _rigid_body imports this module too
 
 # Flags returned by law_torque (bit mask).
 FORCE_LIMITED = 1
@@ -111,7 +111,9 @@ def model_terms(
     ``_rigid_body.rigid_body_terms`` (model arrays ``parents`` .. ``armature``), M^-1 into ``Minv`` and
     :func:`task_inertia` into ``Lambda``. Returns 0; 1 if M is not positive definite (Minv and Lambda not
     set); 2 if J M^-1 J^T + reg I is not (Lambda not set)."""
-    rigid_body_terms(q, dq, parents, frames, axes, inertias, gravity, armature, p, R, J, M, nle, g, ctdq)
+    _rigid_body.rigid_body_terms(
+        q, dq, parents, frames, axes, inertias, gravity, armature, p, R, J, M, nle, g, ctdq
+    )
     if not spd_inverse(M, Minv):
         return 1
     if not task_inertia(J, Minv, reg, Lambda):

@@ -31,8 +31,9 @@ import math
 import numpy as np
 from numba import njit
 
+from . import _kernels  # a module, not its names: _kernels imports this module too
+
 PRISMATIC = 1.0  # axes[:, 3]
-FRAME_COLUMNS = 4  # frames[i] = [R | p]
 
 
 @njit(cache=True)
@@ -73,17 +74,6 @@ def _inertia_apply(m: float, h: np.ndarray, Ib: np.ndarray, x: np.ndarray, out: 
 
 
 @njit(cache=True)
-def _axis_rotation(a: np.ndarray, angle: float, out: np.ndarray) -> None:
-    """Rotation by ``angle`` [rad] about the unit axis ``a`` (3,) into ``out`` (3, 3) (Rodrigues)."""
-    c, s = math.cos(angle), math.sin(angle)
-    t = 1.0 - c
-    x, y, z = a[0], a[1], a[2]
-    out[0, 0], out[0, 1], out[0, 2] = c + t * x * x, t * x * y - s * z, t * x * z + s * y
-    out[1, 0], out[1, 1], out[1, 2] = t * x * y + s * z, c + t * y * y, t * y * z - s * x
-    out[2, 0], out[2, 1], out[2, 2] = t * x * z - s * y, t * y * z + s * x, c + t * z * z
-
-
-@njit(cache=True)
 def _place(R_par: np.ndarray, p_par: np.ndarray, frame: np.ndarray, R: np.ndarray, p: np.ndarray) -> None:
     """(R, p) = (R_par, p_par) * frame, with ``frame`` = [R_f | p_f] (3, 4)."""
     for r in range(3):
@@ -116,8 +106,8 @@ def rigid_body_terms(
     ``J`` (6, n) LOCAL_WORLD_ALIGNED, M (n, n), nle = C dq + g (n,) [Nm], g (n,) [Nm] and ct = C^T dq (n,)
     [Nm], each written into its argument (model arrays: see the module docstring)."""
     n = q.shape[0]
-    # scratch in one allocation: per joint 73 values, then 72 more
-    buf = np.empty(73 * n + 72)
+    # scratch in one allocation: per joint 67 values, then 72 more
+    buf = np.empty(67 * n + 72)
     Rw = buf[: 9 * n].reshape((n, 3, 3))  # joint frames in world
     pw = buf[9 * n : 12 * n].reshape((n, 3))
     S = buf[12 * n : 18 * n].reshape((n, 6))
@@ -132,7 +122,7 @@ def rigid_body_terms(
     mass = buf[54 * n : 55 * n]
     hc = buf[55 * n : 58 * n].reshape((n, 3))
     Ib = buf[58 * n : 67 * n].reshape((n, 3, 3))
-    o = 73 * n
+    o = 67 * n
     a_base = buf[o : o + 6]
     zero6 = buf[o + 6 : o + 12]
     zero3 = buf[o + 12 : o + 15]
@@ -167,7 +157,10 @@ def rigid_body_terms(
                 S[i, r] = w[r]
                 S[i, 3 + r] = 0.0
         else:
-            _axis_rotation(axes[i, :3], q[i], Rq)
+            # exp([axis]x q): Rodrigues with a = sin q, b = 1 - cos q for a unit axis
+            _kernels._rodrigues_into(
+                axes[i, 0], axes[i, 1], axes[i, 2], math.sin(q[i]), 1.0 - math.cos(q[i]), Rq
+            )
             for r in range(3):
                 for k in range(3):
                     Rw[i, r, k] = A[r, 0] * Rq[0, k] + A[r, 1] * Rq[1, k] + A[r, 2] * Rq[2, k]
