@@ -3,15 +3,17 @@
 # Every value is checked at configure time; a bad one fails configuration with a message naming it.
 impedance_controller:
   ros__parameters:
+    # robot stack: sim, kuka_drivers, lbr_fri_ros2_stack (config/robot_profile_<name>.yaml) or a YAML path; sets joint names, topics, gravity compensation, rate, start-up checks, limit caps
+    robot_profile: "sim"
     # robot URDF; empty = the shipped iiwa 14
     urdf_path: ""
     # TCP frame of the URDF
     tcp_frame: "peg_tip"
-    # joint order of the torque command
+    # joint order of the torque command (URDF names; sent under the robot profile's names)
     joint_names: ['lbr_iiwa_joint_1', 'lbr_iiwa_joint_2', 'lbr_iiwa_joint_3', 'lbr_iiwa_joint_4', 'lbr_iiwa_joint_5', 'lbr_iiwa_joint_6', 'lbr_iiwa_joint_7']
     # realtime: own 1 kHz thread; lockstep: one command per joint state (one of: realtime, lockstep)
     mode: "realtime"
-    # control rate (realtime mode) [Hz]
+    # control rate (realtime mode); the node takes 1 / the robot profile's control_period [Hz]
     rate_hz: 1000.0
     # SCHED_FIFO priority of the realtime loop thread, 0 = normal scheduler
     rt_priority: 80
@@ -41,7 +43,7 @@ impedance_controller:
     torque_rate_limit: [10000.0, 10000.0, 10000.0, 10000.0, 10000.0, 10000.0, 10000.0]
     # add C(q, dq) dq
     compensate_coriolis: true
-    # add g(q); false when the robot compensates itself (FRI)
+    # add g(q); the node takes it from the robot profile (not robot_compensates_gravity)
     compensate_gravity: true
     # joint-limit avoidance starts this far from a limit [rad]
     joint_limit_margin: 0.1

@@ -18,6 +18,11 @@ Subscribes ``/eda/joint_torque_command`` std_msgs/Float64MultiArray (7 values [N
 reliable QoS). Commands with NaN/inf or the wrong length are rejected (rate-limited log) and not applied;
 torques beyond the URDF effort limits are clamped (counted, rate-limited log).
 
+Parameter ``robot_profile`` (:mod:`eda_ros.robot_profile`; default ``sim``, the topics above): the bridge
+speaks that robot stack's interfaces instead: its joint names, state, command and external-wrench topics and
+types, its namespace, no velocity where the stack sends none, and, where the robot compensates its own
+weight (FRI torque mode), g(q) added to every command.
+
 Services: ``/sim/reset`` (eda_ros_msgs/ResetSim) and ``/sim/snapshot`` (eda_ros_msgs/Snapshot).
 
 Modes (parameter ``mode``):
@@ -54,7 +59,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64, Float64MultiArray
+from std_msgs.msg import Bool, Float64, Float64MultiArray, Header
 
 from eda_ros.config_paths import config_file
 from eda_ros.core.realtime import (
@@ -67,8 +72,10 @@ from eda_ros.core.realtime import (
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.core.wrench_estimator import EstimatorConfig, ExternalWrenchEstimator
 from eda_ros.nodes import convert, wire
+from eda_ros.nodes.robot_io import message_type, tcp_to_flange
 from eda_ros.nodes.ros_params import declare_schema, read_schema, refuse_undeclared_overrides
 from eda_ros.params import Param, Schema
+from eda_ros.robot_profile import load_profile
 from eda_ros_msgs.srv import ResetSim, Snapshot
 from sim_bridge.world import JOINT_NAMES, MAX_HOLE_OFFSET, NODE_SECTION, SimConfig, SimWorld, write_png
 
@@ -82,6 +89,8 @@ LOG_THROTTLE = 1.0  # [s]
 SPIN_TIMEOUT = 0.1  # [s] longest wait of one executor.spin_once (bounds the reaction to SIGINT/SIGTERM)
 
 NODE_PARAMS = (
+    Param("robot_profile", "str", "sim", "the robot stack whose interfaces the bridge speaks: sim, "
+          "kuka_drivers, lbr_fri_ros2_stack (config/robot_profile_<name>.yaml) or a YAML path"),
     Param("mode", "str", "realtime", "realtime: paced 1 kHz thread; lockstep: one step per command",
           choices=("realtime", "lockstep")),
     Param("command_timeout", "float", 0.05, "realtime: an older command => gravity compensation", "s",
@@ -161,6 +170,10 @@ class SimBridgeNode(Node):
         declare_schema(self, self.schema)
         refuse_undeclared_overrides(self)
         self.values = read_schema(self, self.schema)
+        self.profile = load_profile(self.values["robot_profile"])
+        if len(self.profile.joint_names) != len(JOINT_NAMES):
+            raise ValueError(f"{self.profile.name}: joint_names: expected {len(JOINT_NAMES)} names, got "
+                             f"{len(self.profile.joint_names)}")
         sim_fields = {f.name for f in dataclasses.fields(SimConfig)}
         self.sim_config = SimConfig.from_dict({k: v for k, v in self.values.items() if k in sim_fields})
         self.mode: str = self.values["mode"]
@@ -200,16 +213,27 @@ class SimBridgeNode(Node):
 
         self._reset_world(self.values["workpiece"], self.values["hole_dx"], self.values["hole_dy"],
                           self.values["hole_yaw"], None, self.values["seed"])
-        self._pub_js = self.create_publisher(JointState, "/joint_states", qos_profile_sensor_data)
-        self._js_encoder = wire.JointStateEncoder(list(JOINT_NAMES))
-        self._pub_ext = self.create_publisher(WrenchStamped, "/eda/external_wrench", 10)
+        prof = self.profile
+        self._pub_js = self.create_publisher(JointState, prof.topic(prof.state_topic),
+                                             qos_profile_sensor_data)
+        self._js_encoder = wire.JointStateEncoder(list(prof.joint_names), velocity=not prof.derive_velocity)
+        # the external wrench as the stack reports it: our estimate, its external joint torques (the
+        # observer's tau_ext) or its flange wrench estimate
+        ext_type = JointState if prof.external == "joint_torque" else WrenchStamped
+        self._pub_ext = self.create_publisher(ext_type, prof.topic(prof.external_topic), 10)
+        if prof.external == "wrench":
+            self._ext_frame = self.robot.model.getFrameId(prof.external_model_frame)
         self._pub_contact = self.create_publisher(WrenchStamped, "/sim/contact_wrench", 10)
         self._pub_pose = self.create_publisher(PoseStamped, "/sim/peg_pose", 10)
         self._pub_depth = self.create_publisher(Float64, "/sim/insertion_depth", 10)
         self._pub_clock = self.create_publisher(Clock, "/clock", 10)
         self._pub_dropout = self.create_publisher(Bool, "/sim/command_dropout", LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, "/eda/joint_torque_command", self._on_command,
-                                 COMMAND_QOS, raw=True)
+        if prof.command_type == "lbr_fri_idl/LBRTorqueCommand":
+            self.create_subscription(message_type(prof.command_type, f"{prof.name}: command.type"),
+                                     prof.topic(prof.command_topic), self._on_lbr_command, COMMAND_QOS)
+        else:
+            self.create_subscription(Float64MultiArray, prof.topic(prof.command_topic), self._on_command,
+                                     COMMAND_QOS, raw=True)
         self.create_service(ResetSim, "/sim/reset", self._on_reset)
         self.create_service(Snapshot, "/sim/snapshot", self._on_snapshot)
         if self.mode == "lockstep":
@@ -226,7 +250,8 @@ class SimBridgeNode(Node):
         if self._thread is not None:
             return
         self.get_logger().info(
-            f"ready: mode {self.mode}, workpiece {self.values['workpiece']}, dt {self.dt * 1e3:g} ms, "
+            f"ready: mode {self.mode}, robot profile {self.profile.name}, workpiece "
+            f"{self.values['workpiece']}, dt {self.dt * 1e3:g} ms, "
             f"{'GUI' if self._gui else 'headless'}"
         )
         self._publish_state(force_aux=True)
@@ -321,10 +346,37 @@ class SimBridgeNode(Node):
         try:
             tau = parse_torque_command(wire.read_float64_array(raw), self.robot.n)
         except ValueError as exc:
-            self.rejected += 1
-            self.get_logger().warning(f"torque command rejected ({self.rejected} so far), not applied: {exc}",
-                                      throttle_duration_sec=LOG_THROTTLE)
+            self._reject(exc)
             return
+        self._take_command(tau)
+
+    def _on_lbr_command(self, msg: Any) -> None:
+        """lbr_fri_idl/LBRTorqueCommand: as the stack does, a torque whose joint_position is not finite is
+        zeroed (lbr_fri_ros2/src/interfaces/torque_command.cpp)."""
+        try:
+            tau = parse_torque_command(msg.torque, self.robot.n)
+        except ValueError as exc:
+            self._reject(exc)
+            return
+        if not np.all(np.isfinite(np.asarray(msg.joint_position, dtype=np.float64))):
+            tau = np.zeros(self.robot.n)
+        self._take_command(tau)
+
+    def _reject(self, exc: ValueError) -> None:
+        self.rejected += 1
+        self.get_logger().warning(f"torque command rejected ({self.rejected} so far), not applied: {exc}",
+                                  throttle_duration_sec=LOG_THROTTLE)
+
+    def _applied(self, cmd: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The joint torque [Nm] a command results in: plus g(q) where the profile's robot compensates its
+        own weight (FRI torque mode adds the command to its gravity model)."""
+        if not self.profile.robot_compensates_gravity:
+            return cmd
+        q, _, _ = self.world.joint_state()
+        return cmd + self.robot.gravity(q)
+
+    def _take_command(self, tau: NDArray[np.float64]) -> None:
+        """A valid command (n,) [Nm]: kept for the physics thread (realtime) or stepped (lockstep)."""
         with self._lock:
             self._last_activity = time.monotonic()
             if self.mode == "realtime":
@@ -332,7 +384,7 @@ class SimBridgeNode(Node):
                 self._cmd_received = self._last_activity
                 return
             self._waiting = False
-            self._step(tau)
+            self._step(self._applied(tau))
 
     def _on_idle(self) -> None:
         with self._lock:
@@ -399,7 +451,7 @@ class SimBridgeNode(Node):
                     q, _, _ = self.world.joint_state()
                     tau = self.robot.gravity(q)
                 else:
-                    tau = self._cmd
+                    tau = self._applied(self._cmd)
                 if self._cmd is not None:
                     self.commanded_steps += 1
                     self.fresh_steps += self._cmd_received > last_step
@@ -424,22 +476,37 @@ class SimBridgeNode(Node):
         if not force_aux and t_sim - self._last_aux < self._aux_period - 1e-9:
             return
         self._last_aux = t_sim
-        ext = WrenchStamped()
-        ext.header.stamp, ext.header.frame_id = stamp, "world"
-        ext.wrench = convert.wrench_to_msg(self.estimator.wrench)
-        self._pub_ext.publish(ext)
+        self._publish_external(stamp, q)
         contact = WrenchStamped()
-        contact.header = ext.header
+        contact.header.stamp, contact.header.frame_id = stamp, "world"
         contact.wrench = convert.wrench_to_msg(self.world.contact_wrench())
         self._pub_contact.publish(contact)
         p, quat = self.world.peg_pose()
         pose = PoseStamped()
-        pose.header = ext.header
+        pose.header = contact.header
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
         o = pose.pose.orientation
         o.x, o.y, o.z, o.w = (float(v) for v in quat)
         self._pub_pose.publish(pose)
         self._pub_depth.publish(Float64(data=self.world.insertion_depth()))
+
+
+    def _publish_external(self, stamp: Any, q: NDArray[np.float64]) -> None:
+        """The estimated external wrench in the profile's form (see ``__init__``)."""
+        prof = self.profile
+        if prof.external == "joint_torque":
+            self._pub_ext.publish(JointState(header=Header(stamp=stamp), name=list(prof.joint_names),
+                                             effort=self.estimator.tau_ext.tolist()))
+            return
+        ext = WrenchStamped()
+        ext.header.stamp = stamp
+        if prof.external == "wrench":
+            ext.header.frame_id = prof.external_frame
+            w = tcp_to_flange(self.robot, self.robot.data, q, self._ext_frame, self.estimator.wrench)
+        else:
+            ext.header.frame_id, w = "world", self.estimator.wrench
+        ext.wrench = convert.wrench_to_msg(w)
+        self._pub_ext.publish(ext)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -39,6 +39,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="run the real nodes as separate processes over DDS (lockstep) instead of in-process",
     )
+    parser.add_argument(
+        "--robot-profile",
+        default="sim",
+        metavar="NAME",
+        help="with --ros: the robot stack whose interfaces the nodes speak (sim, kuka_drivers, "
+        "lbr_fri_ros2_stack, or a profile YAML path; the simulator then behaves as that stack)",
+    )
 
 
 def spec_from_args(args: argparse.Namespace) -> TrialSpec:
@@ -78,13 +85,15 @@ def print_summary(r: TrialResult) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the trial; exit 0 on success, 1 on failure, 3 if the --ros nodes could not run it."""
     spec = spec_from_args(args)
+    if args.robot_profile != "sim" and not args.ros:
+        raise ValueError("--robot-profile: needs --ros (the in-process trial is the simulator's own profile)")
     if args.ros:
         if args.bag is not None:
             raise ValueError("--bag: with --ros, record with `ros2 run eda_ros trial_recorder` alongside")
         from eda_ros.trial.ros_runner import run_ros_trial
 
         try:
-            res = run_ros_trial(spec)
+            res = run_ros_trial(spec, robot_profile=args.robot_profile)
         except (RuntimeError, TimeoutError) as exc:  # a node failed or timed out: not the trial's outcome
             print(f"eda-ros trial: {exc}", file=sys.stderr)
             return 3
@@ -92,7 +101,8 @@ def run(args: argparse.Namespace) -> int:
             print(json.dumps(res))
         else:
             verdict = "SUCCESS" if res["success"] else "FAILURE"
-            print(f"{res['shape']} (ROS nodes over DDS): {verdict} - {res['reason']}")
+            print(f"{res['shape']} (ROS nodes over DDS, robot profile {res['robot_profile']}): {verdict} - "
+                  f"{res['reason']}")
             print(
                 f"  depth {res['final_depth_mm']:.1f} mm (ground truth {res['true_depth_mm']:.1f} mm), "
                 f"sim {res['sim_time_s']:.2f} s in {res['wall_time_s']:.1f} s wall; logs {res['logs']}"

@@ -156,11 +156,19 @@ class ImpedanceLaw:
         self.config = replace(self.config, max_control_force=max_control_force)
 
     def reset(self, q: NDArray[np.float64], tau: NDArray[np.float64] | None = None) -> None:
-        """Start from q (the null-space posture unless configured) and torque tau (default g(q))."""
+        """Start from q (the null-space posture unless configured) and torque tau (default the hold torque,
+        :meth:`hold_torque`: the torque-rate limit then ramps the first commands from it)."""
         q = self.robot.check_q("q", q)
         if self.config.q_nullspace is None:
             self.q_nullspace = q.copy()
-        self.tau_prev = self.robot.gravity(q) if tau is None else finite_array("tau", tau, (self.robot.n,))
+        self.tau_prev = self.hold_torque(q) if tau is None else finite_array("tau", tau, (self.robot.n,))
+
+    def hold_torque(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The torque [Nm] that holds the robot at q without us: g(q) if the law compensates gravity, else
+        zeros (the robot compensates its own weight, FRI torque mode)."""
+        if self.config.compensate_gravity:
+            return self.robot.gravity(q)
+        return np.zeros(self.robot.n)
 
     def compute(
         self,

@@ -23,9 +23,21 @@ IIWA14_JOINTS = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
 CONTROLLER_SCHEMA = Schema(
     "impedance_controller",
     [
+        Param(
+            "robot_profile",
+            "str",
+            "sim",
+            "robot stack: sim, kuka_drivers, lbr_fri_ros2_stack (config/robot_profile_<name>.yaml) or a "
+            "YAML path; sets joint names, topics, gravity compensation, rate, start-up checks, limit caps",
+        ),
         Param("urdf_path", "str", "", "robot URDF; empty = the shipped iiwa 14"),
         Param("tcp_frame", "str", DEFAULT_TCP_FRAME, "TCP frame of the URDF"),
-        Param("joint_names", "str_list", IIWA14_JOINTS, "joint order of the torque command"),
+        Param(
+            "joint_names",
+            "str_list",
+            IIWA14_JOINTS,
+            "joint order of the torque command (URDF names; sent under the robot profile's names)",
+        ),
         Param(
             "mode",
             "str",
@@ -33,7 +45,15 @@ CONTROLLER_SCHEMA = Schema(
             "realtime: own 1 kHz thread; lockstep: one command per joint state",
             choices=("realtime", "lockstep"),
         ),
-        Param("rate_hz", "float", 1000.0, "control rate (realtime mode)", "Hz", 10.0, 5000.0),
+        Param(
+            "rate_hz",
+            "float",
+            1000.0,
+            "control rate (realtime mode); the node takes 1 / the robot profile's control_period",
+            "Hz",
+            10.0,
+            5000.0,
+        ),
         Param(
             "rt_priority",
             "int",
@@ -100,7 +120,12 @@ CONTROLLER_SCHEMA = Schema(
         Param("torque_limit", "float_list", IIWA14_TORQUE_LIMIT.tolist(), "per joint", "Nm", 0.0, 1e4),
         Param("torque_rate_limit", "float_list", [10000.0] * 7, "per joint", "Nm/s", 1.0, 1e7),
         Param("compensate_coriolis", "bool", True, "add C(q, dq) dq"),
-        Param("compensate_gravity", "bool", True, "add g(q); false when the robot compensates itself (FRI)"),
+        Param(
+            "compensate_gravity",
+            "bool",
+            True,
+            "add g(q); the node takes it from the robot profile (not robot_compensates_gravity)",
+        ),
         Param(
             "joint_limit_margin",
             "float",

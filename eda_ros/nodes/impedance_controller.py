@@ -1,10 +1,15 @@
 """``impedance_controller`` node: EDA primitives on topics -> joint torques at 1 kHz (shell over the core).
 
-Subscribes ``/joint_states`` (sensor QoS), ``/eda/submovement``, ``/eda/oscillation``, ``/eda/impedance``,
+The robot's side follows the parameter ``robot_profile`` (:mod:`eda_ros.robot_profile`): by default (``sim``)
+it subscribes ``/joint_states`` (sensor QoS) and publishes ``/eda/joint_torque_command``; a real stack's
+profile names its own topics, joint names, message types and start-up checks. Subscribes
+``/eda/submovement``, ``/eda/oscillation``, ``/eda/impedance``,
 ``/eda/virtual_trajectory`` (PoseStamped in world), ``/eda/cancel``; publishes
 ``/eda/joint_torque_command`` (std_msgs/Float64MultiArray, Nm, in ``joint_names`` order) and
 ``/eda/controller_state``. A managed (lifecycle) node: configure loads the model and parameters,
-activate sets x0 to the measured pose, deactivate stops commanding. With ``autostart`` (default) it
+activate sets x0 to the measured pose once the profile's start-up checks pass (state period, external
+wrench), deactivate sends the hold torque and stops commanding (so do a watchdog trip, SIGINT/SIGTERM and an
+exception in the loop). With ``autostart`` (default) it
 configures and activates itself. Time is the stamp of the joint states (sim time or robot time).
 ``/joint_states`` is taken serialized and read with :mod:`eda_ros.nodes.wire`; in realtime mode by the loop
 thread at its deadline, so the executor thread holds the GIL only briefly and the loop does not wait
@@ -31,14 +36,17 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
 from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process, sleep_until
 from eda_ros.core.validation import finite_vector
+from eda_ros.core.velocity import FilteredDifference
 from eda_ros.nodes import convert, spin, wire
+from eda_ros.nodes.robot_io import CommandSender, ExternalWrench
 from eda_ros.nodes.ros_params import check_update, declare_schema, read_schema, refuse_undeclared_overrides
+from eda_ros.nodes.safety import ActivationGate, cap_impedance_limits
+from eda_ros.robot_profile import RobotProfile, controller_values, load_profile, state_index
 from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 
@@ -84,7 +92,12 @@ class ImpedanceControllerNode(LifecycleNode):
         self._index: NDArray[np.int64] | None = None
         self._index_key = b""  # the serialized name sequence self._index was made for
         self._cmd_order: NDArray[np.int64] | None = None
-        self._cmd_encoder: wire.Float64ArrayEncoder | None = None
+        self.profile: RobotProfile | None = None
+        self._sender: CommandSender | None = None
+        self._external: ExternalWrench | None = None
+        self._gate: ActivationGate | None = None
+        self._velocity: FilteredDifference | None = None  # the profile derives velocity from positions
+        self._first_command = False
         self._commanding = False
         self._pending_activation = False
         self._watchdog_tripped = False
@@ -102,7 +115,6 @@ class ImpedanceControllerNode(LifecycleNode):
         self._last_out: ControllerOutput | None = None
         self._last_state_pub = 0.0
         self._subs: list[Subscription] = []
-        self._pub_cmd: Publisher | None = None
         self._pub_state: Publisher | None = None
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -116,22 +128,31 @@ class ImpedanceControllerNode(LifecycleNode):
     # ----- lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
-            self.values = read_schema(self, CONTROLLER_SCHEMA)
+            profile = load_profile(read_schema(self, CONTROLLER_SCHEMA)["robot_profile"])
+            self.values = controller_values(read_schema(self, CONTROLLER_SCHEMA), profile)
             self.ctrl = build_controller(self.values)
+            if len(profile.joint_names) != self.ctrl.robot.n:
+                raise ValueError(f"{profile.name}: joint_names: the model has {self.ctrl.robot.n} joints, "
+                                 f"the profile names {len(profile.joint_names)}")
             self.ctrl.warm_up()
+            self._sender = CommandSender(self, profile)
+            self._external = ExternalWrench(self, profile, self.ctrl.robot)
         except ValueError as exc:
             self.get_logger().error(f"configure failed: {exc}")
+            self.ctrl = None
             return TransitionCallbackReturn.FAILURE
+        self.profile = profile
         robot = self.ctrl.robot
         self._cmd_order = np.array([robot.joint_names.index(n) for n in self.values["joint_names"]])
-        self._cmd_encoder = wire.Float64ArrayEncoder(len(self._cmd_order), "joints")
-        self._pub_cmd = self.create_publisher(Float64MultiArray, "/eda/joint_torque_command", COMMAND_QOS)
+        self._velocity = (FilteredDifference(robot.n, profile.velocity_cutoff_hz)
+                          if profile.derive_velocity else None)
         self._pub_state = self.create_publisher(ControllerState, "/eda/controller_state", 10)
         realtime = self.values["mode"] == "realtime"
+        self._gate = ActivationGate(profile, check_period=realtime)
         self._subs = [
             self.create_subscription(
                 JointState,
-                "/joint_states",
+                profile.topic(profile.state_topic),
                 self._keep_raw_state if realtime else self._on_joint_state,
                 qos_profile_sensor_data,
                 raw=True,
@@ -151,8 +172,9 @@ class ImpedanceControllerNode(LifecycleNode):
             self.create_subscription(Cancel, "/eda/cancel", self._guard(self._on_cancel), COMMAND_QOS),
         ]
         self.get_logger().info(
-            f"configured: mode {self.values['mode']}, {self.values['rate_hz']:g} Hz, "
-            f"TCP {self.values['tcp_frame']}"
+            f"configured: robot profile {profile.name}, mode {self.values['mode']}, "
+            f"{self.values['rate_hz']:g} Hz, TCP {self.values['tcp_frame']}, state "
+            f"{profile.topic(profile.state_topic)}, command {self._sender.topic} ({profile.command_type})"
         )
         return TransitionCallbackReturn.SUCCESS
 
@@ -176,6 +198,7 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._stop_loop()
+        self._send_hold("deactivated")
         with self._lock:
             self._commanding = False
             self._pending_activation = False
@@ -189,16 +212,47 @@ class ImpedanceControllerNode(LifecycleNode):
         for sub in self._subs:
             self.destroy_subscription(sub)
         self._subs = []
-        for pub in (self._pub_cmd, self._pub_state):
+        for pub in (self._pub_state, self._sender.pub if self._sender is not None else None):
             if pub is not None:
                 self.destroy_publisher(pub)
-        self._pub_cmd = self._pub_state = None
+        self._pub_state = None
+        self._sender = self._external = None
         self.ctrl = None
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self._stop_loop()
+        self.stop_commanding("shutting down")
         return TransitionCallbackReturn.SUCCESS
+
+    def stop_commanding(self, why: str) -> None:
+        """Every exit path the process sees (SIGINT/SIGTERM, shutdown): stop the loop, send the hold
+        torque."""
+        self._stop_loop()
+        self._send_hold(why)
+
+    def _send_hold(self, why: str) -> None:
+        """If commanding: send the hold torque at the last measured q and wait for its delivery, then stop.
+        The robot stacks keep applying the last command, so this must be the last one."""
+        with self._lock:
+            if not self._commanding or self._sample is None:
+                return
+            self._commanding = False
+            try:
+                self._send_hold_locked(self._sample)
+                assert self._sender is not None
+                self._sender.flush()
+            except Exception as exc:  # noqa: BLE001 - rclpy's context may be gone on shutdown
+                self.get_logger().error(f"{why}: the hold torque could not be sent: {exc}")
+                return
+        self.get_logger().info(f"{why}: sent the hold torque, stopped commanding")
+
+    def _send_hold_locked(self, sample: _Sample) -> None:
+        """Lock held: send the hold torque at ``sample.q`` (g(q), or zeros where the robot compensates)."""
+        if self.ctrl is None or self._sender is None or self._cmd_order is None:
+            return
+        hold = self.ctrl.law.hold_torque(sample.q)
+        self.ctrl.law.tau_prev = hold  # a re-arm ramps from what the robot holds now
+        self._sender.send(hold[self._cmd_order], sample.q[self._cmd_order])
 
     def _stop_loop(self) -> None:
         """Stop the realtime loop thread and log its command periods (gaps of a tripped watchdog count)."""
@@ -249,6 +303,8 @@ class ImpedanceControllerNode(LifecycleNode):
         try:
             js = wire.parse_joint_state(raw, self._index_key)
             q, dq = self._order_state(js)
+            if self._velocity is not None:
+                dq = self._velocity.update(q, js.stamp)
         except ValueError as exc:
             with self._lock:
                 self._reject("JointState", exc)
@@ -285,8 +341,13 @@ class ImpedanceControllerNode(LifecycleNode):
                 self._steady_since = arrival
             self._last_arrival = arrival
             self._sample = _Sample(q, dq, t, arrival, self._seq)
+            assert self._gate is not None and self._external is not None
+            self._gate.note_state(t)
+            self._external.q = q
             if self._pending_activation and (self.values.get("mode") == "lockstep" or self._steady()):
                 self._start_commanding(self._sample)
+            elif self._pending_activation:
+                self._refuse_if_checks_fail()
             if self.values.get("mode") == "lockstep" and self._commanding:
                 now = time.monotonic()
                 if t != self._answered_t or now - self._answered_at > REANSWER_AFTER:
@@ -298,20 +359,22 @@ class ImpedanceControllerNode(LifecycleNode):
         return self._last_arrival - self._steady_since >= STEADY_TIMEOUTS * self.values["watchdog_timeout"]
 
     def _order_state(self, js: wire.WireJointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """q, dq in the robot's joint order from a serialized state (the index cached by name bytes)."""
-        assert self.ctrl is not None
+        """q, dq in the robot's joint order from a serialized state, joints mapped by the profile's names
+        (any order, extra joints ignored; the index cached by name bytes). dq is zeros when the profile
+        derives velocity."""
+        assert self.profile is not None
         if self._index is None or not js.names_key or js.names_key != self._index_key:
-            got, names = js.decoded_names(), self.ctrl.robot.joint_names
-            try:
-                self._index = np.array([got.index(n) for n in names])
-            except ValueError:
-                self._index = None
-                raise ValueError(f"name: must contain {names}, got {got}") from None
+            self._index = None
+            names = js.decoded_names()
+            self._index = np.array(state_index(names, self.profile.joint_names, self.profile.name))
             self._index_key = js.names_key
         n = len(self._index)
-        return finite_vector("position", js.position[self._index], n), finite_vector(
-            "velocity", js.velocity[self._index], n
-        )
+        q = finite_vector("position", js.position[self._index], n)
+        if self._velocity is not None:
+            return q, np.zeros(n)
+        if js.velocity.size == 0:
+            raise ValueError(f"velocity: empty, but the robot profile {self.profile.name!r} says measured")
+        return q, finite_vector("velocity", js.velocity[self._index], n)
 
     def _on_submovement(self, msg: Submovement, t: float) -> None:
         assert self.ctrl is not None
@@ -323,6 +386,8 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _on_impedance(self, msg: ImpedanceMsg, t: float) -> None:
         assert self.ctrl is not None
+        assert self.profile is not None
+        cap_impedance_limits(msg, self.profile)
         z, transition, limits, max_force, nullspace = convert.impedance_from_msg(
             msg, self.values["stiffness_frame"]
         )
@@ -346,27 +411,55 @@ class ImpedanceControllerNode(LifecycleNode):
         self.ctrl.cancel(None if msg.all else {int(i) for i in msg.ids}, t)
 
     # ----- control
+    def _refuse_if_checks_fail(self) -> bool:
+        """Lock held, activation pending: True (and no longer pending) if a start-up check of the robot
+        profile fails; the node then stays quiet until it is deactivated and activated again."""
+        assert self._gate is not None and self._external is not None
+        verdict = self._gate.verdict(self._external.wrench, self._external.topic)
+        if not verdict:
+            return False
+        self._pending_activation = False
+        self._last_error = f"refused to command: {verdict}"
+        self.get_logger().error(f"{self._last_error}; deactivate and activate to try again")
+        return True
+
     def _start_commanding(self, sample: _Sample) -> None:
-        assert self.ctrl is not None
+        assert self.ctrl is not None and self._gate is not None and self._external is not None
+        if self._refuse_if_checks_fail():
+            self._commanding = False
+            return
+        if self._gate.verdict(self._external.wrench, self._external.topic) is None:
+            self._pending_activation = True  # waiting for the checks' inputs
+            self._commanding = False
+            self.get_logger().info(f"waiting for {self._gate.waiting_for}", throttle_duration_sec=1.0)
+            return
         if self._watchdog_tripped:  # the loop saw fresh states, or the source restarted its clock
             self.get_logger().warning("joint states are back: re-arming from the measured pose")
         self.ctrl.activate(sample.q, sample.t)
         self._last_state_pub = -1e9
         self._answered_t = -1.0
         self._commanding = True
+        self._first_command = True
         self._pending_activation = False
         self._watchdog_tripped = False
         self.get_logger().info("commanding: x0 set to the measured TCP pose")
 
     def _control_step(self, sample: _Sample) -> None:
-        assert self.ctrl is not None and self._pub_cmd is not None and self._cmd_order is not None
-        assert self._cmd_encoder is not None
+        assert self.ctrl is not None and self._sender is not None and self._cmd_order is not None
         try:
             out = self.ctrl.step(sample.q, sample.dq, sample.t)
+            if self._first_command:
+                hold = self.ctrl.law.hold_torque(sample.q)
+                error = ActivationGate.first_command(
+                    out.law.tau, hold, self.ctrl.law.config.torque_rate_limit, self.ctrl.law.config.dt)
+                if error:
+                    raise ValueError(error)
+                self._first_command = False
         except ValueError as exc:  # a defect, not an input: stop commanding and say so, keep the loop
-            self._commanding = False
             self._last_error = f"controller step failed at t = {sample.t:.3f} s: {exc}; stopped commanding"
             self.get_logger().error(self._last_error)
+            self._send_hold_locked(sample)
+            self._commanding = False
             self._publish_state(sample.t)
             return
         if out.law.error:
@@ -378,7 +471,7 @@ class ImpedanceControllerNode(LifecycleNode):
                 self.get_logger().error(f"t = {sample.t:.3f} s: {event}")
             events.clear()
         self._last_out = out
-        self._pub_cmd.publish(self._cmd_encoder.encode(out.law.tau[self._cmd_order]))  # serialized
+        self._sender.send(out.law.tau[self._cmd_order], sample.q[self._cmd_order])
         if self._periods is not None:  # realtime: the time of this command, before the state message
             self._periods.mark()
         # decimated on the joint-state clock, so lockstep runs publish at the same sim-time rate
@@ -387,6 +480,16 @@ class ImpedanceControllerNode(LifecycleNode):
             self._publish_state(sample.t)
 
     def _loop(self) -> None:
+        """The realtime loop thread: :meth:`_run_loop`; an exception in it sends the hold torque."""
+        try:
+            self._run_loop()
+        except Exception as exc:
+            self._last_error = f"control loop failed: {exc!r}"
+            self.get_logger().error(f"{self._last_error}; sending the hold torque")
+            self._send_hold("control loop failed")
+            raise
+
+    def _run_loop(self) -> None:
         """1 kHz loop on absolute deadlines: sleeps of at most wake_slice, then SPIN_BEFORE_DEADLINE spun."""
         period = 1.0 / self.values["rate_hz"]
         timeout = self.values["watchdog_timeout"]
@@ -414,8 +517,10 @@ class ImpedanceControllerNode(LifecycleNode):
                 if now - sample.received > timeout:
                     if not self._watchdog_tripped:
                         self._watchdog_tripped = True
-                        self._last_error = f"watchdog: no /joint_states for more than {timeout * 1e3:.0f} ms"
-                        self.get_logger().error(f"{self._last_error}; stopped commanding")
+                        self._last_error = f"watchdog: no joint states for more than {timeout * 1e3:.0f} ms"
+                        self.get_logger().error(
+                            f"{self._last_error}; sent the hold torque, stopped commanding")
+                        self._send_hold_locked(sample)  # still _commanding: re-arms when states are back
                         self._tripped_pub = -1e9
                     if now - self._tripped_pub >= 1.0 / self.values["state_publish_rate"]:
                         self._tripped_pub = now  # keep reporting while tripped: silence would look dead
@@ -425,6 +530,8 @@ class ImpedanceControllerNode(LifecycleNode):
                     if not self._steady():
                         continue  # states are back, not steady yet
                     self._start_commanding(sample)
+                    if not self._commanding:
+                        continue  # a start-up check refused or waits
                 self._control_step(sample)
 
     def _publish_state(self, t: float) -> None:
@@ -453,7 +560,7 @@ def main(args: list[str] | None = None) -> int:
             rclpy.shutdown()
             return 1
         node.trigger_activate()
-    spin.spin_until_stopped([node], stop, node._stop_loop)
+    spin.spin_until_stopped([node], stop, lambda: node.stop_commanding("stopped by a signal"))
     return 0
 
 

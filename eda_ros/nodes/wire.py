@@ -34,7 +34,7 @@ _STAMP = struct.Struct("<iI")
 class WireJointState:
     """What the controller needs of a JointState: stamp [s], the serialized name sequence (compare it to
     skip decoding), the names when decoded, position [rad] and velocity [rad/s] as read (not yet checked
-    for finiteness; each has one value per name)."""
+    for finiteness; position has one value per name, velocity one per name or none)."""
 
     stamp: float
     names_key: bytes
@@ -124,8 +124,8 @@ def parse_joint_state(buf: bytes, known_names: bytes = b"") -> WireJointState:
     key = buf[names_start:o]
     position, o = _doubles(buf, o, "position")
     velocity, _ = _doubles(buf, o, "velocity")
-    if position.size != count or velocity.size != count:
-        raise ValueError("position/velocity: must have one value per name")
+    if position.size != count or velocity.size not in (0, count):
+        raise ValueError("position/velocity: must have one value per name (velocity may be empty)")
     return WireJointState(sec + 1e-9 * nanosec, key, None, position, velocity)
 
 
@@ -172,11 +172,13 @@ def read_float64_array(buf: bytes) -> NDArray[np.float64]:
 
 class JointStateEncoder:
     """Serialized ``JointState`` with fixed ``names`` and an empty frame_id: a template made by rclpy; the
-    stamp and the position, velocity and effort (one each per name) are written into a copy."""
+    stamp and the position, velocity and effort (one each per name) are written into a copy. Without
+    ``velocity`` the velocity sequence is empty (as kuka_drivers publishes it) and ``encode`` ignores it."""
 
-    def __init__(self, names: list[str]) -> None:
+    def __init__(self, names: list[str], velocity: bool = True) -> None:
         n = len(names)
-        msg = JointState(name=list(names), position=[0.0] * n, velocity=[0.0] * n, effort=[0.0] * n)
+        nv = n if velocity else 0
+        msg = JointState(name=list(names), position=[0.0] * n, velocity=[0.0] * nv, effort=[0.0] * n)
         raw = serialize_message(msg)
         if raw[:2] != CDR_LE:
             raise RuntimeError("JointState: the middleware does not serialize to little-endian CDR")
@@ -186,12 +188,13 @@ class JointStateEncoder:
             o = _skip_string(raw, o, f"name[{i}]")
         self._offsets = []
         for field in ("position", "velocity", "effort"):
-            _, end = _doubles(raw, o, field)
-            self._offsets.append(end - 8 * n)
+            values, end = _doubles(raw, o, field)
+            self._offsets.append(end - 8 * values.size)
             o = end
         self._template = raw
         self.size = n
-        check = JointState(name=list(names), position=[1.0] * n, velocity=[2.0] * n, effort=[3.0] * n)
+        self._fields = (0, 1, 2) if velocity else (0, 2)
+        check = JointState(name=list(names), position=[1.0] * n, velocity=[2.0] * nv, effort=[3.0] * n)
         check.header.stamp.sec, check.header.stamp.nanosec = 5, 6
         ones = np.ones(n)
         if self.encode(check.header.stamp, ones, 2.0 * ones, 3.0 * ones) != serialize_message(check):
@@ -205,7 +208,9 @@ class JointStateEncoder:
         buf = bytearray(self._template)
         _STAMP.pack_into(buf, _HEADER, stamp.sec, stamp.nanosec)
         n = self.size
-        for off, values in zip(self._offsets, (position, velocity, effort), strict=True):
+        arrays = (position, velocity, effort)
+        for i in self._fields:
+            off, values = self._offsets[i], arrays[i]
             data = np.ascontiguousarray(values, dtype="<f8")
             if data.shape != (n,):
                 raise ValueError(f"JointState: expected {n} values per field, got shape {data.shape}")

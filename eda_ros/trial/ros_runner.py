@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from eda_ros.processes import die_with_parent
+from eda_ros.robot_profile import load_profile
 from eda_ros.trial.runner import TrialSpec
 
 NODES = {
@@ -81,9 +82,15 @@ def free_domain_id(rng: random.Random, probe_seconds: float = 1.0, tries: int = 
     raise RuntimeError(f"--ros: no free ROS_DOMAIN_ID found in {tries} tries")
 
 
-def run_ros_trial(spec: TrialSpec, timeout: float = 600.0, domain_id: int | None = None) -> dict[str, Any]:
-    """Run ``spec`` over DDS; returns the result fields of ``eda-ros trial --json`` (``runner: ros``)."""
+def run_ros_trial(
+    spec: TrialSpec, timeout: float = 600.0, domain_id: int | None = None, robot_profile: str = "sim"
+) -> dict[str, Any]:
+    """Run ``spec`` over DDS; returns the result fields of ``eda-ros trial --json`` (``runner: ros``).
+
+    ``robot_profile``: the robot stack whose interfaces ``sim_bridge`` and ``impedance_controller`` speak
+    (:mod:`eda_ros.robot_profile`; ValueError naming the field for a bad one)."""
     params = spec.validate().values
+    profile = load_profile(robot_profile)
     domain = (
         domain_id if domain_id is not None else random.Random(os.getpid() ^ time.time_ns()).randrange(1, 230)
     )
@@ -94,7 +101,9 @@ def run_ros_trial(spec: TrialSpec, timeout: float = 600.0, domain_id: int | None
     wall0 = time.perf_counter()
     procs: list[subprocess.Popen[bytes]] = []
     try:
-        return _run(spec, params, domain, env, logs, wall0, timeout, procs)
+        return _run(spec, params, domain, env, logs, wall0, timeout, procs, robot_profile) | {
+            "robot_profile": profile.name
+        }
     finally:
         _stop(procs)  # also after Ctrl-C, a timeout or a node that failed
 
@@ -108,6 +117,7 @@ def _run(
     wall0: float,
     timeout: float,
     procs: list[subprocess.Popen[bytes]],
+    robot_profile: str,
 ) -> dict[str, Any]:
     """Start the nodes into ``procs``, run the goal on a private rclpy context, return the result."""
     import rclpy
@@ -129,11 +139,17 @@ def _run(
                 "hole_dy": spec.hole_dy,
                 "hole_yaw": spec.hole_yaw,
                 "seed": spec.seed,
+                "robot_profile": robot_profile,
             },
             env,
             logs / "sim_bridge.log",
         ),
-        _start(NODES["impedance_controller"], {"mode": "lockstep"}, env, logs / "impedance_controller.log"),
+        _start(
+            NODES["impedance_controller"],
+            {"mode": "lockstep", "robot_profile": robot_profile},
+            env,
+            logs / "impedance_controller.log",
+        ),
         _start(NODES["primitive_sequencer"], {"shape": spec.shape}, env, logs / "primitive_sequencer.log"),
     ]
     # our own context on the trial's domain, without rclpy's signal handlers: Ctrl-C is a
