@@ -18,6 +18,9 @@ external:
   topic: force_torque_broadcaster/wrench
   frame: lbr_link_ee          # the stack's frame of the wrench (axes and reference point)
   model_frame: lbr_iiwa_link_ee  # the same frame in our URDF
+fri_state:
+  topic: state                # lbr_fri_idl/LBRState: commanding needs session_state 4 (COMMANDING_ACTIVE) and
+                              # sample_time = control_period (+- the period tolerance)
 robot_compensates_gravity: true
 control_period: 0.001        # [s] LBRServer send period 1 ms
 startup_checks:

@@ -38,8 +38,9 @@ CAPPED_LIMITS = (
 )
 _KEYS = {
     "name", "description", "namespace", "joint_names", "state", "command", "external",
-    "robot_compensates_gravity", "control_period", "startup_checks", "limits",
+    "robot_compensates_gravity", "control_period", "startup_checks", "limits", "fri_state",
 }
+FRI_STATE_TYPE = "lbr_fri_idl/LBRState"
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,9 @@ class RobotProfile:
     ``/eda/external_wrench``), ``joint_torque`` (a JointState whose effort is the robot's external joint
     torque estimate) or ``wrench`` (a WrenchStamped in the stack's frame ``external_frame``, which is the
     URDF's frame ``external_model_frame``, about that frame's origin); ``external_cutoff_hz`` low-passes
-    the robot's joint-torque estimate before use (0 = as it comes). control_period [s].
+    the robot's joint-torque estimate before use (0 = as it comes). fri_state_topic: where the stack
+    publishes ``lbr_fri_idl/LBRState`` ("" = none); commanding then needs FRI in COMMANDING_ACTIVE and its
+    sample time within the period tolerance of ``control_period``. control_period [s].
     limits: caps on the controller's parameters (see ``CAPPED_LIMITS``; per-DOF lists X Y Z A B C).
     """
 
@@ -88,6 +91,7 @@ class RobotProfile:
     external_model_frame: str
     external_cutoff_hz: float
     robot_compensates_gravity: bool
+    fri_state_topic: str
     control_period: float
     checks: StartupChecks
     limits: dict[str, Any] = field(default_factory=dict)
@@ -164,6 +168,7 @@ def profile_from_dict(data: Any, where: str = "robot_profile") -> RobotProfile:
         if not values or not all(_positive_number(v) for v in values):
             raise ValueError(f"{name}: limits.{key}: expected numbers > 0, got {value!r}")
     source = r.choice(external, "external.source", EXTERNAL_SOURCES)
+    fri_state = r.section("fri_state", {"topic"}) if "fri_state" in r.data else {}
     namespace = r.string("namespace", allow_empty=True).strip("/")
     period = r.number(r.data, "control_period", 1e-4, 0.1)
     samples = r.number(checks, "startup_checks.period_samples", 3, 10000)
@@ -186,6 +191,7 @@ def profile_from_dict(data: Any, where: str = "robot_profile") -> RobotProfile:
         external_cutoff_hz=r.number(external, "external.cutoff_hz", 0.0, 0.5 / period)
         if "cutoff_hz" in external else 0.0,
         robot_compensates_gravity=r.boolean("robot_compensates_gravity"),
+        fri_state_topic=r.string_in(fri_state, "fri_state.topic") if fri_state else "",
         control_period=period,
         checks=StartupChecks(
             r.number(checks, "startup_checks.period_tolerance", 0.01, 1.0),

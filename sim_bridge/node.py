@@ -72,10 +72,10 @@ from eda_ros.core.realtime import (
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.core.wrench_estimator import EstimatorConfig, ExternalWrenchEstimator
 from eda_ros.nodes import convert, wire
-from eda_ros.nodes.robot_io import message_type, tcp_to_flange
+from eda_ros.nodes.robot_io import COMMANDING_ACTIVE, message_type, tcp_to_flange
 from eda_ros.nodes.ros_params import declare_schema, read_schema, refuse_undeclared_overrides
 from eda_ros.params import Param, Schema
-from eda_ros.robot_profile import load_profile
+from eda_ros.robot_profile import FRI_STATE_TYPE, load_profile
 from eda_ros_msgs.srv import ResetSim, Snapshot
 from sim_bridge.world import JOINT_NAMES, MAX_HOLE_OFFSET, NODE_SECTION, SimConfig, SimWorld, write_png
 
@@ -223,6 +223,10 @@ class SimBridgeNode(Node):
         self._pub_ext = self.create_publisher(ext_type, prof.topic(prof.external_topic), 10)
         if prof.external == "wrench":
             self._ext_frame = self.robot.model.getFrameId(prof.external_model_frame)
+        self._pub_fri = None
+        if prof.fri_state_topic:  # lbr_fri_ros2_stack's LBRState: FRI commanding at the profile's period
+            self._fri_type = message_type(FRI_STATE_TYPE, f"{prof.name}: fri_state")
+            self._pub_fri = self.create_publisher(self._fri_type, prof.topic(prof.fri_state_topic), 10)
         self._pub_contact = self.create_publisher(WrenchStamped, "/sim/contact_wrench", 10)
         self._pub_pose = self.create_publisher(PoseStamped, "/sim/peg_pose", 10)
         self._pub_depth = self.create_publisher(Float64, "/sim/insertion_depth", 10)
@@ -492,8 +496,14 @@ class SimBridgeNode(Node):
 
 
     def _publish_external(self, stamp: Any, q: NDArray[np.float64]) -> None:
-        """The estimated external wrench in the profile's form (see ``__init__``)."""
+        """The estimated external wrench in the profile's form (see ``__init__``), and the FRI state."""
         prof = self.profile
+        if self._pub_fri is not None:
+            fri = self._fri_type(sample_time=prof.control_period, session_state=COMMANDING_ACTIVE,
+                                 time_stamp_sec=stamp.sec, time_stamp_nano_sec=stamp.nanosec)
+            fri.measured_joint_position = q
+            fri.external_torque = self.estimator.tau_ext
+            self._pub_fri.publish(fri)
         if prof.external == "joint_torque":
             self._pub_ext.publish(JointState(header=Header(stamp=stamp), name=list(prof.joint_names),
                                              effort=self.estimator.tau_ext.tolist()))

@@ -43,7 +43,7 @@ from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_cont
 from eda_ros.core.validation import finite_vector
 from eda_ros.core.velocity import FilteredDifference
 from eda_ros.nodes import convert, spin, wire
-from eda_ros.nodes.robot_io import CommandSender, ExternalWrench
+from eda_ros.nodes.robot_io import CommandSender, ExternalWrench, FriState
 from eda_ros.nodes.ros_params import check_update, declare_schema, read_schema, refuse_undeclared_overrides
 from eda_ros.nodes.safety import ActivationGate, cap_impedance_limits
 from eda_ros.robot_profile import RobotProfile, controller_values, load_profile, state_index
@@ -95,6 +95,7 @@ class ImpedanceControllerNode(LifecycleNode):
         self.profile: RobotProfile | None = None
         self._sender: CommandSender | None = None
         self._external: ExternalWrench | None = None
+        self._fri: FriState | None = None  # lbr_fri_ros2_stack: the FRI session and period
         self._gate: ActivationGate | None = None
         self._velocity: FilteredDifference | None = None  # the profile derives velocity from positions
         self._first_command = False
@@ -137,6 +138,7 @@ class ImpedanceControllerNode(LifecycleNode):
             self.ctrl.warm_up()
             self._sender = CommandSender(self, profile)
             self._external = ExternalWrench(self, profile, self.ctrl.robot)
+            self._fri = FriState(self, profile) if profile.fri_state_topic else None
         except ValueError as exc:
             self.get_logger().error(f"configure failed: {exc}")
             self.ctrl = None
@@ -170,6 +172,7 @@ class ImpedanceControllerNode(LifecycleNode):
                 PoseStamped, "/eda/virtual_trajectory", self._guard(self._on_pose), COMMAND_QOS
             ),
             self.create_subscription(Cancel, "/eda/cancel", self._guard(self._on_cancel), COMMAND_QOS),
+            *(x.subscription for x in (self._external, self._fri) if x is not None),
         ]
         self.get_logger().info(
             f"configured: robot profile {profile.name}, mode {self.values['mode']}, "
@@ -216,7 +219,7 @@ class ImpedanceControllerNode(LifecycleNode):
             if pub is not None:
                 self.destroy_publisher(pub)
         self._pub_state = None
-        self._sender = self._external = None
+        self._sender = self._external = self._fri = None
         self.ctrl = None
         return TransitionCallbackReturn.SUCCESS
 
@@ -415,7 +418,7 @@ class ImpedanceControllerNode(LifecycleNode):
         """Lock held, activation pending: True (and no longer pending) if a start-up check of the robot
         profile fails; the node then stays quiet until it is deactivated and activated again."""
         assert self._gate is not None and self._external is not None
-        verdict = self._gate.verdict(self._external.wrench, self._external.topic)
+        verdict = self._gate.verdict(self._external.wrench, self._external.topic, self._fri)
         if not verdict:
             return False
         self._pending_activation = False
@@ -428,7 +431,7 @@ class ImpedanceControllerNode(LifecycleNode):
         if self._refuse_if_checks_fail():
             self._commanding = False
             return
-        if self._gate.verdict(self._external.wrench, self._external.topic) is None:
+        if self._gate.verdict(self._external.wrench, self._external.topic, self._fri) is None:
             self._pending_activation = True  # waiting for the checks' inputs
             self._commanding = False
             self.get_logger().info(f"waiting for {self._gate.waiting_for}", throttle_duration_sec=1.0)

@@ -99,9 +99,11 @@ class ExternalWrench:
             self._map = ExternalWrenchEstimator(
                 robot, EstimatorConfig(observer_gain=1.0, cutoff_hz=profile.external_cutoff_hz))
             self._last_stamp: float | None = None
-            node.create_subscription(JointState, self.topic, self._on_torque, qos_profile_sensor_data)
+            self.subscription = node.create_subscription(
+                JointState, self.topic, self._on_torque, qos_profile_sensor_data)
         else:
-            node.create_subscription(WrenchStamped, self.topic, self._on_wrench, qos_profile_sensor_data)
+            self.subscription = node.create_subscription(
+                WrenchStamped, self.topic, self._on_wrench, qos_profile_sensor_data)
         if profile.external == "wrench":
             if not robot.model.existFrame(profile.external_model_frame):
                 raise ValueError(f"{profile.name}: external.model_frame: {profile.external_model_frame!r} is "
@@ -164,3 +166,38 @@ def tcp_to_flange(
     oMt = data.oMf[robot.tcp_id]
     m_f = w[3:] - np.cross(oMf.translation - oMt.translation, w[:3])
     return np.concatenate([oMf.rotation.T @ w[:3], oMf.rotation.T @ m_f])
+
+
+COMMANDING_ACTIVE = 4  # LBRState.session_state (FRI ESessionState)
+SESSION_STATES = ("IDLE", "MONITORING_WAIT", "MONITORING_READY", "COMMANDING_WAIT", "COMMANDING_ACTIVE")
+
+
+class FriState:
+    """The newest ``lbr_fri_idl/LBRState`` of the profile's ``fri_state`` topic (FRI session and period)."""
+
+    def __init__(self, node: Node, profile: RobotProfile) -> None:
+        self.topic = profile.topic(profile.fri_state_topic)
+        self.session_state: int | None = None
+        self.sample_time = 0.0  # [s]
+        msg_type = message_type("lbr_fri_idl/LBRState", f"{profile.name}: fri_state")
+        self.subscription = node.create_subscription(msg_type, self.topic, self._on_state,
+                                                     qos_profile_sensor_data)
+
+    def _on_state(self, msg: Any) -> None:
+        self.sample_time = float(msg.sample_time)
+        self.session_state = int(msg.session_state)
+
+    def error(self, period: float, tolerance: float) -> str | None:
+        """None before the first state, "" if FRI commands at ``period`` [s] (+- ``tolerance``, relative),
+        else why not."""
+        state = self.session_state
+        if state is None:
+            return None
+        if state != COMMANDING_ACTIVE:
+            name = SESSION_STATES[state] if 0 <= state < len(SESSION_STATES) else "unknown"
+            return (f"{self.topic}: session_state {state} ({name}), FRI must be COMMANDING_ACTIVE "
+                    f"({COMMANDING_ACTIVE}): start the robot application's torque overlay first")
+        if abs(self.sample_time / period - 1.0) > tolerance:
+            return (f"{self.topic}: sample_time {self.sample_time * 1e3:.3f} ms, the robot profile expects "
+                    f"{period * 1e3:.3f} ms")
+        return ""

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from eda_ros.core.startup_checks import external_wrench_error, first_command_error, state_period_error
+from eda_ros.nodes.robot_io import FriState
 from eda_ros.robot_profile import RobotProfile, cap_limit
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 
@@ -32,10 +33,19 @@ class ActivationGate:
         """A joint state stamped ``t`` [s] arrived."""
         self.stamps.append(t)
 
-    def verdict(self, wrench: NDArray[np.float64] | None, topic: str) -> str | None:
-        """None while waiting (too few states, no wrench yet from ``topic``; see :attr:`waiting_for`), ""
-        when commanding may start, else why it must not."""
+    def verdict(
+        self, wrench: NDArray[np.float64] | None, topic: str, fri: FriState | None = None
+    ) -> str | None:
+        """None while waiting (too few states, no wrench yet from ``topic``, no FRI state; see
+        :attr:`waiting_for`), "" when commanding may start, else why it must not."""
         checks = self.profile.checks
+        if fri is not None:
+            error = fri.error(self.profile.control_period, checks.period_tolerance)
+            if error is None:
+                self.waiting_for = f"the FRI state on {fri.topic}"
+                return None
+            if error:
+                return error
         if self.check_period:
             if len(self.stamps) < checks.period_samples:
                 self.waiting_for = f"{checks.period_samples} joint states to measure their period"
