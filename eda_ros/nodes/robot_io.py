@@ -120,7 +120,8 @@ class ExternalWrench:
         if self.q is not None and np.all(np.isfinite(tau)):
             t = convert.stamp_to_seconds(msg.header.stamp)
             last, self._last_stamp = self._last_stamp, t
-            dt = t - last if last is not None and last < t < last + 1.0 else self.profile.control_period
+            # the first message (or one after a gap) is taken as it is: the low-pass starts there
+            dt = t - last if last is not None and last < t < last + 1.0 else 1.0
             self.wrench = self._map.update_from_external_torque(self.q, tau, dt)
             self._relay(msg.header.stamp)
 

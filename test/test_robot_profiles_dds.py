@@ -1,0 +1,250 @@
+"""Robot profiles over DDS: the controller with each real-stack profile against a ``sim_bridge`` speaking that
+stack's interfaces (a whole trial), and the controller's start-up refusals and exit path against a joint-state
+stream this test publishes as the robot would.
+
+lbr_fri_ros2_stack's messages come from a test-only interface package (``test/interfaces/lbr_fri_idl``, the
+two message definitions of the stack) that the fixture ``lbr_fri_idl_env`` builds into ``build/`` once and
+puts on the nodes' paths; nothing of it is installed for users.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import rclpy
+from conftest import REPO_ROOT, RosProcess
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from ros_helpers import spin_until
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from eda_ros.core.robot_model import RobotModel
+from eda_ros.nodes.convert import seconds_to_stamp
+from eda_ros.trial import TrialSpec, run_trial
+from eda_ros.trial.ros_runner import run_ros_trial
+from sim_bridge.world import SimConfig
+
+pytestmark = pytest.mark.slow
+
+IDL_SOURCE = REPO_ROOT / "test" / "interfaces" / "lbr_fri_idl"
+IDL_BUILD = REPO_ROOT / "build" / "test_lbr_fri_idl"
+KUKA_JOINTS = [f"joint_{i}" for i in range(1, 8)]
+CTRL = [sys.executable, "-m", "eda_ros.nodes.impedance_controller", "--ros-args", "-p"]
+
+
+# ---------------------------------------------------------------------------------------------- fixtures
+def _source_hash() -> str:
+    h = hashlib.sha256()
+    for path in sorted(IDL_SOURCE.rglob("*")):
+        if path.is_file():
+            h.update(str(path.relative_to(IDL_SOURCE)).encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()
+
+
+@pytest.fixture(scope="session")
+def lbr_fri_idl_env() -> dict[str, str]:
+    """Build the test-only lbr_fri_idl into build/test_lbr_fri_idl (once per source version; ~30 s) and
+    return the environment that makes it importable in a node process."""
+    install = IDL_BUILD / "install"
+    IDL_BUILD.mkdir(parents=True, exist_ok=True)
+    stamp = IDL_BUILD / "source.sha256"
+    with open(IDL_BUILD / ".lock", "w") as lock:  # xdist workers build it once
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not stamp.is_file() or stamp.read_text() != _source_hash():
+            env = dict(os.environ, CMAKE_PREFIX_PATH=sys.prefix)
+            bin_dir = Path(sys.executable).parent
+            cmd = [str(bin_dir / "colcon"), "--log-base", str(IDL_BUILD / "log"), "build", "--base-paths",
+                   str(IDL_SOURCE), "--merge-install", "--install-base", str(install), "--build-base",
+                   str(IDL_BUILD / "build"), "--cmake-args", f"-DPython3_EXECUTABLE={sys.executable}",
+                   "-DBUILD_TESTING=OFF"]
+            done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+            assert done.returncode == 0, f"building the test lbr_fri_idl failed:\n{done.stdout[-5000:]}"
+            stamp.write_text(_source_hash())
+
+    def prepend(var: str, path: Path) -> str:
+        return os.pathsep.join([str(path), *filter(None, [os.environ.get(var)])])
+
+    return {
+        "AMENT_PREFIX_PATH": prepend("AMENT_PREFIX_PATH", install),
+        "PYTHONPATH": prepend("PYTHONPATH", install / "lib" / "python3.11" / "site-packages"),
+        "LD_LIBRARY_PATH": prepend("LD_LIBRARY_PATH", install / "lib"),
+    }
+
+
+@pytest.fixture(scope="module")
+def default_timeline() -> list[str]:
+    """The states of the square-peg trial in-process (the simulator's own profile)."""
+    return [s for _, s in run_trial(TrialSpec("square")).timeline]
+
+
+# ---------------------------------------------------------------------------------------------- trials
+@pytest.mark.parametrize("profile", ["kuka_drivers", "lbr_fri_ros2_stack"])
+def test_a_trial_over_dds_inserts_the_square_peg_with_each_robot_profile(
+    profile: str, default_timeline: list[str], monkeypatch: pytest.MonkeyPatch, request: pytest.FixtureRequest
+) -> None:
+    if profile == "lbr_fri_ros2_stack":
+        for key, value in request.getfixturevalue("lbr_fri_idl_env").items():
+            monkeypatch.setenv(key, value)
+    res = run_ros_trial(TrialSpec("square"), timeout=900.0, robot_profile=profile)
+    assert res["success"], f"{res['reason']} (logs: {res['logs']})"
+    assert res["true_depth_mm"] > 30.0 and res["robot_profile"] == profile
+    assert [s for _, s in res["timeline"]] == default_timeline
+    # the two nodes spoke the stack's interfaces, not the simulator's own
+    logs = Path(res["logs"])
+    ctrl = (logs / "impedance_controller.log").read_text()
+    expected = {
+        "kuka_drivers": "state /joint_states, command /effort_controller/commands "
+                        "(std_msgs/Float64MultiArray)",
+        "lbr_fri_ros2_stack": "state /lbr/joint_states, command /lbr/command/torque "
+                              "(lbr_fri_idl/LBRTorqueCommand)",
+    }[profile]
+    assert f"configured: robot profile {profile}, mode lockstep" in ctrl and expected in ctrl, ctrl
+    assert f"robot profile {profile}" in (logs / "sim_bridge.log").read_text()
+
+
+# ---------------------------------------------------------------------------------------------- a robot
+class FakeRobot:
+    """Publishes kuka_drivers' joint states (no velocity) and external joint torques from a thread, as the
+    driver does, and records the torque commands that come back."""
+
+    def __init__(self, names: list[str], period: float, q: np.ndarray, tau_ext: np.ndarray) -> None:
+        self.node = Node("profile_test_robot")
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.names, self.period = names, period
+        self.q, self.tau_ext = q.copy(), tau_ext
+        self.commands: list[np.ndarray] = []
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(
+            Float64MultiArray, "/effort_controller/commands", self._on_cmd, reliable)
+        self._pub = self.node.create_publisher(JointState, "/joint_states", qos_profile_sensor_data)
+        self._pub_ext = self.node.create_publisher(
+            JointState, "/external_torque_broadcaster/joint_states", qos_profile_sensor_data)
+        self._running = True
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _on_cmd(self, msg: Float64MultiArray) -> None:
+        self.commands.append(np.asarray(msg.data, dtype=np.float64))
+
+    def _run(self) -> None:
+        k, deadline = 0, time.monotonic()
+        while self._running:
+            k += 1
+            stamp = seconds_to_stamp(k * self.period)  # the robot's clock: exactly one period per state
+            js = JointState(name=self.names, position=self.q.tolist(), effort=[0.0] * len(self.names))
+            js.header.stamp = stamp
+            self._pub.publish(js)
+            if k % 10 == 0:
+                ext = JointState(name=KUKA_JOINTS, effort=self.tau_ext.tolist())
+                ext.header.stamp = stamp
+                self._pub_ext.publish(ext)
+            deadline += self.period
+            time.sleep(max(0.0, deadline - time.monotonic()))
+
+    def spin_until(self, cond: Any, timeout: float) -> bool:
+        return spin_until(self.executor, cond, timeout)
+
+    def close(self) -> None:
+        self._running = False
+        self._thread.join(timeout=2.0)
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def ros() -> Iterator[None]:
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+def _q_home() -> np.ndarray:
+    return np.array(SimConfig.from_yaml().q_home)
+
+
+def _controller(name: str) -> RosProcess:
+    # watchdog 100 ms: this test's Python publisher may stall on a loaded machine; the checks under test
+    # do not depend on it
+    return RosProcess([*CTRL, "robot_profile:=kuka_drivers", "-p", "mode:=realtime", "-p",
+                       "watchdog_timeout:=0.1"], None, REPO_ROOT, name)
+
+
+def _wrench_torque(q: np.ndarray, wrench: list[float]) -> np.ndarray:
+    """tau_ext = J^T F [Nm] of a wrench (6,) [N, Nm] at the peg tip, world axes."""
+    return RobotModel.from_urdf().jacobian(q).T @ np.array(wrench)
+
+
+@pytest.mark.parametrize(
+    ("case", "expected"),
+    [
+        ("urdf names", r"rejected JointState: name: joint\(s\) joint_1, joint_2, joint_3, joint_4, "
+                       r"joint_5, joint_6, joint_7 of the robot profile 'kuka_drivers' missing"),
+        ("missing joint", r"rejected JointState: name: joint\(s\) joint_4 of the robot profile "
+                          r"'kuka_drivers' missing from the joint state \(got joint_1, joint_2, joint_3, "
+                          r"joint_5"),
+        ("100 Hz", r"refused to command: state period: joint states come every 10\.000 ms "
+                   r".*expects 1\.000 ms"),
+        ("pushed", r"refused to command: external wrench at activation: \|F\| = 30\.0\d N"),
+    ],
+)
+def test_the_controller_refuses_to_command_and_says_why(ros: None, case: str, expected: str) -> None:
+    q = _q_home()
+    names = {"urdf names": [f"lbr_iiwa_joint_{i}" for i in range(1, 8)],
+             "missing joint": [n for n in KUKA_JOINTS if n != "joint_4"]}.get(case, KUKA_JOINTS)
+    tau_ext = _wrench_torque(q, [0.0, 0.0, -30.0, 0.0, 0.0, 0.0]) if case == "pushed" else np.zeros(7)
+    positions = q if len(names) == 7 else np.delete(q, 3)
+    ctrl = _controller(f"controller_{case.replace(' ', '_')}")
+    robot = FakeRobot(names, 0.01 if case == "100 Hz" else 0.001, positions, tau_ext)
+    try:
+        ctrl.wait_for_output(expected, timeout=90.0)
+        robot.spin_until(lambda: False, 1.0)
+        assert ctrl.running()
+        assert not robot.commands, f"{len(robot.commands)} torque commands sent"
+        assert "commanding: x0 set" not in ctrl.output()
+    except BaseException:
+        sys.stderr.write(f"\n----- output of {ctrl.name} -----\n{ctrl.output()}\n")
+        raise
+    finally:
+        robot.close()
+        ctrl.close()
+
+
+def test_sigterm_while_commanding_sends_the_hold_torque_last(ros: None) -> None:
+    q = _q_home()
+    ctrl = _controller("controller_sigterm")
+    robot = FakeRobot(KUKA_JOINTS, 0.001, q, np.zeros(7))
+    try:
+        ctrl.wait_for_output("commanding: x0 set", timeout=90.0)
+        assert robot.spin_until(lambda: len(robot.commands) > 200, 30.0)
+        # the robot is pushed 0.05 rad away in joint 1: the impedance pulls back with a torque of its own
+        robot.q[0] += 0.05
+        pulled = robot.spin_until(lambda: abs(robot.commands[-1][0]) > 1.0, 30.0)
+        assert pulled, f"no restoring torque: last command {robot.commands[-1]}"
+        os.killpg(ctrl.pid, signal.SIGTERM)
+        assert ctrl.popen.wait(timeout=20.0) == 0
+        robot.spin_until(lambda: False, 0.5)
+        last, before = robot.commands[-1], robot.commands[-2]
+        # kuka_drivers: the robot compensates its weight, so the hold torque is zero added torque
+        assert np.array_equal(last, np.zeros(7)), f"last command {last}"
+        assert abs(before[0]) > 1.0, f"the command before the hold torque: {before}"
+        assert "stopped by a signal: sent the hold torque" in ctrl.output()
+    except BaseException:
+        sys.stderr.write(f"\n----- output of {ctrl.name} -----\n{ctrl.output()}\n")
+        raise
+    finally:
+        robot.close()
+        ctrl.close()
