@@ -152,8 +152,13 @@ def build_schema(path: str | Path | None = None) -> Schema:
 
 
 def parse_torque_command(data: Any, n: int = 7) -> NDArray[np.float64]:
-    """The torque command (n,) [Nm] from ``Float64MultiArray.data``; ValueError names the problem."""
-    tau = np.asarray(data, dtype=np.float64)
+    """The torque command (n,) [Nm] from ``Float64MultiArray.data``; ValueError names the problem.
+
+    A writable copy: the array read from the serialized message is read-only, a second array type for the
+    compiled torque clamp of ``SimWorld.step``, whose first call with it loaded that specialization from
+    Numba's cache for 7-16 ms while holding the GIL (measured): no joint state went out meanwhile, and the
+    controller's 10 ms watchdog tripped right after its first command."""
+    tau = np.array(data, dtype=np.float64)
     if tau.shape != (n,):
         raise ValueError(f"data: expected {n} joint torques, got {tau.size}")
     if not np.all(np.isfinite(tau)):

@@ -110,6 +110,8 @@ def test_startup_checks_name_what_they_measured() -> None:
     assert state_period_error([i * 1e-3 for i in range(50)], 1e-3, 0.25) == ""
     slow = state_period_error([i * 1e-2 for i in range(50)], 1e-3, 0.25)
     assert slow.startswith("state period: joint states come every 10.000 ms") and "1.000 ms" in slow
+    # a reader that takes only every other state of a 1 kHz stream still measures 1 ms
+    assert state_period_error([i * 2e-3 for i in range(50)], 1e-3, 0.25, counts=range(0, 100, 2)) == ""
     assert external_wrench_error(np.array([1.0, 0, 0, 0, 0, 0.1]), 15.0, 3.0) == ""
     touched = external_wrench_error(np.array([0.0, 0.0, -30.0, 0.0, 0.0, 0.0]), 15.0, 3.0)
     assert "|F| = 30.00 N" in touched and "15 N" in touched

@@ -12,11 +12,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-def state_period_error(stamps: Sequence[float], period: float, tolerance: float) -> str:
-    """The joint-state stream's median period (from consecutive stamps [s]) against ``period`` [s]:
-    refused when |median / period - 1| > ``tolerance``. Stamps that do not advance are skipped."""
+def state_period_error(
+    stamps: Sequence[float], period: float, tolerance: float, counts: Sequence[int] | None = None
+) -> str:
+    """The joint-state stream's median period against ``period`` [s]: refused when |median / period - 1| >
+    ``tolerance``. ``stamps`` [s] of the states looked at; ``counts``: how many states had arrived by each
+    (default one each), so a reader that looks at every other state still measures the stream's period.
+    Stamps that do not advance are skipped."""
+    n = np.diff(np.asarray(counts if counts is not None else range(len(stamps)), dtype=np.float64))
     diffs = np.diff(np.asarray(stamps, dtype=np.float64))
-    diffs = diffs[diffs > 0.0]
+    keep = (diffs > 0.0) & (n > 0.0)
+    diffs = diffs[keep] / n[keep]
     if diffs.size == 0:
         return f"state period: the last {len(stamps)} joint states carry no advancing stamps"
     median = float(np.median(diffs))

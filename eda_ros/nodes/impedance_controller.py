@@ -86,8 +86,9 @@ class ImpedanceControllerNode(LifecycleNode):
         self._sample: _Sample | None = None
         # realtime: the newest /joint_states as received (serialized) and when [monotonic s]; the loop
         # thread parses it, so the executor thread never holds the GIL long where the loop waits for it
-        self._raw_state: tuple[bytes, float] | None = None
-        self._raw_taken: tuple[bytes, float] | None = None
+        self._raw_state: tuple[bytes, float, int] | None = None  # + how many were received by then
+        self._raw_taken: tuple[bytes, float, int] | None = None
+        self._raw_count = 0
         self._seq = 0
         self._index: NDArray[np.int64] | None = None
         self._index_key = b""  # the serialized name sequence self._index was made for
@@ -290,7 +291,8 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _keep_raw_state(self, msg: bytes) -> None:
         """Executor thread, realtime: keep the serialized state for the loop thread."""
-        self._raw_state = (msg, time.monotonic())  # one reference swap: atomic under the GIL
+        self._raw_count += 1  # the executor thread alone writes it
+        self._raw_state = (msg, time.monotonic(), self._raw_count)  # one reference swap: atomic under the GIL
 
     def _take_raw_state(self) -> None:
         """Loop thread: handle the newest serialized joint state, once."""
@@ -298,11 +300,12 @@ class ImpedanceControllerNode(LifecycleNode):
         if raw is None or raw is self._raw_taken:
             return
         self._raw_taken = raw
-        self._on_joint_state(raw[0], raw[1])
+        self._on_joint_state(raw[0], raw[1], raw[2])
 
-    def _on_joint_state(self, raw: bytes, received: float | None = None) -> None:
-        """Validate a serialized joint state received at ``received`` [monotonic s] (None: now) and make it
-        the sample (lockstep: the subscription callback)."""
+    def _on_joint_state(self, raw: bytes, received: float | None = None, count: int | None = None) -> None:
+        """Validate a serialized joint state received at ``received`` [monotonic s] (None: now), the
+        ``count``-th received (None: each one is taken), and make it the sample (lockstep: the subscription
+        callback)."""
         try:
             js = wire.parse_joint_state(raw, self._index_key)
             q, dq = self._order_state(js)
@@ -312,10 +315,11 @@ class ImpedanceControllerNode(LifecycleNode):
             with self._lock:
                 self._reject("JointState", exc)
             return
-        self._accept_state(q, dq, js.stamp, received)
+        self._accept_state(q, dq, js.stamp, received, count)
 
     def _accept_state(
-        self, q: NDArray[np.float64], dq: NDArray[np.float64], t: float, received: float | None
+        self, q: NDArray[np.float64], dq: NDArray[np.float64], t: float, received: float | None,
+        count: int | None = None,
     ) -> None:
         """Make a valid state (q [rad], dq [rad/s], stamp t [s]) the sample; activation and, in lockstep,
         the answer follow from it."""
@@ -345,7 +349,7 @@ class ImpedanceControllerNode(LifecycleNode):
             self._last_arrival = arrival
             self._sample = _Sample(q, dq, t, arrival, self._seq)
             assert self._gate is not None and self._external is not None
-            self._gate.note_state(t)
+            self._gate.note_state(t, self._seq if count is None else count)
             self._external.q = q
             if self._pending_activation and (self.values.get("mode") == "lockstep" or self._steady()):
                 self._start_commanding(self._sample)

@@ -26,12 +26,13 @@ class ActivationGate:
     def __init__(self, profile: RobotProfile, check_period: bool) -> None:
         self.profile = profile
         self.check_period = check_period
-        self.stamps: deque[float] = deque(maxlen=profile.checks.period_samples)
+        # (stamp [s], states received by then) of the states the controller looked at
+        self.stamps: deque[tuple[float, int]] = deque(maxlen=profile.checks.period_samples)
         self.waiting_for = ""  # what the last verdict waited for ("" = nothing)
 
-    def note_state(self, t: float) -> None:
-        """A joint state stamped ``t`` [s] arrived."""
-        self.stamps.append(t)
+    def note_state(self, t: float, count: int) -> None:
+        """The controller takes a joint state stamped ``t`` [s], the ``count``-th received."""
+        self.stamps.append((t, count))
 
     def verdict(
         self, wrench: NDArray[np.float64] | None, topic: str, fri: FriState | None = None
@@ -50,8 +51,8 @@ class ActivationGate:
             if len(self.stamps) < checks.period_samples:
                 self.waiting_for = f"{checks.period_samples} joint states to measure their period"
                 return None
-            error = state_period_error(
-                list(self.stamps), self.profile.control_period, checks.period_tolerance)
+            stamps, counts = zip(*self.stamps, strict=True)
+            error = state_period_error(stamps, self.profile.control_period, checks.period_tolerance, counts)
             if error:
                 return error
         if checks.max_external_force > 0.0 or checks.max_external_torque > 0.0:
