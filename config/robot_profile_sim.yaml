@@ -21,6 +21,7 @@ control_period: 0.001        # [s] physics step = joint-state period
 startup_checks:
   period_tolerance: 0.25      # |median state period / control_period - 1| allowed (realtime mode)
   period_samples: 50          # joint states whose stamps give the median
-  max_external_force: 20.0    # [N] |F| of the external wrench at activation (someone touching the robot)
-  max_external_torque: 5.0    # [Nm] |M| of the same
+  max_external_force: 0.0     # [N] |F| of the external wrench at activation (someone touching the robot);
+  max_external_torque: 0.0    # [Nm] |M| of the same; 0 = not checked (nobody touches the simulated robot,
+                              # and the controller starts without waiting for /eda/external_wrench)
 limits: {}                    # no caps on the controller's limits

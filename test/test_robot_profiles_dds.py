@@ -18,6 +18,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -183,6 +184,20 @@ def _controller(name: str) -> RosProcess:
                        "watchdog_timeout:=0.1"], None, REPO_ROOT, name)
 
 
+@contextmanager
+def _against(robot: FakeRobot, name: str) -> Iterator[tuple[FakeRobot, RosProcess]]:
+    """A realtime kuka_drivers controller against ``robot``; its output is shown if the test fails."""
+    ctrl = _controller(name)
+    try:
+        yield robot, ctrl
+    except BaseException:
+        sys.stderr.write(f"\n----- output of {ctrl.name} -----\n{ctrl.output()}\n")
+        raise
+    finally:
+        robot.close()
+        ctrl.close()
+
+
 def _wrench_torque(q: np.ndarray, wrench: list[float]) -> np.ndarray:
     """tau_ext = J^T F [Nm] of a wrench (6,) [N, Nm] at the peg tip, world axes."""
     return RobotModel.from_urdf().jacobian(q).T @ np.array(wrench)
@@ -207,27 +222,18 @@ def test_the_controller_refuses_to_command_and_says_why(ros: None, case: str, ex
              "missing joint": [n for n in KUKA_JOINTS if n != "joint_4"]}.get(case, KUKA_JOINTS)
     tau_ext = _wrench_torque(q, [0.0, 0.0, -30.0, 0.0, 0.0, 0.0]) if case == "pushed" else np.zeros(7)
     positions = q if len(names) == 7 else np.delete(q, 3)
-    ctrl = _controller(f"controller_{case.replace(' ', '_')}")
-    robot = FakeRobot(names, 0.01 if case == "100 Hz" else 0.001, positions, tau_ext)
-    try:
+    with _against(FakeRobot(names, 0.01 if case == "100 Hz" else 0.001, positions, tau_ext),
+                  f"controller_{case.replace(' ', '_')}") as (robot, ctrl):
         ctrl.wait_for_output(expected, timeout=90.0)
         robot.spin_until(lambda: False, 1.0)
         assert ctrl.running()
         assert not robot.commands, f"{len(robot.commands)} torque commands sent"
         assert "commanding: x0 set" not in ctrl.output()
-    except BaseException:
-        sys.stderr.write(f"\n----- output of {ctrl.name} -----\n{ctrl.output()}\n")
-        raise
-    finally:
-        robot.close()
-        ctrl.close()
 
 
 def test_sigterm_while_commanding_sends_the_hold_torque_last(ros: None) -> None:
-    q = _q_home()
-    ctrl = _controller("controller_sigterm")
-    robot = FakeRobot(KUKA_JOINTS, 0.001, q, np.zeros(7))
-    try:
+    robot = FakeRobot(KUKA_JOINTS, 0.001, _q_home(), np.zeros(7))
+    with _against(robot, "controller_sigterm") as (robot, ctrl):
         ctrl.wait_for_output("commanding: x0 set", timeout=90.0)
         assert robot.spin_until(lambda: len(robot.commands) > 200, 30.0)
         # the robot is pushed 0.05 rad away in joint 1: the impedance pulls back with a torque of its own
@@ -242,9 +248,3 @@ def test_sigterm_while_commanding_sends_the_hold_torque_last(ros: None) -> None:
         assert np.array_equal(last, np.zeros(7)), f"last command {last}"
         assert abs(before[0]) > 1.0, f"the command before the hold torque: {before}"
         assert "stopped by a signal: sent the hold torque" in ctrl.output()
-    except BaseException:
-        sys.stderr.write(f"\n----- output of {ctrl.name} -----\n{ctrl.output()}\n")
-        raise
-    finally:
-        robot.close()
-        ctrl.close()
