@@ -93,6 +93,7 @@ def default_timeline() -> list[str]:
 
 
 # ---------------------------------------------------------------------------------------------- trials
+@pytest.mark.timeout(900)  # a fresh checkout builds the test lbr_fri_idl first (~30 s), a trial takes ~1 min
 @pytest.mark.parametrize("profile", ["kuka_drivers", "lbr_fri_ros2_stack"])
 def test_a_trial_over_dds_inserts_the_square_peg_with_each_robot_profile(
     profile: str, default_timeline: list[str], monkeypatch: pytest.MonkeyPatch, request: pytest.FixtureRequest
