@@ -1,6 +1,9 @@
 """EdaController (ROS-free): activation without a jump, blending, safety stops, force-type amplitudes."""
 
+import json
 import os
+import subprocess
+import sys
 import threading
 
 import numpy as np
@@ -11,7 +14,7 @@ from eda_ros.core import realtime
 from eda_ros.core.control_law import LawConfig
 from eda_ros.core.controller import EdaController, SafetyLimits
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
-from eda_ros.core.realtime import PeriodStats, set_realtime_priority, sleep_until
+from eda_ros.core.realtime import PeriodStats, raise_other_threads, set_realtime_priority, sleep_until
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.primitives import Oscillation, Submovement
 
@@ -206,6 +209,42 @@ def test_realtime_priority_applies_to_the_calling_thread_or_says_why_not() -> No
     for bad in (-1, 100, 1.5, True):
         with pytest.raises(ValueError, match="rt_priority"):
             set_realtime_priority(bad)  # type: ignore[arg-type]
+
+
+_RAISE_OTHERS = """
+import json, os, threading
+from eda_ros.core.realtime import raise_other_threads
+waiting = threading.Event()
+helper = threading.Thread(target=waiting.wait)
+helper.start()
+seen = {}
+def loop():
+    seen["raised"], seen["why"] = raise_other_threads(7)
+    seen["caller"] = os.sched_getscheduler(0)
+caller = threading.Thread(target=loop)
+caller.start()
+caller.join()
+seen["main"] = [os.sched_getscheduler(0), os.sched_getparam(0).sched_priority]
+seen["helper"] = os.sched_getscheduler(helper.native_id)
+waiting.set()
+helper.join()
+print(json.dumps(seen))
+"""
+
+
+def test_the_loop_raises_the_other_threads_of_its_process_or_says_why_not() -> None:
+    """In a process of its own (it changes every thread of the process): the main thread and a helper
+    go under SCHED_FIFO at the given priority, the calling thread is left alone."""
+    done = subprocess.run([sys.executable, "-c", _RAISE_OTHERS], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    seen = json.loads(done.stdout)
+    assert seen["caller"] == os.SCHED_OTHER
+    if seen["why"] == "":
+        assert seen["raised"] >= 2  # the main thread and the helper (and any the interpreter started)
+        assert seen["main"] == [os.SCHED_FIFO, 7] and seen["helper"] == os.SCHED_FIFO
+    else:  # an unprivileged user: the threads stay under the normal scheduler, and it says why
+        assert "refused" in seen["why"] and seen["main"][0] == os.SCHED_OTHER
+    assert raise_other_threads(0) == (0, "")
 
 
 def test_sleep_until_returns_at_the_deadline_sleeping_in_slices(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import gc
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable
 from typing import Protocol
@@ -22,6 +23,8 @@ RT_PRIORITY_MAX = 99  # highest SCHED_FIFO priority on Linux
 GIL_SWITCH_INTERVAL = 0.0005
 # [s] default longest sleep of a loop thread (the nodes' ``wake_slice``): see :func:`sleep_until`
 WAKE_SLICE = 1e-4
+# the process's other threads (executor, middleware) run this far below the loop's SCHED_FIFO priority
+SUPPORT_PRIORITY_OFFSET = 10
 
 
 def single_threaded_blas() -> None:
@@ -69,6 +72,38 @@ def set_realtime_priority(priority: int) -> str:
     return ""
 
 
+def raise_other_threads(priority: int) -> tuple[int, str]:
+    """Put every other thread of this process that runs under the normal scheduler (the executor thread,
+    the middleware's receive and event threads) under SCHED_FIFO at ``priority`` (1..99; 0 changes nothing).
+
+    Why: a SCHED_FIFO loop waits for the messages those threads deliver and for the GIL they hold; under
+    the normal scheduler other processes preempt them, and the loop is as late as they are (priority
+    inversion). Measured with ``python -m sim_bridge.node`` and ``python -m
+    eda_ros.nodes.impedance_controller`` started by hand (realtime), 60 s of commanding, on 2 cores shared
+    with other users' test runs (load average 5-10), counting ``watchdog`` lines in the controller's log
+    and reading both loops' exit lines: with only the loop threads under SCHED_FIFO, 21 and 94 trips,
+    controller p99 period 2.2-4.3 ms; with the other threads at 70, no trip, p99 1.06 ms, max 6.4 ms, 98 %
+    of the simulator's commanded steps with a fresh command (53 % before).
+    Returns (threads raised, "" or why not).
+    """
+    if priority == 0:
+        return 0, ""
+    me = threading.get_native_id()
+    raised = 0
+    for entry in sorted(os.listdir("/proc/self/task")):
+        tid = int(entry)
+        try:
+            if tid == me or os.sched_getscheduler(tid) != os.SCHED_OTHER:
+                continue
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+        except ProcessLookupError:
+            continue  # the thread ended meanwhile
+        except OSError as exc:
+            return raised, f"SCHED_FIFO priority {priority} for the other threads refused ({exc.strerror})"
+        raised += 1
+    return raised, ""
+
+
 def sleep_until(deadline: float, wake_slice: float, spin: float = 0.0) -> None:
     """Return at ``deadline`` [s, ``time.monotonic``]: sleep in pieces of at most ``wake_slice`` [s]
     (0 = one sleep), then busy-wait the last ``spin`` [s].
@@ -97,13 +132,21 @@ class LoopLogger(Protocol):
 
 
 def enter_realtime_loop(priority: int, logger: LoopLogger) -> None:
-    """:func:`set_realtime_priority` for the calling loop thread; logs what it got (info), or why not
-    (one warning)."""
+    """:func:`set_realtime_priority` for the calling loop thread, then :func:`raise_other_threads` at
+    ``SUPPORT_PRIORITY_OFFSET`` below it; logs what it got (info), or why not (one warning)."""
     refused = set_realtime_priority(priority)
     if refused:
         logger.warning(f"rt_priority: {refused}")
-    elif priority:
+        return
+    if priority:
         logger.info(f"loop thread: SCHED_FIFO priority {priority}")
+        support = max(1, priority - SUPPORT_PRIORITY_OFFSET)
+        raised, why = raise_other_threads(support)
+        if why:
+            logger.warning(f"rt_priority: {why}")
+        else:
+            logger.info(f"other threads (executor, middleware): SCHED_FIFO priority {support} "
+                        f"({raised} threads)")
 
 
 class PeriodStats:
