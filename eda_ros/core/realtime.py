@@ -82,7 +82,7 @@ def raise_other_threads(priority: int) -> tuple[int, str]:
     eda_ros.nodes.impedance_controller`` started by hand (realtime), 60 s of commanding, on 2 cores shared
     with other users' test runs (load average 5-10), counting ``watchdog`` lines in the controller's log
     and reading both loops' exit lines: with only the loop threads under SCHED_FIFO, 21 and 94 trips,
-    controller p99 period 2.2-4.3 ms; with the other threads at 70, no trip, p99 1.06 ms, max 6.4 ms, 98 %
+    controller p99 period 4.0-4.2 ms; with the other threads at 70, no trip, p99 1.06 ms, max 6.4 ms, 98 %
     of the simulator's commanded steps with a fresh command (53 % before).
     Returns (threads raised, "" or why not).
     """
