@@ -137,6 +137,7 @@ class FakeRobot:
         self._pub_ext = self.node.create_publisher(
             JointState, "/external_torque_broadcaster/joint_states", qos_profile_sensor_data)
         self._running = True
+        self.silent = False  # True: the robot stops publishing (a driver or network that stalls)
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
 
@@ -150,7 +151,8 @@ class FakeRobot:
             stamp = seconds_to_stamp(k * self.period)  # the robot's clock: exactly one period per state
             js = JointState(name=self.names, position=self.q.tolist(), effort=[0.0] * len(self.names))
             js.header.stamp = stamp
-            self._pub.publish(js)
+            if not self.silent:
+                self._pub.publish(js)
             if k % 10 == 0:
                 ext = JointState(name=KUKA_JOINTS, effort=self.tau_ext.tolist())
                 ext.header.stamp = stamp
@@ -232,20 +234,44 @@ def test_the_controller_refuses_to_command_and_says_why(ros: None, case: str, ex
         assert "commanding: x0 set" not in ctrl.output()
 
 
+def _pulling(robot: FakeRobot, ctrl: RosProcess) -> None:
+    """Wait until the controller commands, then push the robot 0.05 rad away in joint 1 until the impedance
+    pulls back with a torque of its own (not the hold torque)."""
+    ctrl.wait_for_output("commanding: x0 set", timeout=90.0)
+    assert robot.spin_until(lambda: len(robot.commands) > 200, 30.0)
+    robot.q[0] += 0.05
+    pulled = robot.spin_until(lambda: abs(robot.commands[-1][0]) > 1.0, 30.0)
+    assert pulled, f"no restoring torque: last command {robot.commands[-1]}"
+
+
+def _hold_came_last(robot: FakeRobot) -> None:
+    """The last command is the hold torque (kuka_drivers: the robot compensates its weight, so zero added
+    torque), right after a pulling one."""
+    last, before = robot.commands[-1], robot.commands[-2]
+    assert np.array_equal(last, np.zeros(7)), f"last command {last}"
+    assert abs(before[0]) > 1.0, f"the command before the hold torque: {before}"
+
+
 def test_sigterm_while_commanding_sends_the_hold_torque_last(ros: None) -> None:
     robot = FakeRobot(KUKA_JOINTS, 0.001, _q_home(), np.zeros(7))
     with _against(robot, "controller_sigterm") as (robot, ctrl):
-        ctrl.wait_for_output("commanding: x0 set", timeout=90.0)
-        assert robot.spin_until(lambda: len(robot.commands) > 200, 30.0)
-        # the robot is pushed 0.05 rad away in joint 1: the impedance pulls back with a torque of its own
-        robot.q[0] += 0.05
-        pulled = robot.spin_until(lambda: abs(robot.commands[-1][0]) > 1.0, 30.0)
-        assert pulled, f"no restoring torque: last command {robot.commands[-1]}"
+        _pulling(robot, ctrl)
         os.killpg(ctrl.pid, signal.SIGTERM)
         assert ctrl.popen.wait(timeout=20.0) == 0
         robot.spin_until(lambda: False, 0.5)
-        last, before = robot.commands[-1], robot.commands[-2]
-        # kuka_drivers: the robot compensates its weight, so the hold torque is zero added torque
-        assert np.array_equal(last, np.zeros(7)), f"last command {last}"
-        assert abs(before[0]) > 1.0, f"the command before the hold torque: {before}"
+        _hold_came_last(robot)
         assert "stopped by a signal: sent the hold torque" in ctrl.output()
+
+
+def test_a_watchdog_trip_sends_the_hold_torque_last(ros: None) -> None:
+    robot = FakeRobot(KUKA_JOINTS, 0.001, _q_home(), np.zeros(7))
+    with _against(robot, "controller_watchdog") as (robot, ctrl):
+        _pulling(robot, ctrl)
+        robot.silent = True  # no joint states from now on: the 100 ms watchdog trips
+        ctrl.wait_for_output(r"watchdog: no joint states for more than 100 ms; sent the hold torque", 30.0)
+        robot.spin_until(lambda: False, 0.5)
+        n = len(robot.commands)
+        robot.spin_until(lambda: False, 0.5)
+        assert len(robot.commands) == n, "commanding went on after the watchdog's hold torque"
+        _hold_came_last(robot)
+        assert ctrl.running()
