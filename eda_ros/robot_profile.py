@@ -21,7 +21,7 @@ from typing import Any
 
 import yaml
 
-from eda_ros.config_paths import config_file
+from eda_ros.config_paths import config_dir, config_file
 
 DEFAULT_PROFILE = "sim"
 COMMAND_TYPES = ("std_msgs/Float64MultiArray", "lbr_fri_idl/LBRTorqueCommand")
@@ -126,8 +126,7 @@ def profile_path(name_or_path: str) -> Path:
 
 def shipped_profiles() -> list[str]:
     """Names of the profiles in the config directory."""
-    return sorted(p.stem.removeprefix("robot_profile_") for p in config_file("sim_bridge.yaml").parent.glob(
-        "robot_profile_*.yaml"))
+    return sorted(p.stem.removeprefix("robot_profile_") for p in config_dir().glob("robot_profile_*.yaml"))
 
 
 def load_profile(name_or_path: str = DEFAULT_PROFILE) -> RobotProfile:

@@ -235,11 +235,15 @@ def test_the_controller_refuses_to_command_and_says_why(ros: None, case: str, ex
 
 
 def _pulling(robot: FakeRobot, ctrl: RosProcess) -> None:
-    """Wait until the controller commands, then push the robot 0.05 rad away in joint 1 until the impedance
-    pulls back with a torque of its own (not the hold torque)."""
+    """Wait until the controller commands, then push the robot 0.02 rad away in joint 1 (about 12 mm at the
+    peg tip, within the profile's 30 mm path deviation) over 0.5 s (about 23 mm/s, below its 0.1 m/s:
+    a jump would look like a fast motion and freeze x0) until the impedance pulls back with a torque of
+    its own (not the hold torque)."""
     ctrl.wait_for_output("commanding: x0 set", timeout=90.0)
     assert robot.spin_until(lambda: len(robot.commands) > 200, 30.0)
-    robot.q[0] += 0.05
+    for _ in range(100):
+        robot.q[0] += 0.0002
+        robot.spin_until(lambda: False, 0.005)
     pulled = robot.spin_until(lambda: abs(robot.commands[-1][0]) > 1.0, 30.0)
     assert pulled, f"no restoring torque: last command {robot.commands[-1]}"
 

@@ -126,13 +126,15 @@ class ExternalWrench:
             self._relay(msg.header.stamp)
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
+        """A wrench in world axes at the TCP (our estimate) or in the profile's flange frame (another frame
+        is ignored: the check waits for a usable message)."""
         try:
             w = convert.wrench_from_msg("external.wrench", msg.wrench)
         except ValueError:
             return
         if self.profile.external == "estimator":
             self.wrench = w
-        elif self.q is not None:
+        elif self.q is not None and msg.header.frame_id in ("", self.profile.external_frame):
             self.wrench = flange_to_tcp(self.robot, self._data, self.q, self._frame_id, w)
             self._relay(msg.header.stamp)
 
