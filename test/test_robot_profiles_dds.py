@@ -163,6 +163,15 @@ class FakeRobot:
     def spin_until(self, cond: Any, timeout: float) -> bool:
         return spin_until(self.executor, cond, timeout)
 
+    def drain(self, quiet: float = 0.3, timeout: float = 30.0) -> None:
+        """Take every command still queued: spin until none came for ``quiet`` [s]."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            n = len(self.commands)
+            self.spin_until(lambda n=n: len(self.commands) > n, quiet)
+            if len(self.commands) == n:
+                return
+
     def close(self) -> None:
         self._running = False
         self._thread.join(timeout=2.0)
@@ -235,14 +244,14 @@ def test_the_controller_refuses_to_command_and_says_why(ros: None, case: str, ex
 
 
 def _pulling(robot: FakeRobot, ctrl: RosProcess) -> None:
-    """Wait until the controller commands, then push the robot 0.02 rad away in joint 1 (about 12 mm at the
-    peg tip, within the profile's 30 mm path deviation) over 0.5 s (about 23 mm/s, below its 0.1 m/s:
+    """Wait until the controller commands, then push the robot 0.01 rad away in joint 1 (about 6 mm at the
+    peg tip, within the profile's 30 mm path deviation) over 0.5 s (about 12 mm/s, below its 0.1 m/s:
     a jump would look like a fast motion and freeze x0) until the impedance pulls back with a torque of
     its own (not the hold torque)."""
     ctrl.wait_for_output("commanding: x0 set", timeout=90.0)
     assert robot.spin_until(lambda: len(robot.commands) > 200, 30.0)
     for _ in range(100):
-        robot.q[0] += 0.0002
+        robot.q[0] += 0.0001
         robot.spin_until(lambda: False, 0.005)
     pulled = robot.spin_until(lambda: abs(robot.commands[-1][0]) > 1.0, 30.0)
     assert pulled, f"no restoring torque: last command {robot.commands[-1]}"
@@ -262,7 +271,7 @@ def test_sigterm_while_commanding_sends_the_hold_torque_last(ros: None) -> None:
         _pulling(robot, ctrl)
         os.killpg(ctrl.pid, signal.SIGTERM)
         assert ctrl.popen.wait(timeout=20.0) == 0
-        robot.spin_until(lambda: False, 0.5)
+        robot.drain()
         _hold_came_last(robot)
         assert "stopped by a signal: sent the hold torque" in ctrl.output()
 
@@ -273,7 +282,7 @@ def test_a_watchdog_trip_sends_the_hold_torque_last(ros: None) -> None:
         _pulling(robot, ctrl)
         robot.silent = True  # no joint states from now on: the 100 ms watchdog trips
         ctrl.wait_for_output(r"watchdog: no joint states for more than 100 ms; sent the hold torque", 30.0)
-        robot.spin_until(lambda: False, 0.5)
+        robot.drain()
         n = len(robot.commands)
         robot.spin_until(lambda: False, 0.5)
         assert len(robot.commands) == n, "commanding went on after the watchdog's hold torque"
