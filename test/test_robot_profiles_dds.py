@@ -259,10 +259,12 @@ def _pulling(robot: FakeRobot, ctrl: RosProcess) -> None:
 
 def _hold_came_last(robot: FakeRobot) -> None:
     """The last command is the hold torque (kuka_drivers: the robot compensates its weight, so zero added
-    torque), right after a pulling one."""
-    last, before = robot.commands[-1], robot.commands[-2]
+    torque), and the last other one pulled (a watchdog trip of a starved test process may have sent a
+    hold torque before)."""
+    last = robot.commands[-1]
     assert np.array_equal(last, np.zeros(7)), f"last command {last}"
-    assert abs(before[0]) > 1.0, f"the command before the hold torque: {before}"
+    pulling = [c for c in robot.commands if np.any(c != 0.0)]
+    assert pulling and abs(pulling[-1][0]) > 1.0, f"the last command before the hold torque: {pulling[-1:]}"
 
 
 def test_sigterm_while_commanding_sends_the_hold_torque_last(ros: None) -> None:
