@@ -23,6 +23,12 @@ workpieces:
 contact:
   lateral_friction: 0.3      # [-] Coulomb coefficient peg-fixture/table (PLA on PLA ~0.3); set on the peg, fixture = 1
                              #     (Bullet multiplies the pair's coefficients)
+drives:
+  # Friction in each joint's drive (joints 1-7), on the motor side of the joint torque sensors: the
+  # sensors (tau_measured) read the torque after it. Coulomb: a stiction brake of this size [Nm];
+  # viscous: [Nm s/rad]. 0 = ideal drives.
+  joint_coulomb_friction: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+  joint_viscous_friction: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 sensors:
   torque_noise_std: 0.0      # [Nm] std of Gaussian joint torque sensor noise (seeded by reset(seed)); 0 = none
   track_penetration: true    # record max penetration at every step (one getContactPoints call per step)

@@ -56,7 +56,8 @@ FIXTURE_MARGIN = 1e-5
 NODE_SECTION = "node"
 #: Largest hole offset from the nominal position along x and y accepted by ``reset`` [m].
 MAX_HOLE_OFFSET = 0.1
-_JOINT_POSITION, _JOINT_VELOCITY = itemgetter(0), itemgetter(1)  # fields of pb.getJointStates
+# fields of pb.getJointStates: position, velocity, the velocity motor's torque (the drive friction)
+_JOINT_POSITION, _JOINT_VELOCITY, _MOTOR_TORQUE = itemgetter(0), itemgetter(1), itemgetter(3)
 # The table and the prism fixture are static rigid bodies, not multibodies with a fixed base: the same
 # contacts (depth, force and penetration of the trials agree to 1 um / 1 mN, all sweeps succeed), 5-15 %
 # less time per contact step (bench/trial_speed.py). The compounds of the "boxes" fixture stay
@@ -85,6 +86,8 @@ class SimConfig:
     table_half_extents: tuple[float, float, float] = (0.3, 0.4, 0.025)
     lateral_friction: float = 0.3
     torque_noise_std: float = 0.0
+    joint_coulomb_friction: tuple[float, ...] = (0.0,) * 7
+    joint_viscous_friction: tuple[float, ...] = (0.0,) * 7
     track_penetration: bool = True
     camera_distance: float = 0.45
     camera_yaw: float = 50.0
@@ -114,6 +117,11 @@ class SimConfig:
         if self.fixture_shapes not in ("prisms", "boxes"):
             raise ValueError(f"fixture_shapes: expected 'prisms' or 'boxes', got {self.fixture_shapes!r}")
         non_negative("torque_noise_std", self.torque_noise_std)
+        for key in ("joint_coulomb_friction", "joint_viscous_friction"):
+            values = finite_array(key, getattr(self, key), (7,))
+            if np.any(values < 0.0):
+                raise ValueError(f"{key}: every joint's friction must be >= 0, got {getattr(self, key)!r}")
+            object.__setattr__(self, key, tuple(float(v) for v in values))
         positive("camera_distance", self.camera_distance)
         finite_scalar("camera_yaw", self.camera_yaw)
         finite_scalar("camera_pitch", self.camera_pitch)
@@ -146,7 +154,8 @@ class SimConfig:
         unknown = set(flat) - known
         if unknown:
             raise ValueError(f"sim_bridge config: unknown key(s) {sorted(unknown)}")
-        for key in ("hole_position", "q_home", "table_half_extents"):
+        for key in ("hole_position", "q_home", "table_half_extents", "joint_coulomb_friction",
+                    "joint_viscous_friction"):
             if key in flat:
                 flat[key] = tuple(flat[key])
         return cls(**flat)
@@ -383,12 +392,19 @@ class SimWorld:
                              f"{margin} m (the peg mesh is inset by it), got {wp.peg_edge_radius!r}")
         for j, qj in zip(self._joint_ids, q_init, strict=True):
             pb.resetJointState(self._robot, j, float(qj), 0.0, physicsClientId=cid)
+        # Drive friction: each joint's velocity motor at zero target speed, its force capped at the
+        # Coulomb friction, is a stiction constraint that Bullet solves with the contacts (it holds the
+        # joint still below the cap and brakes it with the cap above). The torques are then added on top.
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.VELOCITY_CONTROL,
-                                     forces=[0.0] * 7, physicsClientId=cid)
+                                     targetVelocities=[0.0] * 7, forces=list(cfg.joint_coulomb_friction),
+                                     physicsClientId=cid)
+        self._viscous = np.array(cfg.joint_viscous_friction)
+        self._has_viscous = bool(np.any(self._viscous > 0.0))
 
         self._wp = wp
         self._tau_applied = np.zeros(7)
-        self._tau_measured = np.zeros(7)
+        self._read_joints()
+        self._tau_measured = self._friction.copy()
         self._clamped = False
         self._n_steps = 0
         self._max_pen = 0.0
@@ -430,15 +446,18 @@ class SimWorld:
         if flags & NON_FINITE:
             finite_array("tau", tau, (7,))  # raises, naming the field
         self._clamped = bool(flags)
-        pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.TORQUE_CONTROL, forces=applied.tolist(),
+        drive = applied - self._viscous * self._dq if self._has_viscous else applied
+        pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.TORQUE_CONTROL, forces=drive.tolist(),
                                      physicsClientId=self._cid)
         pb.stepSimulation(physicsClientId=self._cid)
         self._n_steps += 1
         self._tau_applied = applied
+        self._read_joints()
+        # the iiwa's torque sensors sit on each drive's output: they see the torque minus drive friction
+        sensed = drive + self._friction
         if self.config.torque_noise_std > 0.0:
-            self._tau_measured = applied + self._rng.normal(0.0, self.config.torque_noise_std, 7)
-        else:
-            self._tau_measured = applied  # neither is changed in place
+            sensed = sensed + self._rng.normal(0.0, self.config.torque_noise_std, 7)
+        self._tau_measured = sensed  # never changed in place
         if self.config.track_penetration:
             pts = pb.getContactPoints(bodyA=self._robot, physicsClientId=self._cid)
             if pts:
@@ -468,13 +487,24 @@ class SimWorld:
 
     # ------------------------------------------------------------------ state
     def joint_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """(q [rad], dq [rad/s], tau_measured [Nm]) of the 7 joints; tau_measured is the applied motor
-        torque after clamping plus the configured sensor noise."""
+        """(q [rad], dq [rad/s], tau_measured [Nm]) of the 7 joints after the last step; tau_measured is
+        what an output-side joint torque sensor reads: the commanded torque after clamping, less the
+        drive friction (Coulomb and viscous), plus the configured sensor noise."""
         self._require_reset()
+        return self._q.copy(), self._dq.copy(), self._tau_measured.copy()
+
+    @property
+    def drive_friction(self) -> NDArray[np.float64]:
+        """Coulomb drive friction torque (7,) [Nm] the joints' brakes applied in the last step (opposing
+        the motion; 0 without ``joint_coulomb_friction``)."""
+        return self._friction.copy()
+
+    def _read_joints(self) -> None:
+        """Cache q, dq and the Coulomb friction torque of the joints from PyBullet (once per step)."""
         st = pb.getJointStates(self._robot, self._joint_ids, physicsClientId=self._cid)
-        q = np.fromiter(map(_JOINT_POSITION, st), np.float64, 7)
-        dq = np.fromiter(map(_JOINT_VELOCITY, st), np.float64, 7)
-        return q, dq, self._tau_measured.copy()
+        self._q = np.fromiter(map(_JOINT_POSITION, st), np.float64, 7)
+        self._dq = np.fromiter(map(_JOINT_VELOCITY, st), np.float64, 7)
+        self._friction = np.fromiter(map(_MOTOR_TORQUE, st), np.float64, 7)
 
     def peg_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Pose of ``peg_tip`` in the world: (position [m], quaternion xyzw)."""
