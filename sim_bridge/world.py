@@ -12,7 +12,7 @@ import os
 import struct
 import tempfile
 import zlib
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from operator import itemgetter
 from pathlib import Path
 from typing import Any
@@ -159,6 +159,15 @@ class SimConfig:
             if key in flat:
                 flat[key] = tuple(flat[key])
         return cls(**flat)
+
+    def replaced(self, settings: dict[str, Any]) -> SimConfig:
+        """This configuration with ``settings`` (flat keys of this class) in place, validated; an unknown
+        key raises ``ValueError`` naming it."""
+        unknown = set(settings) - set(self.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"simulator: unknown key(s) {sorted(unknown)} "
+                             f"(known: {', '.join(sorted(self.__dataclass_fields__))})")
+        return SimConfig.from_dict({**asdict(self), **settings}) if settings else self
 
     def resolve(self, rel: str) -> Path:
         """``rel`` unless absolute, else relative to the config directory (``eda_ros.config_paths``)."""

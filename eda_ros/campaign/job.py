@@ -11,7 +11,7 @@ import os
 import shutil
 import signal
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -19,12 +19,13 @@ from eda_ros.learn.space import CampaignConfig, overrides_for
 from eda_ros.processes import die_with_parent
 
 _WORLD: Any = None
+_WORLD_SETTINGS: dict[str, Any] | None = None  # the simulator settings _WORLD was built with
 
 
 @dataclass(frozen=True)
 class Job:
-    """What one trial key runs: the workpiece, hole (mm, mm, deg), simulator seed, Algorithm 1 overrides,
-    and the directory of its bag (None: not recorded)."""
+    """What one trial key runs: the workpiece, hole (mm, mm, deg), simulator seed, the sequence and its
+    overrides, the directory of its bag (None: not recorded), and settings over the simulator's config."""
 
     cell: int
     sample: int
@@ -35,6 +36,8 @@ class Job:
     seed: int
     overrides: dict[str, Any]
     bag_dir: str | None = None
+    sequence: str = "algorithm1"
+    simulator: dict[str, Any] = field(default_factory=dict)
 
 
 def make_job(
@@ -44,7 +47,8 @@ def make_job(
     into ``bag_dir`` when given."""
     z, seed = cfg.sample(cell, sample)
     dx, dy, yaw = cfg.hole_of(cell, sample)
-    return Job(cell, sample, shape, dx, dy, yaw, seed, overrides_for(z, base), bag_dir)
+    return Job(cell, sample, shape, dx, dy, yaw, seed, overrides_for(z, base), bag_dir, cfg.sequence,
+               cfg.simulator)
 
 
 def bag_of(job: Job) -> Path | None:
@@ -72,13 +76,14 @@ def _die_with_parent(driver_pid: int) -> None:
 def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
     """(cell, sample, store row) of one trial; a trial that raises is recorded with error=1. The row's
     cpu_time_s [s] is this process's CPU time for the trial (wall_time_s minus waiting for a core)."""
-    global _WORLD
+    global _WORLD, _WORLD_SETTINGS
     from eda_ros.recording import git_revision, package_version
     from eda_ros.trial import TrialSpec, run_trial
     from sim_bridge.world import SimConfig, SimWorld
 
-    if _WORLD is None:
-        _WORLD = SimWorld(SimConfig.from_yaml())
+    if _WORLD is None or _WORLD_SETTINGS != job.simulator:
+        _WORLD = SimWorld(SimConfig.from_yaml().replaced(job.simulator))
+        _WORLD_SETTINGS = dict(job.simulator)
     res: dict[str, Any] = {
         "shape": job.shape,
         "hole_dx_mm": job.hole_dx_mm,
@@ -93,6 +98,7 @@ def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
         math.radians(job.hole_yaw_deg),
         seed=job.seed,
         overrides=job.overrides,
+        sequence=job.sequence,
     )
     bag = bag_of(job)
     if bag is not None and bag.exists():  # left by this key's trial killed in flight: never stored

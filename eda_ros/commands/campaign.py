@@ -1,4 +1,5 @@
-"""``eda-ros campaign``: Algorithm 1 over the stratified parameter grid of ``config/campaign.yaml``.
+"""``eda-ros campaign``: the campaign protocol (or Algorithm 1) over the stratified parameter grid of
+``config/campaign.yaml``.
 
 Trials run on worker processes (``--backend local``) or Ray actors (``--backend ray``), one PyBullet
 world each; the driver (:mod:`eda_ros.campaign.driver`) writes each result to ``OUT/campaign.sqlite`` in
@@ -27,7 +28,7 @@ STORE_NAME = "campaign.sqlite"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from eda_ros.commands._trial_args import add_shape_and_overrides
 
-    add_shape_and_overrides(parser)
+    add_shape_and_overrides(parser, sequence_default=None)
     parser.add_argument("--out", type=Path, required=True, help=f"campaign directory (holds {STORE_NAME})")
     parser.add_argument(
         "--config", type=Path, default=None, help=f"campaign YAML (default: the packaged {DEFAULT_CONFIG})"
@@ -77,22 +78,27 @@ def trial_inputs() -> dict[str, str]:
 
 
 def effective_config(
-    cfg: CampaignConfig, cli_overrides: dict[str, Any], strategy: str | None
+    cfg: CampaignConfig, cli_overrides: dict[str, Any], strategy: str | None, sequence: str | None = None
 ) -> CampaignConfig:
-    """``cfg`` as the store identifies it: every Algorithm 1 value the trials use, validated (the
-    config's and the command line's overrides over config/algorithm1.yaml, one spelling per value), and
-    the digests of the simulator's files (:func:`trial_inputs`). A ``--set`` of a key that the campaign's
-    parameters set per trial (align_stiffness, align_damping) is refused: Z would replace it."""
+    """``cfg`` as the store identifies it: the sequence (``sequence``, else the config's), every value of
+    its parameters the trials use, validated (the config's and the command line's overrides over the
+    sequence's config file, one spelling per value), the simulator settings (checked against
+    ``SimConfig``) and the digests of the simulator's files (:func:`trial_inputs`). A ``--set`` of a key
+    that the campaign's parameters set per trial (align_stiffness, align_damping) is refused: Z would
+    replace it."""
     from eda_ros.learn.space import check_not_set_by_z
-    from eda_ros.sequencer import Algorithm1Params
+    from eda_ros.sequencer import SEQUENCES
+    from sim_bridge.world import SimConfig
 
     check_not_set_by_z("--set ", cli_overrides, cfg.names)
+    seq = sequence or cfg.sequence
     try:
-        values = Algorithm1Params.from_values({**cfg.overrides, **cli_overrides}).values
+        values = SEQUENCES[seq][1].from_values({**cfg.overrides, **cli_overrides}).values
     except ValueError as exc:
         raise ValueError(f"overrides: {exc}") from None
+    SimConfig.from_yaml().replaced(cfg.simulator)  # ValueError names the key
     return dataclasses.replace(
-        cfg, strategy=strategy or cfg.strategy, overrides=dict(values), inputs=trial_inputs()
+        cfg, strategy=strategy or cfg.strategy, overrides=dict(values), inputs=trial_inputs(), sequence=seq
     )
 
 
@@ -110,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--limit: must be >= 1, got {args.limit}")
     if args.ray_address and args.backend != "ray":
         raise ValueError("--ray-address: only with --backend ray")
-    cfg = effective_config(cfg, parse_overrides(args.overrides), args.strategy)
+    sequence = args.sequence or cfg.sequence
+    cfg = effective_config(cfg, parse_overrides(args.overrides, sequence), args.strategy, sequence)
     base = dict(cfg.overrides)
     out: Path = args.out
     if out.exists() and not out.is_dir():

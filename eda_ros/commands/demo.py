@@ -17,8 +17,7 @@ from typing import Any
 import numpy as np
 
 from eda_ros.core.controller import ControllerOutput, EdaController
-from eda_ros.sequencer import Algorithm1
-from eda_ros.sequencer._algorithm1 import Command
+from eda_ros.sequencer import Command, SequenceMachine
 from eda_ros.trial import TrialSpec, run_trial
 from sim_bridge.world import SimWorld
 
@@ -45,7 +44,7 @@ def _trial(job: tuple[str, str]) -> dict[str, Any]:
         t: float,
         world: SimWorld,
         ctrl: EdaController,
-        seq: Algorithm1,
+        seq: SequenceMachine,
         wrench: np.ndarray,
         step: ControllerOutput,
         cmds: list[Command],

@@ -41,9 +41,9 @@ def grid(range_mm: float, step_mm: float) -> list[tuple[float, float]]:
     return [(dx, dy) for dy in ticks for dx in ticks]
 
 
-def _one(job: tuple[str, float, float, dict[str, Any]]) -> dict[str, Any]:
-    shape, dx, dy, overrides = job
-    r = run_trial(TrialSpec(shape, dx * 1e-3, dy * 1e-3, overrides=overrides))
+def _one(job: tuple[str, float, float, dict[str, Any], str]) -> dict[str, Any]:
+    shape, dx, dy, overrides, sequence = job
+    r = run_trial(TrialSpec(shape, dx * 1e-3, dy * 1e-3, overrides=overrides, sequence=sequence))
     return {
         "dx_mm": dx,
         "dy_mm": dy,
@@ -81,7 +81,7 @@ def plot(results: list[dict[str, Any]], shape: str, path: Path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the grid; exit 0 if every point succeeded, 1 otherwise."""
-    overrides = parse_overrides(args.overrides)
+    overrides = parse_overrides(args.overrides, args.sequence)
     step = positive("--step-mm", args.step_mm)
     rng = args.range_mm
     if not 0.0 <= rng <= 1e3 * MAX_HOLE_OFFSET:
@@ -89,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise ValueError(f"--workers: must be >= 1, got {args.workers}")
     points = grid(rng, step)
-    TrialSpec(args.shape, overrides=overrides).validate()  # what a trial would refuse, before any runs
+    # what a trial would refuse, before any runs
+    TrialSpec(args.shape, overrides=overrides, sequence=args.sequence).validate()
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out: {out} is not a directory")
@@ -98,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         if target.exists() and not args.force:
             raise ValueError(f"--out: {target} exists (use --force to overwrite)")
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(args.shape, dx, dy, overrides) for dx, dy in points]
+    jobs = [(args.shape, dx, dy, overrides, args.sequence) for dx, dy in points]
     results: list[dict[str, Any]] = []
     t0 = time.monotonic()
     workers = min(args.workers, len(jobs))
@@ -114,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
         "shape": args.shape,
         "range_mm": rng,
         "step_mm": step,
+        "sequence": args.sequence,
         "overrides": overrides,
         "succeeded": n_ok,
         "trials": len(results),

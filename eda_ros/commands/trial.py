@@ -1,4 +1,5 @@
-"""``eda-ros trial``: one peg-in-hole trial (Algorithm 1), in-process lockstep by default."""
+"""``eda-ros trial``: one peg-in-hole trial (Algorithm 1 or the campaign protocol), in-process lockstep by
+default."""
 
 from __future__ import annotations
 
@@ -50,7 +51,8 @@ def spec_from_args(args: argparse.Namespace) -> TrialSpec:
         dy * 1e-3,
         math.radians(args.hole_yaw_deg),
         args.seed,
-        parse_overrides(args.overrides),
+        parse_overrides(args.overrides, args.sequence),
+        sequence=args.sequence,
     )
     try:
         spec.validate()
@@ -79,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the trial; exit 0 on success, 1 on failure, 3 if the --ros nodes could not run it."""
     spec = spec_from_args(args)
     if args.ros:
+        if spec.sequence != "algorithm1":
+            raise ValueError("--sequence: the primitive_sequencer node runs algorithm1 only; drop --ros")
         if args.bag is not None:
             raise ValueError("--bag: with --ros, record with `ros2 run eda_ros trial_recorder` alongside")
         from eda_ros.trial.ros_runner import run_ros_trial

@@ -34,6 +34,7 @@ STRATEGIES = ("grid", "active")
 MAX_HOLE_OFFSET_MM = 5.0
 MAX_HOLE_YAW_DEG = math.degrees(0.2)
 STORE_FORMAT = 2  # part of the configuration hash: stores of format 1 (before hole yaw) are refused
+SEQUENCE_NAMES = ("algorithm1", "protocol")  # eda_ros.sequencer.SEQUENCES, here without the sequencer
 DEFAULT_CONFIG = "campaign.yaml"  # looked up by eda_ros.config_paths (source tree config/ or share dir)
 
 
@@ -194,6 +195,10 @@ class CampaignConfig:
     # digests of the other files that decide a trial (simulator config, workpieces, URDF), set by
     # eda-ros campaign so that editing one of them is a different configuration
     inputs: dict[str, str] = field(default_factory=dict)
+    # the sequence every trial runs, and simulator settings over config/sim_bridge.yaml (flat keys of
+    # sim_bridge.world.SimConfig, checked by eda-ros campaign, e.g. the drive friction to calibrate)
+    sequence: str = "algorithm1"
+    simulator: dict[str, Any] = field(default_factory=dict)
 
     @property
     def names(self) -> list[str]:
@@ -226,6 +231,8 @@ class CampaignConfig:
             "hole_yaw_deg",
             "overrides",
             "active",
+            "sequence",
+            "simulator",
         }
         extra = sorted(set(data) - known_keys)
         if extra:
@@ -271,7 +278,16 @@ class CampaignConfig:
             raise ValueError(f"overrides: need a mapping of Algorithm 1 keys, got {overrides!r}")
         check_not_set_by_z("overrides.", overrides, [p.name for p in params])
         active = ActiveSettings.from_config(data.get("active"))
-        return cls(tuple(params), spc, seed, strategy, hole, dict(overrides), active)
+        sequence = data.get("sequence", "algorithm1")
+        if sequence not in SEQUENCE_NAMES:
+            raise ValueError(f"sequence: must be one of {', '.join(SEQUENCE_NAMES)}, got {sequence!r}")
+        simulator = data.get("simulator")
+        if simulator is None:
+            simulator = {}
+        if not isinstance(simulator, dict):
+            raise ValueError(f"simulator: need a mapping of sim_bridge settings, got {simulator!r}")
+        return cls(tuple(params), spc, seed, strategy, hole, dict(overrides), active,
+                   sequence=sequence, simulator=dict(simulator))
 
     @classmethod
     def from_yaml(cls, path: str | Path | None = None) -> CampaignConfig:
@@ -305,7 +321,9 @@ class CampaignConfig:
             "samples_per_cell": self.samples_per_cell,
             "seed": self.seed,
             **self.hole.to_dict(),
+            "sequence": self.sequence,
             "overrides": self.overrides,
+            **({"simulator": self.simulator} if self.simulator else {}),
             **({"inputs": self.inputs} if self.inputs else {}),
         }
 

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, Twist, Vector3, Wrench
+from geometry_msgs.msg import Pose, PoseStamped, Twist, Vector3, Wrench
 from numpy.typing import NDArray
 
 from eda_ros.core import so3
@@ -19,8 +19,15 @@ from eda_ros.core.impedance import DAMPING_RATIO_RANGE, CartesianImpedance, Join
 from eda_ros.core.kuka import core_to_xyzabc, xyzabc_index_to_core, xyzabc_to_core
 from eda_ros.core.validation import finite_array, finite_scalar, in_range, non_negative
 from eda_ros.primitives import Oscillation, Submovement
-from eda_ros.sequencer import Algorithm1, Cancel, SendOscillation, SendSubmovement, SetImpedance
-from eda_ros.sequencer._algorithm1 import Command
+from eda_ros.sequencer import (
+    Cancel,
+    Command,
+    HoldPose,
+    SendOscillation,
+    SendSubmovement,
+    SequenceMachine,
+    SetImpedance,
+)
 from eda_ros_msgs.msg import Cancel as CancelMsg
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 from eda_ros_msgs.msg import ControllerState, SequencerState
@@ -326,10 +333,14 @@ def command_messages(cmds: list[Command], t: float) -> list[tuple[str, object]]:
             out.append(("/eda/oscillation", o))
         elif isinstance(cmd, Cancel):
             out.append(("/eda/cancel", CancelMsg(ids=list(cmd.ids))))
+        elif isinstance(cmd, HoldPose):
+            hold = PoseStamped(pose=pose_to_msg(cmd.p, cmd.R))
+            hold.header.frame_id = "world"
+            out.append(("/eda/virtual_trajectory", hold))
     return out
 
 
-def sequencer_state_msg(seq: Algorithm1, t: float, force: float) -> SequencerState:
+def sequencer_state_msg(seq: SequenceMachine, t: float, force: float) -> SequencerState:
     """The SequencerState of ``seq`` at time ``t`` [s]; ``force`` = |F| [N] it judged on."""
     previous = seq.timeline[-2][1] if len(seq.timeline) > 1 else ""
     msg = SequencerState(

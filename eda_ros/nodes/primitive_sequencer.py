@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.executors import SingleThreadedExecutor
@@ -35,10 +35,11 @@ from eda_ros.sequencer import (
     ALGORITHM1_SCHEMA,
     Algorithm1,
     Algorithm1Params,
+    Command,
     Observation,
     TaskFrame,
 )
-from eda_ros.sequencer._algorithm1 import Command, configured_defaults
+from eda_ros.sequencer._algorithm1 import configured_defaults
 from eda_ros_msgs.action import Assemble
 from eda_ros_msgs.msg import Cancel as CancelMsg
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
@@ -161,6 +162,9 @@ class PrimitiveSequencerNode(Node):
             "/eda/oscillation": self.create_publisher(OscillationMsg, "/eda/oscillation", RELIABLE),
             "/eda/impedance": self.create_publisher(ImpedanceMsg, "/eda/impedance", RELIABLE),
             "/eda/cancel": self.create_publisher(CancelMsg, "/eda/cancel", RELIABLE),
+            "/eda/virtual_trajectory": self.create_publisher(
+                PoseStamped, "/eda/virtual_trajectory", RELIABLE
+            ),
         }
         self.pub_state = self.create_publisher(SequencerState, "/eda/sequencer/state", 10)
         self.pub_result = self.create_publisher(TrialResult, "/eda/trial_result", RELIABLE)

@@ -22,21 +22,33 @@ Parameters: :data:`ALGORITHM1_SCHEMA` (``config/algorithm1.yaml`` cites the line
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from enum import StrEnum
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from eda_ros.config_paths import config_file
 from eda_ros.core import so3
-from eda_ros.core.impedance import MAX_ROTATIONAL_STIFFNESS, CartesianImpedance
-from eda_ros.core.kuka import xyzabc_to_core
 from eda_ros.params import Param, Schema
 from eda_ros.primitives import Submovement
+
+from ._commands import (
+    Cancel,
+    Command,
+    HoldPose,
+    Observation,
+    SendOscillation,
+    SendSubmovement,
+    SetImpedance,
+    TaskFrame,
+)
+from ._machine import SequenceMachine, SequenceParams, damping_param, stiffness_param
+
+__all__ = [
+    "ALGORITHM1_SCHEMA", "TRANSITIONS", "Algorithm1", "Algorithm1Params", "Cancel", "Command", "HoldPose",
+    "Observation", "SendOscillation", "SendSubmovement", "SetImpedance", "State", "TaskFrame",
+    "configured_defaults",
+]
 
 CONFIG_FILE = "algorithm1.yaml"
 SEARCH_TOLERANCE = 1e-6  # [m] search distance left below which the search counts as exhausted
@@ -76,14 +88,6 @@ TRANSITIONS: tuple[tuple[State, str, State, str], ...] = (
     (State.INSERT, "timeout", State.FAILED, "-"),
     (State.RETRACT, "timeout", State.FAILED, "-"),
 )
-
-
-def _stiffness(name: str, default: list[float], doc: str) -> Param:
-    return Param(name, "float_list", default, doc, "N/m, Nm/rad", 0.0, 20000.0, 6)
-
-
-def _damping(name: str, doc: str) -> Param:
-    return Param(name, "float_list", [0.7] * 6, doc, "", 0.0, 2.0, 6)
 
 
 ALGORITHM1_SCHEMA = Schema(
@@ -159,16 +163,16 @@ ALGORITHM1_SCHEMA = Schema(
             0.0,
             5.0,
         ),
-        _stiffness(
+        stiffness_param(
             "approach_stiffness", [800.0, 800.0, 800.0, 150.0, 150.0, 150.0], "X Y Z A B C during lines 1-5"
         ),
-        _damping("approach_damping", "damping ratio during lines 1-5"),
-        _stiffness(
+        damping_param("approach_damping", "damping ratio during lines 1-5"),
+        stiffness_param(
             "align_stiffness",
             [400.0, 400.0, 400.0, 5.0, 100.0, 100.0],
             "X Y Z A B C, lines 6-20 (TRANSL 400, A 5, B/C 100)",
         ),
-        _damping("align_damping", "damping ratio 0.7 on all (lines 6-20)"),
+        damping_param("align_damping", "damping ratio 0.7 on all (lines 6-20)"),
         Param("impedance_transition", "float", 0.1, "blend time of impedance changes", "s", 0.0, 2.0),
         Param("align_duration", "float", 1.0, "rotation to the final pose (lines 6-13)", "s", 0.05, 20.0),
         Param(
@@ -209,49 +213,25 @@ ALGORITHM1_SCHEMA = Schema(
 )
 
 
-@lru_cache(maxsize=1)
-def _load_configured() -> dict[str, Any]:
-    return ALGORITHM1_SCHEMA.load_yaml(config_file(CONFIG_FILE))
-
-
 def configured_defaults() -> dict[str, Any]:
     """The parameters of ``config/algorithm1.yaml`` (source tree or installed share dir), validated."""
-    return dict(_load_configured())
+    return Algorithm1Params.configured_defaults()
 
 
-@dataclass(frozen=True)
-class Algorithm1Params:
-    """Validated parameters (see :data:`ALGORITHM1_SCHEMA`); 6-vectors here are in core order."""
+class Algorithm1Params(SequenceParams):
+    """Validated parameters (see :data:`ALGORITHM1_SCHEMA`); 6-vectors here are X Y Z A B C."""
 
-    values: dict[str, Any]
+    SCHEMA = ALGORITHM1_SCHEMA
+    CONFIG_FILE = CONFIG_FILE
+    STIFFNESS_KEYS = ("approach_stiffness", "align_stiffness")
 
-    @classmethod
-    def from_values(cls, values: dict[str, Any], base: dict[str, Any] | None = None) -> Algorithm1Params:
-        """``values`` over ``base`` (default: ``config/algorithm1.yaml``), validated, cross-field checks."""
-        v = ALGORITHM1_SCHEMA.validate(values, base if base is not None else configured_defaults())
-        if v["partial_depth"] > v["success_depth"]:
-            raise ValueError(
-                f"partial_depth: must be <= success_depth ({v['success_depth']}), got {v['partial_depth']}"
-            )
-        for which in ("approach", "align"):
-            key = f"{which}_stiffness"
-            for i in (3, 4, 5):  # A, B, C
-                if v[key][i] > MAX_ROTATIONAL_STIFFNESS:
-                    raise ValueError(
-                        f"{key}[{i}]: rotational stiffness at most {MAX_ROTATIONAL_STIFFNESS:g} Nm/rad, "
-                        f"got {v[key][i]:g}"
-                    )
-        if v["oscillation_amplitude"] > 0.0 and v["align_stiffness"][3] <= 0.0:
-            raise ValueError(
-                "oscillation_amplitude: a force-type amplitude about A needs align_stiffness[3] (K_A) > 0"
-            )
-        params = cls(v)
+    def check(self) -> None:
+        """Both impedances can be built."""
         for which in ("approach", "align"):
             try:
-                params.impedance(which)
+                self.impedance(which)
             except ValueError as exc:
                 raise ValueError(f"{which}_stiffness / {which}_damping: {exc}") from None
-        return params
 
     def check_speeds(self, max_speed: float) -> None:
         """ValueError naming the speed whose submovement peaks above ``max_speed`` [m/s] (the controller's
@@ -273,179 +253,19 @@ class Algorithm1Params:
                     f"max_cartesian_velocity {max_speed:g} m/s"
                 )
 
-    def __getitem__(self, key: str) -> Any:
-        return self.values[key]
+class Algorithm1(SequenceMachine):
+    """The state machine of Algorithm 1. Call :meth:`start` once, then :meth:`update` with every
+    observation; both return the commands to send. ``state``, ``reason`` and ``timeline`` describe the
+    trial."""
 
-    def impedance(self, which: str) -> CartesianImpedance:
-        """``approach`` or ``align`` impedance (tool frame)."""
-        return CartesianImpedance(
-            xyzabc_to_core(self.values[f"{which}_stiffness"]),
-            xyzabc_to_core(self.values[f"{which}_damping"]),
-            frame="tool",
-        )
-
-
-@dataclass(frozen=True)
-class TaskFrame:
-    """The nominal hole (taught, not measured): entry centre p [m] on the top surface, and R_final, the TCP
-    orientation of a peg aligned with the nominal hole (tool z pointing into the hole)."""
-
-    p: NDArray[np.float64]
-    R_final: NDArray[np.float64]
-
-    @property
-    def axis_in(self) -> NDArray[np.float64]:
-        """Unit vector pointing into the hole (tool z of the final pose), world."""
-        return self.R_final[:, 2]
-
-
-@dataclass
-class Observation:
-    """What the sequencer sees at time t [s]: TCP pose (p [m], R) and estimated external wrench (6,)
-    [N, Nm] (world axes), and the ids of the submovements the controller reports running (None: not
-    reported; motions are then timed from the command times, exact when commands act at once)."""
-
-    t: float
-    p: NDArray[np.float64]
-    R: NDArray[np.float64]
-    wrench: NDArray[np.float64]
-    active_submovements: frozenset[int] | None = None
-
-
-@dataclass(frozen=True)
-class SetImpedance:
-    """Change Z, blended over transition [s]."""
-
-    impedance: CartesianImpedance
-    transition: float
-
-
-@dataclass(frozen=True)
-class SendSubmovement:
-    """A submovement: displacement (3,) [m] and rotation (3,) [rad] in ``frame``, or an absolute target."""
-
-    id: int
-    duration: float
-    displacement: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
-    rotation: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
-    frame: str = "tool"
-    target: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
-
-
-@dataclass(frozen=True)
-class SendOscillation:
-    """A force-type oscillation: amplitude (6,) [N, Nm] in core order (tool frame), frequency [Hz]."""
-
-    id: int
-    amplitude: NDArray[np.float64]
-    frequency: float
-    rise_time: float
-
-
-@dataclass(frozen=True)
-class Cancel:
-    """Stop primitives by id."""
-
-    ids: tuple[int, ...]
-
-
-Command = SetImpedance | SendSubmovement | SendOscillation | Cancel
-
-
-class Algorithm1:
-    """The state machine. Call :meth:`start` once, then :meth:`update` with every observation; both
-    return the commands to send. ``state``, ``reason`` and ``timeline`` describe the trial."""
+    State = State
 
     def __init__(self, params: Algorithm1Params, task: TaskFrame) -> None:
-        self.p = params
-        self.task = task
-        # depth = axis_in . p - axis_in . p_surface, in floats: the check runs at every observation
-        self._axis_in = tuple(task.axis_in.tolist())
-        self._surface_depth = float(task.axis_in @ task.p)
-        self.state = State.IDLE
-        self.reason = ""
-        self.success = False
-        self.partial_success = False
-        self.timeline: list[tuple[float, str]] = []
-        self.max_force = 0.0
-        self.depth = 0.0
-        self.final_depth = 0.0
-        self._t_state = 0.0
-        self._busy_until = 0.0
-        self._seen_active = False  # the controller reported the active submovement running
-        self._finished_at: float | None = None  # when it reported it no longer running [s]
-        self._next_id = 1
-        self._active_sub: int | None = None
-        self._osc_id: int | None = None
+        super().__init__(params, task)
         self._searched = 0.0
         # search direction: tool -x and +y of the final pose, in world axes
         d = self.task.R_final @ np.array([-1.0, 1.0, 0.0])
         self._search_dir = d / np.linalg.norm(d)
-
-    @property
-    def done(self) -> bool:
-        """True once SUCCEEDED or FAILED."""
-        return self.state in (State.SUCCEEDED, State.FAILED)
-
-    def _enter(self, state: State, t: float) -> None:
-        self.state = state
-        self._t_state = t
-        self.timeline.append((t, state.value))
-        name = state.value.lower()
-        self._timeout_key = f"timeout_{name}"
-        self._handler: Handler = getattr(self, f"_on_{name}", _no_handler)
-
-    def abort(self, reason: str, t: float) -> list[Command]:
-        """End the trial now as a failure with ``reason`` (``final_depth``: the depth at that moment);
-        returns the commands that stop its primitives."""
-        self.reason = reason
-        self.success = False
-        self.final_depth = self.depth
-        self._enter(State.FAILED, t)
-        return self._stop_all()
-
-    def _stop_all(self) -> list[Command]:
-        ids = tuple(i for i in (self._active_sub, self._osc_id) if i is not None)
-        self._active_sub = self._osc_id = None
-        return [Cancel(ids)] if ids else []
-
-    def _submovement(self, t: float, duration: float, **kw: Any) -> SendSubmovement:
-        cmd = SendSubmovement(self._next_id, duration, **kw)
-        self._active_sub = self._next_id
-        self._next_id += 1
-        self._busy_until = t + duration
-        self._seen_active = False
-        self._finished_at = None
-        return cmd
-
-    def _track(self, obs: Observation) -> None:
-        """Follow the active submovement in the controller's reports (its start lags on a real network)."""
-        active = obs.active_submovements
-        if active is None or self._active_sub is None:
-            return
-        if self._active_sub in active:
-            self._seen_active = True
-        elif self._seen_active and self._finished_at is None:
-            self._finished_at = obs.t
-
-    def _busy(self, obs: Observation, settle: float = 0.0) -> bool:
-        """True until the active submovement has ended, then ``settle`` [s] more.
-
-        With reported ids, ended = reported running and then no longer (a command rejected or lost keeps
-        the state busy until its timeout); without, at its command time + duration.
-        """
-        end = self._busy_until
-        if obs.active_submovements is not None and self._active_sub is not None:
-            if self._finished_at is None:
-                return True
-            end = max(end, self._finished_at)
-        return obs.t < end + settle
-
-    def depth_of(self, p: NDArray[np.float64]) -> float:
-        """TCP depth below the nominal surface along the hole axis [m] (negative above)."""
-        x, y, z = p.tolist()
-        a, b, c = self._axis_in
-        return a * x + b * y + c * z - self._surface_depth
 
     def incline_rotation(self) -> NDArray[np.float64]:
         """R of the inclined peg: the final orientation tilted by incline_angle about the tool axis
@@ -468,21 +288,6 @@ class Algorithm1:
             SetImpedance(self.p.impedance("approach"), self.p["impedance_transition"]),
             self._submovement(obs.t, self.p["approach_duration"], frame="world", target=(p_target, R_inc)),
         ]
-
-    def update(self, obs: Observation) -> list[Command]:
-        """Advance with one observation; returns the commands to send now."""
-        if self.state in (State.IDLE, State.SUCCEEDED, State.FAILED):
-            return []
-        fx, fy, fz = obs.wrench[:3].tolist()
-        force = math.sqrt(fx * fx + fy * fy + fz * fz)
-        self.max_force = max(self.max_force, force)
-        self.depth = self.depth_of(obs.p)
-        self._track(obs)
-        timeout = self.p.values.get(self._timeout_key)
-        if timeout is not None and obs.t - self._t_state > timeout:
-            return self.abort(f"timeout in {self.state.value} after {timeout:g} s", obs.t)
-        out: list[Command] = self._handler(obs, force)
-        return out
 
     def _on_approach(self, obs: Observation, force: float) -> list[Command]:
         if force >= self.p["force_threshold"]:
@@ -533,8 +338,7 @@ class Algorithm1:
         ]
         amp = self.p["oscillation_amplitude"]
         if amp > 0.0:
-            self._osc_id = self._next_id
-            self._next_id += 1
+            self._osc_id = self._new_id()
             cmds.append(
                 SendOscillation(
                     self._osc_id,
@@ -553,16 +357,7 @@ class Algorithm1:
         return cmds + self._judge(obs)
 
     def _judge(self, obs: Observation) -> list[Command]:
-        self.final_depth = self.depth_of(obs.p)
-        self.success = self.final_depth >= self.p["success_depth"]
-        self.partial_success = self.final_depth >= self.p["partial_depth"]
-        if self.success:
-            self.reason = f"inserted to {1e3 * self.final_depth:.1f} mm"
-        else:
-            self.reason = (
-                f"stopped at {1e3 * self.final_depth:.1f} mm depth "
-                f"(success needs {1e3 * self.p['success_depth']:.1f} mm)"
-            )
+        self.judge(obs.p)
         self._enter(State.RETRACT, obs.t)
         dist = self.p["retract_distance"]
         if dist <= 0.0:
@@ -584,11 +379,3 @@ class Algorithm1:
         self._active_sub = None
         self._enter(State.SUCCEEDED if self.success else State.FAILED, obs.t)
         return []
-
-
-Handler = Callable[[Observation, float], list[Command]]
-
-
-def _no_handler(obs: Observation, force: float) -> list[Command]:
-    """States without a handler (IDLE, SUCCEEDED, FAILED) never get here: ``update`` returns first."""
-    return []

@@ -18,8 +18,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.nodes import convert
 from eda_ros.recording import TrialBagWriter
-from eda_ros.sequencer import Algorithm1
-from eda_ros.sequencer._algorithm1 import Command
+from eda_ros.sequencer import Command, SequenceMachine
 from eda_ros_msgs.msg import TrialResult as TrialResultMsg
 from sim_bridge.world import SimWorld
 
@@ -45,7 +44,7 @@ class InProcessRecorder:
         t: float,
         world: SimWorld,
         ctrl: EdaController,
-        seq: Algorithm1,
+        seq: SequenceMachine,
         wrench: np.ndarray,
         out: ControllerOutput,
         cmds: list[Command],

@@ -22,16 +22,18 @@ from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
 from eda_ros.primitives import Oscillation, Submovement
 from eda_ros.sequencer import (
-    Algorithm1,
-    Algorithm1Params,
+    SEQUENCES,
     Cancel,
+    Command,
+    HoldPose,
     Observation,
     SendOscillation,
     SendSubmovement,
+    SequenceMachine,
+    SequenceParams,
     SetImpedance,
     TaskFrame,
 )
-from eda_ros.sequencer._algorithm1 import Command
 from sim_bridge.world import SimConfig, SimWorld
 
 SHAPES = ("square", "hexagon", "circle", "triangle")
@@ -42,7 +44,8 @@ MAX_SEED = 2**32 - 1  # sim_bridge's seed parameter range (the same trial runs i
 
 @dataclass
 class TrialSpec:
-    """What to run: workpiece, hole displacement (dx, dy) [m] and yaw [rad], seed, Algorithm 1 overrides;
+    """What to run: workpiece, hole displacement (dx, dy) [m] and yaw [rad], seed, the sequence
+    (``eda_ros.sequencer.SEQUENCES``: algorithm1 or protocol) and its parameter overrides;
     ``max_sim_time`` [s] None = the sum of the state timeouts plus a second (every timeout can fire)."""
 
     shape: str = "square"
@@ -52,8 +55,9 @@ class TrialSpec:
     seed: int = 0
     overrides: dict[str, Any] = field(default_factory=dict)
     max_sim_time: float | None = None
+    sequence: str = "algorithm1"
 
-    def validate(self, max_speed: float | None = None) -> Algorithm1Params:
+    def validate(self, max_speed: float | None = None) -> SequenceParams:
         """Raise ValueError naming the bad field; ``max_speed`` [m/s] is the controller's Cartesian speed
         limit the motions must respect (default: the controller's default). Returns the parameters."""
         if self.shape not in SHAPES:
@@ -70,16 +74,20 @@ class TrialSpec:
             raise ValueError(f"seed: expected an integer in [0, {MAX_SEED}], got {self.seed!r}")
         if self.max_sim_time is not None and not (np.isfinite(self.max_sim_time) and self.max_sim_time > 0):
             raise ValueError(f"max_sim_time: expected a positive time [s], got {self.max_sim_time!r}")
-        params = Algorithm1Params.from_values(self.overrides)
+        if self.sequence not in SEQUENCES:
+            raise ValueError(f"sequence: must be one of {', '.join(SEQUENCES)}; got {self.sequence!r}")
+        params: SequenceParams = SEQUENCES[self.sequence][1].from_values(self.overrides)
         params.check_speeds(CONTROLLER_SCHEMA.defaults()["max_cartesian_velocity"] if max_speed is None
                             else max_speed)
         return params
 
-    def sim_time_limit(self, params: Algorithm1Params) -> float:
-        """``max_sim_time``, or every state timeout of ``params`` in a row plus 1 s [s]."""
+    def sim_time_limit(self, params: SequenceParams) -> float:
+        """``max_sim_time``, or every state timeout of ``params`` in a row plus 1 s, plus the timed
+        states (``*_time`` of the protocol) [s]."""
         if self.max_sim_time is not None:
             return self.max_sim_time
-        return 1.0 + sum(params[k] for k in params.values if k.startswith("timeout_"))
+        timed = ("wait_time", "hold_time", "settle_time")
+        return 1.0 + sum(params[k] for k in params.values if k.startswith("timeout_") or k in timed)
 
 
 @dataclass
@@ -101,6 +109,7 @@ class TrialResult:
     seed: int
     parameters: dict[str, Any]
     timeline: list[tuple[float, str]]
+    sequence: str = "algorithm1"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -109,7 +118,7 @@ class TrialResult:
 
 # on_step(t, world, controller, sequencer, estimated wrench, controller output, commands issued)
 StepHook = Callable[
-    [float, SimWorld, EdaController, Algorithm1, np.ndarray, ControllerOutput, list[Command]], None
+    [float, SimWorld, EdaController, SequenceMachine, np.ndarray, ControllerOutput, list[Command]], None
 ]
 
 
@@ -133,6 +142,8 @@ def apply_commands(ctrl: EdaController, cmds: list[Command], t: float) -> None:
             )
         elif isinstance(cmd, Cancel):
             ctrl.cancel(set(cmd.ids), t)
+        elif isinstance(cmd, HoldPose):
+            ctrl.set_virtual_pose(cmd.p, cmd.R)
 
 
 def task_frame(world: SimWorld, ctrl: EdaController) -> TaskFrame:
@@ -150,7 +161,8 @@ def run_trial(
 ) -> TrialResult:
     """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step; ``bag`` is the directory
     of a rosbag2 bag to write with every step's topics (it must not exist)."""
-    values = CONTROLLER_SCHEMA.validate(controller_values or {})
+    machine = SEQUENCES[spec.sequence][0] if spec.sequence in SEQUENCES else SequenceMachine
+    values = CONTROLLER_SCHEMA.validate({**machine.CONTROLLER_VALUES, **(controller_values or {})})
     params = spec.validate(values["max_cartesian_velocity"])
     single_threaded_blas()
     wall0 = time.perf_counter()
@@ -166,6 +178,7 @@ def run_trial(
             "hole_yaw": spec.hole_yaw,
             "seed": spec.seed,
             "parameters": params.values,
+            "sequence": spec.sequence,
             "runner": "in-process lockstep",
         }
         recorder = InProcessRecorder(TrialBagWriter(bag, meta), [f"lbr_iiwa_joint_{i}" for i in range(1, 8)])
@@ -195,7 +208,7 @@ def run_trial(
 
 def _run(
     spec: TrialSpec,
-    params: Algorithm1Params,
+    params: SequenceParams,
     world: SimWorld,
     values: dict[str, Any],
     on_step: StepHook | None,
@@ -210,7 +223,7 @@ def _run(
     q, dq, _ = world.joint_state()
     ctrl.activate(q, 0.0)
     estimator.reset(q, dq)
-    seq = Algorithm1(params, task_frame(world, ctrl))
+    seq = SEQUENCES[spec.sequence][0](params, task_frame(world, ctrl))
     p, R = ctrl.robot.tcp_pose(q)
     pending = seq.start(Observation(0.0, p, R, np.zeros(6)))
     apply_commands(ctrl, pending, 0.0)
@@ -258,4 +271,5 @@ def _run(
         seed=spec.seed,
         parameters=params.values,
         timeline=[(round(tt, 4), s) for tt, s in seq.timeline],
+        sequence=spec.sequence,
     )

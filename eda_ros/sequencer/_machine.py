@@ -1,0 +1,243 @@
+"""What every peg-in-hole sequence shares: validated parameters from a schema and a config file, and a
+state machine that follows its submovements in the controller's reports and judges the depth.
+
+A sequence subclasses :class:`SequenceMachine` with its own ``State`` enum (``SUCCEEDED`` and
+``FAILED`` among them) and one ``_on_<state>`` handler per running state; ``timeout_<state>`` of its
+parameters ends a state as a failure.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import StrEnum
+from functools import lru_cache
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from eda_ros.config_paths import config_file
+from eda_ros.core.impedance import MAX_ROTATIONAL_STIFFNESS, CartesianImpedance
+from eda_ros.core.kuka import xyzabc_to_core
+from eda_ros.params import Param, Schema
+
+from ._commands import Cancel, Command, Observation, SendSubmovement, TaskFrame
+
+
+def stiffness_param(name: str, default: list[float], doc: str) -> Param:
+    """An X Y Z A B C stiffness [N/m, Nm/rad]."""
+    return Param(name, "float_list", default, doc, "N/m, Nm/rad", 0.0, 20000.0, 6)
+
+
+def damping_param(name: str, doc: str, default: list[float] | None = None) -> Param:
+    """An X Y Z A B C damping ratio."""
+    return Param(name, "float_list", default or [0.7] * 6, doc, "", 0.0, 2.0, 6)
+
+
+@lru_cache(maxsize=8)
+def _load_configured(schema: Schema, file: str) -> dict[str, Any]:
+    return schema.load_yaml(config_file(file))
+
+
+@dataclass(frozen=True)
+class SequenceParams:
+    """Validated parameters of a sequence (``SCHEMA`` over ``CONFIG_FILE``); 6-vectors in X Y Z A B C."""
+
+    SCHEMA: ClassVar[Schema]
+    CONFIG_FILE: ClassVar[str]
+    #: the X Y Z A B C stiffness keys whose rotational entries must stay within the law's limit
+    STIFFNESS_KEYS: ClassVar[tuple[str, ...]] = ()
+
+    values: dict[str, Any]
+
+    @classmethod
+    def configured_defaults(cls) -> dict[str, Any]:
+        """The parameters of the config file (source tree or installed share dir), validated."""
+        return dict(_load_configured(cls.SCHEMA, cls.CONFIG_FILE))
+
+    @classmethod
+    def from_values(cls, values: dict[str, Any], base: dict[str, Any] | None = None) -> Any:
+        """``values`` over ``base`` (default: the config file), validated, cross-field checks."""
+        v = cls.SCHEMA.validate(values, base if base is not None else cls.configured_defaults())
+        if v["partial_depth"] > v["success_depth"]:
+            raise ValueError(
+                f"partial_depth: must be <= success_depth ({v['success_depth']}), got {v['partial_depth']}"
+            )
+        for key in cls.STIFFNESS_KEYS:
+            for i in (3, 4, 5):  # A, B, C
+                if v[key][i] > MAX_ROTATIONAL_STIFFNESS:
+                    raise ValueError(
+                        f"{key}[{i}]: rotational stiffness at most {MAX_ROTATIONAL_STIFFNESS:g} Nm/rad, "
+                        f"got {v[key][i]:g}"
+                    )
+        if v["oscillation_amplitude"] > 0.0 and v["align_stiffness"][3] <= 0.0:
+            raise ValueError(
+                "oscillation_amplitude: a force-type amplitude about A needs align_stiffness[3] (K_A) > 0"
+            )
+        params = cls(v)
+        params.check()
+        return params
+
+    def check(self) -> None:
+        """Cross-field checks of a subclass (ValueError naming the field)."""
+
+    def check_speeds(self, max_speed: float) -> None:
+        """ValueError naming the speed whose submovement peaks above ``max_speed`` [m/s] (the controller's
+        max Cartesian velocity, which rejects such a submovement; 0 = no limit)."""
+        raise NotImplementedError
+
+    def __getitem__(self, key: str) -> Any:
+        return self.values[key]
+
+    def impedance(self, which: str, damping: list[float] | None = None) -> CartesianImpedance:
+        """The ``<which>_stiffness`` / ``<which>_damping`` impedance (tool frame); ``damping`` replaces
+        the damping ratios when given."""
+        return CartesianImpedance(
+            xyzabc_to_core(self.values[f"{which}_stiffness"]),
+            xyzabc_to_core(damping if damping is not None else self.values[f"{which}_damping"]),
+            frame="tool",
+        )
+
+
+class SequenceMachine:
+    """The state bookkeeping of a sequence. Call :meth:`start` once, then :meth:`update` with every
+    observation; both return the commands to send. ``state``, ``reason`` and ``timeline`` describe the
+    trial; ``success`` / ``partial_success`` are judged on the measured depth (``depth_of``)."""
+
+    State: ClassVar[type[StrEnum]]
+    #: controller parameters the sequence needs, under the caller's (e.g. a looser path deviation)
+    CONTROLLER_VALUES: ClassVar[dict[str, Any]] = {}
+
+    def __init__(self, params: SequenceParams, task: TaskFrame) -> None:
+        self.p = params
+        self.task = task
+        # depth = axis_in . p - axis_in . p_surface, in floats: the check runs at every observation
+        self._axis_in = tuple(task.axis_in.tolist())
+        self._surface_depth = float(task.axis_in @ task.p)
+        self.state: StrEnum = self.State("IDLE")
+        self.reason = ""
+        self.success = False
+        self.partial_success = False
+        self.timeline: list[tuple[float, str]] = []
+        self.max_force = 0.0
+        self.depth = 0.0
+        self.final_depth = 0.0
+        self._t_state = 0.0
+        self._timeout_key = ""
+        self._handler: Handler = _no_handler
+        self._busy_until = 0.0
+        self._seen_active = False  # the controller reported the active submovement running
+        self._finished_at: float | None = None  # when it reported it no longer running [s]
+        self._next_id = 1
+        self._active_sub: int | None = None
+        self._osc_id: int | None = None
+
+    @property
+    def done(self) -> bool:
+        """True once SUCCEEDED or FAILED."""
+        return self.state.value in ("SUCCEEDED", "FAILED")
+
+    def _enter(self, state: StrEnum, t: float) -> None:
+        self.state = state
+        self._t_state = t
+        self.timeline.append((t, state.value))
+        name = state.value.lower()
+        self._timeout_key = f"timeout_{name}"
+        self._handler = getattr(self, f"_on_{name}", _no_handler)
+
+    def start(self, obs: Observation) -> list[Command]:
+        """Begin the sequence at ``obs``; returns the first commands."""
+        raise NotImplementedError
+
+    def abort(self, reason: str, t: float) -> list[Command]:
+        """End the trial now as a failure with ``reason`` (``final_depth``: the depth at that moment);
+        returns the commands that stop its primitives."""
+        self.reason = reason
+        self.success = False
+        self.final_depth = self.depth
+        self._enter(self.State("FAILED"), t)
+        return self._stop_all()
+
+    def _stop_all(self) -> list[Command]:
+        ids = tuple(i for i in (self._active_sub, self._osc_id) if i is not None)
+        self._active_sub = self._osc_id = None
+        return [Cancel(ids)] if ids else []
+
+    def _new_id(self) -> int:
+        self._next_id += 1
+        return self._next_id - 1
+
+    def _submovement(self, t: float, duration: float, **kw: Any) -> SendSubmovement:
+        cmd = SendSubmovement(self._new_id(), duration, **kw)
+        self._active_sub = cmd.id
+        self._busy_until = t + duration
+        self._seen_active = False
+        self._finished_at = None
+        return cmd
+
+    def _track(self, obs: Observation) -> None:
+        """Follow the active submovement in the controller's reports (its start lags on a real network)."""
+        active = obs.active_submovements
+        if active is None or self._active_sub is None:
+            return
+        if self._active_sub in active:
+            self._seen_active = True
+        elif self._seen_active and self._finished_at is None:
+            self._finished_at = obs.t
+
+    def _busy(self, obs: Observation, settle: float = 0.0) -> bool:
+        """True until the active submovement has ended, then ``settle`` [s] more.
+
+        With reported ids, ended = reported running and then no longer (a command rejected or lost keeps
+        the state busy until its timeout); without, at its command time + duration.
+        """
+        end = self._busy_until
+        if obs.active_submovements is not None and self._active_sub is not None:
+            if self._finished_at is None:
+                return True
+            end = max(end, self._finished_at)
+        return obs.t < end + settle
+
+    def depth_of(self, p: NDArray[np.float64]) -> float:
+        """TCP depth below the nominal surface along the hole axis [m] (negative above)."""
+        x, y, z = p.tolist()
+        a, b, c = self._axis_in
+        return a * x + b * y + c * z - self._surface_depth
+
+    def judge(self, p: NDArray[np.float64]) -> None:
+        """Success and partial success of the TCP at ``p`` (``success_depth``, ``partial_depth``)."""
+        self.final_depth = self.depth_of(p)
+        self.success = self.final_depth >= self.p["success_depth"]
+        self.partial_success = self.final_depth >= self.p["partial_depth"]
+        if self.success:
+            self.reason = f"inserted to {1e3 * self.final_depth:.1f} mm"
+        else:
+            self.reason = (
+                f"stopped at {1e3 * self.final_depth:.1f} mm depth "
+                f"(success needs {1e3 * self.p['success_depth']:.1f} mm)"
+            )
+
+    def update(self, obs: Observation) -> list[Command]:
+        """Advance with one observation; returns the commands to send now."""
+        if self.state.value == "IDLE" or self.done:
+            return []
+        fx, fy, fz = obs.wrench[:3].tolist()
+        force = math.sqrt(fx * fx + fy * fy + fz * fz)
+        self.max_force = max(self.max_force, force)
+        self.depth = self.depth_of(obs.p)
+        self._track(obs)
+        timeout = self.p.values.get(self._timeout_key)
+        if timeout is not None and obs.t - self._t_state > timeout:
+            return self.abort(f"timeout in {self.state.value} after {timeout:g} s", obs.t)
+        out: list[Command] = self._handler(obs, force)
+        return out
+
+
+Handler = Callable[[Observation, float], list[Command]]
+
+
+def _no_handler(obs: Observation, force: float) -> list[Command]:
+    """States without a handler (IDLE, SUCCEEDED, FAILED) never get here: ``update`` returns first."""
+    return []
