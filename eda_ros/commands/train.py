@@ -32,21 +32,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _bins_from_store(path: Path) -> dict[str, list[list[float]]] | None:
-    import json
-    import sqlite3
-
-    from eda_ros.learn.store import is_store
+    from eda_ros.learn.store import is_store, read_store_config
 
     file = path / "campaign.sqlite" if path.is_dir() else path
     if not is_store(file):
         return None
-    db = sqlite3.connect(f"file:{file}?mode=ro", uri=True)
-    try:
-        row = db.execute("SELECT value FROM meta WHERE key='config'").fetchone()
-    finally:
-        db.close()
-    cfg = json.loads(row[0])
-    return {n: spec["bins"] for n, spec in cfg["parameters"].items()}
+    return {n: spec["bins"] for n, spec in read_store_config(file)["parameters"].items()}
 
 
 def _default_bins(data: Dataset) -> dict[str, list[list[float]]] | None:

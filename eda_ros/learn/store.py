@@ -224,3 +224,18 @@ def read_store(
         [int(r[n + 1] or 0) for r in rows],
         [[math.nan if v is None else float(v) for v in r[n + 2 :]] for r in rows],
     )
+
+
+def read_store_config(path: Path) -> dict[str, Any]:
+    """The configuration a store was made for (its meta ``config``: the shape and the design, e.g.
+    ``parameters.k_x.bins``); ValueError if ``path`` is not a campaign store."""
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        row = db.execute("SELECT value FROM meta WHERE key='config'").fetchone()
+    except sqlite3.DatabaseError as exc:
+        raise ValueError(f"{path}: not a campaign store: {exc}") from None
+    finally:
+        db.close()
+    if row is None:
+        raise ValueError(f"{path}: not a campaign store (no configuration)")
+    return dict(json.loads(row[0]))
