@@ -1,9 +1,9 @@
 """Benchmark: campaign throughput through the real campaign code (driver, backend, store, trials).
 
 Run: python bench/campaign_throughput.py [--trials 8] [--shapes square ...] [--workers N] [--backend ray]
-Per shape, the first ``--trials`` keys of the default grid (config/campaign.yaml) run with ``--workers``
-(default: every core) into a temporary store; trials/hour and the projected wall time of the full
-3^8 = 6561-trial campaign are printed three ways: from the run's wall time (backend start-up included),
+Per shape, the first ``--trials`` keys of the default grid (config/campaign.yaml, its sequence) run with
+``--workers`` (default: every core) into a temporary store; trials/hour and the projected wall time
+of the full 3^8 = 6561-trial campaign are printed three ways: from the run's wall time (start-up included),
 from the trials' mean wall time per worker (steady state), and from their mean CPU time per worker
 (what the workers would do with the cores to themselves: on a shared machine the difference is the
 time a worker waited for a core). The first shape runs again with one
@@ -23,9 +23,9 @@ from eda_ros.campaign.backends import BACKENDS, make_backend
 from eda_ros.campaign.driver import run_campaign
 from eda_ros.campaign.strategy import GridStrategy
 from eda_ros.commands._trial_args import parse_overrides
+from eda_ros.commands.campaign import effective_config
 from eda_ros.learn.space import CampaignConfig
 from eda_ros.learn.store import CampaignStore
-from eda_ros.sequencer import Algorithm1Params
 from eda_ros.trial.runner import SHAPES
 
 
@@ -33,10 +33,8 @@ def measure(
     shape: str, n: int, workers: int, backend_name: str, overrides: dict[str, object]
 ) -> dict[str, float]:
     """Wall times [s] of ``n`` trials on ``workers`` workers: start-up, run, mean trial; successes."""
-    cfg = CampaignConfig.from_yaml()
-    fixed = {**cfg.overrides, **overrides}
-    values = Algorithm1Params.from_values(fixed).values
-    base = {**fixed, "align_stiffness": values["align_stiffness"], "align_damping": values["align_damping"]}
+    cfg = effective_config(CampaignConfig.from_yaml(), overrides, "grid")
+    base = dict(cfg.overrides)
     with tempfile.TemporaryDirectory() as tmp:
         store = CampaignStore(Path(tmp) / "campaign.sqlite", cfg, shape)
         t0 = time.perf_counter()
@@ -84,7 +82,7 @@ def main() -> None:
     ap.add_argument("--no-scaling", action="store_true", help="skip the one-worker run")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
-    overrides = parse_overrides(args.overrides)
+    overrides = parse_overrides(args.overrides, CampaignConfig.from_yaml().sequence)
     full = CampaignConfig.from_yaml().n_trials
     print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores, backend {args.backend}")
     rates = {}

@@ -1,30 +1,38 @@
 # Parameter campaign of section III-B (eda-ros campaign): Z = (K_x, K_y, K_z, K_A, K_B, K_C, xi_t, xi_r),
-# the Algorithm 1 impedance of lines 6-20 (align_stiffness = [k_x, k_y, k_z, k_A, k_B, k_C],
+# the impedance of the sequence's alignment and insertion (align_stiffness = [k_x, k_y, k_z, k_A, k_B, k_C],
 # align_damping = [damp_t]*3 + [damp_r]*3). One cell per combination of bins (3^8 = 6,561), each value
-# uniform inside its bin, seeded per trial key (cell, sample). Parameters left out keep config/algorithm1.yaml.
-# Changing what decides a trial (parameters, bins, samples_per_cell, seed, hole, overrides) changes the
-# configuration hash: a store of another configuration is refused. strategy and active only choose which
-# keys run, not what a key runs, so a grid and an active run may share a store.
+# uniform inside its bin, seeded per trial key (cell, sample). Parameters left out keep the sequence's
+# config file. Changing what decides a trial (sequence, parameters, bins, samples_per_cell, seed, hole,
+# overrides, simulator) changes the configuration hash: a store of another configuration is refused.
+# strategy and active only choose which keys run, not what a key runs, so a grid and an active run may
+# share a store.
 campaign:
   seed: 0
   samples_per_cell: 1
   # grid: every key in a seeded order; active: the most uncertain keys under the current model
   strategy: grid
-  # hole displacement [mm]: fixed [dx, dy], or {uniform: [low, high]} drawn per trial for dx and dy
-  # (seeded by the trial key); within +-5 mm. Yaw of the hole about its axis [deg]: a number or
-  # {uniform: [low, high]}; within +-0.2 rad (11.459 deg). Measured on the square (8 trials each):
-  # fixed [0, 0] inserted 8 of 8 (and 32 of 32 over the four shapes): Z hardly matters there;
-  # +-2 mm and +-2 deg: 4 of 8; +-3 mm and +-5 deg: 0 of 8. The default is the task on which Z matters.
-  hole_offset_mm: {uniform: [-2.0, 2.0]}
-  hole_yaw_deg: {uniform: [-2.0, 2.0]}
+  # the sequence of every trial: protocol (the authors' real-robot campaign protocol,
+  # config/campaign_protocol.yaml) or algorithm1 (config/algorithm1.yaml)
+  sequence: protocol
+  # hole displacement from the taught pose [mm]: fixed [dx, dy], or {uniform: [low, high]} drawn per
+  # trial for dx and dy (seeded by the trial key); within +-5 mm. Yaw of the hole about its axis [deg]:
+  # a number or {uniform: [low, high]}; within +-0.2 rad (11.459 deg). The real campaign ran on one
+  # workpiece at its taught pose: fixed [0, 0], yaw 0.
+  hole_offset_mm: [0.0, 0.0]
+  hole_yaw_deg: 0.0
   # strategy active: the stratified first batch [trials], then batches of workers x batch_per_worker
   active:
     initial_trials: 64
     batch_per_worker: 4
-  # fixed Algorithm 1 overrides of every trial (eda-ros campaign --set adds to them). A key whose every
-  # entry the parameters set per trial (align_stiffness, align_damping here) is refused: Z would replace
-  # it; of a key they set in part (e.g. only k_A), Z replaces those entries and the others stay
-  overrides: {}
+  # fixed overrides of the sequence's parameters in every trial (eda-ros campaign --set adds to them).
+  # A key whose every entry the parameters set per trial (align_stiffness, align_damping here) is
+  # refused: Z would replace it; of a key they set in part (e.g. only k_A), Z replaces those entries and
+  # the others stay. The lift after judging cannot change an outcome: left out to save its 6.5 s.
+  overrides:
+    lift_distance: 0.0
+  # simulator settings over config/sim_bridge.yaml for every trial (flat keys of SimConfig), e.g.
+  # joint_coulomb_friction: [...]; none: the simulator's own configuration
+  simulator: {}
   parameters:
     k_x: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m
     k_y: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m

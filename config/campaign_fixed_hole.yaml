@@ -1,8 +1,9 @@
-# The campaign of config/campaign.yaml with the hole pose fixed at (1, -1) mm and 1 deg, where Z alone
-# decides a trial (the random displacement of the default is hidden from the model and makes its labels
-# noisy): the store bench/active_learning.py measures active learning on (README, "Learning").
+# Algorithm 1 over the grid of config/campaign.yaml with the hole pose fixed at (1, -1) mm and 1 deg,
+# where Z alone decides a trial: the store bench/active_learning.py measures active learning on
+# (README, "Learning").
 # eda-ros campaign --shape square --config config/campaign_fixed_hole.yaml --out DIR
 campaign:
+  sequence: algorithm1
   seed: 0
   samples_per_cell: 1
   # grid: every key in a seeded order; active: the most uncertain keys under the current model

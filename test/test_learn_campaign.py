@@ -18,8 +18,8 @@ from eda_ros.learn import CampaignConfig, load_dataset
 from eda_ros.learn.space import overrides_for
 
 REPO = Path(__file__).resolve().parents[1]
-# trials that end fast: no contact within a 4 mm search (~2 s of sim time)
-FAST = ["--set", "search_distance=0.004", "--set", "search_step=0.004"]
+# Algorithm 1 trials that end fast: no contact within a 4 mm search (~2 s of sim time)
+FAST = ["--sequence", "algorithm1", "--set", "search_distance=0.004", "--set", "search_step=0.004"]
 LIMIT = 6
 
 
@@ -170,7 +170,8 @@ def test_ray_backend_matches_local_and_survives_a_killed_actor(
     n = 3
     sets = [a for k, v in SHORT.items() for a in ("--set", f"{k}={v}")]
     local = tmp_path / "local"
-    args = ["campaign", "--shape", "square", "--workers", "2", "--limit", str(n), *sets]
+    args = ["campaign", "--shape", "square", "--workers", "2", "--limit", str(n), "--sequence", "algorithm1",
+            *sets]
     assert main([*args, "--out", str(local)]) == 0
     # the same keys through the CLI's ray backend (a local Ray instance of 2 CPUs)
     via_cli = tmp_path / "ray"
@@ -183,7 +184,7 @@ def test_ray_backend_matches_local_and_survives_a_killed_actor(
     assert _rows(via_cli / "campaign.sqlite") == expected  # deterministic trials: identical rows
 
     # an actor killed in its first trial: its jobs go to a new actor, nothing lost or duplicated
-    cfg = dataclasses.replace(CampaignConfig.from_yaml(), overrides=SHORT)
+    cfg = dataclasses.replace(CampaignConfig.from_yaml(), overrides=SHORT, sequence="algorithm1")
     values = Algorithm1Params.from_values(SHORT).values
     base = {**SHORT, "align_stiffness": values["align_stiffness"], "align_damping": values["align_damping"]}
     store = CampaignStore(tmp_path / "killed.sqlite", cfg, "square")
@@ -323,10 +324,11 @@ def test_the_store_hash_covers_every_algorithm1_value_in_one_spelling() -> None:
     from eda_ros.commands.campaign import effective_config
 
     cfg = CampaignConfig.from_yaml()
-    same = {effective_config(cfg, o, None).config_hash("square")
+    same = {effective_config(cfg, o, None, "algorithm1").config_hash("square")
             for o in ({}, {"timeout_search": 8}, {"timeout_search": 8.0})}  # 8 s is the default
     assert len(same) == 1
-    other = effective_config(cfg, {"timeout_search": 9.0}, None)
+    assert effective_config(cfg, {}, None).config_hash("square") not in same  # the protocol's
+    other = effective_config(cfg, {"timeout_search": 9.0}, None, "algorithm1")
     assert other.config_hash("square") not in same
     assert other.overrides["force_threshold"] == 15.0  # config/algorithm1.yaml's values are in it
     assert set(other.inputs) == {"sim_bridge.yaml", "workpieces.yaml", "urdf"}

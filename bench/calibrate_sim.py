@@ -1,0 +1,102 @@
+"""Calibration: fit the simulator's drive friction to the real square campaign's fingerprint.
+
+Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--friction 1 2 3]
+     [--wrist 1 2] [--shape square] [--reference config/fingerprint_square_real.yaml]
+
+Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
+their rated torque (iiwa 14: 320 320 176 176 110 40 40 Nm, the URDF's effort limits: a larger gear has
+more friction), joints 5-7 times ``wrist``. Per candidate, the first ``--trials`` keys of the default
+campaign (config/campaign.yaml: the campaign protocol, the 3^8 grid in its seeded order) run through the
+real campaign code into DIR/<candidate>/campaign.sqlite (re-running resumes), and the store's
+fingerprint is compared with the reference (eda_ros.learn.fingerprint): the mean absolute difference of
+the 24 bin rates, the overall rate, and the low/high bins of k_z, k_B and k_C. The candidates are
+printed best first. The figures are reduced campaigns: with N trials a bin holds about N/3 of them, so
+a bin rate carries a binomial error of about sqrt(p (1 - p) 3 / N).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+from pathlib import Path
+
+import numpy as np
+
+from eda_ros.campaign.backends import make_backend
+from eda_ros.campaign.driver import run_campaign
+from eda_ros.campaign.strategy import make_strategy
+from eda_ros.commands.campaign import STORE_NAME, effective_config
+from eda_ros.config_paths import config_file
+from eda_ros.learn.fingerprint import fingerprint, load_reference
+from eda_ros.learn.space import CampaignConfig
+from eda_ros.learn.store import CampaignStore
+
+RATED_TORQUE = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # [Nm] iiwa 14 datasheet / URDF
+
+
+def friction_vector(friction: float, wrist: float) -> list[float]:
+    """Coulomb friction per joint [Nm]: ``friction`` at joint 1, scaled by rated torque, joints 5-7
+    times ``wrist``."""
+    f = friction * RATED_TORQUE / RATED_TORQUE[0]
+    f[4:] *= wrist
+    return [round(float(v), 4) for v in f]
+
+
+def run_candidate(out: Path, shape: str, vec: list[float], trials: int, workers: int) -> Path:
+    """The reduced campaign of one friction vector; returns its store."""
+    cfg = CampaignConfig.from_yaml()
+    cfg = dataclasses.replace(cfg, simulator={**cfg.simulator, "joint_coulomb_friction": vec})
+    cfg = effective_config(cfg, {}, "grid")
+    out.mkdir(parents=True, exist_ok=True)
+    store = CampaignStore(out / STORE_NAME, cfg, shape)
+    try:
+        strategy = make_strategy("grid", cfg, trials)
+        if strategy.done(store) < strategy.total:
+            backend = make_backend("local", min(workers, trials), None)
+            try:
+                run_campaign(cfg, shape, dict(cfg.overrides), store, strategy, backend)
+            finally:
+                backend.close()
+    finally:
+        store.close()
+    return out / STORE_NAME
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", type=Path, required=True, help="directory of the candidates' stores")
+    ap.add_argument("--trials", type=int, default=150, help="trials per candidate (the grid's first keys)")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--friction", type=float, nargs="+", default=[1.0, 2.0, 3.0],
+                    help="Coulomb friction of joint 1 [Nm]")
+    ap.add_argument("--wrist", type=float, nargs="+", default=[1.0], help="factor of joints 5-7")
+    ap.add_argument("--shape", default="square")
+    ap.add_argument("--reference", type=Path, default=None,
+                    help="reference fingerprint (default config/fingerprint_square_real.yaml)")
+    args = ap.parse_args()
+    if args.trials < 1:
+        raise SystemExit("--trials: must be >= 1")
+    if any(f < 0 for f in args.friction) or any(w < 0 for w in args.wrist):
+        raise SystemExit("--friction, --wrist: must be >= 0")
+    ref = load_reference(args.reference or config_file("fingerprint_square_real.yaml"))
+    rows = []
+    for f in args.friction:
+        for w in args.wrist:
+            vec = friction_vector(f, w)
+            store = run_candidate(args.out / f"friction{f:g}_wrist{w:g}", args.shape, vec, args.trials,
+                                  args.workers)
+            fp = fingerprint(store)
+            cmp = fp.distance(ref)
+            key = {n: fp[n].success_pct for n in ("k_z", "k_B", "k_C")}
+            rows.append((cmp.mean_abs_diff, f, w, fp.success_pct, fp.trials, key, vec))
+    print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
+    print("friction wrist  trials  success   MAD  | k_z low/high  k_B low/high  k_C low/high | friction [Nm]")
+    for mad, f, w, rate, n, key, vec in sorted(rows, key=lambda r: r[0]):
+        lohi = "  ".join(f"{key[k][0]:5.1f}/{key[k][-1]:5.1f}" for k in ("k_z", "k_B", "k_C"))
+        print(f"{f:8g} {w:5g} {n:7d} {rate:7.1f} % {mad:5.1f} | {lohi} | {vec}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
