@@ -1,14 +1,16 @@
 """Benchmark: real-time factor (sim time / wall time) of the in-process lockstep trial, per workpiece.
 
-Run: python bench/trial_speed.py [--shapes square hexagon ...] [--no-breakdown]
-Each shape runs ``run_trial(TrialSpec(shape))`` with default parameters once, on one SimWorld kept for
-all shapes (as a campaign worker does) after a 10 ms warm-up trial (compiled kernels loaded, URDF
-built). The per-step breakdown wraps the runner's calls (physics step, joint-state read, estimator,
-controller, sequencer) with perf_counter in this process only; the wrappers themselves cost well under
-1 us per call, and ``--no-breakdown`` runs without them. The machine may be shared: the load average
-is printed with the figures, and the column ``stolen`` is the share of the run's CPU time the hypervisor
-gave to other guests (``steal`` of /proc/stat, on the cores this process may use); ratios are only
-comparable within one run.
+Run: python bench/trial_speed.py [--shapes square hexagon ...] [--no-breakdown] [--sequence protocol]
+     [--ideal-drives]
+Each shape runs ``run_trial(TrialSpec(shape))`` with default parameters once (``--sequence``: Algorithm 1
+by default; ``--ideal-drives``: the simulator without its drive friction, to measure what it costs), on
+one SimWorld kept for all shapes (as a campaign worker does) after a 10 ms warm-up trial (compiled
+kernels loaded, URDF built). The per-step breakdown wraps the runner's calls (physics step, joint-state
+read, estimator, controller, sequencer) with perf_counter in this process only; the wrappers themselves
+cost well under 1 us per call, and ``--no-breakdown`` runs without them. The machine may be shared: the
+load average is printed with the figures, and the column ``stolen`` is the share of the run's CPU time
+the hypervisor gave to other guests (``steal`` of /proc/stat, on the cores this process may use); ratios
+are only comparable within one run.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from typing import Any
 import eda_ros.trial.runner as runner
 from eda_ros.core.controller import EdaController
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
-from eda_ros.sequencer import Algorithm1
+from eda_ros.sequencer import SEQUENCES, SequenceMachine
 from eda_ros.trial.runner import SHAPES, TrialSpec, run_trial
 from sim_bridge.world import SimConfig, SimWorld
 
@@ -33,7 +35,7 @@ PARTS: tuple[tuple[str, Any, str], ...] = (
     ("joint_state", SimWorld, "joint_state"),
     ("estimator", ExternalWrenchEstimator, "update_from_state"),
     ("controller", EdaController, "step"),
-    ("sequencer", Algorithm1, "update"),
+    ("sequencer", SequenceMachine, "update"),
     ("commands", runner, "apply_commands"),
 )
 
@@ -85,20 +87,30 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shapes", nargs="+", default=list(SHAPES), choices=SHAPES)
     parser.add_argument("--no-breakdown", action="store_true", help="run without the per-call timers")
+    parser.add_argument("--sequence", choices=tuple(SEQUENCES), default="algorithm1")
+    parser.add_argument("--ideal-drives", action="store_true", help="no drive friction in the simulator")
     args = parser.parse_args()
     print(f"load average before (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     rows = []
-    world = SimWorld(SimConfig.from_yaml())  # one world for all trials, as a campaign worker keeps it
+    config = SimConfig.from_yaml()
+    if args.ideal_drives:
+        config = config.replaced({"joint_coulomb_friction": [0.0] * 7, "joint_viscous_friction": [0.0] * 7})
+    print(f"sequence {args.sequence}; drive friction {list(config.joint_coulomb_friction)} Nm")
+    world = SimWorld(config)  # one world for all trials, as a campaign worker keeps it
+    # the protocol's lift cannot change an outcome, and campaigns leave it out
+    overrides = {"lift_distance": 0.0} if args.sequence == "protocol" else {}
     for shape in args.shapes:
-        run_trial(TrialSpec(shape, max_sim_time=0.01), world=world)  # warm-up: load kernels, build URDF
+        spec = TrialSpec(shape, sequence=args.sequence, overrides=overrides)
+        warm = TrialSpec(shape, sequence=args.sequence, overrides=overrides, max_sim_time=0.01)
+        run_trial(warm, world=world)  # warm-up: load kernels, build URDF
         totals: dict[str, float] = {}
         cpu0 = cpu_jiffies()
         t0 = time.perf_counter()
         if args.no_breakdown:
-            res = run_trial(TrialSpec(shape), world=world)
+            res = run_trial(spec, world=world)
         else:
             with timed_parts(totals):
-                res = run_trial(TrialSpec(shape), world=world)
+                res = run_trial(spec, world=world)
         wall = time.perf_counter() - t0
         cpu1 = cpu_jiffies()
         stolen = (cpu1[0] - cpu0[0]) / max(1, cpu1[1] - cpu0[1])
