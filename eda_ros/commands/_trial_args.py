@@ -34,6 +34,40 @@ def add_shape_and_overrides(
     )
 
 
+def add_sim_settings(parser: argparse.ArgumentParser) -> None:
+    """--sim KEY=VALUE: simulator settings over config/sim_bridge.yaml."""
+    parser.add_argument(
+        "--sim",
+        dest="sim_settings",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a simulator setting over config/sim_bridge.yaml (flat key of SimConfig, YAML value; "
+        "repeatable), e.g. joint_coulomb_friction=[2.6,2.6,1.4,1.4,1.3,0.5,0.5]",
+    )
+
+
+def sim_config(items: list[str]) -> Any:
+    """``SimConfig`` of config/sim_bridge.yaml with the ``--sim`` settings; ValueError names the key."""
+    import yaml
+
+    from sim_bridge.world import SimConfig
+
+    settings: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--sim: {item!r}: expected key=value")
+        try:
+            settings[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"--sim {key.strip()}: cannot parse {text!r}: {exc}") from None
+    try:
+        return SimConfig.from_yaml().replaced(settings)
+    except ValueError as exc:
+        raise ValueError(f"--sim: {exc}") from None
+
+
 def parse_overrides(items: list[str], sequence: str = "algorithm1") -> dict[str, Any]:
     """Checked overrides of ``sequence``'s parameters; ValueError names the key."""
     params = SEQUENCES[sequence][1]

@@ -15,7 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from eda_ros.commands._trial_args import add_shape_and_overrides, parse_overrides
+from eda_ros.commands._trial_args import (
+    add_shape_and_overrides,
+    add_sim_settings,
+    parse_overrides,
+    sim_config,
+)
 from eda_ros.core.validation import positive
 from eda_ros.progress import ProgressBar
 from eda_ros.trial import TrialSpec, run_trial
@@ -25,6 +30,7 @@ from eda_ros.trial.runner import MAX_HOLE_OFFSET
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Grid options."""
     add_shape_and_overrides(parser)
+    add_sim_settings(parser)
     parser.add_argument("--range-mm", type=float, default=3.0, help="grid half width [mm] (default 3)")
     parser.add_argument("--step-mm", type=float, default=1.0, help="grid step [mm] (default 1)")
     parser.add_argument("--out", type=Path, default=Path("sweep"), help="output directory (default ./sweep)")
@@ -41,9 +47,18 @@ def grid(range_mm: float, step_mm: float) -> list[tuple[float, float]]:
     return [(dx, dy) for dy in ticks for dx in ticks]
 
 
-def _one(job: tuple[str, float, float, dict[str, Any], str]) -> dict[str, Any]:
-    shape, dx, dy, overrides, sequence = job
-    r = run_trial(TrialSpec(shape, dx * 1e-3, dy * 1e-3, overrides=overrides, sequence=sequence))
+_WORLD: Any = None  # one world per worker process, built with the sweep's simulator settings
+
+
+def _one(job: tuple[str, float, float, dict[str, Any], str, Any]) -> dict[str, Any]:
+    global _WORLD
+    shape, dx, dy, overrides, sequence, sim = job
+    if _WORLD is None:
+        from sim_bridge.world import SimWorld
+
+        _WORLD = SimWorld(sim)
+    spec = TrialSpec(shape, dx * 1e-3, dy * 1e-3, overrides=overrides, sequence=sequence)
+    r = run_trial(spec, world=_WORLD)
     return {
         "dx_mm": dx,
         "dy_mm": dy,
@@ -82,6 +97,7 @@ def plot(results: list[dict[str, Any]], shape: str, path: Path) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the grid; exit 0 if every point succeeded, 1 otherwise."""
     overrides = parse_overrides(args.overrides, args.sequence)
+    sim = sim_config(args.sim_settings)
     step = positive("--step-mm", args.step_mm)
     rng = args.range_mm
     if not 0.0 <= rng <= 1e3 * MAX_HOLE_OFFSET:
@@ -99,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
         if target.exists() and not args.force:
             raise ValueError(f"--out: {target} exists (use --force to overwrite)")
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(args.shape, dx, dy, overrides, args.sequence) for dx, dy in points]
+    jobs = [(args.shape, dx, dy, overrides, args.sequence, sim) for dx, dy in points]
     results: list[dict[str, Any]] = []
     t0 = time.monotonic()
     workers = min(args.workers, len(jobs))
@@ -117,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
         "step_mm": step,
         "sequence": args.sequence,
         "overrides": overrides,
+        "simulator": args.sim_settings,
         "succeeded": n_ok,
         "trials": len(results),
         "wall_time_s": round(time.monotonic() - t0, 1),

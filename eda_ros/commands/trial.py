@@ -9,7 +9,12 @@ import math
 import sys
 from pathlib import Path
 
-from eda_ros.commands._trial_args import add_shape_and_overrides, parse_overrides
+from eda_ros.commands._trial_args import (
+    add_shape_and_overrides,
+    add_sim_settings,
+    parse_overrides,
+    sim_config,
+)
 from eda_ros.recording import bag_dir
 from eda_ros.trial import TrialResult, TrialSpec, run_trial
 
@@ -17,6 +22,7 @@ from eda_ros.trial import TrialResult, TrialSpec, run_trial
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of one trial."""
     add_shape_and_overrides(parser)
+    add_sim_settings(parser)
     parser.add_argument(
         "--hole-offset-mm",
         nargs=2,
@@ -80,6 +86,9 @@ def print_summary(r: TrialResult) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the trial; exit 0 on success, 1 on failure, 3 if the --ros nodes could not run it."""
     spec = spec_from_args(args)
+    sim = sim_config(args.sim_settings)
+    if args.ros and args.sim_settings:
+        raise ValueError("--sim: in-process only; with --ros set the sim_bridge node's parameters")
     if args.ros:
         if spec.sequence != "algorithm1":
             raise ValueError("--sequence: the primitive_sequencer node runs algorithm1 only; drop --ros")
@@ -108,7 +117,10 @@ def run(args: argparse.Namespace) -> int:
         bag = bag_dir(args.bag, f"{spec.shape}_{dx:+.1f}_{dy:+.1f}_seed{spec.seed}")
         if bag.exists():
             raise ValueError(f"--bag: {bag} exists already")
-    result = run_trial(spec, bag=bag)
+    from sim_bridge.world import SimWorld
+
+    with SimWorld(sim) as world:
+        result = run_trial(spec, world=world, bag=bag)
     if bag is not None and not args.json:
         print(f"bag: {bag}")
     if args.json:
