@@ -30,9 +30,13 @@ campaign:
   # the others stay. The lift after judging cannot change an outcome: left out to save its 6.5 s.
   overrides:
     lift_distance: 0.0
-  # simulator settings over config/sim_bridge.yaml for every trial (flat keys of SimConfig), e.g.
-  # joint_coulomb_friction: [...]; none: the simulator's own configuration
-  simulator: {}
+  # simulator settings over config/sim_bridge.yaml for every trial (flat keys of SimConfig). The drive
+  # friction fitted to the real square campaign's fingerprint (docs/campaign_protocol.md): 2.0 Nm at
+  # joint 1, the others scaled by their rated torque, joints 5-7 x 1.5; the best of 10 candidates of
+  # `python bench/calibrate_sim.py --trials 150` (mean |difference| of the 24 bin rates 4.8 points,
+  # 12.0 % success on those 150 trials; docs/benchmarks.md)
+  simulator:
+    joint_coulomb_friction: [2.0, 2.0, 1.1, 1.1, 1.0312, 0.375, 0.375]
   parameters:
     k_x: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m
     k_y: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m

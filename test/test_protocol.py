@@ -133,8 +133,8 @@ def test_unknown_sequence_refused() -> None:
     assert set(SEQUENCES) == {"algorithm1", "protocol"}
 
 
-STIFF = [400.0, 400.0, 900.0, 50.0, 150.0, 150.0]
-SOFT_Z = [400.0, 400.0, 100.0, 50.0, 150.0, 150.0]
+STIFF = [200.0, 200.0, 900.0, 50.0, 150.0, 150.0]  # k_z, k_B, k_C high, k_x, k_y low: the robot's 96 %
+SOFT_Z = [200.0, 200.0, 100.0, 50.0, 150.0, 150.0]  # the same with k_z in its low bin: the robot's 0.3 %
 
 
 def _trial(world: SimWorld, z: list[float]) -> object:
@@ -153,8 +153,11 @@ def test_protocol_trial_inserts_the_square_with_ideal_drives() -> None:
 
 
 def test_drive_friction_stops_a_soft_peg_that_a_stiff_one_pushes_home() -> None:
-    friction = (4.0, 4.0, 2.2, 2.2, 1.4, 0.5, 0.5)  # [Nm], twice the size the campaign is calibrated to
-    with SimWorld(dataclasses.replace(SimConfig.from_yaml(), joint_coulomb_friction=friction)) as w:
+    from eda_ros.learn import CampaignConfig
+
+    calibrated = CampaignConfig.from_yaml().simulator  # the campaign's drive friction
+    assert calibrated["joint_coulomb_friction"][0] > 0.0
+    with SimWorld(SimConfig.from_yaml().replaced(calibrated)) as w:
         soft, stiff = _trial(w, SOFT_Z), _trial(w, STIFF)
     assert not soft.success, soft.reason
     assert stiff.success, stiff.reason
