@@ -1,30 +1,76 @@
-"""Arguments shared by ``eda-ros trial`` and ``eda-ros sweep``: shape and ``--set key=value`` overrides."""
+"""Arguments shared by ``eda-ros trial`` and ``eda-ros sweep``: shape, sequence and ``--set key=value``
+overrides of the sequence's parameters."""
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
 
-from eda_ros.sequencer import ALGORITHM1_SCHEMA, Algorithm1Params
+from eda_ros.sequencer import SEQUENCES
 from eda_ros.trial.runner import SHAPES
 
 
-def add_shape_and_overrides(parser: argparse.ArgumentParser) -> None:
-    """--shape and --set."""
+def add_shape_and_overrides(
+    parser: argparse.ArgumentParser, sequence_default: str | None = "algorithm1"
+) -> None:
+    """--shape, --sequence (``sequence_default`` None: the caller's config decides) and --set."""
     parser.add_argument("--shape", required=True, choices=SHAPES, help="workpiece")
+    parser.add_argument(
+        "--sequence",
+        choices=tuple(SEQUENCES),
+        default=sequence_default,
+        help="algorithm1 (the paper's Algorithm 1) or protocol (the authors' real-robot campaign protocol, "
+        f"config/campaign_protocol.yaml); default: {sequence_default or 'the campaign config'}",
+    )
+    keys = {name: ", ".join(sorted(params.SCHEMA.params)) for name, (_, params) in SEQUENCES.items()}
     parser.add_argument(
         "--set",
         dest="overrides",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override an Algorithm 1 parameter (YAML value syntax; repeatable); keys: "
-        + ", ".join(sorted(ALGORITHM1_SCHEMA.params)),
+        help="override a parameter of the sequence (YAML value syntax; repeatable); keys: "
+        + "; ".join(f"{name}: {k}" for name, k in keys.items()),
     )
 
 
-def parse_overrides(items: list[str]) -> dict[str, Any]:
-    """Checked overrides; ValueError names the key."""
-    overrides = ALGORITHM1_SCHEMA.parse_overrides(items)
-    Algorithm1Params.from_values(overrides)
+def add_sim_settings(parser: argparse.ArgumentParser) -> None:
+    """--sim KEY=VALUE: simulator settings over config/sim_bridge.yaml."""
+    parser.add_argument(
+        "--sim",
+        dest="sim_settings",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a simulator setting over config/sim_bridge.yaml (flat key of SimConfig, YAML value; "
+        "repeatable), e.g. joint_coulomb_friction=[2.6,2.6,1.4,1.4,1.3,0.5,0.5]",
+    )
+
+
+def sim_config(items: list[str]) -> Any:
+    """``SimConfig`` of config/sim_bridge.yaml with the ``--sim`` settings; ValueError names the key."""
+    import yaml
+
+    from sim_bridge.world import SimConfig
+
+    settings: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--sim: {item!r}: expected key=value")
+        try:
+            settings[key.strip()] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"--sim {key.strip()}: cannot parse {text!r}: {exc}") from None
+    try:
+        return SimConfig.from_yaml().replaced(settings)
+    except ValueError as exc:
+        raise ValueError(f"--sim: {exc}") from None
+
+
+def parse_overrides(items: list[str], sequence: str = "algorithm1") -> dict[str, Any]:
+    """Checked overrides of ``sequence``'s parameters; ValueError names the key."""
+    params = SEQUENCES[sequence][1]
+    overrides = params.SCHEMA.parse_overrides(items)
+    params.from_values(overrides)
     return overrides

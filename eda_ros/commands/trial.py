@@ -1,4 +1,5 @@
-"""``eda-ros trial``: one peg-in-hole trial (Algorithm 1), in-process lockstep by default."""
+"""``eda-ros trial``: one peg-in-hole trial (Algorithm 1 or the campaign protocol), in-process lockstep by
+default."""
 
 from __future__ import annotations
 
@@ -8,7 +9,12 @@ import math
 import sys
 from pathlib import Path
 
-from eda_ros.commands._trial_args import add_shape_and_overrides, parse_overrides
+from eda_ros.commands._trial_args import (
+    add_shape_and_overrides,
+    add_sim_settings,
+    parse_overrides,
+    sim_config,
+)
 from eda_ros.recording import bag_dir
 from eda_ros.trial import TrialResult, TrialSpec, run_trial
 
@@ -16,6 +22,7 @@ from eda_ros.trial import TrialResult, TrialSpec, run_trial
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of one trial."""
     add_shape_and_overrides(parser)
+    add_sim_settings(parser)
     parser.add_argument(
         "--hole-offset-mm",
         nargs=2,
@@ -57,7 +64,8 @@ def spec_from_args(args: argparse.Namespace) -> TrialSpec:
         dy * 1e-3,
         math.radians(args.hole_yaw_deg),
         args.seed,
-        parse_overrides(args.overrides),
+        parse_overrides(args.overrides, args.sequence),
+        sequence=args.sequence,
     )
     try:
         spec.validate()
@@ -87,7 +95,12 @@ def run(args: argparse.Namespace) -> int:
     spec = spec_from_args(args)
     if args.robot_profile != "sim" and not args.ros:
         raise ValueError("--robot-profile: needs --ros (the in-process trial is the simulator's own profile)")
+    sim = sim_config(args.sim_settings)
+    if args.ros and args.sim_settings:
+        raise ValueError("--sim: in-process only; with --ros set the sim_bridge node's parameters")
     if args.ros:
+        if spec.sequence != "algorithm1":
+            raise ValueError("--sequence: the primitive_sequencer node runs algorithm1 only; drop --ros")
         if args.bag is not None:
             raise ValueError("--bag: with --ros, record with `ros2 run eda_ros trial_recorder` alongside")
         from eda_ros.trial.ros_runner import run_ros_trial
@@ -114,7 +127,10 @@ def run(args: argparse.Namespace) -> int:
         bag = bag_dir(args.bag, f"{spec.shape}_{dx:+.1f}_{dy:+.1f}_seed{spec.seed}")
         if bag.exists():
             raise ValueError(f"--bag: {bag} exists already")
-    result = run_trial(spec, bag=bag)
+    from sim_bridge.world import SimWorld
+
+    with SimWorld(sim) as world:
+        result = run_trial(spec, world=world, bag=bag)
     if bag is not None and not args.json:
         print(f"bag: {bag}")
     if args.json:
