@@ -1,6 +1,6 @@
 # Algorithm 1 over the grid of config/campaign.yaml with the hole pose fixed at (1, -1) mm and 1 deg,
 # where Z alone decides a trial: the store bench/active_learning.py measures active learning on
-# (README, "Learning").
+# (docs/benchmarks.md, "Active learning").
 # eda-ros campaign --shape square --config config/campaign_fixed_hole.yaml --out DIR
 campaign:
   sequence: algorithm1
