@@ -1,7 +1,7 @@
 # Algorithm 1 (peg-in-hole without vision) parameters, read by eda_ros.sequencer (trial runner and the
 # primitive_sequencer node). SI units; 6-vectors are X Y Z A B C (A, B, C = rotations about the tool's Z, Y, X).
 # "line N" cites the line of Algorithm 1 in the paper a value belongs to; values the paper leaves open
-# are our choices, measured in simulation (see README, Peg-in-hole acceptance).
+# are our choices, measured in simulation (docs/usage.md; results: README, Results).
 # Any key can be overridden per trial: eda-ros trial --set key=value, or the /eda/assemble goal.
 algorithm1:
   ros__parameters:
