@@ -154,8 +154,8 @@ def test_store_mismatch_names_what_differs(tmp_path: Path) -> None:
         assert text.endswith("; use another --out or --force to start over") and len(text) < 600
         return text
 
-    text = refusal(effective_config(cfg, {"force_threshold": 20.0}, None))
-    assert "(overrides.force_threshold: store 15.0, now 20.0);" in text
+    text = refusal(effective_config(cfg, {"touch_force": 20.0}, None))
+    assert "(overrides.touch_force: store 10.0, now 20.0);" in text
     assert "(shape: store square, now circle);" in refusal(cfg, "circle")
     wider = ((5.0, 10.0), (11.0, 90.0), (91.0, 200.0))
     bins = [p if p.name != "k_A" else dataclasses.replace(p, bins=wider) for p in cfg.parameters]
