@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("train", "train the success classifier g(Z) on a campaign store or real-robot TSV"),
     "predict": ("predict", "P(success) of a trained model for one Z or every row of a data file"),
     "region": ("region", "feasible intervals, largest feasible box and 2-D slice maps of a model"),
+    "view": ("view", "replay a trial bag in a web page: robot, peg, hole, x0, wrench, stiffness"),
 }
 
 

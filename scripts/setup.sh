@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Set up (or bring up to date) the development environment of eda_ros in <repo>/.venv:
-#   1. check the system tools (cmake, C/C++ compiler, make; installed with apt-get when run as root),
+#   1. check the system tools (cmake, C/C++ compiler, make, chromium; installed with apt-get when run as root),
 #   2. create .venv with Python 3.11 if it is missing,
 #   3. pip install requirements.txt when it changed since the last install,
 #   4. colcon build eda_ros_msgs and eda_ros into the venv prefix itself when a source changed,
@@ -48,6 +48,16 @@ if ((${#missing_apt[@]})); then
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing_apt[@]}" >/dev/null
   else
     die "missing system tools: ${missing_apt[*]}. Install them (Debian/Ubuntu: sudo apt-get install ${missing_apt[*]}) and re-run."
+  fi
+fi
+# the browser tests of the trial viewer (test/test_viewer.py) open the page in Debian's chromium
+if ! command -v chromium >/dev/null 2>&1; then
+  if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null 2>&1; then
+    log "installing chromium (headless browser of the viewer tests)"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+  else
+    log "WARNING: chromium not found; test/test_viewer.py needs it (sudo apt-get install chromium)"
   fi
 fi
 cmake_version="$(cmake --version | head -n1 | awk '{print $3}')"

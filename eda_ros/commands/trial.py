@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from eda_ros.commands._trial_args import add_shape_and_overrides, parse_overrides
+from eda_ros.commands.view import add_view_port, serve
 from eda_ros.recording import bag_dir
 from eda_ros.trial import TrialResult, TrialSpec, run_trial
 
@@ -34,6 +35,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="write a rosbag2 (MCAP) bag of the trial into DIR/<trial id>",
     )
+    parser.add_argument(
+        "--view",
+        action="store_true",
+        help="show the trial live in a web page (http://127.0.0.1:PORT); the page stays up after it",
+    )
+    add_view_port(parser, "--view-port")
+    parser.add_argument("--view-for", type=float, default=None, metavar="SECONDS",
+                        help="with --view: serve the page this long after the trial (default: until Ctrl-C)")
     parser.add_argument(
         "--ros",
         action="store_true",
@@ -78,7 +87,11 @@ def print_summary(r: TrialResult) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the trial; exit 0 on success, 1 on failure, 3 if the --ros nodes could not run it."""
     spec = spec_from_args(args)
+    if args.view_for is not None and not (args.view and args.view_for > 0):
+        raise ValueError(f"--view-for: needs --view and a positive number of seconds, got {args.view_for!r}")
     if args.ros:
+        if args.view:
+            raise ValueError("--view: shows the in-process trial; for --ros use RViz or Foxglove")
         if args.bag is not None:
             raise ValueError("--bag: with --ros, record with `ros2 run eda_ros trial_recorder` alongside")
         from eda_ros.trial.ros_runner import run_ros_trial
@@ -104,11 +117,39 @@ def run(args: argparse.Namespace) -> int:
         bag = bag_dir(args.bag, f"{spec.shape}_{dx:+.1f}_{dy:+.1f}_seed{spec.seed}")
         if bag.exists():
             raise ValueError(f"--bag: {bag} exists already")
-    result = run_trial(spec, bag=bag)
+    if not args.view:
+        plain = run_trial(spec, bag=bag)
+        report(args, plain, bag)
+        return 0 if plain.success else 1
+    from eda_ros.visual.sampler import TrialSampler
+    from eda_ros.visual.viewer import open_view
+
+    view = open_view(spec.shape, spec.hole_dx, spec.hole_dy, spec.hole_yaw, port=args.view_port)
+    result: TrialResult | None = None
+    try:
+        sampler = TrialSampler()
+        view.follow(sampler.samples, sampler.timeline)
+        print(f"trial view: {view.url}", file=sys.stderr, flush=True)
+        result = run_trial(spec, bag=bag, on_step=sampler)
+        report(args, result, bag)
+        print(f"trial view: {view.url} shows the trial (time slider); Ctrl-C quits", file=sys.stderr,
+              flush=True)
+        serve(args.view_for)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        view.close()
+    if result is None:
+        return 130
+    return 0 if result.success else 1
+
+
+def report(args: argparse.Namespace, result: TrialResult, bag: Path | None) -> None:
+    """Print the result (JSON or a summary) and the bag's path."""
     if bag is not None and not args.json:
         print(f"bag: {bag}")
     if args.json:
-        print(json.dumps(result.to_dict()))
+        print(json.dumps(result.to_dict()), flush=True)
     else:
         print_summary(result)
-    return 0 if result.success else 1
+        sys.stdout.flush()

@@ -1,0 +1,55 @@
+"""A step hook of the in-process trial that takes a :class:`SceneSample` every 1/rate s of sim time.
+
+It only copies a few arrays into a list (append is atomic in CPython): the viewer's thread reads the list
+at its own pace, so the control step never waits for the browser.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from eda_ros.core.controller import ControllerOutput, EdaController
+from eda_ros.sequencer import Algorithm1
+from eda_ros.sequencer._algorithm1 import Command
+from eda_ros.visual.scene import SceneSample, world_stiffness
+from sim_bridge.world import SimWorld
+
+DEFAULT_RATE = 50.0  # [Hz] of sim time
+
+
+class TrialSampler:
+    """Step hook (see ``eda_ros.trial.runner.StepHook``): ``samples`` grows by one every 1/``rate_hz`` s of
+    sim time and at every state change; ``timeline`` is the sequencer's [(t [s], state)]."""
+
+    def __init__(self, rate_hz: float = DEFAULT_RATE) -> None:
+        if not (np.isfinite(rate_hz) and rate_hz > 0.0):
+            raise ValueError(f"rate_hz: expected a positive rate [Hz], got {rate_hz!r}")
+        self.period = 1.0 / rate_hz
+        self.samples: list[SceneSample] = []
+        self.timeline: list[tuple[float, str]] = []
+        self._next = 0.0
+        self._state = ""
+
+    def __call__(
+        self,
+        t: float,
+        world: SimWorld,
+        ctrl: EdaController,
+        seq: Algorithm1,
+        wrench: np.ndarray,
+        out: ControllerOutput,
+        cmds: list[Command],
+    ) -> None:
+        state = seq.state.value
+        if t < self._next and state == self._state:
+            return
+        self._next = t + self.period - 1e-9
+        if state != self._state:
+            self._state = state
+            self.timeline.append((t, state))
+        q, _, _ = world.joint_state()
+        self.samples.append(SceneSample(
+            t=t, q=q.copy(), p=out.p.copy(), R=out.R.copy(), p0=out.p0.copy(), R0=out.R0.copy(),
+            stiffness=world_stiffness(out.impedance, out.R0), wrench=np.array(wrench, dtype=np.float64),
+            true_wrench=world.contact_wrench(), state=state,
+        ))
