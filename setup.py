@@ -26,6 +26,7 @@ NODES = {
     "impedance_controller": "eda_ros.nodes.impedance_controller:main",
     "primitive_sequencer": "eda_ros.nodes.primitive_sequencer:main",
     "trial_recorder": "eda_ros.nodes.trial_recorder:main",
+    "trial_visualizer": "eda_ros.nodes.trial_visualizer:main",
 }
 
 # Commands on PATH (``<prefix>/bin``) after ``source .venv/bin/activate``.

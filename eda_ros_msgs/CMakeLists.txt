@@ -22,31 +22,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs action_msgs
 )
 
-# The ROS 2 PyPI wheels were built under /opt/python/cp311-cp311/...; their exported CMake targets
-# still list include directories from that build tree, which do not exist here and make CMake
-# fail at generate time. Drop every non-existing plain path (generator expressions are kept).
-function(_eda_ros_msgs_drop_missing_include_dirs)
-  get_property(_targets DIRECTORY PROPERTY IMPORTED_TARGETS)
-  foreach(_target IN LISTS _targets)
-    get_target_property(_dirs ${_target} INTERFACE_INCLUDE_DIRECTORIES)
-    if(NOT _dirs)
-      continue()
-    endif()
-    set(_kept "")
-    set(_changed FALSE)
-    foreach(_dir IN LISTS _dirs)
-      if(_dir MATCHES "^\\$<" OR EXISTS "${_dir}")
-        list(APPEND _kept "${_dir}")
-      else()
-        set(_changed TRUE)
-      endif()
-    endforeach()
-    if(_changed)
-      set_property(TARGET ${_target} PROPERTY INTERFACE_INCLUDE_DIRECTORIES "${_kept}")
-    endif()
-  endforeach()
-endfunction()
-_eda_ros_msgs_drop_missing_include_dirs()
+# the PyPI wheels' exported include directories that do not exist here (see the included file)
+include(${CMAKE_CURRENT_LIST_DIR}/cmake/drop_missing_include_dirs.cmake)
+eda_ros_drop_missing_include_dirs()
 
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

@@ -3,7 +3,8 @@
 #   1. check the system tools (cmake, C/C++ compiler, make, chromium; installed with apt-get when run as root),
 #   2. create .venv with Python 3.11 if it is missing,
 #   3. pip install requirements.txt when it changed since the last install,
-#   4. colcon build eda_ros_msgs and eda_ros into the venv prefix itself when a source changed,
+#   4. colcon build eda_ros_msgs, tf2_msgs (unless a sourced ROS install has it) and eda_ros into the
+#      venv prefix itself when a source changed,
 #   5. make `source .venv/bin/activate` provide AMENT_PREFIX_PATH.
 # Idempotent; a re-run with nothing changed takes well under a second.
 #
@@ -151,11 +152,24 @@ PYEOF
 fi
 
 # ---------------------------------------------------------------- 5. colcon build
+# tf2_msgs (/tf, /tf_static): a full ROS install whose setup was sourced (AMENT_PREFIX_PATH, outside this
+# venv) has its own and it is used; otherwise interfaces/tf2_msgs (TFMessage only) is built into the venv.
+SYSTEM_TF2_MSGS=""
+IFS=: read -ra _prefixes <<<"${AMENT_PREFIX_PATH:-}"
+for _prefix in "${_prefixes[@]}"; do
+  if [[ -n "$_prefix" && "$_prefix" != "$VENV" && -f "$_prefix/share/tf2_msgs/package.xml" ]]; then
+    SYSTEM_TF2_MSGS="$_prefix"
+    break
+  fi
+done
+BASE_PATHS=(. eda_ros_msgs)
+[[ -n "$SYSTEM_TF2_MSGS" ]] || BASE_PATHS+=(interfaces/tf2_msgs)
 # Fingerprint of everything the build reads; skip colcon when it is unchanged.
 fingerprint() {
   cd "$ROOT"
   {
-    find setup.py package.xml colcon_defaults.yaml resource config eda_ros_msgs eda_ros sim_bridge \
+    echo "tf2_msgs from: ${SYSTEM_TF2_MSGS:-interfaces/tf2_msgs}"
+    find setup.py package.xml colcon_defaults.yaml resource config eda_ros_msgs interfaces eda_ros sim_bridge \
       -path '*/__pycache__' -prune -o -type f -printf '%p %s %T@\n' 2>/dev/null || true
   } | LC_ALL=C sort | sha256sum | awk '{print $1}'
 }
@@ -169,8 +183,9 @@ if [[ $FORCE -eq 1 || ! -f "$build_stamp" || "$(cat "$build_stamp")" != "$src_ha
     source "$ACTIVATE"
     export CMAKE_PREFIX_PATH="$VENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
     # colcon_defaults.yaml in $ROOT adds: --base-paths . eda_ros_msgs --merge-install --install-base .venv
+    # (the command line's --base-paths win: interfaces/tf2_msgs too unless the system has tf2_msgs)
     colcon --log-base "$ROOT/log" build \
-      --base-paths . eda_ros_msgs --merge-install --install-base "$VENV" --build-base "$ROOT/build" \
+      --base-paths "${BASE_PATHS[@]}" --merge-install --install-base "$VENV" --build-base "$ROOT/build" \
       --cmake-args -DPython3_EXECUTABLE="$PY" -DBUILD_TESTING=OFF
   ) >"$VENV/.eda_ros_build.log" 2>&1 || {
     tail -n 60 "$VENV/.eda_ros_build.log" >&2

@@ -12,7 +12,9 @@ Publishes (stamps are sim time [s], monotonic across resets; poses and wrenches 
   world axes, reference point the TCP ``peg_tip`` (LOCAL_WORLD_ALIGNED);
 - ``/sim/contact_wrench`` WrenchStamped: ground truth of the same wrench (PyBullet contact forces);
 - ``/sim/peg_pose`` PoseStamped (pose of ``peg_tip``), ``/sim/insertion_depth`` std_msgs/Float64 [m];
-- ``/clock`` rosgraph_msgs/Clock (sim time), ``/sim/command_dropout`` std_msgs/Bool (latched, realtime).
+- ``/clock`` rosgraph_msgs/Clock (sim time), ``/sim/command_dropout`` std_msgs/Bool (latched, realtime);
+- ``/sim/hole_pose`` PoseStamped and ``/sim/workpiece`` std_msgs/String (latched, on start and reset): the
+  true hole entry frame and the workpiece, for the ``trial_visualizer``.
 
 Subscribes ``/eda/joint_torque_command`` std_msgs/Float64MultiArray (7 values [Nm], URDF joint order,
 reliable QoS). Commands with NaN/inf or the wrong length are rejected (rate-limited log) and not applied;
@@ -54,9 +56,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64, Float64MultiArray
+from std_msgs.msg import Bool, Float64, Float64MultiArray, String
 
 from eda_ros.config_paths import config_file
+from eda_ros.core import so3
 from eda_ros.core.realtime import (
     WAKE_SLICE,
     PeriodStats,
@@ -208,6 +211,9 @@ class SimBridgeNode(Node):
         self._pub_depth = self.create_publisher(Float64, "/sim/insertion_depth", 10)
         self._pub_clock = self.create_publisher(Clock, "/clock", 10)
         self._pub_dropout = self.create_publisher(Bool, "/sim/command_dropout", LATCHED_QOS)
+        self._pub_hole = self.create_publisher(PoseStamped, "/sim/hole_pose", LATCHED_QOS)
+        self._pub_workpiece = self.create_publisher(String, "/sim/workpiece", LATCHED_QOS)
+        self._publish_fixture()
         self.create_subscription(Float64MultiArray, "/eda/joint_torque_command", self._on_command,
                                  COMMAND_QOS, raw=True)
         self.create_service(ResetSim, "/sim/reset", self._on_reset)
@@ -290,11 +296,22 @@ class SimBridgeNode(Node):
             return res
         with self._lock:
             self._publish_state(force_aux=True)
+        self._publish_fixture()
         res.success = True
         res.message = (f"reset: {req.workpiece}, hole offset ({req.hole_dx:g}, {req.hole_dy:g}) m, "
                        f"yaw {req.hole_yaw:g} rad, seed {req.seed}, t = {self._time_offset:.3f} s")
         self.get_logger().info(res.message)
         return res
+
+    def _publish_fixture(self) -> None:
+        """The true hole entry frame (/sim/hole_pose, +z out of the hole) and the workpiece, latched."""
+        p, quat = self.world.hole_frame()
+        msg = PoseStamped()
+        msg.header.frame_id = "world"
+        msg.header.stamp = convert.seconds_to_stamp(self._time_offset + self.world.time)
+        msg.pose = convert.pose_to_msg(p, so3.quat_to_matrix(quat))
+        self._pub_hole.publish(msg)
+        self._pub_workpiece.publish(String(data=self.world.workpiece.name))
 
     def _on_snapshot(self, req: Snapshot.Request, res: Snapshot.Response) -> Snapshot.Response:
         width, height = int(req.width) or 640, int(req.height) or 480

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from eda_ros.core import so3
 from eda_ros.core.robot_model import RobotModel, default_urdf_path
+from eda_ros.visual.fixture import displaced_fixture
 from eda_ros.visual.scene import (
     FORCE_SCALE,
     ROTATIONAL_STIFFNESS_SCALE,
@@ -30,7 +31,6 @@ from eda_ros.visual.scene import (
     prism_mesh,
     stiffness_ellipsoids,
     urdf_visuals,
-    yaw_rotation,
 )
 from sim_bridge.workpieces import Workpiece
 
@@ -89,6 +89,7 @@ class TrialView:
         self._lock = threading.Lock()
         self._shown = -1
         self._stop = threading.Event()
+        self._following: threading.Event | None = None
         self._build_scene(workpiece, hole_p, hole_R, table)
         self._build_gui()
 
@@ -253,11 +254,15 @@ class TrialView:
     def follow(self, samples: Sequence[SceneSample], timeline: list[tuple[float, str]],
                refresh_hz: float = REFRESH_HZ) -> threading.Thread:
         """Show the newest of the growing ``samples`` at ``refresh_hz`` [Hz] (while "follow live" is
-        ticked) from a daemon thread, until :meth:`close`; returns the thread."""
+        ticked) from a daemon thread, until :meth:`stop_following` or :meth:`close`; returns the thread."""
+        self.stop_following()
         self.samples, self.timeline = samples, timeline
+        _set_value(self._follow, True)
+        self._shown = -1
+        stop = self._following = threading.Event()
 
         def loop() -> None:
-            while not self._stop.wait(1.0 / refresh_hz):
+            while not stop.wait(1.0 / refresh_hz) and not self._stop.is_set():
                 n = len(self.samples)
                 if n == 0:
                     continue
@@ -269,6 +274,12 @@ class TrialView:
         th.start()
         return th
 
+    def stop_following(self) -> None:
+        """End the refresh thread of :meth:`follow` (the page keeps the samples and its slider)."""
+        if self._following is not None:
+            self._following.set()
+            self._following = None
+
     def client_count(self) -> int:
         """Browsers connected now [-]."""
         return len(self.server.get_clients())
@@ -276,25 +287,13 @@ class TrialView:
     def close(self) -> None:
         """Stop the refresh thread and the server."""
         self._stop.set()
+        self.stop_following()
         self.server.stop()
 
 
 def open_view(shape: str, hole_dx: float = 0.0, hole_dy: float = 0.0, hole_yaw: float = 0.0,
               port: int = DEFAULT_PORT, host: str = "127.0.0.1") -> TrialView:
-    """A :class:`TrialView` of workpiece ``shape`` with the hole where the simulator puts it: the
-    configured nominal hole (``sim_bridge.yaml``) moved by (``hole_dx``, ``hole_dy``) [m], turned by
-    ``hole_yaw`` [rad]; the table below it as in ``SimWorld.reset``."""
-    from sim_bridge.workpieces import load_workpieces
-    from sim_bridge.world import SimConfig
-
-    cfg = SimConfig.from_yaml()
-    workpieces = load_workpieces(cfg.resolve(cfg.workpieces_file))
-    if shape not in workpieces:
-        raise ValueError(f"shape: {shape!r} is not a workpiece ({', '.join(sorted(workpieces))})")
-    wp = workpieces[shape]
-    nominal = np.asarray(cfg.hole_position, dtype=np.float64)
-    hole_p = nominal + np.array([hole_dx, hole_dy, 0.0])
-    half = np.asarray(cfg.table_half_extents, dtype=np.float64)
-    table_top = hole_p[2] - wp.fixture_height
-    table = (np.array([nominal[0], nominal[1], table_top - half[2]]), half)
-    return TrialView(wp, hole_p, yaw_rotation(hole_yaw), table, port, host)
+    """A :class:`TrialView` of workpiece ``shape`` with the hole where the simulator puts it (the configured
+    nominal hole moved by (``hole_dx``, ``hole_dy``) [m], turned by ``hole_yaw`` [rad]) and the table."""
+    fx = displaced_fixture(shape, hole_dx, hole_dy, hole_yaw)
+    return TrialView(fx.workpiece, fx.hole_p, fx.hole_R, fx.table, port, host)

@@ -1,0 +1,25 @@
+# Included by the interface packages of this repository (eda_ros_msgs, interfaces/tf2_msgs).
+# The ROS 2 PyPI wheels were built under /opt/python/cp311-cp311/...; their exported CMake targets
+# still list include directories from that build tree, which do not exist here and make CMake
+# fail at generate time. Drop every non-existing plain path (generator expressions are kept).
+function(eda_ros_drop_missing_include_dirs)
+  get_property(_targets DIRECTORY PROPERTY IMPORTED_TARGETS)
+  foreach(_target IN LISTS _targets)
+    get_target_property(_dirs ${_target} INTERFACE_INCLUDE_DIRECTORIES)
+    if(NOT _dirs)
+      continue()
+    endif()
+    set(_kept "")
+    set(_changed FALSE)
+    foreach(_dir IN LISTS _dirs)
+      if(_dir MATCHES "^\\$<" OR EXISTS "${_dir}")
+        list(APPEND _kept "${_dir}")
+      else()
+        set(_changed TRUE)
+      endif()
+    endforeach()
+    if(_changed)
+      set_property(TARGET ${_target} PROPERTY INTERFACE_INCLUDE_DIRECTORIES "${_kept}")
+    endif()
+  endforeach()
+endfunction()
