@@ -120,7 +120,7 @@ def _data_files() -> list[tuple[str, list[str]]]:
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ]
-    configs = sorted(glob.glob("config/*.yaml"))
+    configs = sorted(glob.glob("config/*.yaml") + glob.glob("config/*.rviz") + glob.glob("config/*.json"))
     if configs:
         files.append(("share/" + PACKAGE + "/config", configs))
     return files

@@ -186,3 +186,32 @@ def test_live_trial_view_in_chromium(tmp_path: Path) -> None:
         view.close()
     assert robot_pixels(img) > 3000
     assert last in text, text  # the page followed the trial to its last sample
+
+
+def test_bag_has_the_visual_topics_at_50_hz(trial_bag: Path) -> None:
+    bag = read_bag(trial_bag)
+    counts = bag.counts
+    for topic in ("/robot_description", "/tf_static", "/eda/visual/fixture"):
+        assert counts[topic] == 1, (topic, counts)
+        assert bag.topics[topic].offered_qos[0].durability == "transient_local"
+    for topic in ("/tf", "/eda/visual/markers"):
+        assert abs(counts[topic] - 50.0 * SIM_TIME) <= 2, (topic, counts[topic])
+    assert counts["/joint_states"] >= 900  # the 1 kHz streams are unchanged
+    # a recorded link frame is the model's FK of the joint state recorded at the same time
+    robot = RobotModel.from_urdf()
+    data = robot.model.createData()
+    joints = dict(bag.messages("/joint_states"))
+    for t_ns, tf in bag.messages("/tf")[::10]:
+        poses = link_poses(robot.model, data, np.array(joints[t_ns].position))
+        frames = {tr.child_frame_id: tr.transform for tr in tf.transforms}
+        tr = frames["lbr_iiwa_link_5"].translation
+        np.testing.assert_allclose([tr.x, tr.y, tr.z], poses["lbr_iiwa_link_5"][0], atol=1e-9)
+        assert "x0" in frames
+    hole = bag.messages("/tf_static")[0][1].transforms[0].transform.translation
+    np.testing.assert_allclose([hole.x, hole.y, hole.z], [0.58 + 0.002, -0.001, 0.15], atol=1e-9)
+    markers = bag.messages("/eda/visual/markers")[-1][1].markers
+    expected = {("stiffness", 0), ("stiffness", 1), ("wrench", 0), ("state", 0)}
+    assert {(m.ns, m.id) for m in markers} >= expected
+    visual = sum(len(d) for topic in ("/tf", "/eda/visual/markers") for _, d in bag.raw[topic])
+    js = sum(len(d) for _, d in bag.raw["/joint_states"])
+    assert visual < js, (visual, js)  # the 50 Hz visual topics add less than the 1 kHz joint states

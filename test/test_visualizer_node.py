@@ -176,3 +176,31 @@ def test_hole_of_the_running_sim_bridge(ros_process: Any, probe: tuple[Probe, An
     rz = p.static[-1].transforms[0].transform.rotation
     assert 2.0 * np.arctan2(rz.z, rz.w) == pytest.approx(0.1, abs=1e-9)
     assert p.spin_until(lambda: len(p.fixture[-1].markers) == 3 * 6 + 1 + 1 + 1)  # hexagon boxes, table, peg
+
+
+def test_trial_recorder_records_the_visual_topics_into_every_bag(
+        ros_process: Any, probe: tuple[Probe, Any],
+        tmp_path: Any) -> None:
+    from eda_ros.recording import read_bag
+    from eda_ros_msgs.msg import TrialResult
+
+    p, _ = probe
+    rec = ros_process(["-m", "eda_ros.nodes.trial_recorder", "--ros-args", "-p", f"output_dir:={tmp_path}",
+                       "-p", "trial_id:=vis"], name="trial_recorder")
+    rec.wait_for_output("READY", timeout=60)
+    rec.wait_for_output("SUBSCRIBED /robot_description", timeout=30)
+    rec.wait_for_output("SUBSCRIBED /tf ", timeout=30)
+    pub_result = p.node.create_publisher(TrialResult, "/eda/trial_result", QoSProfile(depth=50))
+    assert p.spin_until(lambda: pub_result.get_subscription_count() > 0)
+    for _ in range(2):  # two trials: the second bag gets the latched topics again
+        p.spin_until(lambda: False, 2.0)
+        pub_result.publish(TrialResult(trial_id="t", shape="square"))
+        p.spin_until(lambda: False, 0.3)
+    rec.wait_for_output(r"CLOSED \S+vis_1 ", timeout=30)
+    for name in ("vis", "vis_1"):
+        bag = read_bag(tmp_path / name)
+        for topic in ("/robot_description", "/tf_static", "/eda/visual/fixture"):
+            assert bag.counts.get(topic) == 1, (name, topic, bag.counts)
+        # 50 Hz for about 2 s of trial: well below the probe's own 100 Hz streams
+        assert 40 <= bag.counts["/tf"] <= 0.8 * bag.counts["/joint_states"], bag.counts
+        assert bag.counts["/eda/visual/markers"] >= 40

@@ -56,6 +56,12 @@ TRIAL_TOPICS = [
     "/eda/cancel",
     TRIAL_RESULT_TOPIC,
     "/clock",
+    # trial_visualizer's (50 Hz): the bag shows the trial in 3-D in Foxglove, or RViz via ros2 bag play
+    "/robot_description",
+    "/tf",
+    "/tf_static",
+    "/eda/visual/markers",
+    "/eda/visual/fixture",
 ]
 SUBSCRIPTION_DEPTH = 1000  # [-] history of each subscription: > 1 s of a 1 kHz stream
 MIN_PERIOD = 0.01  # [s] shortest flush and discovery period (timer resolution of this node)
@@ -145,6 +151,7 @@ class TrialRecorderNode(Node):
         self._unrecordable: set[str] = set()
         self._types: dict[str, str] = {}
         self._offered: dict[str, list[QosProfile]] = {}
+        self._latched: dict[str, bytes | None] = {}  # transient-local topics: last message, in every new bag
         self._result_cls = message_class("eda_ros_msgs/msg/TrialResult")
         # the first bag's target is checked now: an unusable output_dir is an error at start, not when the
         # trial begins (RecordingError, main exits 1)
@@ -184,6 +191,8 @@ class TrialRecorderNode(Node):
             self._types[topic] = msgtype
             self._offered[topic] = offered
             self._subs[topic] = self.create_subscription(cls, topic, self._callback_for(topic), qos, raw=True)
+            if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+                self._latched[topic] = None
             if self.writer is not None:
                 self._register(self.writer, topic)
             print(f"SUBSCRIBED {topic} {msgtype} {qos.reliability.name.lower()}", flush=True)
@@ -210,6 +219,10 @@ class TrialRecorderNode(Node):
         )
         for topic in self._types:
             self._register(writer, topic)
+        t_ns = self.get_clock().now().nanoseconds
+        for topic, data in self._latched.items():
+            if data is not None:
+                writer.write(topic, self._types[topic], data, t_ns)
         print(f"OPENED {writer.path}", flush=True)
         return writer
 
@@ -240,6 +253,8 @@ class TrialRecorderNode(Node):
             if self.writer is None:
                 self.writer = self._open()
             self.writer.write(topic, self._types[topic], data, t_ns)
+            if topic in self._latched:
+                self._latched[topic] = data
             if topic == TRIAL_RESULT_TOPIC and self.split_on_result:
                 self.writer.set_result(result_from_msg(deserialize_message(data, self._result_cls)))
                 self.close_bag()

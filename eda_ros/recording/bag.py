@@ -49,6 +49,7 @@ RESERVED_KEYS = ("package_version", "git_revision", "result")
 # Offered QoS of the eda_ros publishers (sim_bridge/node.py, eda_ros/nodes/*.py), used when a topic is
 # written without profiles (in-process trials), so in-process and --ros bags agree. Others: RELIABLE.
 _SEQUENCER = QosProfile(depth=50)  # primitive_sequencer's command and result publishers
+_LATCHED = QosProfile(depth=1, durability="transient_local")  # trial_visualizer's once-per-trial topics
 DEFAULT_TOPIC_QOS: dict[str, QosProfile] = {
     "/joint_states": SENSOR_DATA,
     "/eda/submovement": _SEQUENCER,
@@ -56,6 +57,9 @@ DEFAULT_TOPIC_QOS: dict[str, QosProfile] = {
     "/eda/impedance": _SEQUENCER,
     "/eda/cancel": _SEQUENCER,
     "/eda/trial_result": _SEQUENCER,
+    "/robot_description": _LATCHED,
+    "/tf_static": _LATCHED,
+    "/eda/visual/fixture": _LATCHED,
 }
 
 

@@ -2,6 +2,7 @@
 
 Same messages (built by :mod:`eda_ros.nodes.convert`), same topic names and types as the ROS graph, so
 ``eda-ros report`` and standard tools read in-process and ``--ros`` bags alike. Stamps are sim time.
+The visual topics of ``trial_visualizer`` are written at 50 Hz (:mod:`eda_ros.visual.bag_topics`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from eda_ros.nodes import convert
 from eda_ros.recording import TrialBagWriter
 from eda_ros.sequencer import Algorithm1
 from eda_ros.sequencer._algorithm1 import Command
+from eda_ros.visual.bag_topics import VisualTopics
 from eda_ros_msgs.msg import TrialResult as TrialResultMsg
 from sim_bridge.world import SimWorld
 
@@ -36,6 +38,7 @@ class InProcessRecorder:
         self.writer = writer
         self.joint_names = joint_names
         self._last_state = -1e9
+        self.visual = VisualTopics()  # /tf, markers, robot_description at 50 Hz: the bag shows in 3-D
 
     def _w(self, topic: str, msg: object, t_ns: int) -> None:
         self.writer.write(topic, None, msg, t_ns)
@@ -74,6 +77,8 @@ class InProcessRecorder:
         self._w("/sim/peg_pose", ps, t_ns)
         self._w("/sim/insertion_depth", Float64(data=world.insertion_depth()), t_ns)
         for topic, msg in convert.command_messages(cmds, t):
+            self._w(topic, msg, t_ns)
+        for topic, msg in self.visual.messages(t, stamp, world, out, wrench, seq.state.value):
             self._w(topic, msg, t_ns)
         if cmds or t - self._last_state >= 1.0 / STATE_RATE - 1e-9:
             self._last_state = t

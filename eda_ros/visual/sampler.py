@@ -17,6 +17,17 @@ from sim_bridge.world import SimWorld
 DEFAULT_RATE = 50.0  # [Hz] of sim time
 
 
+def step_sample(t: float, world: SimWorld, out: ControllerOutput, wrench: np.ndarray,
+                state: str) -> SceneSample:
+    """The scene at one step of the in-process trial (true wrench from the simulator's contacts)."""
+    q, _, _ = world.joint_state()
+    return SceneSample(
+        t=t, q=q.copy(), p=out.p.copy(), R=out.R.copy(), p0=out.p0.copy(), R0=out.R0.copy(),
+        stiffness=world_stiffness(out.impedance, out.R0), wrench=np.array(wrench, dtype=np.float64),
+        true_wrench=world.contact_wrench(), state=state,
+    )
+
+
 class TrialSampler:
     """Step hook (see ``eda_ros.trial.runner.StepHook``): ``samples`` grows by one every 1/``rate_hz`` s of
     sim time and at every state change; ``timeline`` is the sequencer's [(t [s], state)]."""
@@ -47,9 +58,4 @@ class TrialSampler:
         if state != self._state:
             self._state = state
             self.timeline.append((t, state))
-        q, _, _ = world.joint_state()
-        self.samples.append(SceneSample(
-            t=t, q=q.copy(), p=out.p.copy(), R=out.R.copy(), p0=out.p0.copy(), R0=out.R0.copy(),
-            stiffness=world_stiffness(out.impedance, out.R0), wrench=np.array(wrench, dtype=np.float64),
-            true_wrench=world.contact_wrench(), state=state,
-        ))
+        self.samples.append(step_sample(t, world, out, wrench, state))
