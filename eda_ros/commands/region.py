@@ -1,4 +1,7 @@
-"""``eda-ros region``: feasible intervals, the largest feasible box and 2-D slice maps of a model."""
+"""``eda-ros region``: feasible intervals, the largest feasible box and 2-D slice maps of a model.
+
+With ``--out``: ``region.json``, ``region.png`` (every slice in one figure) and one ``slice_A_B.png``
+per pair; ``--trials`` (a campaign store or TSV) draws the trials as points on the slices."""
 
 from __future__ import annotations
 
@@ -7,8 +10,10 @@ import itertools
 import json
 from pathlib import Path
 
+from eda_ros.learn.data import load_dataset
 from eda_ros.learn.model import SuccessModel
-from eda_ros.learn.region import find_region, slice_map
+from eda_ros.learn.region import find_region
+from eda_ros.learn.region_plot import overview_figure, slice_figure
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -20,6 +25,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=None, help="directory for region.json and slice PNGs")
     parser.add_argument(
         "--pairs", nargs="+", default=None, metavar="A,B", help="parameter pairs to map (default: every pair)"
+    )
+    parser.add_argument(
+        "--trials", type=Path, default=None, metavar="DATA",
+        help="campaign store (directory or campaign.sqlite) or TSV whose trials are drawn on the slices",
     )
     parser.add_argument("--force", action="store_true", help="overwrite files in --out")
 
@@ -41,12 +50,19 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         if args.out.exists() and not args.out.is_dir():
             raise ValueError(f"--out: {args.out} is a file, not a directory")
-        targets = [args.out / "region.json", *(args.out / f"slice_{a}_{b}.png" for a, b in pairs)]
+        targets = [args.out / "region.json", args.out / "region.png",
+                   *(args.out / f"slice_{a}_{b}.png" for a, b in pairs)]
         existing = [str(t) for t in targets if t.exists()]
         if existing and not args.force:
             shown = ", ".join(existing[:3]) + (" ..." if len(existing) > 3 else "")
             verb = "exists" if len(existing) == 1 else "exist"
             raise ValueError(f"--out: {shown} {verb} (use --force to overwrite)")
+    trials = None
+    if args.trials is not None:
+        if args.out is None:
+            raise ValueError("--trials: draws on the slice maps, give --out too")
+        trials = load_dataset(args.trials)
+        model.check_names(trials.names, "--trials")
     region = find_region(model, args.threshold, args.ticks)
     if region.box is None and region.best_sampled >= args.threshold:
         print(
@@ -67,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "region.json").write_text(json.dumps(region.to_dict(), indent=1))
+        overview_figure(model, region, pairs, args.out / "region.png", trials)
         for a, b in pairs:
-            slice_map(model, region, a, b, args.out / f"slice_{a}_{b}.png")
-        print(f"region.json and {len(pairs)} slice maps -> {args.out}")
+            slice_figure(model, region, a, b, args.out / f"slice_{a}_{b}.png", trials)
+        print(f"region.json, region.png and {len(pairs)} slice maps -> {args.out}")
     return 0 if region.box is not None else 1

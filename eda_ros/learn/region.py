@@ -44,7 +44,8 @@ class Region:
         }
 
 
-def _ranges(model: SuccessModel) -> tuple[np.ndarray, np.ndarray]:
+def parameter_ranges(model: SuccessModel) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) of every parameter over the model's bins, in the model's order."""
     lo = np.array([min(b[0] for b in model.bins[n]) for n in model.names])
     hi = np.array([max(b[1] for b in model.bins[n]) for n in model.names])
     return lo, hi
@@ -207,7 +208,7 @@ def find_region(
     if not 0.0 < threshold < 1.0:
         raise ValueError(f"--threshold: must be in (0, 1), got {threshold:g}")
     d = len(model.names)
-    lo, hi = _ranges(model)
+    lo, hi = parameter_ranges(model)
     ticks = [np.linspace(lo[i], hi[i], n_ticks) for i in range(d)]
     rng = np.random.default_rng(seed)
     cand = rng.uniform(lo, hi, size=(20000, d))
@@ -263,35 +264,3 @@ def find_region(
         pts[:, i] = vals
         slices[n] = _intervals(vals, model.predict(pts) >= threshold)
     return Region(model.names, box, centre, pmin, slices, threshold, best_sampled)
-
-
-def slice_map(model: SuccessModel, region: Region, a: str, b: str, path: Any, resolution: int = 80) -> None:
-    """PNG of P(success) over parameters a x b, the others at the box centre, box and contour drawn."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    lo, hi = _ranges(model)
-    ia, ib = model.names.index(a), model.names.index(b)
-    centre = region.centre if region.centre is not None else (0.5 * (lo + hi)).tolist()
-    va = np.linspace(lo[ia], hi[ia], resolution)
-    vb = np.linspace(lo[ib], hi[ib], resolution)
-    A, B = np.meshgrid(va, vb)
-    pts = np.tile(centre, (A.size, 1))
-    pts[:, ia] = A.ravel()
-    pts[:, ib] = B.ravel()
-    P = model.predict(pts).reshape(A.shape)
-    fig, ax = plt.subplots(figsize=(4.8, 4.0))
-    mesh = ax.pcolormesh(A, B, P, vmin=0.0, vmax=1.0, cmap="viridis", shading="auto")
-    ax.contour(A, B, P, levels=[region.threshold], colors="w", linewidths=1.0)
-    if region.box is not None:
-        (a0, a1), (b0, b1) = region.box[ia], region.box[ib]
-        ax.add_patch(plt.Rectangle((a0, b0), a1 - a0, b1 - b0, fill=False, ec="r", lw=1.5))
-    fig.colorbar(mesh, ax=ax, label="P(success)")
-    ax.set_xlabel(a)
-    ax.set_ylabel(b)
-    ax.set_title(f"{a} x {b}, others at the box centre", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
