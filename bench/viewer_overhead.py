@@ -2,7 +2,7 @@
 
 Run: python bench/viewer_overhead.py [--pairs 5] [--sim-time 3] [--no-browser]
 Each pair runs ``run_trial`` once plainly and once with ``eda-ros trial --view``'s set-up (a
-``TrialSampler`` step hook at 50 Hz of sim time, a ``TrialView`` refreshing at 25 Hz from its own
+``TrialSampler`` step hook at 50 Hz of sim time, a ``TrialView`` refreshing at 10 Hz from its own
 thread) and, unless ``--no-browser``, a headless Chromium showing the page (software WebGL: it renders
 on the same cores). The order alternates between pairs; one SimWorld serves all runs after a warm-up.
 Prints each pair, the medians, their ratio and the load average (the machine may be shared).
@@ -13,8 +13,10 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import signal
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 
@@ -36,6 +38,7 @@ def main() -> None:
     ap.add_argument("--port", type=int, default=8765)
     ap.add_argument("--no-browser", action="store_true")
     args = ap.parse_args()
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # the finally below closes chromium
     spec = TrialSpec(args.shape, 0.002, -0.001, max_sim_time=args.sim_time)
     world = SimWorld(SimConfig.from_yaml())
     run_trial(TrialSpec(args.shape, max_sim_time=0.01), world=world)

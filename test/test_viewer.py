@@ -215,3 +215,30 @@ def test_bag_has_the_visual_topics_at_50_hz(trial_bag: Path) -> None:
     visual = sum(len(d) for topic in ("/tf", "/eda/visual/markers") for _, d in bag.raw[topic])
     js = sum(len(d) for _, d in bag.raw["/joint_states"])
     assert visual < js, (visual, js)  # the 50 Hz visual topics add less than the 1 kHz joint states
+
+
+def test_trial_view_command_shows_the_whole_trial(ros_process, tmp_path: Path) -> None:
+    import json
+
+    port = free_port()
+    proc = ros_process(["-m", "eda_ros.cli", "trial", "--shape", "square", "--json", "--view",
+                        "--view-port", str(port), "--view-for", "600"], name="trial_view")
+    proc.wait_for_output(rf"trial view: http://127\.0\.0\.1:{port}", timeout=120)
+    browser = Browser()
+    try:
+        browser.open(f"http://127.0.0.1:{port}")
+        line = proc.wait_for_output(r"(\{\"success\".*\})\n", timeout=600).group(1)
+        result = json.loads(line)
+        final = result["timeline"][-1][1]
+
+        def page_text() -> str:
+            reply = browser.call("Runtime.evaluate", expression="document.body.innerText")
+            return str(reply["result"]["value"])
+
+        img = browser.screenshot_until(lambda im: robot_pixels(im) > 3000 and f"state {final}" in page_text())
+        text = page_text()
+    finally:
+        browser.close()
+    assert robot_pixels(img) > 3000
+    assert f"state {final}" in text, text  # the page followed the trial to its end
+    assert all(name in text for _, name in result["timeline"])  # the state timeline is on the page

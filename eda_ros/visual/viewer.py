@@ -9,6 +9,8 @@ a live trial appends samples to a list (:class:`~eda_ros.visual.sampler.TrialSam
 from __future__ import annotations
 
 import bisect
+import contextlib
+import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -35,7 +37,10 @@ from eda_ros.visual.scene import (
 from sim_bridge.workpieces import Workpiece
 
 DEFAULT_PORT = 8080
-REFRESH_HZ = 25.0  # [Hz] wall time: the page shows at most this many samples per second
+# [Hz] wall time: a live page shows at most this many samples per second (a show costs ~2.5 ms of CPU
+# here, in the trial's process: 10 Hz keeps the viewer under 3 % of a core; replay uses REPLAY_HZ)
+REFRESH_HZ = 10.0
+REPLAY_HZ = 25.0
 PEG_RGB = (217, 166, 51)
 FIXTURE_RGB = (150, 150, 158)
 TABLE_RGB = (140, 115, 90)
@@ -82,7 +87,10 @@ class TrialView:
             raise ValueError(f"port: expected 1..65535, got {port!r}")
         self.robot = robot or RobotModel.from_urdf()
         self._data = self.robot.model.createData()
-        self.server = viser.ViserServer(host=host, port=port, label="eda_ros trial", verbose=False)
+        with contextlib.redirect_stdout(sys.stderr):  # viser's banner: stdout stays the command's (--json)
+            self.server = viser.ViserServer(host=host, port=port, label="eda_ros trial", verbose=False)
+        # no share button: it would open a tunnel through viser's public server
+        self.server.gui.configure_theme(show_share_button=False, control_width="large")
         self.url = f"http://{host}:{self.server.get_port()}"
         self.samples: Sequence[SceneSample] = []
         self.timeline: list[tuple[float, str]] = []
@@ -90,6 +98,7 @@ class TrialView:
         self._shown = -1
         self._stop = threading.Event()
         self._following: threading.Event | None = None
+        self._timeline_shown = ""
         self._build_scene(workpiece, hole_p, hole_R, table)
         self._build_gui()
 
@@ -196,7 +205,9 @@ class TrialView:
                 f"K diag (world) {k[0]:.0f} {k[1]:.0f} {k[2]:.0f} N/m, "
                 f"{k[3]:.0f} {k[4]:.0f} {k[5]:.0f} Nm/rad"
             )
-            self._timeline_md.content = self._timeline_text(sample.t)
+            timeline = self._timeline_text(sample.t)
+            if timeline != self._timeline_shown:
+                self._timeline_md.content = self._timeline_shown = timeline
 
     def _timeline_text(self, t: float) -> str:
         lines = ["**States**"]
@@ -240,7 +251,7 @@ class TrialView:
             while nxt < len(samples) and times[nxt] - times[0] < time.monotonic() - wall0:
                 nxt += 1
             i = nxt
-            time.sleep(1.0 / REFRESH_HZ)
+            time.sleep(1.0 / REPLAY_HZ)
 
     # ----------------------------------------------------------------- data
     def set_samples(self, samples: Sequence[SceneSample], timeline: list[tuple[float, str]]) -> None:
@@ -288,7 +299,8 @@ class TrialView:
         """Stop the refresh thread and the server."""
         self._stop.set()
         self.stop_following()
-        self.server.stop()
+        with contextlib.redirect_stdout(sys.stderr):
+            self.server.stop()
 
 
 def open_view(shape: str, hole_dx: float = 0.0, hole_dy: float = 0.0, hole_yaw: float = 0.0,
