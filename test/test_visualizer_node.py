@@ -204,3 +204,29 @@ def test_trial_recorder_records_the_visual_topics_into_every_bag(
         # 50 Hz for about 2 s of trial: well below the probe's own 100 Hz streams
         assert 40 <= bag.counts["/tf"] <= 0.8 * bag.counts["/joint_states"], bag.counts
         assert bag.counts["/eda/visual/markers"] >= 40
+
+
+def test_rviz_and_foxglove_configs_name_the_published_topics() -> None:
+    import json
+    from pathlib import Path
+
+    import yaml
+
+    from eda_ros.nodes.trial_recorder import TRIAL_TOPICS
+    from eda_ros.visual import ros_visuals
+
+    config = Path(__file__).resolve().parent.parent / "config"
+    rviz = yaml.safe_load((config / "eda_ros.rviz").read_text())
+    displays = {d["Class"]: d for d in rviz["Visualization Manager"]["Displays"]}
+    assert rviz["Visualization Manager"]["Global Options"]["Fixed Frame"] == ros_visuals.WORLD
+    robot = displays["rviz_default_plugins/RobotModel"]["Description Topic"]
+    assert (robot["Value"], robot["Durability Policy"]) == ("/robot_description", "Transient Local")
+    markers = {d["Topic"]["Value"]: d["Topic"]["Durability Policy"]
+               for d in rviz["Visualization Manager"]["Displays"] if d["Class"].endswith("MarkerArray")}
+    assert markers == {ros_visuals.FIXTURE_TOPIC: "Transient Local", ros_visuals.MARKERS_TOPIC: "Volatile"}
+    layout = json.loads((config / "foxglove_layout.json").read_text())
+    three_d = layout["configById"]["3D!eda"]["topics"]
+    assert set(three_d) == {"/robot_description", ros_visuals.FIXTURE_TOPIC, ros_visuals.MARKERS_TOPIC}
+    paths = [p["value"] for c in layout["configById"].values() for p in c.get("paths", [])]
+    assert paths and all(p.split(".")[0] in TRIAL_TOPICS for p in paths)  # every plot is in the bags
+    assert set(three_d) <= set(TRIAL_TOPICS)
