@@ -221,13 +221,15 @@ def test_trial_view_command_shows_the_whole_trial(ros_process, tmp_path: Path) -
     import json
 
     port = free_port()
+    # the search times out: a short trial (about 2 s of sim time) that ends in FAILED
     proc = ros_process(["-m", "eda_ros.cli", "trial", "--shape", "square", "--json", "--view",
-                        "--view-port", str(port), "--view-for", "600"], name="trial_view")
+                        "--set", "timeout_search=0.3", "--view-port", str(port), "--view-for", "600"],
+                       name="trial_view")
     proc.wait_for_output(rf"trial view: http://127\.0\.0\.1:{port}", timeout=120)
     browser = Browser()
     try:
         browser.open(f"http://127.0.0.1:{port}")
-        line = proc.wait_for_output(r"(\{\"success\".*\})\n", timeout=600).group(1)
+        line = proc.wait_for_output(r"(\{\"success\".*\})\n", timeout=150).group(1)
         result = json.loads(line)
         final = result["timeline"][-1][1]
 
