@@ -2,7 +2,7 @@
 
 Run: python bench/viewer_overhead.py [--pairs 5] [--sim-time 3] [--no-browser]
 Each pair runs ``run_trial`` once plainly and once with ``eda-ros trial --view``'s set-up (a
-``TrialSampler`` step hook at 50 Hz of sim time, a ``TrialView`` refreshing at 10 Hz from its own
+``TrialSampler`` step hook at 10 Hz of sim time, a ``TrialView`` drawing at most at 10 Hz from its own
 thread) and, unless ``--no-browser``, a headless Chromium showing the page (software WebGL: it renders
 on the same cores). The order alternates between pairs; one SimWorld serves all runs after a warm-up.
 Prints each pair, the medians, their ratio and the load average (the machine may be shared).
@@ -53,9 +53,11 @@ def main() -> None:
                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         while view.client_count() == 0:
             time.sleep(0.2)
+        time.sleep(5.0)  # the page loads the scene (meshes, ~1.5 MB) once: not part of a trial's cost
     plain: list[float] = []
     viewed: list[float] = []
     cpu: dict[bool, list[float]] = {False: [], True: []}
+    main_cpu: dict[bool, list[float]] = {False: [], True: []}  # the trial's thread alone
     try:
         for i in range(args.pairs):
             for with_view in ((False, True) if i % 2 == 0 else (True, False)):
@@ -63,15 +65,17 @@ def main() -> None:
                 if with_view:
                     hook = TrialSampler()
                     view.follow(hook.samples, hook.timeline)
-                t0, c0 = time.perf_counter(), time.process_time()
+                t0, c0, m0 = time.perf_counter(), time.process_time(), time.thread_time()
                 run_trial(spec, world=world, on_step=hook)
                 wall = time.perf_counter() - t0
                 cpu[with_view].append(time.process_time() - c0)
+                main_cpu[with_view].append(time.thread_time() - m0)
                 (viewed if with_view else plain).append(wall)
                 if with_view:
                     view.stop_following()
             print(f"pair {i}: plain {plain[-1]:.2f} s ({cpu[False][-1]:.2f} s CPU), "
-                  f"viewed {viewed[-1]:.2f} s ({cpu[True][-1]:.2f} s CPU) "
+                  f"viewed {viewed[-1]:.2f} s ({cpu[True][-1]:.2f} s CPU, trial thread "
+                  f"{main_cpu[True][-1]:.2f} s) "
                   f"(clients {view.client_count()}, load {os.getloadavg()[0]:.2f})", flush=True)
     finally:
         if browser is not None:

@@ -32,7 +32,7 @@ from eda_ros.nodes.spin import init, spin_until_stopped
 from eda_ros.params import Param, Schema
 from eda_ros.visual import ros_visuals
 from eda_ros.visual.fixture import fixture
-from eda_ros.visual.scene import SceneSample, link_poses, world_stiffness
+from eda_ros.visual.scene import SceneSample, link_poses
 from eda_ros_msgs.msg import ControllerState, SequencerState
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -158,8 +158,8 @@ class TrialVisualizerNode(Node):
         cs = self._state
         p, R = convert.pose_from_msg("x", cs.x)
         p0, R0 = convert.pose_from_msg("x0", cs.x0)
-        K = world_stiffness(convert.impedance_from_msg(cs.impedance)[0], R0)
-        return SceneSample(convert.stamp_to_seconds(cs.header.stamp), self._q, p, R, p0, R0, K,
+        impedance = convert.impedance_from_msg(cs.impedance)[0]
+        return SceneSample(convert.stamp_to_seconds(cs.header.stamp), self._q, p, R, p0, R0, impedance,
                            self._wrench, self._true, self._seq)
 
     def _tick(self) -> None:

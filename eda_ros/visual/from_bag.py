@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from eda_ros.recording import TrialBag
-from eda_ros.visual.scene import SceneSample, world_stiffness
+from eda_ros.visual.scene import SceneSample
 
 DEFAULT_RATE = 50.0  # [Hz] of the replayed samples
 
@@ -81,7 +81,7 @@ def read_bag_trial(bag: TrialBag, rate_hz: float = DEFAULT_RATE) -> BagTrial:
             t=1e-9 * (t_ns - t0),
             q=np.asarray(js[1].position, dtype=np.float64),
             p=p, R=R, p0=p0, R0=R0,
-            stiffness=world_stiffness(impedance, R0),
+            impedance=impedance,
             wrench=np.zeros(6) if w is None else w,
             true_wrench=_latest(true_times, true, t_ns),
             state="" if s is None else s[1].state,

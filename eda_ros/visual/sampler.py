@@ -11,19 +11,21 @@ import numpy as np
 from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.sequencer import Algorithm1
 from eda_ros.sequencer._algorithm1 import Command
-from eda_ros.visual.scene import SceneSample, world_stiffness
+from eda_ros.visual.scene import SceneSample
 from sim_bridge.world import SimWorld
 
-DEFAULT_RATE = 50.0  # [Hz] of sim time
+# [Hz] of sim time. A sample costs ~0.3 ms in the control loop, mostly the simulator's contact wrench
+# (PyBullet's contact points); a trial step ~0.1 ms: at 10 Hz the sampler adds ~3 % to the trial.
+DEFAULT_RATE = 10.0
 
 
 def step_sample(t: float, world: SimWorld, out: ControllerOutput, wrench: np.ndarray,
                 state: str) -> SceneSample:
     """The scene at one step of the in-process trial (true wrench from the simulator's contacts)."""
-    q, _, _ = world.joint_state()
+    q = out.state.q if out.state is not None else world.joint_state()[0]
     return SceneSample(
         t=t, q=q.copy(), p=out.p.copy(), R=out.R.copy(), p0=out.p0.copy(), R0=out.R0.copy(),
-        stiffness=world_stiffness(out.impedance, out.R0), wrench=np.array(wrench, dtype=np.float64),
+        impedance=out.impedance, wrench=np.array(wrench, dtype=np.float64),
         true_wrench=world.contact_wrench(), state=state,
     )
 
@@ -39,7 +41,7 @@ class TrialSampler:
         self.samples: list[SceneSample] = []
         self.timeline: list[tuple[float, str]] = []
         self._next = 0.0
-        self._state = ""
+        self._state: object = None
 
     def __call__(
         self,
@@ -51,11 +53,11 @@ class TrialSampler:
         out: ControllerOutput,
         cmds: list[Command],
     ) -> None:
-        state = seq.state.value
-        if t < self._next and state == self._state:
+        if t < self._next and seq.state is self._state:  # the path of nearly every step: two compares
             return
         self._next = t + self.period - 1e-9
-        if state != self._state:
-            self._state = state
+        state = seq.state.value
+        if seq.state is not self._state:
+            self._state = seq.state
             self.timeline.append((t, state))
         self.samples.append(step_sample(t, world, out, wrench, state))

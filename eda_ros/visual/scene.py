@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -31,8 +32,9 @@ Pose = tuple[NDArray[np.float64], NDArray[np.float64]]
 @dataclass(frozen=True)
 class SceneSample:
     """One moment of a trial: joint positions q (n,) [rad], TCP pose (p, R) and virtual pose (p0, R0) in
-    the world, stiffness (6, 6) in world axes at x0 [N/m, N/rad; Nm/m, Nm/rad], estimated and (sim) true
-    external wrench (6,) [N, Nm] in world axes at the TCP, the sequencer state; t [s] sim or ROS time."""
+    the world, the active impedance, estimated and (sim) true external wrench (6,) [N, Nm] in world axes
+    at the TCP, the sequencer state; t [s] sim or ROS time. :attr:`stiffness` is computed when drawn (a
+    sampler in the control loop only stores the impedance)."""
 
     t: float
     q: NDArray[np.float64]
@@ -40,10 +42,15 @@ class SceneSample:
     R: NDArray[np.float64]
     p0: NDArray[np.float64]
     R0: NDArray[np.float64]
-    stiffness: NDArray[np.float64]
+    impedance: CartesianImpedance
     wrench: NDArray[np.float64]
     true_wrench: NDArray[np.float64] | None
     state: str
+
+    @cached_property
+    def stiffness(self) -> NDArray[np.float64]:
+        """(6, 6) in world axes at x0 [N/m, N/rad; Nm/m, Nm/rad]."""
+        return world_stiffness(self.impedance, self.R0)
 
 
 @dataclass(frozen=True)

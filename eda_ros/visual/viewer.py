@@ -37,9 +37,12 @@ from eda_ros.visual.scene import (
 from sim_bridge.workpieces import Workpiece
 
 DEFAULT_PORT = 8080
-# [Hz] wall time: a live page shows at most this many samples per second (a show costs ~2.5 ms of CPU
-# here, in the trial's process: 10 Hz keeps the viewer under 3 % of a core; replay uses REPLAY_HZ)
+# A live page shows at most REFRESH_HZ samples per second of wall time, and its draws (~3 ms of CPU each,
+# in the trial's process; sending them costs about as much again in viser's thread) take at most CPU_SHARE
+# of the process's CPU time: on a busy machine, where the
+# trial gets less CPU, the page draws less often instead of slowing the trial. Replay draws at REPLAY_HZ.
 REFRESH_HZ = 10.0
+CPU_SHARE = 0.02
 REPLAY_HZ = 25.0
 PEG_RGB = (217, 166, 51)
 FIXTURE_RGB = (150, 150, 158)
@@ -264,8 +267,9 @@ class TrialView:
 
     def follow(self, samples: Sequence[SceneSample], timeline: list[tuple[float, str]],
                refresh_hz: float = REFRESH_HZ) -> threading.Thread:
-        """Show the newest of the growing ``samples`` at ``refresh_hz`` [Hz] (while "follow live" is
-        ticked) from a daemon thread, until :meth:`stop_following` or :meth:`close`; returns the thread."""
+        """Show the newest of the growing ``samples`` at most at ``refresh_hz`` [Hz] and ``CPU_SHARE`` of
+        the process's CPU (while "follow live" is ticked) from a daemon thread, until
+        :meth:`stop_following` or :meth:`close`; returns the thread."""
         self.stop_following()
         self.samples, self.timeline = samples, timeline
         _set_value(self._follow, True)
@@ -273,13 +277,16 @@ class TrialView:
         stop = self._following = threading.Event()
 
         def loop() -> None:
+            cost, since = 0.0, time.process_time()  # [s] CPU of the last draw; process CPU at its end
             while not stop.wait(1.0 / refresh_hz) and not self._stop.is_set():
                 n = len(self.samples)
-                if n == 0:
+                if n == 0 or time.process_time() - since < cost / CPU_SHARE:
                     continue
+                c0 = time.thread_time()
                 self._slider.max = max(round(self.samples[n - 1].t, 2), 0.01)
                 if self._follow.value and n - 1 != self._shown:
                     self.show_index(n - 1)
+                cost, since = time.thread_time() - c0, time.process_time()
 
         th = threading.Thread(target=loop, name="trial-view", daemon=True)
         th.start()
