@@ -278,9 +278,10 @@ class TrialView:
 
         def loop() -> None:
             cost, since = 0.0, time.process_time()  # [s] CPU of the last draw; process CPU at its end
+            seen = 0  # samples at the previous tick: none came since => the trial is over or paused
             while not stop.wait(1.0 / refresh_hz) and not self._stop.is_set():
-                n = len(self.samples)
-                if n == 0 or time.process_time() - since < cost / CPU_SHARE:
+                n, idle, seen = len(self.samples), len(self.samples) == seen, len(self.samples)
+                if n == 0 or (not idle and time.process_time() - since < cost / CPU_SHARE):
                     continue
                 c0 = time.thread_time()
                 self._slider.max = max(round(self.samples[n - 1].t, 2), 0.01)
