@@ -386,6 +386,7 @@ def test_nothing_is_overwritten_without_force(
     assert main([*args, "--force"]) == 0
     assert (region_dir / "region.json").read_text() != "{}"
     (region_dir / "region.json").unlink()
+    (region_dir / "region.png").unlink()
     png = region_dir / "slice_k_A_damp_r.png"
     png.write_bytes(b"precious")  # a slice map alone is protected too
     assert main(args) == 2
