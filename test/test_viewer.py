@@ -244,3 +244,18 @@ def test_trial_view_command_shows_the_whole_trial(ros_process, tmp_path: Path) -
     assert robot_pixels(img) > 3000
     assert f"state {final}" in text, text  # the page followed the trial to its end
     assert all(name in text for _, name in result["timeline"])  # the state timeline is on the page
+
+
+def test_view_options_are_checked(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from eda_ros.cli import main
+
+    assert main(["view", str(tmp_path / "nope")]) == 2
+    assert "is not a bag directory" in capsys.readouterr().err
+    assert main(["trial", "--shape", "square", "--view-for", "5"]) == 2
+    assert "--view-for: needs --view" in capsys.readouterr().err
+    assert main(["trial", "--shape", "square", "--view", "--ros"]) == 2
+    assert "--view: shows the in-process trial" in capsys.readouterr().err
+    empty = tmp_path / "empty_bag"
+    empty.mkdir()
+    assert main(["view", str(empty), "--for", "-1"]) == 2
+    assert "--for: expected a positive number" in capsys.readouterr().err
