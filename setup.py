@@ -26,6 +26,7 @@ NODES = {
     "impedance_controller": "eda_ros.nodes.impedance_controller:main",
     "primitive_sequencer": "eda_ros.nodes.primitive_sequencer:main",
     "trial_recorder": "eda_ros.nodes.trial_recorder:main",
+    "trial_visualizer": "eda_ros.nodes.trial_visualizer:main",
 }
 
 # Commands on PATH (``<prefix>/bin``) after ``source .venv/bin/activate``.
@@ -119,7 +120,7 @@ def _data_files() -> list[tuple[str, list[str]]]:
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ]
-    configs = sorted(glob.glob("config/*.yaml"))
+    configs = sorted(glob.glob("config/*.yaml") + glob.glob("config/*.rviz") + glob.glob("config/*.json"))
     if configs:
         files.append(("share/" + PACKAGE + "/config", configs))
     return files

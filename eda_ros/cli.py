@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "fingerprint",
         "success per bin of every parameter of a campaign store, its distance to a reference (real robot)",
     ),
+    "view": ("view", "replay a trial bag in a web page: robot, peg, hole, x0, wrench, stiffness"),
 }
 
 

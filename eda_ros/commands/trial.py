@@ -15,6 +15,7 @@ from eda_ros.commands._trial_args import (
     parse_overrides,
     sim_config,
 )
+from eda_ros.commands.view import add_view_port, serve
 from eda_ros.recording import bag_dir
 from eda_ros.trial import TrialResult, TrialSpec, run_trial
 
@@ -41,6 +42,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="write a rosbag2 (MCAP) bag of the trial into DIR/<trial id>",
     )
+    parser.add_argument(
+        "--view",
+        action="store_true",
+        help="show the trial live in a web page (http://127.0.0.1:PORT); the page stays up after it",
+    )
+    add_view_port(parser, "--view-port")
+    parser.add_argument("--view-for", type=float, default=None, metavar="SECONDS",
+                        help="with --view: serve the page this long after the trial (default: until Ctrl-C)")
     parser.add_argument(
         "--ros",
         action="store_true",
@@ -98,9 +107,13 @@ def run(args: argparse.Namespace) -> int:
     sim = sim_config(args.sim_settings)
     if args.ros and args.sim_settings:
         raise ValueError("--sim: in-process only; with --ros set the sim_bridge node's parameters")
+    if args.view_for is not None and not (args.view and args.view_for > 0):
+        raise ValueError(f"--view-for: needs --view and a positive number of seconds, got {args.view_for!r}")
     if args.ros:
         if spec.sequence != "algorithm1":
             raise ValueError("--sequence: the primitive_sequencer node runs algorithm1 only; drop --ros")
+        if args.view:
+            raise ValueError("--view: shows the in-process trial; for --ros use RViz or Foxglove")
         if args.bag is not None:
             raise ValueError("--bag: with --ros, record with `ros2 run eda_ros trial_recorder` alongside")
         from eda_ros.trial.ros_runner import run_ros_trial
@@ -129,12 +142,41 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--bag: {bag} exists already")
     from sim_bridge.world import SimWorld
 
-    with SimWorld(sim) as world:
-        result = run_trial(spec, world=world, bag=bag)
+    if not args.view:
+        with SimWorld(sim) as world:
+            plain = run_trial(spec, world=world, bag=bag)
+        report(args, plain, bag)
+        return 0 if plain.success else 1
+    from eda_ros.visual.sampler import TrialSampler
+    from eda_ros.visual.viewer import open_view
+
+    view = open_view(spec.shape, spec.hole_dx, spec.hole_dy, spec.hole_yaw, port=args.view_port)
+    result: TrialResult | None = None
+    try:
+        sampler = TrialSampler()
+        view.follow(sampler.samples, sampler.timeline)
+        print(f"trial view: {view.url}", file=sys.stderr, flush=True)
+        with SimWorld(sim) as world:
+            result = run_trial(spec, world=world, bag=bag, on_step=sampler)
+        report(args, result, bag)
+        print(f"trial view: {view.url} shows the trial (time slider); Ctrl-C quits", file=sys.stderr,
+              flush=True)
+        serve(args.view_for)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        view.close()
+    if result is None:
+        return 130
+    return 0 if result.success else 1
+
+
+def report(args: argparse.Namespace, result: TrialResult, bag: Path | None) -> None:
+    """Print the result (JSON or a summary) and the bag's path."""
     if bag is not None and not args.json:
         print(f"bag: {bag}")
     if args.json:
-        print(json.dumps(result.to_dict()))
+        print(json.dumps(result.to_dict()), flush=True)
     else:
         print_summary(result)
-    return 0 if result.success else 1
+        sys.stdout.flush()
