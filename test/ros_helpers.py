@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
+
+from eda_ros.processes import alive as alive  # re-exported for the tests
 
 
 def spin_until(executor: Any, cond: Callable[[], bool], timeout: float, slice_s: float = 0.01) -> bool:
@@ -18,9 +19,3 @@ def spin_until(executor: Any, cond: Callable[[], bool], timeout: float, slice_s:
     return cond()
 
 
-def alive(pid: int) -> bool:
-    """Process ``pid`` is running (a zombie waiting for its reaper counts as gone)."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
-    except (OSError, IndexError):
-        return False

@@ -412,3 +412,70 @@ def test_campaign_records_a_bag_per_trial_and_the_store_keeps_its_path(tmp_path:
     paths = [r[0] for r in db.execute("SELECT bag_path FROM trials ORDER BY finished_unix")]
     db.close()
     assert paths == [None, None, None]
+
+
+# the two-node cluster test: trials (more for the README's figure) and stored trials at the kill
+CLUSTER_TRIALS = int(os.environ.get("EDA_ROS_CLUSTER_TRIALS", "24"))
+KILL_AFTER = max(2, CLUSTER_TRIALS // 4)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)  # ~1-2 min on a quiet machine; Ray's processes start slowly on a loaded one
+def test_campaign_on_two_nodes_survives_losing_one(tmp_path: Path) -> None:
+    """A Ray cluster of two nodes on this machine; the second is killed mid-run (every process of it
+    at once, as if its machine died): the campaign completes with every key stored exactly once."""
+    import re
+
+    from eda_ros.campaign.local_cluster import LocalCluster
+
+    out = tmp_path / "camp"
+    db = out / "campaign.sqlite"
+    cluster = LocalCluster(cpus_per_node=1)
+    proc = None
+    try:
+        address = cluster.start_head()
+        node = cluster.add_node()
+        cmd = [sys.executable, "-m", "eda_ros.cli", "campaign", "--shape", "square", "--out", str(out)]
+        cmd += ["--workers", "2", "--limit", str(CLUSTER_TRIALS), "--backend", "ray", *FAST]
+        cmd += ["--ray-address", address]
+        t0 = time.monotonic()
+        proc = subprocess.Popen(
+            cmd, cwd=REPO, env=cluster.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        stored = 0
+        while stored < KILL_AFTER and time.monotonic() - t0 < 600:
+            assert proc.poll() is None, proc.communicate()
+            try:
+                stored = len(_keys(db)) if db.exists() else 0
+            except sqlite3.OperationalError:
+                pass  # the table is being created
+            time.sleep(0.1)
+        killed = cluster.kill_node(node)
+        at_kill = len(_keys(db))
+        stdout, stderr = proc.communicate(timeout=600)
+        wall = time.monotonic() - t0
+    finally:
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        pids = set(cluster._pids)
+        cluster.close()
+    assert proc.returncode == 0, stderr
+    assert killed >= 2 and KILL_AFTER <= at_kill < CLUSTER_TRIALS, "the node must die mid-run"
+    # every key of the campaign exactly once
+    keys = _keys(db)
+    assert len(keys) == len(set(keys)) == CLUSTER_TRIALS
+    assert set(keys) == set(CampaignConfig.from_yaml().keys(CLUSTER_TRIALS))
+    # the node's actor held trials: they ran again on the other node
+    assert "a worker died; resubmitting" in stderr
+    m = re.search(r"this run: (\d+) trials in [\d.]+ s, (\d+) resubmitted after a lost worker", stdout)
+    assert m is not None, stdout
+    assert int(m.group(1)) == CLUSTER_TRIALS and int(m.group(2)) >= 1
+    # nothing of the cluster is left running
+    assert not [p for p in pids if alive(p)]
+    assert not cluster.tmp.exists()
+    print(
+        f"\ntwo-node Ray cluster, 1 CPU each: {CLUSTER_TRIALS} trials, second node killed at {at_kill} "
+        f"stored ({killed} processes), {m.group(2)} resubmitted, every key once; {wall:.0f} s from the "
+        "driver's start"
+    )

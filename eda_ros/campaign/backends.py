@@ -24,6 +24,7 @@ class Backend(Protocol):
     """Runs jobs on ``workers`` parallel workers."""
 
     workers: int
+    resubmitted: int  # jobs run again because their worker was lost
 
     def submit(self, job: Job) -> None: ...
 
@@ -51,6 +52,7 @@ class LocalBackend:
         self._pool: ProcessPoolExecutor | None = None
         self._jobs: dict[Future[Outcome], Job] = {}
         self._restarts = 0
+        self.resubmitted = 0
 
     def submit(self, job: Job) -> None:
         if self._pool is None:
@@ -78,6 +80,7 @@ class LocalBackend:
             self.close()
             self._restarts += 1
             worker_died(len(lost), self._restarts)
+            self.resubmitted += len(lost)
             for job in lost:
                 self.submit(job)
         return out

@@ -1,7 +1,8 @@
 """The campaign driver loop shared by every backend and strategy: ask the strategy for a batch, keep
 the backend's workers busy, write each result to the store in its own transaction as it arrives, show
 progress and ETA. Killing it loses at most the trials in flight; the store's key makes duplicates
-impossible and the strategy skips every stored key on the next run."""
+impossible and the strategy skips every stored key on the next run. A result for a key already stored
+(a backend that ran a lost job again although its first run had reported) is dropped and counted."""
 
 from __future__ import annotations
 
@@ -25,6 +26,8 @@ class RunSummary:
     ran: int
     succeeded: int
     wall_time_s: float
+    resubmitted: int = 0  # jobs the backend ran again because their worker was lost
+    duplicates: int = 0  # results dropped because their key was already stored
 
 
 def run_campaign(
@@ -42,7 +45,8 @@ def run_campaign(
     t0 = time.monotonic()
     done = strategy.done(store)
     ok = store.successes()
-    ran = ran_ok = 0
+    ran = ran_ok = duplicates = 0
+    stored = store.done_keys()
     bar = ProgressBar(strategy.total, backend.workers) if progress else None
     try:
         while batch := strategy.next_batch(store, backend.workers):
@@ -51,8 +55,12 @@ def run_campaign(
                 while queue and backend.pending() < QUEUED_PER_WORKER * backend.workers:
                     backend.submit(make_job(cfg, shape, base, *queue.popleft(), bag_dir))
                 for cell, sample, row in backend.wait():
+                    if (cell, sample) in stored:
+                        duplicates += 1
+                        continue
                     z, _ = cfg.sample(cell, sample)
                     store.add(cell, sample, z, row)
+                    stored.add((cell, sample))
                     done += 1
                     ran += 1
                     ok += int(row["success"])
@@ -62,4 +70,4 @@ def run_campaign(
     finally:
         if bar is not None:
             bar.close()
-    return RunSummary(ran, ran_ok, time.monotonic() - t0)
+    return RunSummary(ran, ran_ok, time.monotonic() - t0, backend.resubmitted, duplicates)

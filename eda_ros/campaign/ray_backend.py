@@ -3,12 +3,20 @@
 
 Without an address a local Ray instance with ``num_cpus=workers`` is started (and shut down at the
 end); with ``--ray-address``/``RAY_ADDRESS`` the driver joins that cluster, whose nodes need this
-package installed (same version). A dead actor is replaced and its jobs resubmitted.
+package installed (same version).
+
+Lost workers: when an actor dies (its process killed, or its node lost: Ray reports the actor
+unavailable or dead), every job still on it is resubmitted to the actors that are running, and a
+replacement actor is requested. A replacement takes jobs only once it has started (its first call
+returned): after a node is lost the cluster may have no CPU for it, and it then waits, without jobs,
+until one appears (a node joins) or the campaign ends. A job's result is only taken from the actor it
+was last submitted to, so no trial is stored twice.
 """
 
 from __future__ import annotations
 
 import os
+from collections import deque
 from typing import Any
 
 import ray
@@ -18,6 +26,7 @@ from eda_ros.campaign.backends import Outcome, worker_died
 from eda_ros.campaign.job import Job, init_worker, run_job
 
 OBJECT_STORE_BYTES = 200 * 1024**2  # local instance: jobs and results are a few kB
+MAX_FAILED_STARTS = 10  # actors that died before their first call, per run
 
 
 @ray.remote(num_cpus=1)
@@ -35,10 +44,12 @@ class TrialActor:
 
 
 class RayBackend:
-    """Jobs spread over ``workers`` actors, at most two queued per actor by the driver."""
+    """Jobs spread over the started ones of ``workers`` actors (least loaded first); jobs wait in the
+    driver while no actor has started."""
 
     def __init__(self, workers: int, address: str | None = None) -> None:
         self.workers = workers
+        self.resubmitted = 0  # jobs run again because their actor was lost
         address = address or os.environ.get("RAY_ADDRESS") or None
         self._owns = not ray.is_initialized()
         if self._owns:
@@ -51,46 +62,93 @@ class RayBackend:
                     log_to_driver=False,
                     object_store_memory=OBJECT_STORE_BYTES,
                 )
-        self.actors: list[Any] = [TrialActor.remote() for _ in range(workers)]  # type: ignore[attr-defined]
+        self.actors: list[Any] = [None] * workers
+        self._started = [False] * workers
+        self._starting: dict[Any, int] = {}  # the first call (pid) of each actor not started yet
         self._jobs: dict[Any, tuple[Job, int]] = {}
+        self._waiting: deque[Job] = deque()  # submitted while no actor had started
         self._restarts = 0
+        self._failed_starts = 0
+        for i in range(workers):
+            self._new_actor(i)
+
+    def _new_actor(self, i: int) -> None:
+        self.actors[i] = TrialActor.remote()  # type: ignore[attr-defined]
+        self._started[i] = False
+        self._starting[self.actors[i].pid.remote()] = i
 
     def submit(self, job: Job) -> None:
-        load = [0] * self.workers
+        ready = [i for i in range(self.workers) if self._started[i]]
+        if not ready:
+            self._waiting.append(job)
+            return
+        load = {i: 0 for i in ready}
         for _, i in self._jobs.values():
-            load[i] += 1
-        i = load.index(min(load))
+            if i in load:
+                load[i] += 1
+        i = min(ready, key=lambda k: load[k])
         self._jobs[self.actors[i].run.remote(job)] = (job, i)
 
     def pending(self) -> int:
-        return len(self._jobs)
+        return len(self._jobs) + len(self._waiting)
 
     def wait(self) -> list[Outcome]:
-        refs = list(self._jobs)
+        refs = [*self._jobs, *self._starting]
         ray.wait(refs, num_returns=1)  # block for one, then take every one that is ready
         ready, _ = ray.wait(refs, num_returns=len(refs), timeout=0)
         out: list[Outcome] = []
         dead: set[int] = set()
         for ref in ready:
+            if ref in self._starting:
+                i = self._starting.pop(ref)
+                try:
+                    ray.get(ref)
+                    self._started[i] = True
+                except RayActorError:
+                    self._failed_starts += 1
+                    if self._failed_starts > MAX_FAILED_STARTS:
+                        raise ValueError(
+                            f"Ray actors failed to start {self._failed_starts} times; is this package "
+                            "installed on every node of the cluster?"
+                        ) from None
+                    dead.add(i)
+                continue
             job, i = self._jobs[ref]
             try:
                 out.append(ray.get(ref))
                 del self._jobs[ref]
-            except RayActorError:
+            except RayActorError:  # its process or its node is gone (dead or unavailable)
                 dead.add(i)
         for i in dead:
-            lost = [ref for ref, (_, j) in self._jobs.items() if j == i]
-            jobs = [self._jobs.pop(ref)[0] for ref in lost]
+            self._replace(i)
+        while self._waiting and any(self._started):
+            self.submit(self._waiting.popleft())
+        return out
+
+    def _replace(self, i: int) -> None:
+        """Resubmit the jobs of actor ``i`` to the others and request a replacement."""
+        lost = [ref for ref, (_, j) in self._jobs.items() if j == i]
+        jobs = [self._jobs.pop(ref)[0] for ref in lost]
+        for ref in [r for r, j in self._starting.items() if j == i]:
+            del self._starting[ref]
+        try:  # an unavailable actor may come back: it must not run the jobs it had any more
+            ray.kill(self.actors[i], no_restart=True)
+        except Exception:  # noqa: BLE001 - already gone
+            pass
+        if jobs:
             self._restarts += 1
             worker_died(len(jobs), self._restarts)
-            self.actors[i] = TrialActor.remote()  # type: ignore[attr-defined]
-            for job in jobs:
-                self.submit(job)
-        return out
+            self.resubmitted += len(jobs)
+        self._new_actor(i)
+        for job in jobs:
+            self.submit(job)
 
     def close(self) -> None:
         for actor in self.actors:
-            ray.kill(actor)
+            try:
+                ray.kill(actor)
+            except Exception:  # noqa: BLE001 - already gone with its node
+                pass
         self.actors = []
         if self._owns:
             ray.shutdown()

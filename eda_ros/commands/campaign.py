@@ -137,14 +137,19 @@ def run(args: argparse.Namespace) -> int:
             f"{cfg.n_cells} cells; running {strategy.total - done} of {strategy.total} "
             f"({done} already in {path})\n"
         )
+        summary = None
         if done < strategy.total:
             backend = make_backend(args.backend, min(args.workers, strategy.total - done), args.ray_address)
             try:
-                run_campaign(cfg, args.shape, base, store, strategy, backend, bag_dir=bag_dir)
+                summary = run_campaign(cfg, args.shape, base, store, strategy, backend, bag_dir=bag_dir)
             finally:
                 backend.close()
         count, ok = store.count(), store.successes()
     finally:
         store.close()
     print(f"{path}: {count} trials stored, {ok} succeeded; {cfg.n_trials - count} of the campaign left")
+    if summary is not None:
+        lost = f", {summary.resubmitted} resubmitted after a lost worker" if summary.resubmitted else ""
+        dup = f", {summary.duplicates} duplicate results dropped" if summary.duplicates else ""
+        print(f"this run: {summary.ran} trials in {summary.wall_time_s:.1f} s{lost}{dup}")
     return 0
