@@ -479,3 +479,43 @@ def test_campaign_on_two_nodes_survives_losing_one(tmp_path: Path) -> None:
         f"stored ({killed} processes), {m.group(2)} resubmitted, every key once; {wall:.0f} s from the "
         "driver's start"
     )
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_a_local_cluster_ends_with_its_killed_owner() -> None:
+    """The owner of a LocalCluster SIGKILLed (no finally runs): its node's reaper ends the node."""
+    import shutil
+
+    from eda_ros.processes import descendants
+
+    code = (
+        "import time\nfrom eda_ros.campaign.local_cluster import LocalCluster\n"
+        "c = LocalCluster()\nc.start_head()\nprint(c.tmp, flush=True)\ntime.sleep(300)\n"
+    )
+    owner = subprocess.Popen(
+        [sys.executable, "-c", code], cwd=REPO, stdout=subprocess.PIPE, text=True, start_new_session=True
+    )
+    below: list[int] = []
+    tmp = ""
+    try:
+        assert owner.stdout is not None
+        tmp = owner.stdout.readline().strip()  # once the head is up
+        assert tmp, owner.communicate()
+        below = descendants(owner.pid)[1:]
+        assert len(below) >= 4  # the reaper, ray start, the GCS, the raylet, ...
+        os.kill(owner.pid, signal.SIGKILL)
+        owner.wait()
+        t0 = time.monotonic()
+        while any(alive(p) for p in below) and time.monotonic() - t0 < 30:
+            time.sleep(0.1)
+        assert not [p for p in below if alive(p)], "the node outlived its owner"
+    finally:
+        if owner.poll() is None:
+            owner.kill()
+            owner.wait()
+        for p in below:
+            if alive(p):
+                os.kill(p, signal.SIGKILL)
+        if tmp:
+            shutil.rmtree(tmp, ignore_errors=True)

@@ -6,11 +6,13 @@ killed like a lost machine) without a second machine.
 The driver joins with :attr:`LocalCluster.env` (it holds the token path) and ``--ray-address
 ADDRESS``. Every process the cluster starts is ended by its pid on :meth:`LocalCluster.close` (also
 when a ``with`` block raises); never ``ray stop``, which ends every Ray process of the machine,
-other users' included.
+other users' included. Each node runs below a reaper process (:func:`reap`, this module run as a
+script) that ends the node when the cluster's process dies, even by SIGKILL. Linux only.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import secrets
 import shutil
@@ -20,14 +22,19 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
 
-from eda_ros.processes import alive, descendants
+from eda_ros.processes import alive, descendants, die_with_parent
+
+PR_SET_CHILD_SUBREAPER = 36  # prctl option (linux/prctl.h): orphans below this process become its children
+_PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])  # the eda_ros this module was imported from
 
 # the ray command of this interpreter's environment (a venv need not be activated)
 RAY = str(Path(sys.executable).with_name("ray")) if Path(sys.executable).with_name("ray").exists() else "ray"
 STARTED = "Ray runtime started"  # what ``ray start`` prints once its node is up
+START_ATTEMPTS = 2
 # the ports a node opens besides Ray's worker port range (each node needs its own on one machine)
 NODE_PORTS = (
     "node-manager-port",
@@ -68,13 +75,33 @@ class LocalCluster:
         self.nodes: list[subprocess.Popen[bytes]] = []
         self._pids: set[int] = set()  # every process seen below a node
 
-    def _start(self, name: str, args: list[str]) -> subprocess.Popen[bytes]:
+    def _start(self, name: str, args: Callable[[], list[str]]) -> subprocess.Popen[bytes]:
+        """Start a node (``args()``: its own options, drawn again for a second attempt); a node that
+        does not come up (Ray's start-up times out on a heavily loaded machine) is killed and started
+        once more on fresh ports."""
+        for attempt in range(1, START_ATTEMPTS + 1):
+            try:
+                return self._start_once(f"{name}-{attempt}", args())
+            except RuntimeError as exc:
+                if attempt == START_ATTEMPTS:
+                    raise
+                sys.stderr.write(f"LocalCluster: {exc}; starting it again\n")
+        raise AssertionError("unreachable")
+
+    def _start_once(self, name: str, args: list[str]) -> subprocess.Popen[bytes]:
         log = self.tmp / f"{name}.log"
         ports = [f"--{p}={free_port()}" for p in NODE_PORTS]
         cmd = [RAY, "start", *args, *ports, f"--num-cpus={self.cpus_per_node}", "--disable-usage-stats"]
+        # under a reaper that ends the node when this process dies, even by SIGKILL
+        reaper = [sys.executable, "-m", "eda_ros.campaign.local_cluster", str(os.getpid())]
+        path = os.pathsep.join(filter(None, [_PACKAGE_ROOT, os.environ.get("PYTHONPATH")]))
         with open(log, "wb") as f:
             proc = subprocess.Popen(
-                [*cmd, "--block"], env=self.env, stdout=f, stderr=subprocess.STDOUT, start_new_session=True
+                [*reaper, *cmd, "--block"],
+                env={**self.env, "PYTHONPATH": path},
+                stdout=f,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
             )
         self.nodes.append(proc)
         t0 = time.monotonic()
@@ -88,18 +115,22 @@ class LocalCluster:
 
     def start_head(self) -> str:
         """Start the head node; its address (host:port)."""
-        port = free_port()
-        self._start(
-            "head", ["--head", f"--port={port}", f"--temp-dir={self.tmp}", "--include-dashboard=false"]
-        )
-        self.address = f"127.0.0.1:{port}"
+        ports: list[int] = []
+
+        def args() -> list[str]:
+            ports.append(free_port())
+            return ["--head", f"--port={ports[-1]}", f"--temp-dir={self.tmp}", "--include-dashboard=false"]
+
+        self._start("head", args)
+        self.address = f"127.0.0.1:{ports[-1]}"
         return self.address
 
     def add_node(self) -> subprocess.Popen[bytes]:
-        """Join one more node; its ``ray start --block`` process."""
+        """Join one more node; its process (the reaper of its ``ray start --block``)."""
         if self.address is None:
             raise RuntimeError("start_head first")
-        return self._start(f"node{len(self.nodes)}", [f"--address={self.address}"])
+        address = self.address
+        return self._start(f"node{len(self.nodes)}", lambda: [f"--address={address}"])
 
     def kill_node(self, proc: subprocess.Popen[bytes]) -> int:
         """SIGKILL the node's processes at once (its group and every process below it), as if its
@@ -139,3 +170,30 @@ class LocalCluster:
     ) -> None:
         self.close()
 
+
+def _end_below(code: int) -> None:
+    """SIGKILL every process below this one, then exit with ``code``."""
+    for pid in descendants(os.getpid())[1:]:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    os._exit(code)
+
+
+def reap(owner: int, cmd: list[str]) -> None:
+    """Run ``cmd`` (a node's ``ray start --block``) below this process, a child subreaper, and end
+    everything below it when ``cmd`` exits, or when ``owner`` (the cluster's process, this one's parent)
+    dies: the kernel then sends SIGTERM. Without it a killed owner leaves the nodes running (``ray
+    start`` of a joined node ignores SIGTERM)."""
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1)
+    signal.signal(signal.SIGTERM, lambda *_: _end_below(128 + signal.SIGTERM))
+    die_with_parent(signal.SIGTERM)
+    if os.getppid() != owner:  # the owner died before prctl took effect
+        _end_below(1)
+    child = subprocess.Popen(cmd)
+    _end_below(child.wait())
+
+
+if __name__ == "__main__":
+    reap(int(sys.argv[1]), sys.argv[2:])
