@@ -34,7 +34,7 @@ _PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])  # the eda_ros this mod
 # the ray command of this interpreter's environment (a venv need not be activated)
 RAY = str(Path(sys.executable).with_name("ray")) if Path(sys.executable).with_name("ray").exists() else "ray"
 STARTED = "Ray runtime started"  # what ``ray start`` prints once its node is up
-START_ATTEMPTS = 2
+START_ATTEMPTS = 3  # Ray gives a node 30 s to register, too short when the machine is very busy
 # the ports a node opens besides Ray's worker port range (each node needs its own on one machine)
 NODE_PORTS = (
     "node-manager-port",
@@ -78,7 +78,7 @@ class LocalCluster:
     def _start(self, name: str, args: Callable[[], list[str]]) -> subprocess.Popen[bytes]:
         """Start a node (``args()``: its own options, drawn again for a second attempt); a node that
         does not come up (Ray's start-up times out on a heavily loaded machine) is killed and started
-        once more on fresh ports."""
+        again on fresh ports, START_ATTEMPTS times in all."""
         for attempt in range(1, START_ATTEMPTS + 1):
             try:
                 return self._start_once(f"{name}-{attempt}", args())

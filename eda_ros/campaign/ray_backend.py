@@ -27,6 +27,7 @@ from eda_ros.campaign.job import Job, init_worker, run_job
 
 OBJECT_STORE_BYTES = 200 * 1024**2  # local instance: jobs and results are a few kB
 MAX_FAILED_STARTS = 10  # actors that died before their first call, per run
+IN_FLIGHT_PER_ACTOR = 2  # jobs handed to one actor at a time (one running, one queued behind it)
 
 
 @ray.remote(num_cpus=1)
@@ -44,8 +45,8 @@ class TrialActor:
 
 
 class RayBackend:
-    """Jobs spread over the started ones of ``workers`` actors (least loaded first); jobs wait in the
-    driver while no actor has started."""
+    """Jobs spread over the started ones of ``workers`` actors (least loaded first, at most
+    IN_FLIGHT_PER_ACTOR each); the others wait in the driver."""
 
     def __init__(self, workers: int, address: str | None = None) -> None:
         self.workers = workers
@@ -66,7 +67,7 @@ class RayBackend:
         self._started = [False] * workers
         self._starting: dict[Any, int] = {}  # the first call (pid) of each actor not started yet
         self._jobs: dict[Any, tuple[Job, int]] = {}
-        self._waiting: deque[Job] = deque()  # submitted while no actor had started
+        self._waiting: deque[Job] = deque()  # not handed to an actor yet
         self._restarts = 0
         self._failed_starts = 0
         for i in range(workers):
@@ -78,16 +79,22 @@ class RayBackend:
         self._starting[self.actors[i].pid.remote()] = i
 
     def submit(self, job: Job) -> None:
-        ready = [i for i in range(self.workers) if self._started[i]]
-        if not ready:
-            self._waiting.append(job)
-            return
-        load = {i: 0 for i in ready}
+        self._waiting.append(job)
+        self._dispatch()
+
+    def _dispatch(self) -> None:
+        """Hand waiting jobs to the least loaded started actors, at most IN_FLIGHT_PER_ACTOR each."""
+        load = {i: 0 for i in range(self.workers) if self._started[i]}
         for _, i in self._jobs.values():
             if i in load:
                 load[i] += 1
-        i = min(ready, key=lambda k: load[k])
-        self._jobs[self.actors[i].run.remote(job)] = (job, i)
+        while self._waiting and load:
+            i = min(load, key=lambda k: load[k])
+            if load[i] >= IN_FLIGHT_PER_ACTOR:
+                return
+            job = self._waiting.popleft()
+            self._jobs[self.actors[i].run.remote(job)] = (job, i)
+            load[i] += 1
 
     def pending(self) -> int:
         return len(self._jobs) + len(self._waiting)
@@ -121,8 +128,7 @@ class RayBackend:
                 dead.add(i)
         for i in dead:
             self._replace(i)
-        while self._waiting and any(self._started):
-            self.submit(self._waiting.popleft())
+        self._dispatch()
         return out
 
     def _replace(self, i: int) -> None:
@@ -140,8 +146,7 @@ class RayBackend:
             worker_died(len(jobs), self._restarts)
             self.resubmitted += len(jobs)
         self._new_actor(i)
-        for job in jobs:
-            self.submit(job)
+        self._waiting.extendleft(reversed(jobs))  # first in line, in their order
 
     def close(self) -> None:
         for actor in self.actors:
