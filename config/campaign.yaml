@@ -32,9 +32,8 @@ campaign:
     lift_distance: 0.0
   # simulator settings over config/sim_bridge.yaml for every trial (flat keys of SimConfig). The drive
   # friction fitted to the real square campaign's fingerprint (docs/campaign_protocol.md): 2.0 Nm at
-  # joint 1, the others scaled by their rated torque, joints 5-7 x 1.5; the best of 10 candidates of
-  # `python bench/calibrate_sim.py --trials 150` (mean |difference| of the 24 bin rates 4.8 points,
-  # 12.0 % success on those 150 trials; docs/benchmarks.md)
+  # joint 1, the others scaled by their rated torque, joints 5-7 x 1.5; the best of the candidates of
+  # `python bench/calibrate_sim.py --trials 150` (2026-12-21; docs/benchmarks.md, Calibration)
   simulator:
     joint_coulomb_friction: [2.0, 2.0, 1.1, 1.1, 1.0312, 0.375, 0.375]
   parameters:
