@@ -119,3 +119,18 @@ def test_startup_checks_name_what_they_measured() -> None:
     assert first_command_error(np.full(7, 2.0), hold, np.full(7, 2000.0), 1e-3) == ""
     jump = first_command_error(np.array([0, 50.0, 0, 0, 0, 0, 0]), hold, np.full(7, 2000.0), 1e-3)
     assert jump.startswith("first command: joint 2 would jump 50.000 Nm")
+
+
+def test_the_recorder_adds_each_stacks_own_topics() -> None:
+    from eda_ros.nodes.trial_recorder import TRIAL_TOPICS, recorded_topics
+
+    assert recorded_topics(list(TRIAL_TOPICS), load_profile("sim")) == list(TRIAL_TOPICS)
+    kuka = recorded_topics(list(TRIAL_TOPICS), load_profile("kuka_drivers"))
+    assert kuka[: len(TRIAL_TOPICS)] == list(TRIAL_TOPICS)
+    assert kuka[len(TRIAL_TOPICS):] == [
+        "/effort_controller/commands",
+        "/external_torque_broadcaster/joint_states",
+    ]  # /joint_states is the sim's too
+    lbr = recorded_topics(["/eda/trial_result"], load_profile("lbr_fri_ros2_stack"))
+    assert lbr == ["/eda/trial_result", "/lbr/joint_states", "/lbr/command/torque",
+                   "/lbr/force_torque_broadcaster/wrench", "/lbr/state"]

@@ -39,6 +39,7 @@ from eda_ros.recording.bag import RecordingError, TrialBagWriter, bag_dir, check
 from eda_ros.recording.qos import QosProfile
 from eda_ros.recording.reader import message_class
 from eda_ros.recording.types import TypeRegistry
+from eda_ros.robot_profile import RobotProfile, load_profile
 
 TRIAL_RESULT_TOPIC = "/eda/trial_result"
 TRIAL_TOPICS = [
@@ -72,6 +73,13 @@ NODE_SCHEMA = Schema(
         Param("output_dir", "str", "bags", "directory the trial bags are written into"),
         Param("trial_id", "str", "", "name of the first bag, then <trial_id>_1, ...; empty = UTC time"),
         Param("topics", "str_list", TRIAL_TOPICS, "topics recorded (subscribed once a publisher appears)"),
+        Param(
+            "robot_profile",
+            "str",
+            "sim",
+            "robot stack (config/robot_profile_<name>.yaml or a file): its state, command, external torque "
+            "or wrench and FRI state topics are recorded too",
+        ),
         Param("split_on_result", "bool", True, f"a message on {TRIAL_RESULT_TOPIC} closes the bag"),
         Param(
             "flush_period",
@@ -102,6 +110,17 @@ NODE_SCHEMA = Schema(
         ),
     ],
 )
+
+
+def recorded_topics(topics: list[str], profile: RobotProfile) -> list[str]:
+    """``topics`` and then the robot stack's own topics of ``profile`` (joint states, torque command,
+    the robot's external torque or wrench, FRI state), each once, in that order."""
+    own = [profile.topic(profile.state_topic), profile.topic(profile.command_topic)]
+    if profile.external != "estimator":
+        own.append(profile.topic(profile.external_topic))
+    if profile.fri_state_topic:
+        own.append(profile.topic(profile.fri_state_topic))
+    return list(dict.fromkeys([*topics, *own]))
 
 
 def result_from_msg(msg: Any) -> dict[str, Any]:
@@ -138,7 +157,7 @@ class TrialRecorderNode(Node):
             raise ValueError(f"topics: expected a list of topic names, got {values['topics']}")
         self.output_dir = Path(values["output_dir"])
         self.base_id = values["trial_id"] or datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
-        self.topics: list[str] = values["topics"]
+        self.topics: list[str] = recorded_topics(values["topics"], load_profile(values["robot_profile"]))
         self.split_on_result: bool = values["split_on_result"]
         self.flush_period: float = values["flush_period"]
         self.min_free_mb: float = values["min_free_mb"]
