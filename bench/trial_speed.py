@@ -1,10 +1,10 @@
 """Benchmark: real-time factor (sim time / wall time) of the in-process lockstep trial, per workpiece.
 
 Run: python bench/trial_speed.py [--shapes square hexagon ...] [--no-breakdown] [--sequence protocol]
-     [--ideal-drives]
+     [--sim KEY=VALUE ...]
 Each shape runs ``run_trial(TrialSpec(shape))`` with default parameters once (``--sequence``: Algorithm 1
-by default; ``--ideal-drives``: the simulator without its drive friction, to measure what it costs), on
-one SimWorld kept for all shapes (as a campaign worker does) after a 10 ms warm-up trial (compiled
+by default; ``--sim``: simulator settings, e.g. the campaign's drive friction, to measure what it costs),
+on one SimWorld kept for all shapes (as a campaign worker does) after a 10 ms warm-up trial (compiled
 kernels loaded, URDF built). The per-step breakdown wraps the runner's calls (physics step, joint-state
 read, estimator, controller, sequencer) with perf_counter in this process only; the wrappers themselves
 cost well under 1 us per call, and ``--no-breakdown`` runs without them. The machine may be shared: the
@@ -23,11 +23,12 @@ from contextlib import contextmanager
 from typing import Any
 
 import eda_ros.trial.runner as runner
+from eda_ros.commands._trial_args import add_sim_settings, sim_config
 from eda_ros.core.controller import EdaController
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
 from eda_ros.sequencer import SEQUENCES, SequenceMachine
 from eda_ros.trial.runner import SHAPES, TrialSpec, run_trial
-from sim_bridge.world import SimConfig, SimWorld
+from sim_bridge.world import SimWorld
 
 # (label, owner, attribute): the calls the runner makes once per step
 PARTS: tuple[tuple[str, Any, str], ...] = (
@@ -88,13 +89,11 @@ def main() -> None:
     parser.add_argument("--shapes", nargs="+", default=list(SHAPES), choices=SHAPES)
     parser.add_argument("--no-breakdown", action="store_true", help="run without the per-call timers")
     parser.add_argument("--sequence", choices=tuple(SEQUENCES), default="algorithm1")
-    parser.add_argument("--ideal-drives", action="store_true", help="no drive friction in the simulator")
+    add_sim_settings(parser)
     args = parser.parse_args()
     print(f"load average before (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     rows = []
-    config = SimConfig.from_yaml()
-    if args.ideal_drives:
-        config = config.replaced({"joint_coulomb_friction": [0.0] * 7, "joint_viscous_friction": [0.0] * 7})
+    config = sim_config(args.sim_settings)
     print(f"sequence {args.sequence}; drive friction {list(config.joint_coulomb_friction)} Nm")
     world = SimWorld(config)  # one world for all trials, as a campaign worker keeps it
     # the protocol's lift cannot change an outcome, and campaigns leave it out
