@@ -96,8 +96,7 @@ def main() -> None:
     config = sim_config(args.sim_settings)
     print(f"sequence {args.sequence}; drive friction {list(config.joint_coulomb_friction)} Nm")
     world = SimWorld(config)  # one world for all trials, as a campaign worker keeps it
-    # the protocol's lift cannot change an outcome, and campaigns leave it out
-    overrides = {"lift_distance": 0.0} if args.sequence == "protocol" else {}
+    overrides: dict[str, Any] = {}
     for shape in args.shapes:
         spec = TrialSpec(shape, sequence=args.sequence, overrides=overrides)
         warm = TrialSpec(shape, sequence=args.sequence, overrides=overrides, max_sim_time=0.01)

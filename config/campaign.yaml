@@ -27,9 +27,8 @@ campaign:
   # fixed overrides of the sequence's parameters in every trial (eda-ros campaign --set adds to them).
   # A key whose every entry the parameters set per trial (align_stiffness, align_damping here) is
   # refused: Z would replace it; of a key they set in part (e.g. only k_A), Z replaces those entries and
-  # the others stay. The lift after judging cannot change an outcome: left out to save its 6.5 s.
-  overrides:
-    lift_distance: 0.0
+  # the others stay
+  overrides: {}
   # simulator settings over config/sim_bridge.yaml for every trial (flat keys of SimConfig). The drive
   # friction fitted to the real square campaign's fingerprint (docs/campaign_protocol.md): 2.0 Nm at
   # joint 1, the others scaled by their rated torque, joints 5-7 x 1.5; the best of the candidates of

@@ -36,7 +36,8 @@ oscillation_rise_time: 0.2              # ours [s]: envelope rise of the overlay
 hold_time: 0.3                          # step 5 [s] (the robot holds where it is; the application: joint impedance 400 Nm/rad)
 success_depth: 0.030                    # step 5 [m]: full depth, 5 mm short of the floor
 partial_depth: 0.010                    # step 5 [m]: 20 mm short of full depth, as on the robot
-lift_distance: 0.175                    # step 6 [m], up along world z after judging (0 = stay)
+lift_distance: 0.0                      # step 6 [m], up along world z after judging (0 = stay): the application
+                                        # lifts 0.175 m; it cannot change an outcome, so trials skip it (6.5 s)
 lift_speed: 0.027                       # ours [m/s]
 lift_stiffness: [350.0, 350.0, 500.0, 20.0, 35.0, 35.0]   # step 6
 lift_damping: [0.7, 0.7, 0.7, 0.7, 0.7, 0.7]              # step 6

@@ -127,7 +127,8 @@ PROTOCOL_SCHEMA = Schema(
         Param("hold_time", "float", 0.3, "step 5: hold before judging", "s", 0.0, 5.0),
         Param("success_depth", "float", 0.030, "tip depth below the entry for success", "m", 0.001, 0.1),
         Param("partial_depth", "float", 0.010, "tip depth for partial success", "m", 0.0, 0.1),
-        Param("lift_distance", "float", 0.175, "step 6: up along world z after judging (0 = stay)", "m",
+        Param("lift_distance", "float", 0.0, "step 6: up along world z after judging (0 = stay; the "
+              "application lifts 0.175)", "m",
               0.0, 0.3),
         _speed("lift_speed", 0.027, "step 6"),
         stiffness_param("lift_stiffness", [350.0, 350.0, 500.0, 20.0, 35.0, 35.0], "step 6, X Y Z A B C"),
