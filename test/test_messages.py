@@ -6,6 +6,7 @@ import importlib
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import rclpy
 from msg_samples import SAMPLES, message_fields
@@ -154,3 +155,20 @@ def test_stamps_of_a_1_ms_clock_are_monotonic_and_carry_into_seconds() -> None:
         assert max(abs(t - (offset + n * 0.001)) for n, t in enumerate(ts)) < 1e-6
     neg = seconds_to_stamp(-5.0)
     assert (neg.sec, neg.nanosec) == (-5, 0)
+
+
+def test_sequencer_commands_become_their_topics_messages() -> None:
+    from eda_ros.core.impedance import CartesianImpedance
+    from eda_ros.nodes.convert import command_messages
+    from eda_ros.sequencer import Cancel, HoldPose, SetImpedance
+
+    R = np.diag([-1.0, 1.0, -1.0])
+    out = command_messages([SetImpedance(CartesianImpedance(np.full(6, 100.0)), 0.1), Cancel((3, 4)),
+                            HoldPose(np.array([0.5, 0.1, 0.2]), R)], 0.0)
+    assert [topic for topic, _ in out] == ["/eda/impedance", "/eda/cancel", "/eda/virtual_trajectory"]
+    hold = out[2][1]
+    assert hold.header.frame_id == "world"
+    assert (hold.pose.position.x, hold.pose.position.y, hold.pose.position.z) == (0.5, 0.1, 0.2)
+    q = hold.pose.orientation
+    assert np.allclose([q.x, q.y, q.z, q.w], [0.0, 1.0, 0.0, 0.0])  # R = rotation by pi about y
+    assert list(out[1][1].ids) == [3, 4]

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.executors import SingleThreadedExecutor
@@ -162,9 +162,6 @@ class PrimitiveSequencerNode(Node):
             "/eda/oscillation": self.create_publisher(OscillationMsg, "/eda/oscillation", RELIABLE),
             "/eda/impedance": self.create_publisher(ImpedanceMsg, "/eda/impedance", RELIABLE),
             "/eda/cancel": self.create_publisher(CancelMsg, "/eda/cancel", RELIABLE),
-            "/eda/virtual_trajectory": self.create_publisher(
-                PoseStamped, "/eda/virtual_trajectory", RELIABLE
-            ),
         }
         self.pub_state = self.create_publisher(SequencerState, "/eda/sequencer/state", 10)
         self.pub_result = self.create_publisher(TrialResult, "/eda/trial_result", RELIABLE)
