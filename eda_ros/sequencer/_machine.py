@@ -49,6 +49,8 @@ class SequenceParams:
     CONFIG_FILE: ClassVar[str]
     #: the X Y Z A B C stiffness keys whose rotational entries must stay within the law's limit
     STIFFNESS_KEYS: ClassVar[tuple[str, ...]] = ()
+    #: durations [s] of states that last a set time and have no timeout of their own
+    TIMED_KEYS: ClassVar[tuple[str, ...]] = ()
 
     values: dict[str, Any]
 

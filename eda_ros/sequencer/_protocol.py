@@ -149,6 +149,7 @@ class ProtocolParams(SequenceParams):
     SCHEMA = PROTOCOL_SCHEMA
     CONFIG_FILE = CONFIG_FILE
     STIFFNESS_KEYS = ("position_stiffness", "align_stiffness", "lift_stiffness")
+    TIMED_KEYS = ("wait_time", "hold_time")
 
     def check(self) -> None:
         """Every impedance can be built."""

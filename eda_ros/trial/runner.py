@@ -82,12 +82,12 @@ class TrialSpec:
         return params
 
     def sim_time_limit(self, params: SequenceParams) -> float:
-        """``max_sim_time``, or every state timeout of ``params`` in a row plus 1 s, plus the timed
-        states (``*_time`` of the protocol) [s]."""
+        """``max_sim_time``, or every state timeout of ``params`` in a row plus 1 s, plus the states that
+        last a set time and have no timeout (``TIMED_KEYS`` of the parameters) [s]."""
         if self.max_sim_time is not None:
             return self.max_sim_time
-        timed = ("wait_time", "hold_time", "settle_time")
-        return 1.0 + sum(params[k] for k in params.values if k.startswith("timeout_") or k in timed)
+        keys = [k for k in params.values if k.startswith("timeout_")] + list(params.TIMED_KEYS)
+        return 1.0 + sum(params[k] for k in keys)
 
 
 @dataclass
