@@ -20,7 +20,7 @@ from rclpy.task import Future
 from eda_ros.nodes import convert
 from eda_ros.nodes.impedance_controller import ImpedanceControllerNode
 from eda_ros.nodes.primitive_sequencer import PrimitiveSequencerNode, overrides_from_goal
-from eda_ros.nodes.trial_recorder import TrialRecorderNode
+from eda_ros.nodes.trial_recorder import TRIAL_TOPICS, TrialRecorderNode
 from eda_ros.nodes.trial_recorder import main as recorder_main
 from eda_ros.primitives import Submovement
 from eda_ros.recording import RecordingError
@@ -261,7 +261,7 @@ def test_trial_recorder_parameters_are_read_only(ros_args: list[str], tmp_path: 
     _init(ros_args, output_dir=tmp_path, flush_period=0.2)
     node = TrialRecorderNode()
     try:
-        assert node.flush_period == 0.2 and node.topics[-1] == "/clock"
+        assert node.flush_period == 0.2 and node.topics == TRIAL_TOPICS  # the sim profile adds none
         result = node.set_parameters([Parameter("flush_period", value=1.0)])[0]
         assert not result.successful and "read-only" in result.reason
     finally:

@@ -207,6 +207,7 @@ def _run(
         ctx.try_shutdown()
     return {
         "runner": "ros",
+        "sequence": spec.sequence,
         "success": bool(res.success),
         "reason": res.reason,
         "sim_time_s": round(res.duration, 4),
