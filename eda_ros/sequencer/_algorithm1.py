@@ -33,9 +33,7 @@ from eda_ros.params import Param, Schema
 from eda_ros.primitives import Submovement
 
 from ._commands import (
-    Cancel,
     Command,
-    HoldPose,
     Observation,
     SendOscillation,
     SendSubmovement,
@@ -43,12 +41,6 @@ from ._commands import (
     TaskFrame,
 )
 from ._machine import SequenceMachine, SequenceParams, damping_param, stiffness_param
-
-__all__ = [
-    "ALGORITHM1_SCHEMA", "TRANSITIONS", "Algorithm1", "Algorithm1Params", "Cancel", "Command", "HoldPose",
-    "Observation", "SendOscillation", "SendSubmovement", "SetImpedance", "State", "TaskFrame",
-    "configured_defaults",
-]
 
 CONFIG_FILE = "algorithm1.yaml"
 SEARCH_TOLERANCE = 1e-6  # [m] search distance left below which the search counts as exhausted
