@@ -146,3 +146,40 @@ def test_a_bad_override_is_rejected_before_anything_moves(probe: FakeController)
         assert not handle.accepted, f"{keys}={values} accepted"
     probe.spin_until(lambda: False, 0.3)
     assert probe.submovements == []
+
+
+LOADED_AFTER_A_GOAL_START = """
+import sys
+import numpy as np
+import rclpy
+from numba.core.registry import CPUDispatcher
+from eda_ros.nodes import convert
+from eda_ros.nodes.primitive_sequencer import PrimitiveSequencerNode
+from eda_ros.sequencer import Algorithm1, Algorithm1Params, Observation, TaskFrame
+
+def loaded():
+    return sum(len(v.signatures) for name, m in list(sys.modules.items()) if name.startswith("eda_ros")
+               for v in list(vars(m).values()) if isinstance(v, CPUDispatcher))
+
+rclpy.init()
+node = PrimitiveSequencerNode()
+before = loaded()
+R = np.array([[1.0, 0.0, 0.0], [0.0, -0.8, -0.6], [0.0, 0.6, -0.8]])
+task = TaskFrame(np.array([0.58, 0.0, 0.15]), R)
+seq = Algorithm1(Algorithm1Params.from_values({"incline_angle": 0.1}), task)
+convert.command_messages(seq.start(Observation(2.5, np.array([0.5, 0.1, 0.3]), R, np.ones(6))), 0.0)
+print(before, loaded())
+"""
+
+
+def test_the_node_loads_the_compiled_code_of_a_goal_start_before_it_offers_the_action() -> None:
+    """A goal's first commands follow its observation at once: loading compiled code on the first goal
+    (seconds on a busy machine) would start the approach late on a lockstep simulation's clock."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", LOADED_AFTER_A_GOAL_START], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    before, after = (int(x) for x in done.stdout.split())
+    assert before > 0 and after == before, done.stdout

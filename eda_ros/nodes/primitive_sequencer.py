@@ -133,6 +133,17 @@ def overrides_from_goal(keys: list[str], values: list[float]) -> dict[str, Any]:
     return out
 
 
+def warm_up() -> None:
+    """Start Algorithm 1 once on a synthetic observation and convert its commands, dropping them: the first
+    call in a process loads the compiled kernels it uses (0.7 s on an idle 2-core machine, seconds on a
+    busy one). Left to the first goal, that time falls between the goal's observation and its first
+    commands, while a lockstep simulation runs on: the approach would start late on the state clock and
+    time out."""
+    R = np.diag([1.0, -1.0, -1.0])  # peg pointing down
+    seq = Algorithm1(Algorithm1Params.from_values({}), TaskFrame(np.zeros(3), R))
+    convert.command_messages(seq.start(Observation(0.0, np.array([0.0, 0.0, 0.1]), R, np.zeros(6))), 0.0)
+
+
 class PrimitiveSequencerNode(Node):
     """The ROS shell around :class:`Algorithm1`."""
 
@@ -165,6 +176,7 @@ class PrimitiveSequencerNode(Node):
         }
         self.pub_state = self.create_publisher(SequencerState, "/eda/sequencer/state", 10)
         self.pub_result = self.create_publisher(TrialResult, "/eda/trial_result", RELIABLE)
+        warm_up()  # before the action server exists: a client sees it only once goals start at once
         # only the newest estimate matters: a deeper queue lags behind the state when this node falls behind
         self.create_subscription(WrenchStamped, "/eda/external_wrench", self._on_wrench, LATEST_ONLY)
         self.create_subscription(ControllerState, "/eda/controller_state", self._on_state, 10)
