@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from eda_ros.core.robot_model import RobotModel
+from eda_ros.sequencer import PROTOCOL_TRANSITIONS as TRANSITIONS
 from eda_ros.sequencer import (
     SEQUENCES,
     CampaignProtocol,
@@ -20,7 +21,7 @@ from eda_ros.sequencer import (
     SetImpedance,
     TaskFrame,
 )
-from eda_ros.sequencer._protocol import TRANSITIONS, State
+from eda_ros.sequencer import ProtocolState as State
 from eda_ros.trial import TrialSpec, run_trial
 from sim_bridge import SimConfig, SimWorld
 

@@ -102,11 +102,11 @@ def test_a_trial_over_dds_inserts_the_square_peg_with_each_robot_profile(
         for key, value in request.getfixturevalue("lbr_fri_idl_env").items():
             monkeypatch.setenv(key, value)
     res = run_ros_trial(TrialSpec("square"), timeout=900.0, robot_profile=profile)
-    assert res["success"], f"{res['reason']} (logs: {res['logs']})"
-    assert res["true_depth_mm"] > 30.0 and res["robot_profile"] == profile
-    assert [s for _, s in res["timeline"]] == default_timeline
+    assert res.success, f"{res.reason} (logs: {res.logs})"
+    assert res.true_depth_mm > 30.0 and res.robot_profile == profile
+    assert [s for _, s in res.timeline] == default_timeline
     # the two nodes spoke the stack's interfaces, not the simulator's own
-    logs = Path(res["logs"])
+    logs = Path(str(res.logs))
     ctrl = (logs / "impedance_controller.log").read_text()
     expected = {
         "kuka_drivers": "state /joint_states, command /effort_controller/commands "

@@ -133,9 +133,7 @@ def test_parameters_are_validated_with_the_key_named():
 
 
 def test_shipped_config_file_holds_every_parameter_at_its_documented_default():
-    from eda_ros.sequencer._algorithm1 import configured_defaults
-
-    assert configured_defaults() == ALGORITHM1_SCHEMA.defaults()
+    assert Algorithm1Params.configured_defaults() == ALGORITHM1_SCHEMA.defaults()
 
 
 def test_abort_ends_the_trial_and_cancels_running_primitives():

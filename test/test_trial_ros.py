@@ -14,13 +14,15 @@ from eda_ros.trial.ros_runner import run_ros_trial
 
 
 def test_one_trial_over_dds_inserts_the_square_peg():
-    res = run_ros_trial(TrialSpec("square"), timeout=900.0)
-    assert res["success"], f"{res['reason']} (logs: {res['logs']})"
-    assert res["true_depth_mm"] > 30.0
-    assert res["runner"] == "ros"
+    result = run_ros_trial(TrialSpec("square"), timeout=900.0)
+    assert result.success, f"{result.reason} (logs: {result.logs})"
+    assert result.true_depth_mm > 30.0
+    assert result.runner == "ros" and result.robot_profile == "sim"
     # the JSON of the in-process runner: same states in the same order, times from the start of the goal
-    local = run_trial(TrialSpec("square")).to_dict()
-    assert set(local) - set(res) == {"max_penetration_mm"}
+    res, local = result.to_dict(), run_trial(TrialSpec("square")).to_dict()
+    assert set(local) - set(res) == {"max_penetration_mm"}  # the nodes do not measure it
+    assert set(res) - set(local) == {"ros_domain_id", "logs"}
+    assert local["runner"] == "in-process lockstep" and local["robot_profile"] == "sim"
     assert [s for _, s in res["timeline"]] == [s for _, s in local["timeline"]]
     times = [t for t, _ in res["timeline"]]
     assert times[0] == 0.0 and times == sorted(times)

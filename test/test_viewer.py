@@ -18,9 +18,10 @@ from browser import Browser
 from eda_ros.core.impedance import CartesianImpedance
 from eda_ros.core.robot_model import RobotModel, default_urdf_path
 from eda_ros.core.so3 import quat_to_matrix
+from eda_ros.nodes.bag_replay import read_bag_trial
+from eda_ros.nodes.trial_bag import record_trial
 from eda_ros.recording import read_bag
 from eda_ros.trial import TrialSpec, run_trial
-from eda_ros.visual.from_bag import read_bag_trial
 from eda_ros.visual.sampler import TrialSampler
 from eda_ros.visual.scene import (
     ROTATIONAL_STIFFNESS_SCALE,
@@ -52,7 +53,7 @@ def robot_pixels(img: np.ndarray) -> int:
 @pytest.fixture(scope="module")
 def trial_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     bag = tmp_path_factory.mktemp("view") / "square_view"
-    run_trial(TrialSpec("square", 0.002, -0.001, 0.0, max_sim_time=SIM_TIME), bag=bag)
+    record_trial(TrialSpec("square", 0.002, -0.001, 0.0, max_sim_time=SIM_TIME), bag)
     return bag
 
 

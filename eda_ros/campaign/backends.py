@@ -2,46 +2,21 @@
 
 Both run :func:`eda_ros.campaign.job.run_job`, keep one PyBullet world per worker, and resubmit the
 jobs of a worker that died (at most ``MAX_RESTARTS`` times per run); the driver stores each result once.
+What both share (:class:`Backend`, ``Outcome``, the dead-worker rule) is in
+:mod:`eda_ros.campaign.backend_base`, which the Ray backend imports instead of this module.
 """
 
 from __future__ import annotations
 
 import os
-import sys
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
-from typing import Any, Protocol
 
+from eda_ros.campaign.backend_base import Backend, Outcome, worker_died
 from eda_ros.campaign.job import Job, init_worker, run_job
 
 BACKENDS = ("local", "ray")
-MAX_RESTARTS = 3
-Outcome = tuple[int, int, dict[str, Any]]
-
-
-class Backend(Protocol):
-    """Runs jobs on ``workers`` parallel workers."""
-
-    workers: int
-    resubmitted: int  # jobs run again because their worker was lost
-
-    def submit(self, job: Job) -> None: ...
-
-    def pending(self) -> int: ...
-
-    def wait(self) -> list[Outcome]:
-        """Block until at least one job finished; its (cell, sample, row)s."""
-        ...
-
-    def close(self) -> None: ...
-
-
-def worker_died(lost: int, restarts: int) -> None:
-    """Report a dead worker; ValueError once it happened more than MAX_RESTARTS times."""
-    sys.stderr.write(f"\na worker died; resubmitting {lost} trials ({restarts})\n")
-    if restarts > MAX_RESTARTS:
-        raise ValueError("workers keep dying; re-run the same command to resume")
 
 
 class LocalBackend:

@@ -11,7 +11,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
-from eda_ros.campaign.backends import Backend
+from eda_ros.campaign.backend_base import Backend
 from eda_ros.campaign.job import make_job
 from eda_ros.campaign.strategy import Strategy
 from eda_ros.learn.space import CampaignConfig

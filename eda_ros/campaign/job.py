@@ -77,8 +77,9 @@ def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
     """(cell, sample, store row) of one trial; a trial that raises is recorded with error=1. The row's
     cpu_time_s [s] is this process's CPU time for the trial (wall_time_s minus waiting for a core)."""
     global _WORLD, _WORLD_SETTINGS
+    from eda_ros.nodes.trial_bag import record_trial
     from eda_ros.recording import git_revision, package_version
-    from eda_ros.trial import TrialSpec, run_trial
+    from eda_ros.trial import TrialSpec
     from sim_bridge.world import SimConfig, SimWorld
 
     if _WORLD is None or _WORLD_SETTINGS != job.simulator:
@@ -106,7 +107,7 @@ def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
     res["bag_path"] = None if bag is None else str(bag)
     cpu0 = time.process_time()
     try:
-        r = run_trial(spec, world=_WORLD, bag=bag)
+        r = record_trial(spec, bag, world=_WORLD)
         res.update(
             success=int(r.success),
             partial_success=int(r.partial_success),

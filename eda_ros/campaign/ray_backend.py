@@ -22,7 +22,7 @@ from typing import Any
 import ray
 from ray.exceptions import RayActorError
 
-from eda_ros.campaign.backends import Outcome, worker_died
+from eda_ros.campaign.backend_base import Outcome, worker_died
 from eda_ros.campaign.job import Job, init_worker, run_job
 
 OBJECT_STORE_BYTES = 200 * 1024**2  # local instance: jobs and results are a few kB

@@ -18,7 +18,7 @@ import numpy as np
 
 from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.sequencer import Command, SequenceMachine
-from eda_ros.trial import TrialSpec, run_trial
+from eda_ros.trial import TrialSpec
 from sim_bridge.world import SimWorld
 
 SHAPES = ("square", "hexagon", "circle")
@@ -59,7 +59,9 @@ def _trial(job: tuple[str, str]) -> dict[str, Any]:
             world.save_png(path, 640, 480)
             snap["png"] = str(path)
 
-    r = run_trial(TrialSpec(shape), on_step=on_step, bag=Path(out) / "bags" / f"demo_{shape}")
+    from eda_ros.nodes.trial_bag import record_trial
+
+    r = record_trial(TrialSpec(shape), Path(out) / "bags" / f"demo_{shape}", on_step=on_step)
     return {
         "result": r.to_dict(),
         "series": series,

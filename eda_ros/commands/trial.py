@@ -17,7 +17,7 @@ from eda_ros.commands._trial_args import (
 )
 from eda_ros.commands.view import add_view_port, serve
 from eda_ros.recording import bag_dir
-from eda_ros.trial import TrialResult, TrialSpec, run_trial
+from eda_ros.trial import TrialResult, TrialSpec
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -124,27 +124,28 @@ def run(args: argparse.Namespace) -> int:
             print(f"eda-ros trial: {exc}", file=sys.stderr)
             return 3
         if args.json:
-            print(json.dumps(res))
+            print(json.dumps(res.to_dict()))
         else:
-            verdict = "SUCCESS" if res["success"] else "FAILURE"
-            print(f"{res['shape']} (ROS nodes over DDS, robot profile {res['robot_profile']}): {verdict} - "
-                  f"{res['reason']}")
+            verdict = "SUCCESS" if res.success else "FAILURE"
+            print(f"{res.shape} (ROS nodes over DDS, robot profile {res.robot_profile}): {verdict} - "
+                  f"{res.reason}")
             print(
-                f"  depth {res['final_depth_mm']:.1f} mm (ground truth {res['true_depth_mm']:.1f} mm), "
-                f"sim {res['sim_time_s']:.2f} s in {res['wall_time_s']:.1f} s wall; logs {res['logs']}"
+                f"  depth {res.final_depth_mm:.1f} mm (ground truth {res.true_depth_mm:.1f} mm), "
+                f"sim {res.sim_time_s:.2f} s in {res.wall_time_s:.1f} s wall; logs {res.logs}"
             )
-        return 0 if res["success"] else 1
+        return 0 if res.success else 1
     bag = None
     if args.bag is not None:
         dx, dy = args.hole_offset_mm
         bag = bag_dir(args.bag, f"{spec.shape}_{dx:+.1f}_{dy:+.1f}_seed{spec.seed}")
         if bag.exists():
             raise ValueError(f"--bag: {bag} exists already")
+    from eda_ros.nodes.trial_bag import record_trial
     from sim_bridge.world import SimWorld
 
     if not args.view:
         with SimWorld(sim) as world:
-            plain = run_trial(spec, world=world, bag=bag)
+            plain = record_trial(spec, bag, world=world)
         report(args, plain, bag)
         return 0 if plain.success else 1
     from eda_ros.visual.sampler import TrialSampler
@@ -157,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
         view.follow(sampler.samples, sampler.timeline)
         print(f"trial view: {view.url}", file=sys.stderr, flush=True)
         with SimWorld(sim) as world:
-            result = run_trial(spec, world=world, bag=bag, on_step=sampler)
+            result = record_trial(spec, bag, world=world, on_step=sampler)
         report(args, result, bag)
         print(f"trial view: {view.url} shows the trial (time slider); Ctrl-C quits", file=sys.stderr,
               flush=True)

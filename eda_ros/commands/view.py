@@ -35,8 +35,8 @@ def serve(duration: float | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the bag, serve the page; exit 0 when stopped."""
+    from eda_ros.nodes.bag_replay import read_bag_trial
     from eda_ros.recording import read_bag
-    from eda_ros.visual.from_bag import read_bag_trial
     from eda_ros.visual.viewer import open_view
 
     if not args.bag.is_dir():

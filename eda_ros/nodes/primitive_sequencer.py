@@ -39,7 +39,6 @@ from eda_ros.sequencer import (
     Observation,
     TaskFrame,
 )
-from eda_ros.sequencer._algorithm1 import configured_defaults
 from eda_ros_msgs.action import Assemble
 from eda_ros_msgs.msg import Cancel as CancelMsg
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
@@ -109,7 +108,7 @@ def overrides_from_goal(keys: list[str], values: list[float]) -> dict[str, Any]:
     """Algorithm 1 overrides from the goal's parallel arrays; ``key[i]`` sets one element of a list."""
     if len(keys) != len(values):
         raise ValueError(f"override_keys/override_values: {len(keys)} keys but {len(values)} values")
-    base = configured_defaults()
+    base = Algorithm1Params.configured_defaults()
     out: dict[str, Any] = {}
     for key, value in zip(keys, values, strict=True):
         name, _, index = key.partition("[")

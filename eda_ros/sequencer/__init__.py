@@ -20,6 +20,8 @@ from ._commands import (
 )
 from ._machine import SequenceMachine, SequenceParams
 from ._protocol import PROTOCOL_SCHEMA, CampaignProtocol, ProtocolParams
+from ._protocol import TRANSITIONS as PROTOCOL_TRANSITIONS
+from ._protocol import State as ProtocolState
 
 #: name -> (state machine, its parameter class); ``eda-ros trial/sweep/campaign --sequence NAME``
 SEQUENCES: dict[str, tuple[type[SequenceMachine], type[SequenceParams]]] = {
@@ -30,6 +32,7 @@ SEQUENCES: dict[str, tuple[type[SequenceMachine], type[SequenceParams]]] = {
 __all__ = [
     "ALGORITHM1_SCHEMA",
     "PROTOCOL_SCHEMA",
+    "PROTOCOL_TRANSITIONS",
     "SEQUENCES",
     "TRANSITIONS",
     "Algorithm1",
@@ -40,6 +43,7 @@ __all__ = [
     "HoldPose",
     "Observation",
     "ProtocolParams",
+    "ProtocolState",
     "SendOscillation",
     "SendSubmovement",
     "SequenceMachine",

@@ -6,6 +6,7 @@ ROS_DOMAIN_ID, sends the ``/eda/assemble`` goal and waits for its result.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import random
@@ -19,7 +20,7 @@ from typing import Any
 
 from eda_ros.processes import die_with_parent
 from eda_ros.robot_profile import load_profile
-from eda_ros.trial.runner import TrialSpec
+from eda_ros.trial.runner import TrialResult, TrialSpec
 
 NODES = {
     "sim_bridge": "sim_bridge.node",
@@ -84,8 +85,8 @@ def free_domain_id(rng: random.Random, probe_seconds: float = 1.0, tries: int = 
 
 def run_ros_trial(
     spec: TrialSpec, timeout: float = 600.0, domain_id: int | None = None, robot_profile: str = "sim"
-) -> dict[str, Any]:
-    """Run ``spec`` over DDS; returns the result fields of ``eda-ros trial --json`` (``runner: ros``).
+) -> TrialResult:
+    """Run ``spec`` over DDS; the same :class:`TrialResult` as the in-process trial, ``runner`` "ros".
 
     ``robot_profile``: the robot stack whose interfaces ``sim_bridge`` and ``impedance_controller`` speak
     (:mod:`eda_ros.robot_profile`; ValueError naming the field for a bad one)."""
@@ -101,9 +102,8 @@ def run_ros_trial(
     wall0 = time.perf_counter()
     procs: list[subprocess.Popen[bytes]] = []
     try:
-        return _run(spec, params, domain, env, logs, wall0, timeout, procs, robot_profile) | {
-            "robot_profile": profile.name
-        }
+        result = _run(spec, params, domain, env, logs, wall0, timeout, procs, robot_profile)
+        return dataclasses.replace(result, robot_profile=profile.name)
     finally:
         _stop(procs)  # also after Ctrl-C, a timeout or a node that failed
 
@@ -118,7 +118,7 @@ def _run(
     timeout: float,
     procs: list[subprocess.Popen[bytes]],
     robot_profile: str,
-) -> dict[str, Any]:
+) -> TrialResult:
     """Start the nodes into ``procs``, run the goal on a private rclpy context, return the result."""
     import rclpy
     from rclpy.action import ActionClient
@@ -205,25 +205,26 @@ def _run(
         executor.shutdown()
         node.destroy_node()
         ctx.try_shutdown()
-    return {
-        "runner": "ros",
-        "sequence": spec.sequence,
-        "success": bool(res.success),
-        "reason": res.reason,
-        "sim_time_s": round(res.duration, 4),
-        "wall_time_s": round(time.perf_counter() - wall0, 3),
-        "final_depth_mm": round(1e3 * res.final_depth, 3),
-        "true_depth_mm": round(1e3 * depth[0], 3),
-        "max_force_n": round(res.max_force, 3),
-        "partial_success": bool(res.partial_success),
-        "shape": spec.shape,
-        "hole_offset_mm": (1e3 * spec.hole_dx, 1e3 * spec.hole_dy),
-        "hole_yaw_deg": math.degrees(spec.hole_yaw),
-        "seed": spec.seed,
-        "parameters": params,
-        "timeline": [
+    return TrialResult(
+        success=bool(res.success),
+        partial_success=bool(res.partial_success),
+        reason=res.reason,
+        sim_time_s=round(res.duration, 4),
+        wall_time_s=round(time.perf_counter() - wall0, 3),
+        final_depth_mm=round(1e3 * res.final_depth, 3),
+        true_depth_mm=round(1e3 * depth[0], 3),
+        max_force_n=round(res.max_force, 3),
+        max_penetration_mm=None,
+        shape=spec.shape,
+        hole_offset_mm=(1e3 * spec.hole_dx, 1e3 * spec.hole_dy),
+        hole_yaw_deg=math.degrees(spec.hole_yaw),
+        seed=spec.seed,
+        parameters=params,
+        timeline=[
             (round(t, 4), state) for t, state in zip(res.timeline_times, res.timeline_states, strict=True)
         ],
-        "ros_domain_id": domain,
-        "logs": str(logs),
-    }
+        sequence=spec.sequence,
+        runner="ros",
+        ros_domain_id=domain,
+        logs=str(logs),
+    )

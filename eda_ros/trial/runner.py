@@ -11,7 +11,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -92,7 +91,11 @@ class TrialSpec:
 
 @dataclass
 class TrialResult:
-    """Outcome of one trial (depths in mm, forces in N, times in s); ``true_depth_mm`` is ground truth."""
+    """Outcome of one trial (depths in mm, forces in N, times in s); ``true_depth_mm`` is ground truth.
+
+    The same type for both runners: ``runner`` "in-process lockstep" (:func:`run_trial`) or "ros"
+    (:func:`eda_ros.trial.ros_runner.run_ros_trial`, whose nodes do not report ``max_penetration_mm``:
+    None); only a ``ros`` trial has ``ros_domain_id`` and ``logs`` (the directory of the nodes' logs)."""
 
     success: bool
     partial_success: bool
@@ -102,7 +105,7 @@ class TrialResult:
     final_depth_mm: float
     true_depth_mm: float
     max_force_n: float
-    max_penetration_mm: float
+    max_penetration_mm: float | None
     shape: str
     hole_offset_mm: tuple[float, float]
     hole_yaw_deg: float
@@ -110,10 +113,14 @@ class TrialResult:
     parameters: dict[str, Any]
     timeline: list[tuple[float, str]]
     sequence: str = "algorithm1"
+    runner: str = "in-process lockstep"
+    robot_profile: str = "sim"
+    ros_domain_id: int | None = None
+    logs: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict."""
-        return asdict(self)
+        """JSON-ready dict (``eda-ros trial --json``) without the fields this runner does not have (None)."""
+        return {k: v for k, v in asdict(self).items() if v is not None}
 
 
 # on_step(t, world, controller, sequencer, estimated wrench, controller output, commands issued)
@@ -152,58 +159,34 @@ def task_frame(world: SimWorld, ctrl: EdaController) -> TaskFrame:
     return TaskFrame(np.asarray(world.config.hole_position, dtype=np.float64), R_home)
 
 
+def trial_parameters(
+    spec: TrialSpec, controller_values: dict[str, Any] | None = None
+) -> tuple[dict[str, Any], SequenceParams]:
+    """The validated controller values (the sequence's own over the defaults, then ``controller_values``)
+    and the validated sequence parameters of ``spec``; ValueError naming the bad field."""
+    machine = SEQUENCES[spec.sequence][0] if spec.sequence in SEQUENCES else SequenceMachine
+    values = CONTROLLER_SCHEMA.validate({**machine.CONTROLLER_VALUES, **(controller_values or {})})
+    return values, spec.validate(values["max_cartesian_velocity"])
+
+
 def run_trial(
     spec: TrialSpec,
     world: SimWorld | None = None,
     controller_values: dict[str, Any] | None = None,
     on_step: StepHook | None = None,
-    bag: Path | None = None,
 ) -> TrialResult:
-    """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step; ``bag`` is the directory
-    of a rosbag2 bag to write with every step's topics (it must not exist)."""
-    machine = SEQUENCES[spec.sequence][0] if spec.sequence in SEQUENCES else SequenceMachine
-    values = CONTROLLER_SCHEMA.validate({**machine.CONTROLLER_VALUES, **(controller_values or {})})
-    params = spec.validate(values["max_cartesian_velocity"])
+    """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step
+    (:func:`eda_ros.nodes.trial_bag.record_trial` writes them into a bag)."""
+    values, params = trial_parameters(spec, controller_values)
     single_threaded_blas()
     wall0 = time.perf_counter()
-    recorder = None
-    if bag is not None:
-        from eda_ros.recording import TrialBagWriter
-        from eda_ros.trial.recording import InProcessRecorder
-
-        meta = {
-            "trial_id": bag.name,
-            "shape": spec.shape,
-            "hole_offset": [spec.hole_dx, spec.hole_dy],
-            "hole_yaw": spec.hole_yaw,
-            "seed": spec.seed,
-            "parameters": params.values,
-            "sequence": spec.sequence,
-            "runner": "in-process lockstep",
-        }
-        recorder = InProcessRecorder(TrialBagWriter(bag, meta), [f"lbr_iiwa_joint_{i}" for i in range(1, 8)])
-        user_hook = on_step
-
-        def both(*a: Any) -> None:
-            recorder(*a)
-            if user_hook is not None:
-                user_hook(*a)
-
-        on_step = both
     own_world = world is None
     world = world or SimWorld(SimConfig.from_yaml())
     try:
-        result = _run(spec, params, world, values, on_step, wall0)
-    except BaseException:
-        if recorder is not None:
-            recorder.writer.close()
-        raise
+        return _run(spec, params, world, values, on_step, wall0)
     finally:
         if own_world:
             world.close()
-    if recorder is not None:
-        recorder.finish(result, bag.name if bag is not None else "")
-    return result
 
 
 def _run(

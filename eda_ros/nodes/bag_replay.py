@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from eda_ros.nodes import convert
 from eda_ros.recording import TrialBag
 from eda_ros.visual.scene import SceneSample
 
@@ -39,16 +40,12 @@ def _latest(times: list[int], items: list[Any], t_ns: int) -> Any:
 
 
 def _wrenches(bag: TrialBag, topic: str) -> tuple[list[int], list[NDArray[np.float64]]]:
-    from eda_ros.nodes import convert
-
     msgs = bag.messages(topic)
     return [t for t, _ in msgs], [convert.wrench_from_msg(topic, m.wrench) for _, m in msgs]
 
 
 def read_bag_trial(bag: TrialBag, rate_hz: float = DEFAULT_RATE) -> BagTrial:
     """The bag's trial as samples at ``rate_hz`` [Hz] (> 0) of bag time; ValueError names what is missing."""
-    from eda_ros.nodes import convert
-
     if not (np.isfinite(rate_hz) and rate_hz > 0.0):
         raise ValueError(f"rate_hz: expected a positive rate [Hz], got {rate_hz!r}")
     joints = bag.messages("/joint_states")

@@ -3,12 +3,15 @@
 Same messages (built by :mod:`eda_ros.nodes.convert`), same topic names and types as the ROS graph, so
 ``eda-ros report`` and standard tools read in-process and ``--ros`` bags alike. Stamps are sim time.
 The visual topics of ``trial_visualizer`` are written at 50 Hz (:mod:`eda_ros.visual.bag_topics`).
+:func:`record_trial` runs :func:`eda_ros.trial.run_trial` with the recorder as its step hook; it lives in
+the ROS layer, beside the message codecs, so the trial itself stays ROS-free.
 """
 
 from __future__ import annotations
 
 import json
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -20,12 +23,11 @@ from eda_ros.core.controller import ControllerOutput, EdaController
 from eda_ros.nodes import convert
 from eda_ros.recording import TrialBagWriter
 from eda_ros.sequencer import Command, SequenceMachine
+from eda_ros.trial import TrialResult, TrialSpec, run_trial
+from eda_ros.trial.runner import StepHook, trial_parameters
 from eda_ros.visual.bag_topics import VisualTopics
 from eda_ros_msgs.msg import TrialResult as TrialResultMsg
 from sim_bridge.world import SimWorld
-
-if TYPE_CHECKING:
-    from eda_ros.trial.runner import TrialResult
 
 STATE_RATE = 100.0  # [Hz] of /eda/controller_state and /eda/sequencer/state, as the nodes publish them
 
@@ -114,3 +116,42 @@ class InProcessRecorder:
             }
         )
         self.writer.close()
+
+
+def record_trial(
+    spec: TrialSpec,
+    bag: Path | None,
+    world: SimWorld | None = None,
+    controller_values: dict[str, Any] | None = None,
+    on_step: StepHook | None = None,
+) -> TrialResult:
+    """:func:`eda_ros.trial.run_trial` whose every step is also written into the rosbag2 bag directory
+    ``bag`` (it must not exist); ``bag`` None runs the trial unrecorded. The bag is closed when the trial
+    raises; it then has no result."""
+    if bag is None:
+        return run_trial(spec, world, controller_values, on_step)
+    _, params = trial_parameters(spec, controller_values)
+    meta = {
+        "trial_id": bag.name,
+        "shape": spec.shape,
+        "hole_offset": [spec.hole_dx, spec.hole_dy],
+        "hole_yaw": spec.hole_yaw,
+        "seed": spec.seed,
+        "parameters": params.values,
+        "sequence": spec.sequence,
+        "runner": "in-process lockstep",
+    }
+    recorder = InProcessRecorder(TrialBagWriter(bag, meta), [f"lbr_iiwa_joint_{i}" for i in range(1, 8)])
+
+    def both(*a: Any) -> None:
+        recorder(*a)
+        if on_step is not None:
+            on_step(*a)
+
+    try:
+        result = run_trial(spec, world, controller_values, both)
+    except BaseException:
+        recorder.writer.close()
+        raise
+    recorder.finish(result, bag.name)
+    return result
