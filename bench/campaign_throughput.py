@@ -22,7 +22,7 @@ from pathlib import Path
 from eda_ros.campaign.backends import BACKENDS, make_backend
 from eda_ros.campaign.driver import run_campaign
 from eda_ros.campaign.strategy import GridStrategy
-from eda_ros.commands._trial_args import parse_overrides
+from eda_ros.commands import parse_overrides
 from eda_ros.commands.campaign import effective_config
 from eda_ros.learn.space import CampaignConfig
 from eda_ros.learn.store import CampaignStore

@@ -93,6 +93,9 @@ def test_cli_trial_json_is_one_object():
     ):
         assert key in data
     assert data["parameters"]["search_distance"] == 0.004
+    # the TrialResult of both runners; only a --ros trial has the nodes' domain and logs
+    assert data["runner"] == "in-process lockstep" and data["robot_profile"] == "sim"
+    assert "ros_domain_id" not in data and "logs" not in data and data["max_penetration_mm"] >= 0.0
 
 
 def test_sweep_and_demo_refuse_to_overwrite_and_check_before_running(tmp_path):
