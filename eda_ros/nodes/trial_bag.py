@@ -24,7 +24,7 @@ from eda_ros.nodes import convert
 from eda_ros.recording import TrialBagWriter
 from eda_ros.sequencer import Command, SequenceMachine
 from eda_ros.trial import TrialResult, TrialSpec, run_trial
-from eda_ros.trial.runner import StepHook, trial_parameters
+from eda_ros.trial.runner import IN_PROCESS, StepHook, trial_parameters
 from eda_ros.visual.bag_topics import VisualTopics
 from eda_ros_msgs.msg import TrialResult as TrialResultMsg
 from sim_bridge.world import SimWorld
@@ -139,7 +139,7 @@ def record_trial(
         "seed": spec.seed,
         "parameters": params.values,
         "sequence": spec.sequence,
-        "runner": "in-process lockstep",
+        "runner": IN_PROCESS,
     }
     recorder = InProcessRecorder(TrialBagWriter(bag, meta), [f"lbr_iiwa_joint_{i}" for i in range(1, 8)])
 

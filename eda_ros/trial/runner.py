@@ -38,6 +38,7 @@ from sim_bridge.world import SimConfig, SimWorld
 SHAPES = ("square", "hexagon", "circle", "triangle")
 MAX_HOLE_OFFSET = 0.005  # [m] per axis; the fixture and the search are built for +-5 mm
 MAX_HOLE_YAW = 0.2  # [rad]
+IN_PROCESS = "in-process lockstep"  # TrialResult.runner of run_trial
 MAX_SEED = 2**32 - 1  # sim_bridge's seed parameter range (the same trial runs in-process and over DDS)
 
 
@@ -113,7 +114,7 @@ class TrialResult:
     parameters: dict[str, Any]
     timeline: list[tuple[float, str]]
     sequence: str = "algorithm1"
-    runner: str = "in-process lockstep"
+    runner: str = IN_PROCESS
     robot_profile: str = "sim"
     ros_domain_id: int | None = None
     logs: str | None = None
