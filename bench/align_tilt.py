@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from eda_ros.commands._trial_args import parse_overrides, sim_config
+from eda_ros.commands import parse_overrides, sim_config
 from eda_ros.core import so3
 from eda_ros.trial import TrialSpec, run_trial
 from sim_bridge.world import SimWorld
