@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from eda_ros.config_paths import config_dir, config_file
-from eda_ros.core._kernels import NON_FINITE, clamped_copy
+from eda_ros.core.kernels import NON_FINITE, clamped_copy
 from eda_ros.core.robot_model import default_urdf_path
 from eda_ros.core.validation import finite_array, finite_scalar, non_negative, positive
 from sim_bridge.urdf_merge import MergedFrame, merge_fixed_links

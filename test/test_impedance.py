@@ -154,7 +154,7 @@ def test_compiled_log3_and_jlog3_agree_with_pinocchio():
     """The law's SO(3) log and its Jacobian (compiled) against Pinocchio, from 1e-9 rad to just below pi."""
     import pinocchio as pin
 
-    from eda_ros.core import _kernels
+    from eda_ros.core.kernels.so3 import jlog3_transposed, log3
 
     rng = np.random.default_rng(3)
     for angle in (1e-9, 1e-6, 5e-5, 2e-4, 1e-2, 0.5, 2.0, 3.0, np.pi - 2e-4, np.pi - 1e-6):
@@ -162,5 +162,5 @@ def test_compiled_log3_and_jlog3_agree_with_pinocchio():
             axis = rng.normal(size=3)
             w = angle * axis / np.linalg.norm(axis)
             R = pin.exp3(w)
-            assert np.allclose(_kernels.log3(R), pin.log3(R), atol=1e-9), angle
-            assert np.allclose(_kernels.jlog3_transposed(pin.log3(R)), pin.Jlog3(R).T, atol=1e-6), angle
+            assert np.allclose(log3(R), pin.log3(R), atol=1e-9), angle
+            assert np.allclose(jlog3_transposed(pin.log3(R)), pin.Jlog3(R).T, atol=1e-6), angle

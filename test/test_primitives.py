@@ -6,7 +6,8 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from eda_ros.core import _kernels, so3
+from eda_ros.core import so3
+from eda_ros.core.kernels.so3 import left_jacobian, left_jacobian_rate
 from eda_ros.primitives import (
     BASES,
     Oscillation,
@@ -280,9 +281,9 @@ def test_oscillations_about_several_axes_twist_and_accel_match_finite_difference
 @pytest.mark.parametrize("scale", [1.0, 0.1, 0.02, 0.0])  # 0.02: the series branch
 def test_left_jacobian_rate_is_the_derivative_of_the_left_jacobian(scale: float) -> None:
     w, w_dot, h = scale * np.array([0.9, -0.4, 1.3]), np.array([0.7, 0.2, -0.5]), 1e-5
-    jl = _kernels.left_jacobian
+    jl = left_jacobian
     numeric = (jl(w + h * w_dot) - jl(w - h * w_dot)) / (2 * h) @ w_dot
-    assert np.allclose(_kernels.left_jacobian_rate(w, w_dot), numeric, atol=1e-8)
+    assert np.allclose(left_jacobian_rate(w, w_dot), numeric, atol=1e-8)
 
 
 def test_two_tool_frame_oscillations_use_the_submovement_axes():

@@ -1,10 +1,10 @@
-"""The compiled rigid-body pass (``_rigid_body``) against Pinocchio's own algorithms on the same model."""
+"""The compiled rigid-body pass (``kernels.rigid_body``) against Pinocchio's algorithms on the same model."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from eda_ros.core._rigid_body import rigid_body_terms
+from eda_ros.core.kernels.rigid_body import rigid_body_terms
 from eda_ros.core.robot_model import RobotModel, rigid_body_params
 
 

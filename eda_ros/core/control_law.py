@@ -13,10 +13,12 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from eda_ros.primitives._trajectory import TrajectoryPoint, TrajectoryRows
-
-from . import _kernels
 from .impedance import CartesianImpedance, ImpedanceSum, JointImpedance
+from .kernels import codes
+from .kernels.law import LawParams, law_step, limit_torque
+from .kernels.linalg import all_finite
+from .kernels.step import motion_checks, trajectory_law_step
+from .kernels.trajectory import TrajectoryPoint, TrajectoryRows, compose_trajectory
 from .robot_model import LAMBDA_REGULARISATION, RobotModel, RobotState
 from .validation import finite_array, non_negative, non_negative_array, positive, sum_is_finite
 
@@ -39,6 +41,8 @@ class LawConfig:
         q_nullspace: (n,) posture [rad] for the null-space term (None = the posture at activation).
         joint_limit_margin: [rad] distance from a limit where avoidance starts (0 = off).
         joint_limit_stiffness: [Nm/rad] of the avoidance spring.
+        joint_limit_damping_ratio: damping ratio >= 0 of the avoidance spring (D = 2 xi sqrt(K M_ii));
+            0.7, as the impedances' default, damps it near critically.
     """
 
     dt: float = 0.001
@@ -51,6 +55,7 @@ class LawConfig:
     q_nullspace: NDArray[np.float64] | None = None
     joint_limit_margin: float = 0.1
     joint_limit_stiffness: float = 200.0
+    joint_limit_damping_ratio: float = 0.7
 
     def __post_init__(self) -> None:
         positive("dt", self.dt)
@@ -70,6 +75,7 @@ class LawConfig:
             object.__setattr__(self, "q_nullspace", finite_array("q_nullspace", self.q_nullspace, n))
         non_negative("joint_limit_margin", self.joint_limit_margin)
         non_negative("joint_limit_stiffness", self.joint_limit_stiffness)
+        non_negative("joint_limit_damping_ratio", self.joint_limit_damping_ratio)
 
 
 @dataclass
@@ -117,26 +123,23 @@ class ImpedanceLaw:
                 n = self.robot.n
                 raise ValueError(f"nullspace_stiffness: expected {n} values or one, got {k_ns.size}")
             n = self.robot.n
-            config = np.zeros((7, n))
-            config[0, :6] = lim
-            config[1] = cfg.torque_rate_limit * cfg.dt
-            config[2] = self.robot.lower + m
-            config[3] = self.robot.upper - m
-            config[4] = np.broadcast_to(k_ns, (n,))
-            config[5] = cfg.torque_limit
-            config[6, :2] = (ns.damping_ratio if ns is not None else 0.0, cfg.joint_limit_stiffness)
-            switches = np.array(
-                [
-                    bool(np.any(lim > 0.0)),
-                    cfg.compensate_coriolis,
-                    cfg.compensate_gravity,
-                    ns is not None,
-                    cfg.joint_limit_margin > 0.0,
-                ]
+            # fresh writable float64 arrays and Python scalars: one Numba specialization whatever the config
+            params = LawParams(
+                force_limit_on=bool(np.any(lim > 0.0)),
+                force_high=np.array(lim, dtype=np.float64),
+                compensate_coriolis=bool(cfg.compensate_coriolis),
+                compensate_gravity=bool(cfg.compensate_gravity),
+                nullspace_k=np.array(np.broadcast_to(k_ns, (n,)), dtype=np.float64),
+                nullspace_xi=float(ns.damping_ratio) if ns is not None else 0.0,
+                joint_limit_on=bool(m > 0.0),
+                lower_margin=np.array(self.robot.lower + m, dtype=np.float64),
+                upper_margin=np.array(self.robot.upper - m, dtype=np.float64),
+                joint_limit_k=float(cfg.joint_limit_stiffness),
+                joint_limit_xi=float(cfg.joint_limit_damping_ratio),
+                rate_step=np.array(cfg.torque_rate_limit * cfg.dt, dtype=np.float64),
+                torque_limit=np.array(cfg.torque_limit, dtype=np.float64),
             )
-            without_ns = switches.copy()
-            without_ns[3] = False
-            self._derived = _Derived(config, switches, without_ns, np.zeros(6))
+            self._derived = _Derived(params, tuple(params), ns is not None, np.zeros(6))
             self._derived_for = cfg
         return self._derived
 
@@ -182,23 +185,18 @@ class ImpedanceLaw:
         """Torque for measured (q [rad], dq [rad/s]) and x0 = (p0 [m], R0, twist0 [m/s, rad/s]) under Z."""
         if q.shape != (self.robot.n,) or dq.shape != (self.robot.n,):
             return self._safe(q, dq, f"q/dq: expected {self.robot.n} values"), None
-        if not _kernels.all_finite(q, dq, p0, R0, twist0):
+        if not all_finite(q, dq, p0, R0, twist0):
             return self._safe(q, dq, "non-finite input (q, dq or x0)"), None
         st = self.robot.update(q, dq)
         const = self._constants()
         n = self.robot.n
         if isinstance(impedance, CartesianImpedance) and impedance.is_diagonal:
-            mode = 0 if impedance.frame == "tool" else 1
-            stiffness, ratio = impedance.stiffness, impedance.damping_ratio
-            K, D = np.empty((6, 6)), np.empty((6, 6))
+            Z = _diagonal_args(impedance)
         else:
-            mode, stiffness, ratio = 2, const.zero_6, const.zero_6
-            K, D = impedance.matrices(R0, st.Lambda)
+            Z = (codes.IMPEDANCE_MATRICES, const.zero_6, const.zero_6, *impedance.matrices(R0, st.Lambda))
         tau, F, e = np.empty(n), np.empty(6), np.empty(6)
-        flags, energy = _kernels.law_step(
-            st.J, st.g, st.nle, st.M, st.Minv, st.Lambda, q, dq, st.p, st.R, p0, R0, twist0,
-            mode, stiffness, ratio, K, D, const.config, *self._posture(q, tau), tau, F, e,
-        )  # fmt: skip
+        memory = self._memory(q, tau)
+        flags, energy = law_step(st.buffers(), q, dq, p0, R0, twist0, Z, const.args, memory, tau, F, e)
         return self._output(q, dq, flags, energy, tau, F, e), st
 
     def compute_along(
@@ -212,9 +210,10 @@ class ImpedanceLaw:
         """:meth:`compute` with x0 composed from ``x0_rows`` (:meth:`VirtualTrajectory.kernel_inputs`) in the
         same compiled call, plus the controller's checks against ``limits`` (8,) = max path deviation (6,)
         [m, rad] in x0 axes, max speed [m/s], max angular speed [rad/s] (0 = off); see
-        ``_kernels.motion_checks``. Returns (output, model state, x0, checks)."""
+        ``kernels.step.motion_checks``. Returns (output, model state, x0, checks)."""
         n = self.robot.n
         x0 = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
+        x0_out = tuple(x0)
         diagonal = isinstance(impedance, CartesianImpedance) and impedance.is_diagonal
         if diagonal and q.shape == (n,) and dq.shape == (n,):
             assert isinstance(impedance, CartesianImpedance)
@@ -222,39 +221,36 @@ class ImpedanceLaw:
             state = robot.new_state(q, dq)
             const = self._constants()
             tau, F, e, twist = np.empty(n), np.empty(6), np.empty(6), np.empty(6)
-            status, flags, energy, dof, dev, fast = _kernels.trajectory_law_step(
-                *x0_rows, x0.p, x0.R, x0.twist, x0.accel, q, dq, *robot.rigid_body, LAMBDA_REGULARISATION,
-                state.p, state.R, state.J, state.M, state.nle, state.g, state.ctdq, state.Minv, state.Lambda,
-                impedance.stiffness, impedance.damping_ratio, impedance.frame == "tool", const.config,
-                *self._posture(q, tau), limits, tau, F, e, twist,
+            status, flags, energy, dof, dev, fast = trajectory_law_step(
+                x0_rows, x0_out, q, dq, robot.rigid_body_args, LAMBDA_REGULARISATION, state.buffers(),
+                _diagonal_args(impedance), const.args, self._memory(q, tau), limits, tau, F, e, twist,
             )  # fmt: skip
-            if status == 3:
+            if status == codes.X0_NOT_FINITE:
                 return self._safe(q, dq, "non-finite input (q, dq or x0)"), None, x0, _NO_CHECKS
-            if status == 0:
+            if status == codes.MODEL_OK:
                 out = self._output(q, dq, flags, energy, tau, F, e)
                 if out.error:  # the safe torque: no pose error to check, the measured speed still counts
                     dof, dev = -1, 0.0
                 return out, state, x0, MotionChecks(dof, dev, fast, twist)
-            if status == 4:  # q or dq not finite: x0 was not composed
-                _kernels.compose_trajectory(*x0_rows, x0.p, x0.R, x0.twist, x0.accel)
+            if status == codes.STATE_NOT_FINITE:  # x0 was not composed
+                compose_trajectory(*x0_rows, *x0_out)
         else:  # the law's own checks, or an impedance given as matrices
-            _kernels.compose_trajectory(*x0_rows, x0.p, x0.R, x0.twist, x0.accel)
+            compose_trajectory(*x0_rows, *x0_out)
         # the separate path (also where the model needs Pinocchio's inverse or a pseudo-inverse)
         out, st = self.compute(q, dq, x0.p, x0.R, x0.twist, impedance)
         if st is None:
             return out, st, x0, _NO_CHECKS
         twist = np.empty(6)
-        found = _kernels.motion_checks(st.J, dq, out.pose_error, x0.R, limits, twist)
+        found = motion_checks(st.J, dq, out.pose_error, x0.R, limits, twist)
         return out, st, x0, MotionChecks(*found, twist)
 
-    def _posture(
+    def _memory(
         self, q: NDArray[np.float64], tau: NDArray[np.float64]
-    ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64], bool]:
-        """(switches, null-space posture, last torque, whether there is one) in ``law_step``'s order;
-        ``q`` and ``tau`` stand in for the posture and the last torque when there is none."""
-        const = self._derived
+    ) -> tuple[bool, NDArray[np.float64], NDArray[np.float64], bool]:
+        """(null space on, its posture, last torque, whether there is one): ``kernels.law.LawMemory`` as a
+        plain tuple; ``q`` and ``tau`` stand in for the posture and the last torque when there is none."""
         return (
-            const.switches if self.q_nullspace is not None else const.switches_without_nullspace,
+            self._derived.nullspace_on and self.q_nullspace is not None,
             self.q_nullspace if self.q_nullspace is not None else q,
             self.tau_prev if self.tau_prev is not None else tau,
             self.tau_prev is not None,
@@ -271,16 +267,16 @@ class ImpedanceLaw:
         e: NDArray[np.float64],
     ) -> LawOutput:
         """The LawOutput of one ``law_step`` (the safe torque if it was not finite); remembers the torque."""
-        if flags & _kernels.NON_FINITE:
+        if flags & codes.NON_FINITE:
             return self._safe(q, dq, "non-finite torque from the law (check the impedance and x0)")
         out = LawOutput(  # positional: this runs at every step
             tau,
             F,
             energy,
-            flags & _kernels.TORQUE_LIMITED != 0,
-            flags & _kernels.TORQUE_RATE_LIMITED != 0,
-            flags & _kernels.FORCE_LIMITED != 0,
-            flags & _kernels.JOINT_LIMIT_ACTIVE != 0,
+            flags & codes.TORQUE_LIMITED != 0,
+            flags & codes.TORQUE_RATE_LIMITED != 0,
+            flags & codes.FORCE_LIMITED != 0,
+            flags & codes.JOINT_LIMIT_ACTIVE != 0,
             "",
             e,
         )
@@ -291,12 +287,12 @@ class ImpedanceLaw:
         """``tau`` within the rate step around the last torque and the absolute limit; sets the flags."""
         prev = self.tau_prev
         tau = np.array(tau, dtype=np.float64)
-        rate_step = self._constants().config[1]  # [Nm per cycle]
-        flags = _kernels.limit_torque(
+        rate_step = self._constants().params.rate_step  # [Nm per cycle]
+        flags = limit_torque(
             tau, prev if prev is not None else tau, prev is not None, rate_step, self.config.torque_limit
         )
-        out.torque_rate_limited = bool(flags & _kernels.TORQUE_RATE_LIMITED)
-        out.torque_limited = bool(flags & _kernels.TORQUE_LIMITED)
+        out.torque_rate_limited = bool(flags & codes.TORQUE_RATE_LIMITED)
+        out.torque_limited = bool(flags & codes.TORQUE_LIMITED)
         self.tau_prev = tau
         return tau
 
@@ -319,7 +315,7 @@ class ImpedanceLaw:
 
 
 class MotionChecks(NamedTuple):
-    """The controller's checks of one step (``_kernels.motion_checks``): the first x0 DOF beyond its path
+    """The controller's checks of one step (``kernels.step.motion_checks``): the first x0 DOF beyond its path
     deviation limit (-1 if none) and that deviation [m or rad], whether a speed limit was exceeded, and the
     TCP twist J dq (6,) [m/s, rad/s] they used (zeros when the law could not run)."""
 
@@ -335,10 +331,16 @@ _NO_CHECKS.twist.setflags(write=False)
 
 @dataclass(frozen=True)
 class _Derived:
-    """Constants derived from a LawConfig, in the layout of ``_kernels.law_step``: ``config`` (7, n),
-    ``switches`` (5,) and the same without the null space (before ``reset`` set its posture); six zeros."""
+    """Constants derived from a LawConfig: the kernels' LawParams, the same as a plain tuple (as the kernels
+    take it), whether the config has a null-space term, and six zeros."""
 
-    config: NDArray[np.float64]
-    switches: NDArray[np.bool_]
-    switches_without_nullspace: NDArray[np.bool_]
+    params: LawParams
+    args: tuple[object, ...]
+    nullspace_on: bool
     zero_6: NDArray[np.float64]
+
+
+def _diagonal_args(Z: CartesianImpedance) -> tuple[object, ...]:
+    """``kernels.law.ImpedanceArgs`` of a diagonal impedance as a plain tuple (K, D: scratch it fills)."""
+    mode = codes.IMPEDANCE_TOOL_DIAGONAL if Z.frame == "tool" else codes.IMPEDANCE_WORLD_DIAGONAL
+    return mode, Z.stiffness, Z.damping_ratio, np.empty((6, 6)), np.empty((6, 6))

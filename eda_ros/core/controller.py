@@ -21,8 +21,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from eda_ros.primitives import Oscillation, Submovement, VirtualTrajectory, force_amplitude_to_displacement
-from eda_ros.primitives._basis import min_jerk
+from eda_ros.primitives import (
+    Oscillation,
+    Submovement,
+    VirtualTrajectory,
+    force_amplitude_to_displacement,
+    min_jerk,
+)
 
 from .control_law import ImpedanceLaw, LawConfig, LawOutput, MotionChecks
 from .impedance import CartesianImpedance, interpolate
@@ -151,7 +156,7 @@ class EdaController:
     @limits.setter
     def limits(self, limits: SafetyLimits) -> None:
         self._limits = limits
-        # the layout of _kernels.motion_checks: path deviation (6,), speed, angular speed
+        # the layout of kernels.step.motion_checks: path deviation (6,), speed, angular speed
         self._limit_values = np.array(
             [*limits.max_path_deviation, limits.max_cartesian_velocity, limits.max_cartesian_angular_velocity]
         )

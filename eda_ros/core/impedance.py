@@ -5,7 +5,7 @@ TCP, world axes). The pose error is ``e = [p0 - p, log(R0 R^T)]`` [m, rad] and t
 ``V = 1/2 e^T K e`` [J], K in world axes. The spring wrench ``[f, G m]`` with ``[f, m] = K e`` (see
 :class:`PoseError`) is the exact negative gradient of V with respect to the TCP pose, so tau = J^T F is
 conservative. Every term reduces to world-axes matrices (K, D); the arithmetic is in
-:mod:`eda_ros.core._kernels`.
+:mod:`eda_ros.core.kernels.impedance`.
 
 Damping from a damping ratio (the way KUKA interprets its dimensionless damping): in the stiffness
 frame, ``D_ii = 2 xi_i sqrt(K_ii Lambda_ii)`` with Lambda the task-space inertia
@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _kernels
+from .kernels import impedance as compiled
 from .validation import array_in_range, in_range, non_negative_array, one_of, spd_matrix
 
 DAMPING_RATIO_RANGE = (0.0, 2.0)
@@ -46,7 +46,7 @@ def pose_error(
 ) -> PoseError:
     """The pose error of the TCP (p, R) with respect to x0 (p0, R0)."""
     err = PoseError(np.empty(6), np.empty((3, 3)))
-    _kernels.pose_error(p0, R0, p, R, err.e, err.G)
+    compiled.pose_error(p0, R0, p, R, err.e, err.G)
     return err
 
 
@@ -67,7 +67,7 @@ def wrench_from_matrices(
 ) -> tuple[Vec6, float]:
     """(F, V) of world-axes (K, D): the gradient-exact spring wrench + D twist_error [N, Nm], and V [J]."""
     F = np.empty(6)
-    V = _kernels.impedance_wrench(K, D, err.e, err.G, twist_error, F)
+    V = compiled.impedance_wrench(K, D, err.e, err.G, twist_error, F)
     return F, V
 
 
@@ -126,7 +126,7 @@ class CartesianImpedance:
         """(K, D) in world axes, given x0's orientation R0 and the task-space inertia Lambda (world axes)."""
         if self.is_diagonal:
             K, D = np.empty((6, 6)), np.empty((6, 6))
-            _kernels.diagonal_matrices(
+            compiled.diagonal_matrices(
                 self.stiffness, self.damping_ratio, R0, Lambda, self.frame == "tool", K, D
             )
             return K, D
@@ -213,7 +213,7 @@ def _explicit_d(z: CartesianImpedance) -> Mat6:
 @dataclass(frozen=True)
 class JointImpedance:
     """Joint-space spring-damper towards a posture, used in the null space of the TCP task: the law adds
-    tau0 = K (q_ref - q) - D dq [Nm] projected into that null space (``_kernels.law_torque``).
+    tau0 = K (q_ref - q) - D dq [Nm] projected into that null space (``kernels.law.law_torque``).
 
     Args:
         stiffness: scalar or shape (n,) [Nm/rad].

@@ -3,7 +3,7 @@
 Free functions take (model, data, ...) in Pinocchio style; :class:`RobotModel` bundles them for the
 control loop and returns a :class:`RobotState` with everything the law needs in one pass: Pinocchio
 parses the URDF and builds the model, and the control loop evaluates that model with one compiled pass
-(``_rigid_body``, checked against Pinocchio's algorithms in test/test_rigid_body.py) instead of four
+(``kernels.rigid_body``, checked against Pinocchio's algorithms in test/test_rigid_body.py) instead of four
 calls through Pinocchio's bindings.
 Jacobians are LOCAL_WORLD_ALIGNED: rows [v_tcp (world axes), omega (world axes)].
 """
@@ -13,13 +13,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from . import _kernels, _rigid_body
+from .kernels import rigid_body
+from .kernels.codes import MASS_MATRIX_NOT_PD, MODEL_OK, TASK_INERTIA_NOT_PD
+from .kernels.model import model_terms, task_inertia
+from .kernels.rigid_body import RigidBody
 from .validation import finite_array
 
 DEFAULT_TCP_FRAME = "peg_tip"
@@ -33,23 +35,12 @@ def default_urdf_path() -> Path:
     return Path(str(resources.files("eda_ros") / "resources" / "urdf" / "iiwa14.urdf"))
 
 
-class RigidBodyParams(NamedTuple):
-    """The model in the layout of ``_rigid_body.rigid_body_terms`` (see that module's docstring)."""
-
-    parents: NDArray[np.int64]
-    frames: NDArray[np.float64]
-    axes: NDArray[np.float64]
-    inertias: NDArray[np.float64]
-    gravity: NDArray[np.float64]
-    armature: NDArray[np.float64]
-
-
 _UNIT_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 
-def rigid_body_params(model: pin.Model, frame_id: int) -> RigidBodyParams:
-    """The arrays of ``rigid_body_terms`` for ``model`` (revolute and prismatic joints only, else
-    ValueError naming the joint) with the TCP at frame ``frame_id``."""
+def rigid_body_params(model: pin.Model, frame_id: int) -> RigidBody:
+    """The arrays of ``rigid_body_terms`` (a :class:`RigidBody`) for ``model`` (revolute and prismatic joints
+    only, else ValueError naming the joint) with the TCP at frame ``frame_id``."""
     n = model.njoints - 1
     axes = np.zeros((n, 4))
     for i in range(1, model.njoints):
@@ -61,7 +52,7 @@ def rigid_body_params(model: pin.Model, frame_id: int) -> RigidBodyParams:
         else:
             raise ValueError(f"model: joint {model.names[i]!r} is a {kind}; only revolute and prismatic "
                              f"joints are supported")
-        axes[i - 1, 3] = _rigid_body.PRISMATIC if kind.startswith("JointModelP") else 0.0
+        axes[i - 1, 3] = rigid_body.PRISMATIC if kind.startswith("JointModelP") else 0.0
     frame = model.frames[frame_id]
     if frame.parentJoint == 0:
         raise ValueError(f"tcp_frame: {frame.name!r} is fixed to the base, not carried by a joint")
@@ -74,9 +65,9 @@ def rigid_body_params(model: pin.Model, frame_id: int) -> RigidBodyParams:
         inertia = Y.inertia
         inertias[i - 1] = [Y.mass, *Y.lever, inertia[0, 0], inertia[0, 1], inertia[0, 2], inertia[1, 1],
                            inertia[1, 2], inertia[2, 2]]
-    return RigidBodyParams(parents.astype(np.int64), frames, axes, inertias,
-                           np.array(model.gravity.linear, dtype=np.float64),
-                           np.array(model.armature, dtype=np.float64))
+    return RigidBody(parents.astype(np.int64), frames, axes, inertias,
+                     np.array(model.gravity.linear, dtype=np.float64),
+                     np.array(model.armature, dtype=np.float64))
 
 
 def frame_pose(model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int) -> pin.SE3:
@@ -112,6 +103,10 @@ class RobotState:
     Minv: NDArray[np.float64]
     Lambda: NDArray[np.float64]
     ctdq: NDArray[np.float64]
+
+    def buffers(self) -> tuple[NDArray[np.float64], ...]:
+        """The arrays the kernels write, as a plain tuple in the order of ``kernels.model.ModelBuffers``."""
+        return self.p, self.R, self.J, self.M, self.nle, self.g, self.ctdq, self.Minv, self.Lambda
 
     @property
     def twist(self) -> NDArray[np.float64]:
@@ -150,8 +145,9 @@ class RobotModel:
         self.model = model
         self.data = model.createData()
         self.tcp_id = fid
-        # the model in the layout of the compiled pass (_rigid_body) that evaluates it at every step
+        # the model in the layout of the compiled pass (kernels.rigid_body) that evaluates it at every step
         self.rigid_body = rigid_body_params(model, fid)
+        self.rigid_body_args = tuple(self.rigid_body)  # as the kernels take it (a plain tuple)
         self.n = model.nv
         self.joint_names = [model.names[i] for i in range(1, model.njoints)]
         self.effort_limit = np.array(model.effortLimit, dtype=np.float64)
@@ -200,27 +196,26 @@ class RobotModel:
         )
 
     def new_state(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RobotState:
-        """A RobotState at (q, dq) with every other array allocated, not yet set (``_kernels.model_terms``
-        fills them; then :meth:`complete`)."""
+        """A RobotState at (q, dq) with every other array allocated, not yet set
+        (``kernels.model.model_terms`` fills them; then :meth:`complete`)."""
         n = self.n
         return RobotState(q, dq, np.empty(3), np.empty((3, 3)), np.empty((6, n)), np.empty(n), np.empty(n),
                           np.empty((n, n)), np.empty((n, n)), np.empty((6, 6)), np.empty(n))  # fmt: skip
 
     def complete(self, st: RobotState, status: int) -> RobotState:
-        """Finish ``st`` where ``_kernels.model_terms`` returned ``status`` != 0: M^-1 from Pinocchio (M not
-        positive definite) and the pseudo-inverse task inertia (J M^-1 J^T singular). Returns ``st``."""
-        if status == 1:
+        """Finish ``st`` where ``kernels.model.model_terms`` returned ``status`` != MODEL_OK: M^-1 from
+        Pinocchio (M not positive definite) and the pseudo-inverse task inertia (J M^-1 J^T singular).
+        Returns ``st``."""
+        if status == MASS_MATRIX_NOT_PD:
             st.Minv = pin.computeMinverse(self.model, self.data, st.q).copy()
-            status = 0 if _kernels.task_inertia(st.J, st.Minv, LAMBDA_REGULARISATION, st.Lambda) else 2
-        if status == 2:
+            inverted = task_inertia(st.J, st.Minv, LAMBDA_REGULARISATION, st.Lambda)
+            status = MODEL_OK if inverted else TASK_INERTIA_NOT_PD
+        if status == TASK_INERTIA_NOT_PD:
             st.Lambda = np.asarray(np.linalg.pinv(st.J @ st.Minv @ st.J.T + _REG6), dtype=np.float64)
         return st
 
     def update(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RobotState:
         """Every quantity of :class:`RobotState` at (q, dq), inputs assumed finite with shape (n,)."""
         st = self.new_state(q, dq)
-        status = _kernels.model_terms(
-            q, dq, *self.rigid_body, LAMBDA_REGULARISATION,
-            st.p, st.R, st.J, st.M, st.nle, st.g, st.ctdq, st.Minv, st.Lambda,
-        )  # fmt: skip
-        return self.complete(st, status) if status else st
+        status = model_terms(q, dq, self.rigid_body_args, LAMBDA_REGULARISATION, st.buffers())
+        return self.complete(st, status) if status != MODEL_OK else st

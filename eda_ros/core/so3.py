@@ -1,5 +1,5 @@
 """SO(3) helpers: exp/log maps, quaternions and KUKA A/B/C angles (exp3 and log3 are
-the compiled ones of :mod:`eda_ros.core._kernels`).
+the compiled ones of :mod:`eda_ros.core.kernels.so3`).
 
 Rotation vectors are axis * angle [rad]. Quaternions are ``(x, y, z, w)`` (ROS order).
 """
@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _kernels
+from .kernels import so3 as compiled
 
 Vec3 = NDArray[np.float64]
 Mat3 = NDArray[np.float64]
@@ -20,12 +20,12 @@ Mat3 = NDArray[np.float64]
 
 def exp3(w: Vec3) -> Mat3:
     """Rotation matrix of the rotation vector ``w`` [rad] (Rodrigues)."""
-    return _kernels.exp3(np.asarray(w, dtype=np.float64))
+    return compiled.exp3(np.asarray(w, dtype=np.float64))
 
 
 def log3(R: Mat3) -> Vec3:
     """Rotation vector [rad] of the rotation matrix ``R``; angle in [0, pi]."""
-    return _kernels.log3(np.asarray(R, dtype=np.float64))
+    return compiled.log3(np.asarray(R, dtype=np.float64))
 
 
 def quat_to_matrix(q: NDArray[np.float64]) -> Mat3:

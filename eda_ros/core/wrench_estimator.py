@@ -20,7 +20,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from . import _kernels
+from .kernels import observer
+from .kernels.codes import PSEUDO_INVERSE_SINGULAR, TORQUE_NOT_FINITE
 from .robot_model import RobotModel, RobotState
 from .validation import finite_array, finite_vector, non_negative, positive
 
@@ -102,18 +103,18 @@ class ExternalWrenchEstimator:
         dt: float,
         J: NDArray[np.float64],
     ) -> NDArray[np.float64]:
-        """One observer step and its filtered wrench (``_kernels.estimate_wrench``); a non-finite ``tau``
-        raises naming ``tau_measured`` and changes nothing. Returns a copy of the wrench (6,)."""
+        """One observer step and its filtered wrench (``kernels.observer.estimate_wrench``); a non-finite
+        ``tau`` raises naming ``tau_measured`` and changes nothing. Returns a copy of the wrench (6,)."""
         damping2, alpha = self._constants(dt)
         tau_ext = np.empty(self.robot.n)
-        status = _kernels.estimate_wrench(
+        status = observer.estimate_wrench(
             M, ctdq, g, dq, tau, dt, self.config.observer_gain, self._p0, self._integral,
             self.tau_ext, tau_ext, J, damping2, alpha, self.wrench,
         )  # fmt: skip
-        if status == 1:
+        if status == TORQUE_NOT_FINITE:
             finite_array("tau_measured", tau, (self.robot.n,))  # raises, naming the field
         self.tau_ext = tau_ext
-        if status == 2:
+        if status == PSEUDO_INVERSE_SINGULAR:
             self._filter(self._singular_wrench(J, tau_ext), alpha)
         return self.wrench.copy()
 
@@ -131,7 +132,7 @@ class ExternalWrenchEstimator:
         J = pin.computeFrameJacobian(robot.model, self.data, q, robot.tcp_id, pin.LOCAL_WORLD_ALIGNED)
         damping2, alpha = self._constants(dt)
         raw = np.empty(6)
-        if not _kernels.damped_wrench(J, tau_ext, damping2, raw):  # singular J and no damping
+        if not observer.damped_wrench(J, tau_ext, damping2, raw):  # singular J and no damping
             raw = self._singular_wrench(J, tau_ext)
         self._filter(raw, alpha)
         return self.wrench.copy()
@@ -143,7 +144,7 @@ class ExternalWrenchEstimator:
 
     def _filter(self, raw: NDArray[np.float64], alpha: float) -> None:
         """Low-pass ``raw`` into :attr:`wrench` (in place; the update methods return copies)."""
-        _kernels.low_pass(raw, alpha, self.wrench)
+        observer.low_pass(raw, alpha, self.wrench)
 
     def _constants(self, dt: float) -> tuple[float, float]:
         """lambda^2 and the low-pass coefficient, recomputed when the config or dt changes."""

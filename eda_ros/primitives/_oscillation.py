@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from eda_ros.core import _kernels
+from eda_ros.core.kernels.codes import Pattern
+from eda_ros.core.kernels.trajectory import oscillation_offset
 from eda_ros.core.validation import (
     array_in_range,
     finite_array,
@@ -20,7 +21,7 @@ from eda_ros.core.validation import (
 from ._basis import min_jerk
 from ._submovement import FRAMES
 
-PATTERNS = ("sine", "lissajous", "spiral")  # in the order of the _kernels.PATTERN_* codes
+PATTERNS = tuple(p.name.removeprefix("PATTERN_").lower() for p in sorted(Pattern))  # indexed by code
 MAX_FREQUENCY_HZ = 50.0
 MAX_AMPLITUDE = np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5])  # [m, m, m, rad, rad, rad]
 
@@ -132,11 +133,11 @@ class Oscillation:
         o, do, ddo = np.zeros(6), np.zeros(6), np.zeros(6)
         row = self.kernel_row(t)
         if row is not None:
-            _kernels.oscillation_offset(np.array(row), o, do, ddo)
+            oscillation_offset(np.array(row), o, do, ddo)
         return o, do, ddo
 
     def kernel_row(self, t: float) -> list[float] | None:
-        """The row of ``_kernels.oscillation_offset`` at ``t`` [s] (None while the envelope is zero).
+        """The row of ``kernels.trajectory.oscillation_offset`` at ``t`` [s] (None while the envelope is 0).
 
         The constant part is built at construction, like the length: change a field with
         ``dataclasses.replace``, not by assignment.

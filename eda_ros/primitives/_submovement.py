@@ -50,7 +50,7 @@ class Submovement:
         self.basis = one_of("submovement.basis", self.basis, BASES)
         self.frame = one_of("submovement.frame", self.frame, FRAMES)
         self._basis = get_basis(self.basis)
-        # D and omega as the row tail of _kernels.compose_trajectory; change them with dataclasses.replace
+        # D and omega as the row tail of compose_trajectory's rows; change them with dataclasses.replace
         self.kernel_constants = [*self.displacement.tolist(), *self.rotation.tolist()]
 
     @classmethod

@@ -2,35 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from eda_ros.core import _kernels, so3
+from eda_ros.core import so3
+from eda_ros.core.kernels.trajectory import OSC_COLUMNS, TrajectoryPoint, TrajectoryRows, compose_trajectory
 from eda_ros.core.validation import finite_array
 
 from ._oscillation import Oscillation
 from ._submovement import Submovement
 
 _NO_SUBMOVEMENT = np.zeros((0, 9))
-_NO_OSCILLATION = np.zeros((0, _kernels.OSC_COLUMNS))
-
-#: (p_base (3,), R_base (3, 3), submovement rows (m, 9), oscillation rows (k, OSC_COLUMNS)): the inputs of
-#: ``_kernels.compose_trajectory`` at one instant
-TrajectoryRows = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
-
-
-@dataclass
-class TrajectoryPoint:
-    """x0 at one instant, world frame: position p (3,) [m], orientation R (3, 3), twist (6,) [m/s, rad/s],
-    acceleration (6,) [m/s^2, rad/s^2]; twists are LOCAL_WORLD_ALIGNED (at x0, world axes)."""
-
-    p: NDArray[np.float64]
-    R: NDArray[np.float64]
-    twist: NDArray[np.float64]
-    accel: NDArray[np.float64]
-
+_NO_OSCILLATION = np.zeros((0, OSC_COLUMNS))
 
 class VirtualTrajectory:
     """x0(t): a base pose, submovements that superpose, and oscillations overlaid on top.
@@ -103,11 +86,11 @@ class VirtualTrajectory:
             # x0 holds still at the base: nothing to compose
             return TrajectoryPoint(p_base.copy(), R_base.copy(), np.zeros(6), np.zeros(6))
         point = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
-        _kernels.compose_trajectory(*rows, point.p, point.R, point.twist, point.accel)
+        compose_trajectory(*rows, *point)
         return point
 
     def kernel_inputs(self, t: float) -> TrajectoryRows:
-        """What ``_kernels.compose_trajectory`` needs for x0 at ``t`` [s] (finished primitives folded into the
+        """What ``compose_trajectory`` needs for x0 at ``t`` [s] (finished primitives folded into the
         base or dropped first; the same non-decreasing times as :meth:`evaluate`). The row arrays are this
         trajectory's own: the next call overwrites them."""
         if self.submovements:
@@ -120,7 +103,7 @@ class VirtualTrajectory:
         return self.p_base, self.R_base, self._sub_rows(t), self._osc_rows(t)
 
     def _sub_rows(self, t: float) -> NDArray[np.float64]:
-        """The submovement rows of ``_kernels.compose_trajectory`` at ``t`` [s]."""
+        """The submovement rows of ``compose_trajectory`` at ``t`` [s]."""
         subs = self.submovements
         if not subs:
             return _NO_SUBMOVEMENT
@@ -132,7 +115,7 @@ class VirtualTrajectory:
         return table
 
     def _osc_rows(self, t: float) -> NDArray[np.float64]:
-        """The oscillation rows of ``_kernels.compose_trajectory`` at ``t`` [s]: one per oscillation whose
+        """The oscillation rows of ``compose_trajectory`` at ``t`` [s]: one per oscillation whose
         envelope is not zero there."""
         oscs = self.oscillations
         if not oscs:
@@ -154,7 +137,7 @@ class VirtualTrajectory:
         """(p, R, twist, accel) of x0 from the base and submovements only, at ``t`` [s]."""
         p, R, twist, accel = np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6)
         subs = self._sub_rows(t)
-        _kernels.compose_trajectory(self.p_base, self.R_base, subs, _NO_OSCILLATION, p, R, twist, accel)
+        compose_trajectory(self.p_base, self.R_base, subs, _NO_OSCILLATION, p, R, twist, accel)
         return p, R, twist, accel
 
     def _fold(self, t: float) -> None:

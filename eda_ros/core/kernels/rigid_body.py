@@ -27,13 +27,25 @@ Layout of the model arrays (n joints, indices 0..n-1 in Pinocchio's order, paren
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from . import _kernels  # a module, not its names: _kernels imports this module too
+from .so3 import rodrigues_into
 
 PRISMATIC = 1.0  # axes[:, 3]
+
+
+class RigidBody(NamedTuple):
+    """The model arrays above, in the order the kernels unpack them (``model.model_terms``)."""
+
+    parents: np.ndarray
+    frames: np.ndarray
+    axes: np.ndarray
+    inertias: np.ndarray
+    gravity: np.ndarray
+    armature: np.ndarray
 
 
 @njit(cache=True)
@@ -158,7 +170,7 @@ def rigid_body_terms(
                 S[i, 3 + r] = 0.0
         else:
             # exp([axis]x q): Rodrigues with a = sin q, b = 1 - cos q for a unit axis
-            _kernels._rodrigues_into(
+            rodrigues_into(
                 axes[i, 0], axes[i, 1], axes[i, 2], math.sin(q[i]), 1.0 - math.cos(q[i]), Rq
             )
             for r in range(3):
