@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from .impedance import CartesianImpedance, ImpedanceSum, JointImpedance
 from .kernels import codes
-from .kernels.law import LawParams, law_step, limit_torque
+from .kernels.law import law_params_dtype, law_step, limit_torque
 from .kernels.linalg import all_finite
 from .kernels.step import motion_checks, trajectory_law_step
 from .kernels.trajectory import TrajectoryPoint, TrajectoryRows, compose_trajectory
@@ -109,6 +109,7 @@ class ImpedanceLaw:
         self.tau_prev: NDArray[np.float64] | None = None
         self.q_nullspace = self.config.q_nullspace
         self._derived_for: LawConfig | None = None
+        self._KD = np.empty((6, 6)), np.empty((6, 6))  # scratch: (K, D) of a diagonal impedance
         self._derived: _Derived = self._constants()
 
     def _constants(self) -> _Derived:
@@ -123,23 +124,22 @@ class ImpedanceLaw:
                 n = self.robot.n
                 raise ValueError(f"nullspace_stiffness: expected {n} values or one, got {k_ns.size}")
             n = self.robot.n
-            # fresh writable float64 arrays and Python scalars: one Numba specialization whatever the config
-            params = LawParams(
-                force_limit_on=bool(np.any(lim > 0.0)),
-                force_high=np.array(lim, dtype=np.float64),
-                compensate_coriolis=bool(cfg.compensate_coriolis),
-                compensate_gravity=bool(cfg.compensate_gravity),
-                nullspace_k=np.array(np.broadcast_to(k_ns, (n,)), dtype=np.float64),
-                nullspace_xi=float(ns.damping_ratio) if ns is not None else 0.0,
-                joint_limit_on=bool(m > 0.0),
-                lower_margin=np.array(self.robot.lower + m, dtype=np.float64),
-                upper_margin=np.array(self.robot.upper - m, dtype=np.float64),
-                joint_limit_k=float(cfg.joint_limit_stiffness),
-                joint_limit_xi=float(cfg.joint_limit_damping_ratio),
-                rate_step=np.array(cfg.torque_rate_limit * cfg.dt, dtype=np.float64),
-                torque_limit=np.array(cfg.torque_limit, dtype=np.float64),
-            )
-            self._derived = _Derived(params, tuple(params), ns is not None, np.zeros(6))
+            params = np.zeros(1, dtype=law_params_dtype(n))
+            c = params[0]
+            c["force_limit_on"] = bool(np.any(lim > 0.0))
+            c["force_high"] = lim
+            c["compensate_coriolis"] = cfg.compensate_coriolis
+            c["compensate_gravity"] = cfg.compensate_gravity
+            c["nullspace_k"] = np.broadcast_to(k_ns, (n,))
+            c["nullspace_xi"] = ns.damping_ratio if ns is not None else 0.0
+            c["joint_limit_on"] = m > 0.0
+            c["lower_margin"] = self.robot.lower + m
+            c["upper_margin"] = self.robot.upper - m
+            c["joint_limit_k"] = cfg.joint_limit_stiffness
+            c["joint_limit_xi"] = cfg.joint_limit_damping_ratio
+            c["rate_step"] = cfg.torque_rate_limit * cfg.dt
+            c["torque_limit"] = cfg.torque_limit
+            self._derived = _Derived(params, ns is not None, np.zeros(6))
             self._derived_for = cfg
         return self._derived
 
@@ -191,12 +191,12 @@ class ImpedanceLaw:
         const = self._constants()
         n = self.robot.n
         if isinstance(impedance, CartesianImpedance) and impedance.is_diagonal:
-            Z = _diagonal_args(impedance)
+            Z = self._diagonal_args(impedance)
         else:
             Z = (codes.IMPEDANCE_MATRICES, const.zero_6, const.zero_6, *impedance.matrices(R0, st.Lambda))
         tau, F, e = np.empty(n), np.empty(6), np.empty(6)
         memory = self._memory(q, tau)
-        flags, energy = law_step(st.buffers(), q, dq, p0, R0, twist0, Z, const.args, memory, tau, F, e)
+        flags, energy = law_step(st.buffers(), q, dq, p0, R0, twist0, Z, const.params, memory, tau, F, e)
         return self._output(q, dq, flags, energy, tau, F, e), st
 
     def compute_along(
@@ -222,8 +222,8 @@ class ImpedanceLaw:
             const = self._constants()
             tau, F, e, twist = np.empty(n), np.empty(6), np.empty(6), np.empty(6)
             status, flags, energy, dof, dev, fast = trajectory_law_step(
-                x0_rows, x0_out, q, dq, robot.rigid_body_args, LAMBDA_REGULARISATION, state.buffers(),
-                _diagonal_args(impedance), const.args, self._memory(q, tau), limits, tau, F, e, twist,
+                x0_rows, x0_out, q, dq, robot.rigid_body_record, LAMBDA_REGULARISATION, state.buffers(),
+                self._diagonal_args(impedance), const.params, self._memory(q, tau), limits, tau, F, e, twist,
             )  # fmt: skip
             if status == codes.X0_NOT_FINITE:
                 return self._safe(q, dq, "non-finite input (q, dq or x0)"), None, x0, _NO_CHECKS
@@ -243,6 +243,11 @@ class ImpedanceLaw:
         twist = np.empty(6)
         found = motion_checks(st.J, dq, out.pose_error, x0.R, limits, twist)
         return out, st, x0, MotionChecks(*found, twist)
+
+    def _diagonal_args(self, Z: CartesianImpedance) -> tuple[object, ...]:
+        """``kernels.law.ImpedanceArgs`` of a diagonal impedance as a plain tuple (K, D: scratch it fills)."""
+        mode = codes.IMPEDANCE_TOOL_DIAGONAL if Z.frame == "tool" else codes.IMPEDANCE_WORLD_DIAGONAL
+        return mode, Z.stiffness, Z.damping_ratio, *self._KD
 
     def _memory(
         self, q: NDArray[np.float64], tau: NDArray[np.float64]
@@ -287,7 +292,7 @@ class ImpedanceLaw:
         """``tau`` within the rate step around the last torque and the absolute limit; sets the flags."""
         prev = self.tau_prev
         tau = np.array(tau, dtype=np.float64)
-        rate_step = self._constants().params.rate_step  # [Nm per cycle]
+        rate_step = self._constants().params[0]["rate_step"]  # [Nm per cycle]
         flags = limit_torque(
             tau, prev if prev is not None else tau, prev is not None, rate_step, self.config.torque_limit
         )
@@ -331,16 +336,10 @@ _NO_CHECKS.twist.setflags(write=False)
 
 @dataclass(frozen=True)
 class _Derived:
-    """Constants derived from a LawConfig: the kernels' LawParams, the same as a plain tuple (as the kernels
-    take it), whether the config has a null-space term, and six zeros."""
+    """Constants derived from a LawConfig: the law kernels' record (``kernels.law.law_params_dtype``),
+    whether the config has a null-space term, and six zeros."""
 
-    params: LawParams
-    args: tuple[object, ...]
+    params: NDArray[np.void]
     nullspace_on: bool
     zero_6: NDArray[np.float64]
 
-
-def _diagonal_args(Z: CartesianImpedance) -> tuple[object, ...]:
-    """``kernels.law.ImpedanceArgs`` of a diagonal impedance as a plain tuple (K, D: scratch it fills)."""
-    mode = codes.IMPEDANCE_TOOL_DIAGONAL if Z.frame == "tool" else codes.IMPEDANCE_WORLD_DIAGONAL
-    return mode, Z.stiffness, Z.damping_ratio, np.empty((6, 6)), np.empty((6, 6))

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from .kernels import rigid_body
 from .kernels.codes import MASS_MATRIX_NOT_PD, MODEL_OK, TASK_INERTIA_NOT_PD
 from .kernels.model import model_terms, task_inertia
-from .kernels.rigid_body import RigidBody
+from .kernels.rigid_body import RigidBody, rigid_body_record
 from .validation import finite_array
 
 DEFAULT_TCP_FRAME = "peg_tip"
@@ -147,7 +147,7 @@ class RobotModel:
         self.tcp_id = fid
         # the model in the layout of the compiled pass (kernels.rigid_body) that evaluates it at every step
         self.rigid_body = rigid_body_params(model, fid)
-        self.rigid_body_args = tuple(self.rigid_body)  # as the kernels take it (a plain tuple)
+        self.rigid_body_record = rigid_body_record(self.rigid_body)  # as model_terms takes it
         self.n = model.nv
         self.joint_names = [model.names[i] for i in range(1, model.njoints)]
         self.effort_limit = np.array(model.effortLimit, dtype=np.float64)
@@ -217,5 +217,5 @@ class RobotModel:
     def update(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> RobotState:
         """Every quantity of :class:`RobotState` at (q, dq), inputs assumed finite with shape (n,)."""
         st = self.new_state(q, dq)
-        status = model_terms(q, dq, self.rigid_body_args, LAMBDA_REGULARISATION, st.buffers())
+        status = model_terms(q, dq, self.rigid_body_record, LAMBDA_REGULARISATION, st.buffers())
         return self.complete(st, status) if status != MODEL_OK else st

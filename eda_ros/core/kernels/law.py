@@ -21,22 +21,28 @@ from .impedance import diagonal_matrices, impedance_wrench, pose_error
 from .linalg import finite
 
 
-class LawParams(NamedTuple):
-    """The law's constants (n joints; x0 axes for the 6 DOF), in the order the kernels unpack them."""
-
-    force_limit_on: bool
-    force_high: np.ndarray  # (6,) [N, Nm] per DOF in x0 axes, 0 = no limit
-    compensate_coriolis: bool  # add C(q, dq) dq
-    compensate_gravity: bool  # add g(q)
-    nullspace_k: np.ndarray  # (n,) [Nm/rad] posture stiffness
-    nullspace_xi: float  # posture damping ratio
-    joint_limit_on: bool
-    lower_margin: np.ndarray  # (n,) [rad] where the avoidance spring starts, above the lower limit
-    upper_margin: np.ndarray  # (n,) [rad] below the upper limit
-    joint_limit_k: float  # [Nm/rad] avoidance stiffness
-    joint_limit_xi: float  # avoidance damping ratio
-    rate_step: np.ndarray  # (n,) [Nm] largest torque change per cycle
-    torque_limit: np.ndarray  # (n,) [Nm]
+def law_params_dtype(n: int) -> np.dtype:
+    """The record of the law's constants for ``n`` joints (x0 axes for the 6 DOF). The kernels take a
+    structured array of one such record (``law``): its fields by name, and one argument that Numba types
+    on its fast path (a tuple would cost each of its arrays there at every call)."""
+    return np.dtype(
+        [
+            ("force_limit_on", np.bool_),
+            ("force_high", np.float64, (6,)),  # [N, Nm] per DOF in x0 axes, 0 = no limit
+            ("compensate_coriolis", np.bool_),  # add C(q, dq) dq
+            ("compensate_gravity", np.bool_),  # add g(q)
+            ("nullspace_k", np.float64, (n,)),  # [Nm/rad] posture stiffness
+            ("nullspace_xi", np.float64),  # posture damping ratio
+            ("joint_limit_on", np.bool_),
+            ("lower_margin", np.float64, (n,)),  # [rad] avoidance starts below it (lower limit + margin)
+            ("upper_margin", np.float64, (n,)),  # [rad] and above it (upper limit - margin)
+            ("joint_limit_k", np.float64),  # [Nm/rad] avoidance stiffness
+            ("joint_limit_xi", np.float64),  # avoidance damping ratio
+            ("rate_step", np.float64, (n,)),  # [Nm] largest torque change per cycle
+            ("torque_limit", np.float64, (n,)),  # [Nm]
+        ],
+        align=True,
+    )
 
 
 class LawMemory(NamedTuple):
@@ -67,24 +73,28 @@ def law_torque(
     dq: np.ndarray,
     F: np.ndarray,
     R0: np.ndarray,
-    law: tuple[Any, ...],
+    law: np.ndarray,
     memory: tuple[Any, ...],
     tau: np.ndarray,
 ) -> int:
     """tau = J^T F + g (+ C dq) + null-space posture + joint-limit avoidance, then limited, into ``tau``.
 
-    ``st``: the model's arrays (model.ModelBuffers); ``law``: LawParams; ``memory``: LawMemory (plain
-    tuples in those orders). ``F`` is clipped in place per DOF in x0 axes to +-force_high where
-    force_high > 0 (when ``force_limit_on``). The null-space torque tau0 = K (q_ns - q) - D dq
-    (D = 2 xi sqrt(K M_ii)) enters as (I - J^T Lambda J M^-1) tau0. Joint-limit avoidance: a spring of
-    ``joint_limit_k`` [Nm/rad] beyond the margins, damped with ratio ``joint_limit_xi``. Then the per-cycle
-    rate step around ``tau_prev`` and the absolute limit. Returns the flag bits; NON_FINITE means ``tau``
-    is unusable (nothing was limited).
+    ``st``: the model's arrays (model.ModelBuffers, a plain tuple in that order); ``law``: the law's
+    constants (:func:`law_params_dtype`); ``memory``: LawMemory (a plain tuple). ``F`` is clipped in place
+    per DOF in x0 axes to +-force_high where force_high > 0 (when ``force_limit_on``). The null-space
+    torque tau0 = K (q_ns - q) - D dq (D = 2 xi sqrt(K M_ii)) enters as (I - J^T Lambda J M^-1) tau0.
+    Joint-limit avoidance: a spring of ``joint_limit_k`` [Nm/rad] beyond the margins, damped with ratio
+    ``joint_limit_xi``. Then the per-cycle rate step around ``tau_prev`` and the absolute limit. Returns
+    the flag bits; NON_FINITE means ``tau`` is unusable (nothing was limited).
     """
     _, _, J, M, nle, g, _, Minv, Lambda = st
-    force_limit_on, force_high, compensate_coriolis, compensate_gravity = law[:4]
-    nullspace_k, nullspace_xi, joint_limit_on, lower_margin, upper_margin = law[4:9]
-    joint_limit_k, joint_limit_xi, rate_step, torque_limit = law[9:]
+    c = law[0]
+    force_limit_on, force_high = c.force_limit_on, c.force_high
+    compensate_coriolis, compensate_gravity = c.compensate_coriolis, c.compensate_gravity
+    nullspace_k, nullspace_xi = c.nullspace_k, c.nullspace_xi
+    joint_limit_on, lower_margin, upper_margin = c.joint_limit_on, c.lower_margin, c.upper_margin
+    joint_limit_k, joint_limit_xi = c.joint_limit_k, c.joint_limit_xi
+    rate_step, torque_limit = c.rate_step, c.torque_limit
     nullspace_on, q_nullspace, tau_prev, has_prev = memory
     n = q.shape[0]
     flags = 0
@@ -206,7 +216,7 @@ def law_step(
     R0: np.ndarray,
     twist0: np.ndarray,
     impedance: tuple[Any, ...],
-    law: tuple[Any, ...],
+    law: np.ndarray,
     memory: tuple[Any, ...],
     tau: np.ndarray,
     F: np.ndarray,
@@ -215,7 +225,8 @@ def law_step(
     """One evaluation of the law at the TCP pose of ``st`` (model.ModelBuffers) and x0 = (p0, R0, twist0):
     pose error into ``e``, wrench into ``F``, torque into ``tau``; returns (flag bits, stored energy [J]).
 
-    ``impedance``: ImpedanceArgs; ``law``: LawParams; ``memory``: LawMemory (plain tuples in those orders).
+    ``impedance``: ImpedanceArgs and ``memory``: LawMemory (plain tuples in those orders); ``law``: the
+    law's constants (:func:`law_params_dtype`).
     """
     p, R, J, _, _, _, _, _, Lambda = st
     mode, stiffness, damping_ratio, K, D = impedance

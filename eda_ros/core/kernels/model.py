@@ -53,17 +53,17 @@ class ModelBuffers(NamedTuple):
 
 @njit(cache=True)
 def model_terms(
-    q: np.ndarray, dq: np.ndarray, body: tuple[Any, ...], reg: float, st: tuple[Any, ...]
+    q: np.ndarray, dq: np.ndarray, body: np.ndarray, reg: float, st: tuple[Any, ...]
 ) -> int:
     """Every array of ``st`` (ModelBuffers) at (q, dq): the TCP pose, J, M, nle, g and C^T dq by
-    :func:`rigid_body.rigid_body_terms` on the model ``body`` (RigidBody), M^-1 and
+    :func:`rigid_body.rigid_body_terms` on the model ``body`` (:func:`rigid_body.rigid_body_record`), M^-1 and
     :func:`task_inertia` (regularisation ``reg``) into ``Minv`` and ``Lambda``. Returns MODEL_OK;
     MASS_MATRIX_NOT_PD (Minv and Lambda not set); TASK_INERTIA_NOT_PD if J M^-1 J^T + reg I is not
     positive definite (Lambda not set)."""
-    parents, frames, axes, inertias, gravity, armature = body
+    b = body[0]
     p, R, J, M, nle, g, ctdq, Minv, Lambda = st
     rigid_body.rigid_body_terms(
-        q, dq, parents, frames, axes, inertias, gravity, armature, p, R, J, M, nle, g, ctdq
+        q, dq, b.parents, b.frames, b.axes, b.inertias, b.gravity, b.armature, p, R, J, M, nle, g, ctdq
     )
     if not spd_inverse(M, Minv):
         return MASS_MATRIX_NOT_PD

@@ -38,7 +38,7 @@ PRISMATIC = 1.0  # axes[:, 3]
 
 
 class RigidBody(NamedTuple):
-    """The model arrays above, in the order the kernels unpack them (``model.model_terms``)."""
+    """The model arrays above, in the order of :func:`rigid_body_terms`' arguments."""
 
     parents: np.ndarray
     frames: np.ndarray
@@ -46,6 +46,27 @@ class RigidBody(NamedTuple):
     inertias: np.ndarray
     gravity: np.ndarray
     armature: np.ndarray
+
+
+def rigid_body_record(body: RigidBody) -> np.ndarray:
+    """``body`` as a structured array of one record with the same fields, as ``model.model_terms`` takes it
+    (one argument that Numba types on its fast path, not six arrays at every call)."""
+    n = body.armature.shape[0]
+    dtype = np.dtype(
+        [
+            ("parents", np.int64, (n + 1,)),
+            ("frames", np.float64, (n + 1, 3, 4)),
+            ("axes", np.float64, (n, 4)),
+            ("inertias", np.float64, (n, 10)),
+            ("gravity", np.float64, (3,)),
+            ("armature", np.float64, (n,)),
+        ],
+        align=True,
+    )
+    record = np.zeros(1, dtype=dtype)
+    for name in RigidBody._fields:
+        record[0][name] = getattr(body, name)
+    return record
 
 
 @njit(cache=True)

@@ -54,11 +54,11 @@ def trajectory_law_step(
     x0: tuple[Any, ...],
     q: np.ndarray,
     dq: np.ndarray,
-    body: tuple[Any, ...],
+    body: np.ndarray,
     reg: float,
     st: tuple[Any, ...],
     impedance: tuple[Any, ...],
-    law: tuple[Any, ...],
+    law: np.ndarray,
     memory: tuple[Any, ...],
     limits: np.ndarray,
     tau: np.ndarray,
@@ -68,7 +68,8 @@ def trajectory_law_step(
 ) -> tuple[int, int, float, int, float, bool]:
     """One controller step in one call: x0 by :func:`compose_trajectory` from ``rows`` into ``x0``, the
     model state at (q, dq) by :func:`model_terms` into ``st``, the law (:func:`law_step`, a diagonal
-    impedance) and :func:`motion_checks`. Every structure is a plain tuple in the order of its NamedTuple.
+    impedance) and :func:`motion_checks`. Every tuple is plain, in the order of its NamedTuple; ``law``
+    is :func:`law.law_params_dtype`'s record.
 
     Returns (status, flags, energy, DOF, deviation, speed exceeded). Status MASS_MATRIX_NOT_PD and
     TASK_INERTIA_NOT_PD are :func:`model_terms`' and stop after it; X0_NOT_FINITE: the law is not run;
