@@ -213,7 +213,7 @@ class ImpedanceLaw:
         ``kernels.step.motion_checks``. Returns (output, model state, x0, checks)."""
         n = self.robot.n
         x0 = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
-        x0_out = tuple(x0)
+        x0_out = x0.buffers()
         diagonal = isinstance(impedance, CartesianImpedance) and impedance.is_diagonal
         if diagonal and q.shape == (n,) and dq.shape == (n,):
             assert isinstance(impedance, CartesianImpedance)

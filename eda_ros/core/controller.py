@@ -30,7 +30,7 @@ from eda_ros.primitives import (
 )
 
 from .control_law import ImpedanceLaw, LawConfig, LawOutput, MotionChecks
-from .impedance import CartesianImpedance, interpolate
+from .impedance import CartesianImpedance, ImpedanceSum, interpolate
 from .robot_model import RobotModel, RobotState
 from .validation import finite_array, non_negative, non_negative_array
 
@@ -117,16 +117,24 @@ class EdaController:
         self.trajectory = None
 
     def warm_up(self) -> None:
-        """One step with a submovement and an oscillation at a generic configuration, then deactivate.
+        """Every compiled call of the loop once at a generic configuration, then deactivate: a step with a
+        submovement and an oscillation (the fused kernel), the law on its own with the impedance as
+        matrices (as after a path-deviation stop or under an impedance sum) and a step at a non-finite
+        joint state (the safe torque).
 
         Loads the compiled kernels now (about 1 s per process on first use) rather than in the first
         control cycle, where a real-time loop or a lockstep simulation would see the delay.
         """
+        n = self.robot.n
         q = self.robot.lower + 0.4 * (self.robot.upper - self.robot.lower)
+        dq = np.zeros(n)
         self.activate(q, 0.0)
         self.add_submovement(Submovement(0.0, 1.0, np.array([0.0, 0.0, 0.001])), 0.0)
         self.add_oscillation(Oscillation(0.0, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.01]), 1.0), 0.0)
-        self.step(q, np.zeros(self.robot.n), 0.001)
+        self.step(q, dq, 0.001)
+        rows = self._require_active().kernel_inputs(0.002)
+        self.law.compute_along(q, dq, rows, ImpedanceSum((self._z_to,)), self._limit_values)
+        self.step(np.full(n, np.nan), dq, 0.003)
         self.deactivate()
         self.events.clear()
 

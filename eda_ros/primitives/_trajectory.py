@@ -86,7 +86,7 @@ class VirtualTrajectory:
             # x0 holds still at the base: nothing to compose
             return TrajectoryPoint(p_base.copy(), R_base.copy(), np.zeros(6), np.zeros(6))
         point = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
-        compose_trajectory(*rows, *point)
+        compose_trajectory(*rows, *point.buffers())
         return point
 
     def kernel_inputs(self, t: float) -> TrajectoryRows:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -18,15 +18,20 @@ from .so3 import exp3_into, left_jacobian_into, left_jacobian_rate_into
 TrajectoryRows = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
-class TrajectoryPoint(NamedTuple):
+@dataclass
+class TrajectoryPoint:
     """x0 at one instant, world frame: position p (3,) [m], orientation R (3, 3), twist (6,) [m/s, rad/s],
     acceleration (6,) [m/s^2, rad/s^2]; twists are LOCAL_WORLD_ALIGNED (at x0, world axes). The kernels
-    write into its arrays (pass ``tuple(point)``: a NamedTuple argument takes Numba's slow typing path)."""
+    write into its arrays (:meth:`buffers`). A dataclass: created at every step, faster than a NamedTuple."""
 
     p: np.ndarray
     R: np.ndarray
     twist: np.ndarray
     accel: np.ndarray
+
+    def buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(p, R, twist, accel) as a plain tuple."""
+        return self.p, self.R, self.twist, self.accel
 
 
 # Oscillation rows of compose_trajectory / oscillation_offset: the envelope at t and the time since the
