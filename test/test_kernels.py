@@ -1,15 +1,18 @@
-"""The kernel package: shared codes, the joint-limit damping parameter, and the warm-up's coverage."""
+"""The kernel package: shared codes, the joint-limit damping parameter, the warm-up's coverage, the cache."""
 
 import json
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from eda_ros.core import kernels
 from eda_ros.core.control_law import ImpedanceLaw, LawConfig
 from eda_ros.core.impedance import CartesianImpedance
-from eda_ros.core.kernels import codes
+from eda_ros.core.kernels import cache, codes
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.primitives import PATTERNS
 
@@ -122,3 +125,33 @@ def test_warm_up_covers_every_specialization_of_the_control_loop():
     assert found["before"]["step.trajectory_law_step"] >= 1
     grown = {k: (found["before"][k], v) for k, v in found["after"].items() if v != found["before"][k]}
     assert not grown, f"kernels compiled after the warm-up (before, after): {grown}"
+
+
+def test_the_kernel_cache_is_dropped_when_any_module_changed(tmp_path):
+    """A kernel's cached machine code includes the kernels it calls from other modules, which Numba does
+    not track: an edit of any module drops the cache of all (and only those of the package)."""
+    pkg, cached = tmp_path / "pkg", tmp_path / "cache"
+    pkg.mkdir()
+    (pkg / "linalg.py").write_text("x = 1\n")
+    (pkg / "law.py").write_text("y = 2\n")
+    cached.mkdir()
+    ours = ["law.law_step-12.py311.nbi", "law.law_step-12.py311.1.nbc", "linalg.finite-3.py311.nbi"]
+    for name in [*ours, "other.f-1.py311.nbi"]:
+        (cached / name).write_text("")
+    assert cache.drop_if_stale(pkg, cached)
+    assert sorted(p.name for p in cached.iterdir()) == [cache.STAMP, "other.f-1.py311.nbi"]
+    for name in ours:
+        (cached / name).write_text("")
+    assert not cache.drop_if_stale(pkg, cached)  # unchanged sources: the cache stays
+    assert all((cached / name).exists() for name in ours)
+    (pkg / "linalg.py").write_text("x = 3\n")  # the callee's module only
+    assert cache.drop_if_stale(pkg, cached)
+    assert not any((cached / name).exists() for name in ours)
+
+
+def test_the_package_cache_carries_the_digest_of_its_sources():
+    pkg = Path(kernels.__file__).parent
+    cache_dir = Path(kernels.step.trajectory_law_step.stats.cache_path)
+    if not os.access(cache_dir, os.W_OK):
+        pytest.skip(f"{cache_dir} is not writable")
+    assert (cache_dir / cache.STAMP).read_text() == cache.source_digest(pkg)
