@@ -110,6 +110,8 @@ class ImpedanceLaw:
         self.q_nullspace = self.config.q_nullspace
         self._derived_for: LawConfig | None = None
         self._KD = np.empty((6, 6)), np.empty((6, 6))  # scratch: (K, D) of a diagonal impedance
+        self._diagonal_for: CartesianImpedance | None = None
+        self._diagonal: tuple[object, ...] = ()
         self._derived: _Derived = self._constants()
 
     def _constants(self) -> _Derived:
@@ -245,9 +247,13 @@ class ImpedanceLaw:
         return out, st, x0, MotionChecks(*found, twist)
 
     def _diagonal_args(self, Z: CartesianImpedance) -> tuple[object, ...]:
-        """``kernels.law.ImpedanceArgs`` of a diagonal impedance as a plain tuple (K, D: scratch it fills)."""
-        mode = codes.IMPEDANCE_TOOL_DIAGONAL if Z.frame == "tool" else codes.IMPEDANCE_WORLD_DIAGONAL
-        return mode, Z.stiffness, Z.damping_ratio, *self._KD
+        """``kernels.law.ImpedanceArgs`` of a diagonal impedance as a plain tuple (K, D: scratch it fills),
+        kept for the last impedance (the same object at every step outside a blend)."""
+        if Z is not self._diagonal_for:
+            mode = codes.IMPEDANCE_TOOL_DIAGONAL if Z.frame == "tool" else codes.IMPEDANCE_WORLD_DIAGONAL
+            self._diagonal = mode, Z.stiffness, Z.damping_ratio, *self._KD
+            self._diagonal_for = Z
+        return self._diagonal
 
     def _memory(
         self, q: NDArray[np.float64], tau: NDArray[np.float64]
