@@ -77,7 +77,7 @@ class ExternalWrenchEstimator:
         dq = finite_vector("dq", dq, n)
         tau = finite_vector("tau_measured", tau_measured, n)
         st = self.robot.update(q, dq)
-        return self._estimate(st.M, st.ctdq, st.g, st.dq, tau, dt, st.J)
+        return self._estimate(st, tau, dt)
 
     def update_from_state(
         self, state: RobotState, tau_measured: NDArray[np.float64], dt: float
@@ -91,31 +91,24 @@ class ExternalWrenchEstimator:
         tau = tau_measured
         if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != (n,):
             tau = finite_array("tau_measured", tau_measured, (n,))
-        return self._estimate(state.M, state.ctdq, state.g, state.dq, tau, dt, state.J)
+        return self._estimate(state, tau, dt)
 
-    def _estimate(
-        self,
-        M: NDArray[np.float64],
-        ctdq: NDArray[np.float64],
-        g: NDArray[np.float64],
-        dq: NDArray[np.float64],
-        tau: NDArray[np.float64],
-        dt: float,
-        J: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
+    def _estimate(self, st: RobotState, tau: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
         """One observer step and its filtered wrench (``kernels.observer.estimate_wrench``); a non-finite
         ``tau`` raises naming ``tau_measured`` and changes nothing. Returns a copy of the wrench (6,)."""
         damping2, alpha = self._constants(dt)
         tau_ext = np.empty(self.robot.n)
+        # kernels.observer.ObserverParams (floats: an int is a specialization of its own), ObserverMemory
+        params = (float(dt), float(self.config.observer_gain), float(damping2), float(alpha))
+        memory = (self._p0, self._integral, self.tau_ext)
         status = observer.estimate_wrench(
-            M, ctdq, g, dq, tau, dt, self.config.observer_gain, self._p0, self._integral,
-            self.tau_ext, tau_ext, J, damping2, alpha, self.wrench,
-        )  # fmt: skip
+            st.M, st.ctdq, st.g, st.J, st.dq, tau, params, memory, tau_ext, self.wrench
+        )
         if status == TORQUE_NOT_FINITE:
             finite_array("tau_measured", tau, (self.robot.n,))  # raises, naming the field
         self.tau_ext = tau_ext
         if status == PSEUDO_INVERSE_SINGULAR:
-            self._filter(self._singular_wrench(J, tau_ext), alpha)
+            self._filter(self._singular_wrench(st.J, tau_ext), alpha)
         return self.wrench.copy()
 
     def update_from_external_torque(

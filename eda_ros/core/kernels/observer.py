@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -44,6 +46,23 @@ def damped_wrench(J: np.ndarray, tau_ext: np.ndarray, damping2: float, F: np.nda
     return True
 
 
+class ObserverParams(NamedTuple):
+    """The observer's constants of one step, in the order the kernels unpack them."""
+
+    dt: float  # [s] since the last step
+    gain: float  # K_O [1/s]
+    damping2: float  # lambda^2 of the damped pseudo-inverse
+    alpha: float  # low-pass coefficient (1 = none)
+
+
+class ObserverMemory(NamedTuple):
+    """What the observer carries from one step to the next, in the order the kernels unpack it."""
+
+    p0: np.ndarray  # (n,) M dq at the start [Nms]
+    integral: np.ndarray  # (n,) advanced in place [Nms]
+    tau_ext_prev: np.ndarray  # (n,) the last residual [Nm]
+
+
 @njit(cache=True)
 def momentum_observer(
     M: np.ndarray,
@@ -51,16 +70,16 @@ def momentum_observer(
     g: np.ndarray,
     dq: np.ndarray,
     tau: np.ndarray,
-    dt: float,
-    gain: float,
-    p0: np.ndarray,
-    integral: np.ndarray,
-    tau_ext_prev: np.ndarray,
+    params: tuple[float, float, float, float],
+    memory: tuple[np.ndarray, np.ndarray, np.ndarray],
     tau_ext: np.ndarray,
 ) -> None:
     """One step of r = K_O (M dq - integral(tau - g + C^T dq + r) dt - p0), ``ctdq`` = C(q, dq)^T dq:
-    ``integral`` is advanced in place with the previous residual ``tau_ext_prev`` (explicit Euler), the new
-    residual goes into ``tau_ext``."""
+    ``params`` and ``memory`` are ObserverParams and ObserverMemory (plain tuples); ``integral`` is
+    advanced in place with the previous residual ``tau_ext_prev`` (explicit Euler), the new residual goes
+    into ``tau_ext``."""
+    dt, gain, _, _ = params
+    p0, integral, tau_ext_prev = memory
     n = dq.shape[0]
     for i in range(n):
         mom = 0.0
@@ -85,27 +104,23 @@ def estimate_wrench(
     M: np.ndarray,
     ctdq: np.ndarray,
     g: np.ndarray,
+    J: np.ndarray,
     dq: np.ndarray,
     tau: np.ndarray,
-    dt: float,
-    gain: float,
-    p0: np.ndarray,
-    integral: np.ndarray,
-    tau_ext_prev: np.ndarray,
+    params: tuple[float, float, float, float],
+    memory: tuple[np.ndarray, np.ndarray, np.ndarray],
     tau_ext: np.ndarray,
-    J: np.ndarray,
-    damping2: float,
-    alpha: float,
     wrench: np.ndarray,
 ) -> int:
     """:func:`momentum_observer`, then the filtered wrench of :func:`damped_wrench` and :func:`low_pass`
-    into ``wrench``. Returns ESTIMATE_OK; TORQUE_NOT_FINITE (nothing changed); PSEUDO_INVERSE_SINGULAR if the
-    pseudo-inverse is singular (observer advanced, ``wrench`` unchanged: the caller solves it another way)."""
+    into ``wrench``. Returns ESTIMATE_OK; TORQUE_NOT_FINITE (nothing changed); PSEUDO_INVERSE_SINGULAR if
+    the pseudo-inverse is singular (observer advanced, ``wrench`` unchanged: the caller solves it another
+    way)."""
     if not finite(tau):
         return TORQUE_NOT_FINITE
-    momentum_observer(M, ctdq, g, dq, tau, dt, gain, p0, integral, tau_ext_prev, tau_ext)
+    momentum_observer(M, ctdq, g, dq, tau, params, memory, tau_ext)
     raw = np.empty(6)
-    if not damped_wrench(J, tau_ext, damping2, raw):
+    if not damped_wrench(J, tau_ext, params[2], raw):
         return PSEUDO_INVERSE_SINGULAR
-    low_pass(raw, alpha, wrench)
+    low_pass(raw, params[3], wrench)
     return ESTIMATE_OK
