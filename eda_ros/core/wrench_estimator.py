@@ -20,7 +20,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from . import _kernels
+from .kernels import observer
+from .kernels.codes import PSEUDO_INVERSE_SINGULAR, TORQUE_NOT_FINITE
 from .robot_model import RobotModel, RobotState
 from .validation import finite_array, finite_vector, non_negative, positive
 
@@ -76,7 +77,7 @@ class ExternalWrenchEstimator:
         dq = finite_vector("dq", dq, n)
         tau = finite_vector("tau_measured", tau_measured, n)
         st = self.robot.update(q, dq)
-        return self._estimate(st.M, st.ctdq, st.g, st.dq, tau, dt, st.J)
+        return self._estimate(st, tau, dt)
 
     def update_from_state(
         self, state: RobotState, tau_measured: NDArray[np.float64], dt: float
@@ -90,31 +91,24 @@ class ExternalWrenchEstimator:
         tau = tau_measured
         if type(tau) is not np.ndarray or tau.dtype != np.float64 or tau.shape != (n,):
             tau = finite_array("tau_measured", tau_measured, (n,))
-        return self._estimate(state.M, state.ctdq, state.g, state.dq, tau, dt, state.J)
+        return self._estimate(state, tau, dt)
 
-    def _estimate(
-        self,
-        M: NDArray[np.float64],
-        ctdq: NDArray[np.float64],
-        g: NDArray[np.float64],
-        dq: NDArray[np.float64],
-        tau: NDArray[np.float64],
-        dt: float,
-        J: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """One observer step and its filtered wrench (``_kernels.estimate_wrench``); a non-finite ``tau``
-        raises naming ``tau_measured`` and changes nothing. Returns a copy of the wrench (6,)."""
+    def _estimate(self, st: RobotState, tau: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """One observer step and its filtered wrench (``kernels.observer.estimate_wrench``); a non-finite
+        ``tau`` raises naming ``tau_measured`` and changes nothing. Returns a copy of the wrench (6,)."""
         damping2, alpha = self._constants(dt)
         tau_ext = np.empty(self.robot.n)
-        status = _kernels.estimate_wrench(
-            M, ctdq, g, dq, tau, dt, self.config.observer_gain, self._p0, self._integral,
-            self.tau_ext, tau_ext, J, damping2, alpha, self.wrench,
-        )  # fmt: skip
-        if status == 1:
+        # kernels.observer.ObserverParams (floats: an int is a specialization of its own), ObserverMemory
+        params = (float(dt), float(self.config.observer_gain), float(damping2), float(alpha))
+        memory = (self._p0, self._integral, self.tau_ext)
+        status = observer.estimate_wrench(
+            st.M, st.ctdq, st.g, st.J, st.dq, tau, params, memory, tau_ext, self.wrench
+        )
+        if status == TORQUE_NOT_FINITE:
             finite_array("tau_measured", tau, (self.robot.n,))  # raises, naming the field
         self.tau_ext = tau_ext
-        if status == 2:
-            self._filter(self._singular_wrench(J, tau_ext), alpha)
+        if status == PSEUDO_INVERSE_SINGULAR:
+            self._filter(self._singular_wrench(st.J, tau_ext), alpha)
         return self.wrench.copy()
 
     def update_from_external_torque(
@@ -131,7 +125,7 @@ class ExternalWrenchEstimator:
         J = pin.computeFrameJacobian(robot.model, self.data, q, robot.tcp_id, pin.LOCAL_WORLD_ALIGNED)
         damping2, alpha = self._constants(dt)
         raw = np.empty(6)
-        if not _kernels.damped_wrench(J, tau_ext, damping2, raw):  # singular J and no damping
+        if not observer.damped_wrench(J, tau_ext, damping2, raw):  # singular J and no damping
             raw = self._singular_wrench(J, tau_ext)
         self._filter(raw, alpha)
         return self.wrench.copy()
@@ -143,7 +137,7 @@ class ExternalWrenchEstimator:
 
     def _filter(self, raw: NDArray[np.float64], alpha: float) -> None:
         """Low-pass ``raw`` into :attr:`wrench` (in place; the update methods return copies)."""
-        _kernels.low_pass(raw, alpha, self.wrench)
+        observer.low_pass(raw, alpha, self.wrench)
 
     def _constants(self, dt: float) -> tuple[float, float]:
         """lambda^2 and the low-pass coefficient, recomputed when the config or dt changes."""

@@ -27,13 +27,46 @@ Layout of the model arrays (n joints, indices 0..n-1 in Pinocchio's order, paren
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from . import _kernels  # a module, not its names: _kernels imports this module too
+from .so3 import rodrigues_into
 
 PRISMATIC = 1.0  # axes[:, 3]
+
+
+class RigidBody(NamedTuple):
+    """The model arrays above, in the order of :func:`rigid_body_terms`' arguments."""
+
+    parents: np.ndarray
+    frames: np.ndarray
+    axes: np.ndarray
+    inertias: np.ndarray
+    gravity: np.ndarray
+    armature: np.ndarray
+
+
+def rigid_body_record(body: RigidBody) -> np.ndarray:
+    """``body`` as a structured array of one record with the same fields, as ``model.model_terms`` takes it
+    (one argument that Numba types on its fast path, not six arrays at every call)."""
+    n = body.armature.shape[0]
+    dtype = np.dtype(
+        [
+            ("parents", np.int64, (n + 1,)),
+            ("frames", np.float64, (n + 1, 3, 4)),
+            ("axes", np.float64, (n, 4)),
+            ("inertias", np.float64, (n, 10)),
+            ("gravity", np.float64, (3,)),
+            ("armature", np.float64, (n,)),
+        ],
+        align=True,
+    )
+    record = np.zeros(1, dtype=dtype)
+    for name in RigidBody._fields:
+        record[0][name] = getattr(body, name)
+    return record
 
 
 @njit(cache=True)
@@ -158,7 +191,7 @@ def rigid_body_terms(
                 S[i, 3 + r] = 0.0
         else:
             # exp([axis]x q): Rodrigues with a = sin q, b = 1 - cos q for a unit axis
-            _kernels._rodrigues_into(
+            rodrigues_into(
                 axes[i, 0], axes[i, 1], axes[i, 2], math.sin(q[i]), 1.0 - math.cos(q[i]), Rq
             )
             for r in range(3):
