@@ -1,6 +1,8 @@
 """Algorithm 1 of the EDA peg-in-hole paper as a state machine driven only by primitives and the wrench.
 
-States (``TRANSITIONS`` is the table a reader can check against the algorithm, line by line):
+States (``TRANSITIONS`` is the table a reader can check against the algorithm, line by line, and the
+table the machine runs: a handler names an event, the table gives the next state, and the next state's
+entry action returns its commands):
 
 - APPROACH (line 1): submovement to the nominal hole centre with the peg inclined; when it is done
   and settled -> SEARCH.
@@ -72,8 +74,8 @@ TRANSITIONS: tuple[tuple[State, str, State, str], ...] = (
     (State.INSERT, "insertion distance travelled", State.JUDGE, "14-20"),
     (State.JUDGE, "depth >= success_depth", State.RETRACT, "judge: success"),
     (State.JUDGE, "depth < success_depth", State.RETRACT, "judge: failure"),
-    (State.RETRACT, "retract finished", State.SUCCEEDED, "retract (success)"),
-    (State.RETRACT, "retract finished", State.FAILED, "retract (failure)"),
+    (State.RETRACT, "retract finished: success", State.SUCCEEDED, "retract (success)"),
+    (State.RETRACT, "retract finished: failure", State.FAILED, "retract (failure)"),
     (State.APPROACH, "timeout", State.FAILED, "-"),
     (State.SEARCH, "timeout", State.FAILED, "-"),
     (State.ALIGN, "timeout", State.FAILED, "-"),
@@ -245,12 +247,14 @@ class Algorithm1Params(SequenceParams):
                     f"max_cartesian_velocity {max_speed:g} m/s"
                 )
 
+
 class Algorithm1(SequenceMachine):
     """The state machine of Algorithm 1. Call :meth:`start` once, then :meth:`update` with every
     observation; both return the commands to send. ``state``, ``reason`` and ``timeline`` describe the
     trial."""
 
     State = State
+    TRANSITIONS = TRANSITIONS
 
     def __init__(self, params: Algorithm1Params, task: TaskFrame) -> None:
         super().__init__(params, task)
@@ -267,11 +271,9 @@ class Algorithm1(SequenceMachine):
             so3.exp3(-self.p["incline_angle"] * axis_world / np.linalg.norm(axis_world)) @ self.task.R_final
         )
 
-    def start(self, obs: Observation) -> list[Command]:
+    # ------------------------------------------------------------------ entry actions
+    def _begin_approach(self, obs: Observation) -> list[Command]:
         """Line 1: approach the nominal hole centre with the peg inclined."""
-        if self.state is not State.IDLE:
-            raise RuntimeError("Algorithm1.start: already started")
-        self._enter(State.APPROACH, obs.t)
         R_inc = self.incline_rotation()
         # the leading edge ends approach_depth below the surface: the tip sits higher by the incline's drop
         lift = self.p["peg_half_width"] * math.sin(self.p["incline_angle"]) - self.p["approach_depth"]
@@ -281,12 +283,7 @@ class Algorithm1(SequenceMachine):
             self._submovement(obs.t, self.p["approach_duration"], frame="world", target=(p_target, R_inc)),
         ]
 
-    def _on_approach(self, obs: Observation, force: float) -> list[Command]:
-        if force >= self.p["force_threshold"]:
-            return self.abort(f"unexpected contact during APPROACH (|F| = {force:.1f} N)", obs.t)
-        if self._busy(obs, self.p["settle_time"]):
-            return []
-        self._enter(State.SEARCH, obs.t)
+    def _begin_search(self, obs: Observation) -> list[Command]:
         return [self._search_step(obs.t)]
 
     def _search_step(self, t: float) -> SendSubmovement:
@@ -296,18 +293,7 @@ class Algorithm1(SequenceMachine):
         down = self.task.axis_in * step * self.p["search_depth_ratio"]
         return self._submovement(t, step / self.p["search_speed"], displacement=lateral + down, frame="world")
 
-    def _on_search(self, obs: Observation, force: float) -> list[Command]:
-        if force >= self.p["force_threshold"]:
-            cmds = self._stop_all()
-            self._enter(State.ALIGN, obs.t)
-            return cmds + self._align(obs)
-        if self._busy(obs):
-            return []
-        if self._searched >= self.p["search_distance"] - SEARCH_TOLERANCE:
-            return self.abort(f"no contact within the search distance {self.p['search_distance']:g} m", obs.t)
-        return [self._search_step(obs.t)]
-
-    def _align(self, obs: Observation) -> list[Command]:
+    def _begin_align(self, obs: Observation) -> list[Command]:
         """Lines 6-13: x0 goes from where it is to the current TCP pose (pressed align_press into the hole)
         while rotating to the final orientation, under the compliant impedance."""
         p_target = obs.p + self.p["align_press"] * self.task.axis_in
@@ -318,10 +304,8 @@ class Algorithm1(SequenceMachine):
             ),
         ]
 
-    def _on_align(self, obs: Observation, force: float) -> list[Command]:
-        if self._busy(obs, self.p["settle_time"]):
-            return []
-        self._enter(State.INSERT, obs.t)
+    def _begin_insert(self, obs: Observation) -> list[Command]:
+        """Lines 14-20: linRel along the hole axis, oscillation about A."""
         dist = self.p["insert_distance"]
         cmds: list[Command] = [
             self._submovement(
@@ -341,16 +325,11 @@ class Algorithm1(SequenceMachine):
             )
         return cmds
 
-    def _on_insert(self, obs: Observation, force: float) -> list[Command]:
-        if force < self.p["force_threshold"] and self._busy(obs):
-            return []
-        cmds = self._stop_all()
-        self._enter(State.JUDGE, obs.t)
-        return cmds + self._judge(obs)
-
-    def _judge(self, obs: Observation) -> list[Command]:
+    def _begin_judge(self, obs: Observation) -> list[Command]:
         self.judge(obs.p)
-        self._enter(State.RETRACT, obs.t)
+        return self._fire("depth >= success_depth" if self.success else "depth < success_depth", obs)
+
+    def _begin_retract(self, obs: Observation) -> list[Command]:
         dist = self.p["retract_distance"]
         if dist <= 0.0:
             self._busy_until = obs.t
@@ -362,12 +341,41 @@ class Algorithm1(SequenceMachine):
             )
         ]
 
-    def _on_judge(self, obs: Observation, force: float) -> list[Command]:
-        return []
+    # ------------------------------------------------------------------ handlers: name the event
+    def _on_approach(self, obs: Observation, force: float) -> list[Command]:
+        if force >= self.p["force_threshold"]:
+            return self._fail("|F| >= force_threshold (contact before the search)",
+                              f"unexpected contact during APPROACH (|F| = {force:.1f} N)", obs)
+        if self._busy(obs, self.p["settle_time"]):
+            return []
+        return self._fire("approach submovement finished and settled", obs)
+
+    def _on_search(self, obs: Observation, force: float) -> list[Command]:
+        if force >= self.p["force_threshold"]:
+            return [*self._stop_all(), *self._fire("|F| >= force_threshold", obs)]
+        if self._busy(obs):
+            return []
+        if self._searched >= self.p["search_distance"] - SEARCH_TOLERANCE:
+            return self._fail("search distance exhausted without contact",
+                              f"no contact within the search distance {self.p['search_distance']:g} m", obs)
+        return [self._search_step(obs.t)]
+
+    def _on_align(self, obs: Observation, force: float) -> list[Command]:
+        if self._busy(obs, self.p["settle_time"]):
+            return []
+        return self._fire("rotation finished and settled", obs)
+
+    def _on_insert(self, obs: Observation, force: float) -> list[Command]:
+        if force >= self.p["force_threshold"]:
+            event = "|F| >= force_threshold"
+        elif self._busy(obs):
+            return []
+        else:
+            event = "insertion distance travelled"
+        return [*self._stop_all(), *self._fire(event, obs)]
 
     def _on_retract(self, obs: Observation, force: float) -> list[Command]:
         if self._busy(obs):
             return []
         self._active_sub = None
-        self._enter(State.SUCCEEDED if self.success else State.FAILED, obs.t)
-        return []
+        return self._fire("retract finished: success" if self.success else "retract finished: failure", obs)

@@ -2,8 +2,10 @@
 state machine that follows its submovements in the controller's reports and judges the depth.
 
 A sequence subclasses :class:`SequenceMachine` with its own ``State`` enum (``SUCCEEDED`` and
-``FAILED`` among them) and one ``_on_<state>`` handler per running state; ``timeout_<state>`` of its
-parameters ends a state as a failure.
+``FAILED`` among them), its ``TRANSITIONS`` table and one ``_on_<state>`` handler per running state. The
+table is what runs: a handler names an event (:meth:`SequenceMachine._fire`), the table gives the next
+state, and that state's entry action ``_begin_<state>`` returns its commands. ``timeout_<state>`` of its
+parameters ends a state as a failure through the table's ``timeout`` event.
 """
 
 from __future__ import annotations
@@ -109,8 +111,22 @@ class SequenceMachine:
     trial; ``success`` / ``partial_success`` are judged on the measured depth (``depth_of``)."""
 
     State: ClassVar[type[StrEnum]]
+    #: (from, event, to, source) rows: what the machine runs (:meth:`_fire`)
+    TRANSITIONS: ClassVar[tuple[tuple[StrEnum, str, StrEnum, str], ...]]
+    _next: ClassVar[dict[tuple[StrEnum, str], StrEnum]]
     #: controller parameters the sequence needs, under the caller's (e.g. a looser path deviation)
     CONTROLLER_VALUES: ClassVar[dict[str, Any]] = {}
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Index ``TRANSITIONS`` by (from, event); an event with two next states is a table error."""
+        super().__init_subclass__(**kwargs)
+        table = cls.__dict__.get("TRANSITIONS")
+        if table is None:
+            return
+        cls._next = {}
+        for a, event, b, _ in table:
+            if cls._next.setdefault((a, event), b) is not b:
+                raise ValueError(f"{cls.__name__}.TRANSITIONS: {a.value} on {event!r} leads to two states")
 
     def __init__(self, params: SequenceParams, task: TaskFrame) -> None:
         self.p = params
@@ -149,13 +165,35 @@ class SequenceMachine:
         self._timeout_key = f"timeout_{name}"
         self._handler = getattr(self, f"_on_{name}", _no_handler)
 
+    def _fire(self, event: str, obs: Observation) -> list[Command]:
+        """Take the transition of ``event`` from the current state (``TRANSITIONS``) and return the new
+        state's entry commands (``_begin_<state>``, none without one)."""
+        to = self._next.get((self.state, event))
+        if to is None:
+            raise RuntimeError(f"{type(self).__name__}: no transition from {self.state.value} on {event!r}")
+        self._enter(to, obs.t)
+        entry: Callable[[Observation], list[Command]] | None = getattr(self, f"_begin_{to.value.lower()}",
+                                                                         None)
+        return entry(obs) if entry is not None else []
+
     def start(self, obs: Observation) -> list[Command]:
-        """Begin the sequence at ``obs``; returns the first commands."""
-        raise NotImplementedError
+        """Begin the sequence at ``obs`` (the table's ``start`` event); returns the first commands."""
+        if self.state.value != "IDLE":
+            raise RuntimeError(f"{type(self).__name__}.start: already started")
+        return self._fire("start", obs)
+
+    def _fail(self, event: str, reason: str, obs: Observation) -> list[Command]:
+        """Fire ``event`` (a transition to FAILED) with ``reason``; ``final_depth``: the depth now.
+        Returns the commands that stop the primitives, then the new state's."""
+        self.reason = reason
+        self.success = False
+        self.final_depth = self.depth
+        return [*self._stop_all(), *self._fire(event, obs)]
 
     def abort(self, reason: str, t: float) -> list[Command]:
-        """End the trial now as a failure with ``reason`` (``final_depth``: the depth at that moment);
-        returns the commands that stop its primitives."""
+        """End the trial now as a failure with ``reason``, from any state (outside the table: the caller
+        cancels or loses its inputs); ``final_depth``: the depth at that moment. Returns the commands
+        that stop its primitives."""
         self.reason = reason
         self.success = False
         self.final_depth = self.depth
@@ -232,7 +270,7 @@ class SequenceMachine:
         self._track(obs)
         timeout = self.p.values.get(self._timeout_key)
         if timeout is not None and obs.t - self._t_state > timeout:
-            return self.abort(f"timeout in {self.state.value} after {timeout:g} s", obs.t)
+            return self._fail("timeout", f"timeout in {self.state.value} after {timeout:g} s", obs)
         out: list[Command] = self._handler(obs, force)
         return out
 

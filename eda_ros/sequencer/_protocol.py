@@ -29,7 +29,6 @@ state, and the next state's entry action returns its commands.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from enum import StrEnum
 
 import numpy as np
@@ -61,7 +60,7 @@ class State(StrEnum):
     FAILED = "FAILED"
 
 
-# (from, event, to, protocol step); timeouts of the moving states end the trial as FAILED (abort)
+# (from, event, to, protocol step)
 TRANSITIONS: tuple[tuple[State, str, State, str], ...] = (
     (State.IDLE, "start", State.START, "to the start pose"),
     (State.START, "moved", State.DESCEND, "1"),
@@ -75,8 +74,9 @@ TRANSITIONS: tuple[tuple[State, str, State, str], ...] = (
     (State.HOLD, "held", State.LIFT, "5: judge"),
     (State.LIFT, "lifted: success", State.SUCCEEDED, "6"),
     (State.LIFT, "lifted: failure", State.FAILED, "6"),
+    *((s, "timeout", State.FAILED, f"timeout_{s.value.lower()}")
+      for s in (State.START, State.DESCEND, State.TOUCH, State.ALIGN, State.INSERT, State.LIFT)),
 )
-_NEXT = {(a, event): b for a, event, b, _ in TRANSITIONS}
 
 
 def _world_z(dz: float) -> NDArray[np.float64]:
@@ -181,6 +181,7 @@ class CampaignProtocol(SequenceMachine):
     with every observation; both return the commands to send."""
 
     State = State
+    TRANSITIONS = TRANSITIONS
     #: the controller's settings this sequence needs: x0 runs up to final_depth + align_overshoot +
     #: insert_distance (131 mm) ahead of a peg that sticks at the entry, and Sunrise applies no path
     #: deviation limit unless the application sets one (the authors' does not)
@@ -191,17 +192,6 @@ class CampaignProtocol(SequenceMachine):
         self.touched = False  # TOUCH ended on the force condition
         d = np.array(params["touch_displacement"], dtype=np.float64)
         self._touch_dir = d / max(float(np.linalg.norm(d)), 1e-12)
-
-    def _fire(self, event: str, obs: Observation) -> list[Command]:
-        """Take the transition of ``event`` from the current state (:data:`TRANSITIONS`) and return the
-        new state's entry commands."""
-        to = _NEXT.get((State(self.state.value), event))
-        if to is None:
-            raise RuntimeError(f"campaign protocol: no transition from {self.state.value} on {event!r}")
-        self._enter(to, obs.t)
-        entry: Callable[[Observation], list[Command]] | None = getattr(self, f"_begin_{to.value.lower()}",
-                                                                         None)
-        return entry(obs) if entry is not None else []
 
     def start_rotation(self) -> NDArray[np.float64]:
         """R of the start pose: the final orientation tilted by ``start_incline`` about the horizontal
@@ -224,12 +214,6 @@ class CampaignProtocol(SequenceMachine):
         return self._submovement(t, duration, displacement=displacement, frame="world")
 
     # ------------------------------------------------------------------ entry actions
-    def start(self, obs: Observation) -> list[Command]:
-        """Begin at ``obs``: to the start pose, position controlled."""
-        if self.state is not State.IDLE:
-            raise RuntimeError("CampaignProtocol.start: already started")
-        return self._fire("start", obs)
-
     def _begin_start(self, obs: Observation) -> list[Command]:
         p = self.task.p + np.array(self.p["start_offset"])
         return [
