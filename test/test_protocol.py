@@ -81,9 +81,6 @@ def test_every_state_in_the_table_and_no_transition_outside_it() -> None:
     seq.start(_obs(0.0))
     with pytest.raises(RuntimeError, match="no transition from START on 'held'"):
         seq._fire("held", _obs(0.0))
-    keys = ProtocolParams.from_values({}).values
-    timed = {k.removeprefix("timeout_").upper() for k in keys if k.startswith("timeout_")}
-    assert timed == {a.value for a, event, *_ in TRANSITIONS if event == "timeout"}
 
 
 def test_a_shallow_peg_is_judged_a_failure_with_partial_success() -> None:

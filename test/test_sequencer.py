@@ -5,6 +5,7 @@ import pytest
 
 from eda_ros.sequencer import (
     ALGORITHM1_SCHEMA,
+    SEQUENCES,
     TRANSITIONS,
     Algorithm1,
     Algorithm1Params,
@@ -47,17 +48,22 @@ def test_transition_table_covers_every_state_and_cites_lines():
 
 
 def test_the_table_is_what_runs():
-    """A handler names an event; an event missing from the table raises, a state's timeout is a row."""
+    """A handler names an event: the table gives the next state; an event missing from it raises."""
     seq = _seq()
     seq.start(_obs(0.0))
     with pytest.raises(RuntimeError, match="no transition from APPROACH on 'rotation finished and settled'"):
         seq._fire("rotation finished and settled", _obs(0.0))
-    keys = Algorithm1Params.from_values({}).values
-    timed = {k.removeprefix("timeout_").upper() for k in keys if k.startswith("timeout_")}
-    assert timed == {a.value for a, event, *_ in TRANSITIONS if event == "timeout"}
     ok = [row for row in TRANSITIONS if row[0] is State.APPROACH and row[2] is State.SEARCH]
     seq._fire(ok[0][1], _obs(0.1))
     assert seq.state is State.SEARCH and seq.timeline[-1] == (0.1, "SEARCH")
+
+
+@pytest.mark.parametrize("name", sorted(SEQUENCES))
+def test_every_timeout_parameter_is_a_row_of_the_table(name):
+    machine, params = SEQUENCES[name]
+    keys = params.from_values({}).values
+    timed = {k.removeprefix("timeout_").upper() for k in keys if k.startswith("timeout_")}
+    assert timed == {a.value for a, event, *_ in machine.TRANSITIONS if event == "timeout"}
 
 
 def test_start_commands_approach_impedance_and_inclined_target():
