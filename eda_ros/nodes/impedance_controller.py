@@ -9,8 +9,9 @@ profile names its own topics, joint names, message types and start-up checks. Su
 ``/eda/controller_state``. A managed (lifecycle) node: configure loads the model and parameters,
 activate sets x0 to the measured pose once the profile's start-up checks pass (state period, external
 wrench), deactivate sends the hold torque and stops commanding (so do a watchdog trip, SIGINT/SIGTERM and an
-exception in the loop). With ``autostart`` (default) it
-configures and activates itself. Time is the stamp of the joint states (sim time or robot time).
+exception in the loop); :mod:`eda_ros.nodes.command_state` names these states and their transitions.
+With ``autostart`` (default) it configures and activates itself. Time is the stamp of the joint states
+(sim time or robot time).
 ``/joint_states`` is taken serialized and read with :mod:`eda_ros.nodes.wire`; in realtime mode by the loop
 thread at its deadline, so the executor thread holds the GIL only briefly and the loop does not wait
 behind a joint-state callback.
@@ -43,6 +44,7 @@ from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_cont
 from eda_ros.core.validation import finite_vector
 from eda_ros.core.velocity import FilteredDifference
 from eda_ros.nodes import convert, spin, wire
+from eda_ros.nodes.command_state import CommandState, check_transition
 from eda_ros.nodes.robot_io import CommandSender, ExternalWrench, FriState
 from eda_ros.nodes.ros_params import check_update, declare_schema, read_schema, refuse_undeclared_overrides
 from eda_ros.nodes.safety import ActivationGate, cap_impedance_limits
@@ -99,10 +101,7 @@ class ImpedanceControllerNode(LifecycleNode):
         self._fri: FriState | None = None  # lbr_fri_ros2_stack: the FRI session and period
         self._gate: ActivationGate | None = None
         self._velocity: FilteredDifference | None = None  # the profile derives velocity from positions
-        self._first_command = False
-        self._commanding = False
-        self._pending_activation = False
-        self._watchdog_tripped = False
+        self._state = CommandState.UNCONFIGURED  # changed by _go alone
         self._tripped_pub = -1e9
         self._backwards = 0
         self._last_arrival = -1e9  # monotonic [s] of the newest joint state handled
@@ -128,6 +127,16 @@ class ImpedanceControllerNode(LifecycleNode):
         return check_update(self, CONTROLLER_SCHEMA, params)
 
     # ----- lifecycle
+    @property
+    def command_state(self) -> CommandState:
+        """What the node does with the robot now (:mod:`eda_ros.nodes.command_state`)."""
+        return self._state
+
+    def _go(self, new: CommandState) -> None:
+        """Lock held (or the loop stopped): enter the command state ``new`` (an allowed transition)."""
+        check_transition(self._state, new)
+        self._state = new
+
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
             profile = load_profile(read_schema(self, CONTROLLER_SCHEMA)["robot_profile"])
@@ -175,6 +184,7 @@ class ImpedanceControllerNode(LifecycleNode):
             self.create_subscription(Cancel, "/eda/cancel", self._guard(self._on_cancel), COMMAND_QOS),
             *(x.subscription for x in (self._external, self._fri) if x is not None),
         ]
+        self._go(CommandState.INACTIVE)
         self.get_logger().info(
             f"configured: robot profile {profile.name}, mode {self.values['mode']}, "
             f"{self.values['rate_hz']:g} Hz, TCP {self.values['tcp_frame']}, state "
@@ -190,7 +200,7 @@ class ImpedanceControllerNode(LifecycleNode):
             if self._sample is not None and (lockstep or self._steady()):
                 self._start_commanding(self._sample)
             else:
-                self._pending_activation = True
+                self._go(CommandState.WAITING)
                 which = "the first" if lockstep else "a steady stream of"
                 self.get_logger().info(f"activated: waiting for {which} /joint_states to set x0")
         if self.values["mode"] == "realtime":
@@ -204,8 +214,7 @@ class ImpedanceControllerNode(LifecycleNode):
         self._stop_loop()
         self._send_hold("deactivated")
         with self._lock:
-            self._commanding = False
-            self._pending_activation = False
+            self._go(CommandState.INACTIVE)
             if self.ctrl is not None:
                 self.ctrl.deactivate()
         self.get_logger().info("deactivated: not commanding")
@@ -222,6 +231,7 @@ class ImpedanceControllerNode(LifecycleNode):
         self._pub_state = None
         self._sender = self._external = self._fri = None
         self.ctrl = None
+        self._go(CommandState.UNCONFIGURED)
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -238,9 +248,9 @@ class ImpedanceControllerNode(LifecycleNode):
         """If commanding: send the hold torque at the last measured q and wait for its delivery, then stop.
         The robot stacks keep applying the last command, so this must be the last one."""
         with self._lock:
-            if not self._commanding or self._sample is None:
+            if not self._state.commanding or self._sample is None:
                 return
-            self._commanding = False
+            self._go(CommandState.HELD)
             try:
                 self._send_hold_locked(self._sample)
                 assert self._sender is not None
@@ -339,8 +349,8 @@ class ImpedanceControllerNode(LifecycleNode):
                     "messages: following it, x0 re-armed at the measured pose"
                 )
                 self._sample = None
-                if self._commanding:
-                    self._pending_activation = True
+                if self._state in (CommandState.ARMED, CommandState.COMMANDING):
+                    self._go(CommandState.REARMING)  # tripped: re-arms on steady states all the same
             self._backwards = 0
             self._seq += 1
             arrival = time.monotonic() if received is None else received
@@ -351,11 +361,13 @@ class ImpedanceControllerNode(LifecycleNode):
             assert self._gate is not None and self._external is not None
             self._gate.note_state(t, self._seq if count is None else count)
             self._external.q = q
-            if self._pending_activation and (self.values.get("mode") == "lockstep" or self._steady()):
+            if self._state.pending and (self.values.get("mode") == "lockstep" or self._steady()):
                 self._start_commanding(self._sample)
-            elif self._pending_activation:
-                self._refuse_if_checks_fail()
-            if self.values.get("mode") == "lockstep" and self._commanding:
+            elif self._state.pending and self._refused():
+                # waiting: refused; re-arming: keeps commanding from the old x0
+                self._go(CommandState.REFUSED if self._state is CommandState.WAITING
+                         else CommandState.COMMANDING)
+            if self.values.get("mode") == "lockstep" and self._state.commanding:
                 now = time.monotonic()
                 if t != self._answered_t or now - self._answered_at > REANSWER_AFTER:
                     self._answered_t, self._answered_at = t, now
@@ -418,55 +430,51 @@ class ImpedanceControllerNode(LifecycleNode):
         self.ctrl.cancel(None if msg.all else {int(i) for i in msg.ids}, t)
 
     # ----- control
-    def _refuse_if_checks_fail(self) -> bool:
-        """Lock held, activation pending: True (and no longer pending) if a start-up check of the robot
-        profile fails; the node then stays quiet until it is deactivated and activated again."""
+    def _refused(self) -> bool:
+        """Lock held, activation pending: True (logged, the caller leaves the pending state) if a start-up
+        check of the robot profile fails."""
         assert self._gate is not None and self._external is not None
         verdict = self._gate.verdict(self._external.wrench, self._external.topic, self._fri)
         if not verdict:
             return False
-        self._pending_activation = False
         self._last_error = f"refused to command: {verdict}"
         self.get_logger().error(f"{self._last_error}; deactivate and activate to try again")
         return True
 
     def _start_commanding(self, sample: _Sample) -> None:
         assert self.ctrl is not None and self._gate is not None and self._external is not None
-        if self._refuse_if_checks_fail():
-            self._commanding = False
+        if self._refused():
+            self._go(CommandState.REFUSED)  # quiet until deactivated and activated again
             return
         if self._gate.verdict(self._external.wrench, self._external.topic, self._fri) is None:
-            self._pending_activation = True  # waiting for the checks' inputs
-            self._commanding = False
+            self._go(CommandState.WAITING)  # for the checks' inputs
             self.get_logger().info(f"waiting for {self._gate.waiting_for}", throttle_duration_sec=1.0)
             return
-        if self._watchdog_tripped:  # the loop saw fresh states, or the source restarted its clock
+        if self._state is CommandState.TRIPPED:  # the loop saw fresh states, or the clock went back
             self.get_logger().warning("joint states are back: re-arming from the measured pose")
         self.ctrl.activate(sample.q, sample.t)
         self._last_state_pub = -1e9
         self._answered_t = -1.0
-        self._commanding = True
-        self._first_command = True
-        self._pending_activation = False
-        self._watchdog_tripped = False
+        self._go(CommandState.ARMED)
         self.get_logger().info("commanding: x0 set to the measured TCP pose")
 
     def _control_step(self, sample: _Sample) -> None:
         assert self.ctrl is not None and self._sender is not None and self._cmd_order is not None
         try:
             out = self.ctrl.step(sample.q, sample.dq, sample.t)
-            if self._first_command:
+            if self._state is CommandState.ARMED:
                 hold = self.ctrl.law.hold_torque(sample.q)
                 error = ActivationGate.first_command(
                     out.law.tau, hold, self.ctrl.law.config.torque_rate_limit, self.ctrl.law.config.dt)
                 if error:
                     raise ValueError(error)
-                self._first_command = False
+                self._go(CommandState.COMMANDING)
         except ValueError as exc:  # a defect, not an input: stop commanding and say so, keep the loop
             self._last_error = f"controller step failed at t = {sample.t:.3f} s: {exc}; stopped commanding"
             self.get_logger().error(self._last_error)
             self._send_hold_locked(sample)
-            self._commanding = False
+            # re-arming: a steady joint state re-arms x0 all the same
+            self._go(CommandState.WAITING if self._state is CommandState.REARMING else CommandState.HELD)
             self._publish_state(sample.t)
             return
         if out.law.error:
@@ -504,7 +512,7 @@ class ImpedanceControllerNode(LifecycleNode):
         enter_realtime_loop(self.values["rt_priority"], self.get_logger())
         deadline = time.monotonic()
         while self._running:
-            if not self._commanding:
+            if not self._state.commanding:
                 self._take_raw_state()
                 time.sleep(period)
                 deadline = time.monotonic()
@@ -518,26 +526,26 @@ class ImpedanceControllerNode(LifecycleNode):
             self._take_raw_state()
             with self._lock:
                 sample = self._sample
-                if sample is None or not self._commanding:
+                if sample is None or not self._state.commanding:
                     continue
                 now = time.monotonic()
                 if now - sample.received > timeout:
-                    if not self._watchdog_tripped:
-                        self._watchdog_tripped = True
+                    if self._state is not CommandState.TRIPPED:
+                        self._go(CommandState.TRIPPED)
                         self._last_error = f"watchdog: no joint states for more than {timeout * 1e3:.0f} ms"
                         self.get_logger().error(
                             f"{self._last_error}; sent the hold torque, stopped commanding")
-                        self._send_hold_locked(sample)  # still _commanding: re-arms when states are back
+                        self._send_hold_locked(sample)  # re-arms when states are back
                         self._tripped_pub = -1e9
                     if now - self._tripped_pub >= 1.0 / self.values["state_publish_rate"]:
                         self._tripped_pub = now  # keep reporting while tripped: silence would look dead
                         self._publish_state(sample.t)
                     continue
-                if self._watchdog_tripped:
+                if self._state is CommandState.TRIPPED:
                     if not self._steady():
                         continue  # states are back, not steady yet
                     self._start_commanding(sample)
-                    if not self._commanding:
+                    if not self._state.commanding:
                         continue  # a start-up check refused or waits
                 self._control_step(sample)
 
@@ -545,9 +553,10 @@ class ImpedanceControllerNode(LifecycleNode):
         out = self._last_out
         if out is None or self._pub_state is None or self.ctrl is None:
             return
+        tripped = self._state is CommandState.TRIPPED
         self._pub_state.publish(
             convert.controller_state_msg(
-                out, t, self.ctrl, self._watchdog_tripped, self._rejected, self._last_error, self._cmd_order
+                out, t, self.ctrl, tripped, self._rejected, self._last_error, self._cmd_order
             )
         )
 
