@@ -93,3 +93,14 @@ def test_console_script_on_path() -> None:
     result = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert "usage" in result.stdout.lower()
+
+
+def test_the_cli_on_path_runs_the_console_script_beside_the_nodes() -> None:
+    """<prefix>/bin/eda-ros runs <prefix>/lib/eda_ros/eda-ros (``ros2 run eda_ros eda-ros``), even with
+    no environment at all."""
+    prefix = Path(get_package_prefix("eda_ros"))
+    assert os.access(prefix / "lib" / "eda_ros" / "eda-ros", os.X_OK)
+    result = subprocess.run([str(prefix / "bin" / "eda-ros"), "--help"], env={}, cwd="/",
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "usage: eda-ros" in result.stdout
