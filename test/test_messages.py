@@ -107,6 +107,7 @@ def test_typesupport_loads(module: str) -> None:
                 type(cls).__import_type_support__()
 
 
+@pytest.mark.slow  # two processes over DDS
 def test_round_trip_between_two_processes(ros_process) -> None:
     """A publisher subprocess and a subscriber here exchange the samples over DDS; all fields equal."""
     publisher = ros_process([TEST_DIR / "sample_publisher.py"], name="sample_publisher")

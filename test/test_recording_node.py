@@ -54,6 +54,7 @@ def _run_and_check(ros_process: Callable[..., object], tmp_path: Path, duration:
         assert channel["topic_type_hash"] == meta["type_description_hash"] != ""
 
 
+@pytest.mark.slow  # real nodes over DDS
 def test_records_every_message_at_1khz(ros_process: Callable[..., object], tmp_path: Path) -> None:
     _run_and_check(ros_process, tmp_path, 3.0)
 

@@ -12,6 +12,8 @@ from ros_helpers import alive
 from eda_ros.trial import TrialSpec, run_trial
 from eda_ros.trial.ros_runner import run_ros_trial
 
+pytestmark = pytest.mark.slow  # real nodes over DDS
+
 
 def test_one_trial_over_dds_inserts_the_square_peg():
     res = run_ros_trial(TrialSpec("square"), timeout=900.0)

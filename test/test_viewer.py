@@ -130,6 +130,7 @@ def _empty_scene_pixels(browser: Browser) -> int:
         server.stop()
 
 
+@pytest.mark.slow  # a real browser
 def test_view_command_shows_the_robot_in_chromium(trial_bag: Path, ros_process, tmp_path: Path) -> None:
     from PIL import Image
 
@@ -151,6 +152,7 @@ def test_view_command_shows_the_robot_in_chromium(trial_bag: Path, ros_process, 
     assert "APPROACH" in text and "time [s]" in text
 
 
+@pytest.mark.slow  # a real browser
 def test_live_trial_view_in_chromium(tmp_path: Path) -> None:
     from eda_ros.visual.viewer import open_view
 
@@ -217,6 +219,7 @@ def test_bag_has_the_visual_topics_at_50_hz(trial_bag: Path) -> None:
     assert visual < js, (visual, js)  # the 50 Hz visual topics add less than the 1 kHz joint states
 
 
+@pytest.mark.slow  # a real browser
 def test_trial_view_command_shows_the_whole_trial(ros_process, tmp_path: Path) -> None:
     import json
 

@@ -27,6 +27,8 @@ from eda_ros.nodes import convert
 from eda_ros.visual.scene import FORCE_SCALE, TRANSLATIONAL_STIFFNESS_SCALE
 from eda_ros_msgs.msg import ControllerState, SequencerState
 
+pytestmark = pytest.mark.slow  # a real node over DDS
+
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 Q = np.array([0.2, 0.6, -0.3, -1.3, 0.4, 0.8, -0.5])
