@@ -127,11 +127,6 @@ class ImpedanceControllerNode(LifecycleNode):
         return check_update(self, CONTROLLER_SCHEMA, params)
 
     # ----- lifecycle
-    @property
-    def command_state(self) -> CommandState:
-        """What the node does with the robot now (:mod:`eda_ros.nodes.command_state`)."""
-        return self._state
-
     def _go(self, new: CommandState) -> None:
         """Lock held (or the loop stopped): enter the command state ``new`` (an allowed transition)."""
         check_transition(self._state, new)
