@@ -51,6 +51,7 @@ def _keys(db: Path) -> list[tuple[int, int]]:
 
 
 @pytest.mark.timeout(300)
+@pytest.mark.slow  # campaigns in worker processes
 def test_campaign_killed_and_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "camp"
     db = out / "campaign.sqlite"
@@ -110,6 +111,7 @@ def _workers(pid: int) -> list[int]:
 
 
 @pytest.mark.timeout(300)
+@pytest.mark.slow  # campaigns in worker processes
 def test_campaign_survives_a_killed_worker(tmp_path: Path) -> None:
     out = tmp_path / "camp"
     proc = subprocess.Popen(
@@ -204,6 +206,7 @@ def test_ray_backend_matches_local_and_survives_a_killed_actor(
 
 
 @pytest.mark.timeout(300)
+@pytest.mark.slow  # campaigns in worker processes
 def test_active_campaign_end_to_end_and_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     config = tmp_path / "active.yaml"
     config.write_text(
@@ -291,6 +294,7 @@ def test_ray_campaign_driver_killed_and_resumed(tmp_path: Path) -> None:
 
 
 @pytest.mark.timeout(300)
+@pytest.mark.slow  # campaigns in worker processes
 def test_workers_die_with_a_killed_driver(tmp_path: Path) -> None:
     """SIGKILL to the driver alone (not its process group): the kernel ends its workers too."""
     proc = subprocess.Popen(
@@ -376,6 +380,7 @@ def test_overrides_of_what_z_sets_are_refused(tmp_path: Path, capsys: pytest.Cap
     assert overrides_for(z, eff.overrides)["align_stiffness"] == [500.0, 400, 400, z["k_A"], 100, 100]
 
 
+@pytest.mark.slow  # campaigns in worker processes
 def test_campaign_records_a_bag_per_trial_and_the_store_keeps_its_path(tmp_path: Path) -> None:
     """--bags DIR: every trial's rosbag2 bag, its path in the store; a bag left by a trial killed in flight
     is replaced when its key runs again; a store made before the bag_path column gets it."""

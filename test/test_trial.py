@@ -95,6 +95,7 @@ def test_cli_trial_json_is_one_object():
     assert data["parameters"]["search_distance"] == 0.004
 
 
+@pytest.mark.slow  # ten eda-ros processes
 def test_sweep_and_demo_refuse_to_overwrite_and_check_before_running(tmp_path):
     out = tmp_path / "sw"
     out.mkdir()
