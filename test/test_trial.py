@@ -98,6 +98,7 @@ def test_cli_trial_json_is_one_object():
     assert "ros_domain_id" not in data and "logs" not in data and data["max_penetration_mm"] >= 0.0
 
 
+@pytest.mark.slow  # ten eda-ros processes
 def test_sweep_and_demo_refuse_to_overwrite_and_check_before_running(tmp_path):
     out = tmp_path / "sw"
     out.mkdir()
