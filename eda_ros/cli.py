@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "success per bin of every parameter of a campaign store, its distance to a reference (real robot)",
     ),
     "view": ("view", "replay a trial bag in a web page: robot, peg, hole, x0, wrench, stiffness"),
+    "params": ("params", "the parameter tables of every component (markdown), generated from their schemas"),
 }
 
 

@@ -1,17 +1,23 @@
 """One validated parameter schema per component, shared by the ROS node, the CLI and the YAML loader.
 
-A :class:`Schema` lists :class:`Param` entries (type, bounds, length, choices, unit, doc). ``validate``
-turns a mapping (YAML, ROS parameters, ``--set key=value`` overrides) into a plain dict of checked
-values; every error is a ``ValueError`` naming the key. Unknown keys are errors too.
+A component declares its parameters once, as a frozen :class:`Config` dataclass whose fields are made by
+:func:`param` (default, description, unit, range, length, choices; the type comes from the annotation).
+From that declaration come its :class:`Schema` (``Config.schema()``: checks mappings such as YAML files,
+ROS parameters and ``--set key=value`` overrides), the typed object the code reads by attribute, the ROS
+parameter declarations (``eda_ros.nodes.ros_params``) and the markdown table of the docs
+(:meth:`Schema.markdown`). Every error is a ``ValueError`` naming the key; unknown keys are errors too.
+This module imports nothing of eda_ros: every layer may use it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import typing
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Self
 
 import yaml
 
@@ -124,8 +130,9 @@ class Schema:
             out[key] = self.params[key].validate(value)
         return out
 
-    def load_yaml(self, path: str | Path) -> dict[str, Any]:
-        """Values from a YAML file, plain (``key: value``) or ROS form (``<node>: ros__parameters:``)."""
+    def load_yaml(self, path: str | Path, overrides_only: bool = False) -> dict[str, Any]:
+        """Values from a YAML file, plain (``key: value``) or ROS form (``<node>: ros__parameters:``):
+        the defaults updated with the file's, or (``overrides_only``) the file's alone, checked."""
         file = Path(path)
         try:
             data = yaml.safe_load(file.read_text()) or {}
@@ -140,6 +147,141 @@ class Schema:
             if isinstance(inner, dict) and "ros__parameters" in inner:
                 data = inner["ros__parameters"] or {}
         try:
-            return self.validate(data)
+            return self.validate(data, {} if overrides_only else None)
         except ValueError as exc:
             raise ValueError(f"{file}: {exc}") from None
+
+
+    def markdown(self) -> str:
+        """The parameters as a markdown table: name, type, default, range, unit, description."""
+        rows = ["| parameter | type | default | range | unit | description |", "|---|---|---|---|---|---|"]
+        for p in self.params.values():
+            kind = p.kind.replace("_list", f"[{p.length}]" if p.length else "[]")
+            rows.append(
+                f"| `{p.name}` | {kind} | `{_yaml(p.default)}` | {_range(p)} | {_cell(p.unit)} | "
+                f"{_cell(p.doc)} |"
+            )
+        return "\n".join(rows) + "\n"
+
+
+def _yaml(value: Any) -> str:
+    """``value`` as in a YAML file (flow style)."""
+    text: str = yaml.safe_dump(value, default_flow_style=True, width=1000)
+    return text.strip().removesuffix("\n...")
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def _range(p: Param) -> str:
+    if p.choices:
+        return ", ".join(p.choices)
+    if p.low is None and p.high is None:
+        return ""
+    low = "" if p.low is None else f"{p.low:g}"
+    high = "" if p.high is None else f"{p.high:g}"
+    return f"{low} … {high}"
+
+
+_META = "eda_ros.param"
+_KINDS = {
+    float: "float",
+    int: "int",
+    bool: "bool",
+    str: "str",
+    tuple[float, ...]: "float_list",
+    tuple[str, ...]: "str_list",
+}
+
+
+@dataclass(frozen=True)
+class _Spec:
+    doc: str
+    unit: str
+    low: float | None
+    high: float | None
+    length: int | None
+    choices: tuple[str, ...] | None
+
+
+def param(
+    default: Any,
+    doc: str,
+    unit: str = "",
+    low: float | None = None,
+    high: float | None = None,
+    length: int | None = None,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
+    """A field of a :class:`Config` dataclass: its default (a list is stored as a tuple), description,
+    unit, range ``[low, high]`` (of every entry of a list), list length and choices of a string."""
+    value = tuple(default) if isinstance(default, list) else default
+    return dataclasses.field(default=value, metadata={_META: _Spec(doc, unit, low, high, length, choices)})
+
+
+class Config:
+    """Base of a component's parameters: subclass it as a frozen dataclass with :func:`param` fields.
+
+    Construction validates every field (``ValueError`` naming it) and stores lists as tuples, so an
+    instance is immutable; :meth:`check` adds a subclass's cross-field checks.
+    """
+
+    #: the component the parameters belong to (the node name where a node reads them)
+    COMPONENT: ClassVar[str]
+    _schemas: ClassVar[dict[type, Schema]] = {}
+
+    @classmethod
+    def schema(cls) -> Schema:
+        """The schema of the fields, in declaration order."""
+        if cls not in Config._schemas:
+            hints = typing.get_type_hints(cls)
+            params = []
+            for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+                spec = f.metadata.get(_META)
+                if spec is None:
+                    raise TypeError(f"{cls.__name__}.{f.name}: declare it with eda_ros.params.param()")
+                kind = _KINDS.get(hints[f.name])
+                if kind is None:
+                    raise TypeError(f"{cls.__name__}.{f.name}: unsupported type {hints[f.name]}")
+                default = list(f.default) if isinstance(f.default, tuple) else f.default
+                params.append(
+                    Param(f.name, kind, default, spec.doc, spec.unit, spec.low, spec.high, spec.length,
+                          spec.choices)
+                )
+            Config._schemas[cls] = Schema(cls.COMPONENT, params)
+        return Config._schemas[cls]
+
+    def __post_init__(self) -> None:
+        for name, p in self.schema().params.items():
+            value = p.validate(getattr(self, name))
+            object.__setattr__(self, name, tuple(value) if isinstance(value, list) else value)
+        self.check()
+
+    def check(self) -> None:
+        """Cross-field checks of a subclass (ValueError naming the field)."""
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any], base: Config | None = None) -> Self:
+        """``values`` (e.g. overrides) over ``base`` (default: the defaults), validated."""
+        merged = cls.schema().validate(values, base.values() if base is not None else None)
+        return cls(**merged)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> Self:
+        """The defaults with the overrides of a YAML file (plain or ROS params form), validated."""
+        file = Path(path)
+        try:
+            return cls.from_values(cls.schema().load_yaml(file))
+        except ValueError as exc:
+            message = str(exc)
+            raise ValueError(message if message.startswith(f"{file}:") else f"{file}: {message}") from None
+
+    def values(self) -> dict[str, Any]:
+        """Every parameter by name, lists as lists (the form of YAML and ROS parameters)."""
+        out = {name: getattr(self, name) for name in self.schema().params}
+        return {name: list(v) if isinstance(v, tuple) else v for name, v in out.items()}
+
+    def replaced(self, overrides: Mapping[str, Any]) -> Self:
+        """This configuration with ``overrides`` in place, validated."""
+        return self.from_values(overrides, self) if overrides else self

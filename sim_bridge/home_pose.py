@@ -1,4 +1,4 @@
-"""Offline derivation of the home configuration ``q_home`` in ``config/sim_bridge.yaml``.
+"""Offline derivation of the home configuration ``SimConfig.q_home`` (``sim_bridge/config.py``).
 
 Run once by hand (``python -m sim_bridge.home_pose``); the controller never uses IK. Solves, with
 Pinocchio, for the arm in the x-z plane (joints 1, 3, 5 fixed at 0: elbow up, no shoulder/wrist roll)

@@ -1,8 +1,9 @@
 """``sim_bridge`` node: the PyBullet iiwa 14 world (``SimWorld``) on ROS 2 topics and services.
 
 Run: ``ros2 run eda_ros sim_bridge`` or ``python -m sim_bridge.node [--gui] [--ros-args -p name:=value]``.
-Parameters: every key of ``sim_bridge.yaml`` (flat names; defaults from that file, found through
-``eda_ros.config_paths``), e.g. ``mode``, ``command_timeout``, ``timestep``, ``torque_noise_std``.
+Parameters: :class:`SimNodeConfig` and every :class:`SimConfig` field (``sim_bridge/config.py``, flat
+names, e.g. ``mode``, ``command_timeout``, ``timestep``, ``torque_noise_std``), with the overrides of
+``config/sim_bridge.yaml`` (found through ``eda_ros.config_paths``) as their defaults.
 
 Publishes (stamps are sim time [s], monotonic across resets; poses and wrenches in frame ``world``):
 - ``/joint_states`` sensor_msgs/JointState, sensor-data QoS: position [rad], velocity [rad/s],
@@ -40,7 +41,6 @@ Modes (parameter ``mode``):
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import sys
 import threading
@@ -50,7 +50,6 @@ from typing import Any
 
 import numpy as np
 import rclpy
-import yaml
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from numpy.typing import NDArray
 from rclpy._rclpy_pybind11 import RCLError
@@ -63,10 +62,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray, Header, String
 
-from eda_ros.config_paths import config_file
 from eda_ros.core import so3
 from eda_ros.core.realtime import (
-    WAKE_SLICE,
     PeriodStats,
     enter_realtime_loop,
     prepare_control_process,
@@ -77,10 +74,10 @@ from eda_ros.core.wrench_estimator import EstimatorConfig, ExternalWrenchEstimat
 from eda_ros.nodes import convert, wire
 from eda_ros.nodes.robot_io import COMMANDING_ACTIVE, message_type, tcp_to_flange
 from eda_ros.nodes.ros_params import declare_schema, read_schema, refuse_undeclared_overrides
-from eda_ros.params import Param, Schema
 from eda_ros.robot_profile import FRI_STATE_TYPE, load_profile
 from eda_ros_msgs.srv import ResetSim, Snapshot
-from sim_bridge.world import JOINT_NAMES, MAX_HOLE_OFFSET, NODE_SECTION, SimConfig, SimWorld, write_png
+from sim_bridge.config import MAX_HOLE_OFFSET, SimConfig, SimNodeConfig, node_schema
+from sim_bridge.world import JOINT_NAMES, SimWorld, write_png
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(
@@ -90,69 +87,6 @@ LOCKSTEP_STALL = 1.0  # [s] lockstep: no command for this long re-publishes the 
 BEHIND_RESYNC_STEPS = 10  # realtime: this many periods late => skip ahead instead of catching up
 LOG_THROTTLE = 1.0  # [s]
 SPIN_TIMEOUT = 0.1  # [s] longest wait of one executor.spin_once (bounds the reaction to SIGINT/SIGTERM)
-
-NODE_PARAMS = (
-    Param("robot_profile", "str", "sim", "the robot stack whose interfaces the bridge speaks: sim, "
-          "kuka_drivers, lbr_fri_ros2_stack (config/robot_profile_<name>.yaml) or a YAML path"),
-    Param("mode", "str", "realtime", "realtime: paced 1 kHz thread; lockstep: one step per command",
-          choices=("realtime", "lockstep")),
-    Param("command_timeout", "float", 0.05, "realtime: an older command => gravity compensation", "s",
-          0.001, 10.0),
-    Param("rt_priority", "int", 80, "realtime: SCHED_FIFO priority of the physics thread, 0 = normal "
-          "scheduler", "", 0, 99),
-    Param("wake_slice", "float", WAKE_SLICE, "realtime: longest sleep of the physics thread, 0 = one "
-          "sleep per step (keeps a virtual CPU from being descheduled by its host)", "s", 0.0, 0.01),
-    Param("idle_publish_rate", "float", 10.0, "lockstep: state rate while waiting for commands", "Hz",
-          0.1, 1000.0),
-    Param("aux_publish_rate", "float", 250.0, "rate of wrench, pose and depth topics", "Hz", 0.1, 10000.0),
-    Param("gui", "bool", False, "PyBullet GUI window (needs a display)"),
-    Param("workpiece", "str", "square", "initial workpiece"),
-    Param("hole_dx", "float", 0.0, "initial hole offset x", "m", -MAX_HOLE_OFFSET, MAX_HOLE_OFFSET),
-    Param("hole_dy", "float", 0.0, "initial hole offset y", "m", -MAX_HOLE_OFFSET, MAX_HOLE_OFFSET),
-    Param("hole_yaw", "float", 0.0, "initial hole yaw offset", "rad", -math.pi, math.pi),
-    Param("seed", "int", 0, "torque sensor noise seed", "", 0, 2**32 - 1),
-    Param("observer_gain", "float", 200.0, "momentum observer gain of the wrench estimate", "1/s", 1.0, 1e4),
-    Param("wrench_cutoff_hz", "float", 20.0, "low-pass of the wrench estimate, 0 = off", "Hz", 0.0, 1e4),
-)
-
-
-def _sim_param(name: str, default: Any, value: Any) -> Param:
-    """A schema entry for a ``SimConfig`` field; the kind follows the dataclass default's type."""
-    if isinstance(default, bool):
-        kind = "bool"
-    elif isinstance(default, int):
-        kind = "int"
-    elif isinstance(default, float):
-        kind = "float"
-    elif isinstance(default, str):
-        kind = "str"
-    else:
-        kind = "float_list"
-    length = len(default) if kind == "float_list" else None
-    p = Param(name, kind, value, f"SimConfig.{name} (see sim_bridge.yaml)", length=length)
-    return dataclasses.replace(p, default=p.validate(value))
-
-
-def build_schema(path: str | Path | None = None) -> Schema:
-    """The node's schema: ``NODE_PARAMS`` and every ``SimConfig`` field, defaults from ``sim_bridge.yaml``."""
-    file = Path(path) if path is not None else config_file("sim_bridge.yaml")
-    data = yaml.safe_load(file.read_text(encoding="utf-8")) or {}
-    node_values = data.get(NODE_SECTION) or {}
-    sim = SimConfig.from_dict(data)
-    base = SimConfig()
-    params = []
-    for p in NODE_PARAMS:
-        default = node_values.get(p.name, p.default)
-        params.append(dataclasses.replace(p, default=p.validate(default)))
-    unknown = set(node_values) - {p.name for p in NODE_PARAMS}
-    if unknown:
-        raise ValueError(f"{file}: unknown key(s) in section {NODE_SECTION!r}: {sorted(unknown)}")
-    for f in dataclasses.fields(SimConfig):
-        value = getattr(sim, f.name)
-        value = list(value) if isinstance(value, tuple) else value
-        params.append(_sim_param(f.name, getattr(base, f.name), value))
-    return Schema("sim_bridge", params)
-
 
 def parse_torque_command(data: Any, n: int = 7) -> NDArray[np.float64]:
     """The torque command (n,) [Nm] from ``Float64MultiArray.data``; ValueError names the problem.
@@ -174,27 +108,27 @@ class SimBridgeNode(Node):
 
     def __init__(self, gui: bool = False) -> None:
         super().__init__("sim_bridge")
-        self.schema = build_schema()
+        self.schema = node_schema()
         declare_schema(self, self.schema)
         refuse_undeclared_overrides(self)
-        self.values = read_schema(self, self.schema)
-        self.profile = load_profile(self.values["robot_profile"])
+        values = read_schema(self, self.schema)
+        self.config = SimNodeConfig.from_values({k: values[k] for k in SimNodeConfig.schema().params})
+        self.sim_config = SimConfig.from_values({k: values[k] for k in SimConfig.schema().params})
+        self.profile = load_profile(self.config.robot_profile)
         if len(self.profile.joint_names) != len(JOINT_NAMES):
             raise ValueError(f"{self.profile.name}: joint_names: expected {len(JOINT_NAMES)} names, got "
                              f"{len(self.profile.joint_names)}")
-        sim_fields = {f.name for f in dataclasses.fields(SimConfig)}
-        self.sim_config = SimConfig.from_dict({k: v for k, v in self.values.items() if k in sim_fields})
-        self.mode: str = self.values["mode"]
+        self.mode: str = self.config.mode
         self.dt = self.sim_config.timestep
-        self._gui = bool(gui or self.values["gui"])
+        self._gui = bool(gui or self.config.gui)
         self.world = SimWorld(self.sim_config, gui=self._gui)
         self.robot = RobotModel.from_urdf(self.sim_config.urdf_path())
         # the node's own model (drop-out gravity compensation, wrench estimate) sees the simulated gravity
         self.robot.model.gravity.linear = np.array([0.0, 0.0, -self.sim_config.gravity])
         self.estimator = ExternalWrenchEstimator(
             self.robot,
-            EstimatorConfig(observer_gain=self.values["observer_gain"],
-                            cutoff_hz=self.values["wrench_cutoff_hz"]),
+            EstimatorConfig(observer_gain=self.config.observer_gain,
+                            cutoff_hz=self.config.wrench_cutoff_hz),
         )
         # load the estimator's compiled kernels now, not in the first physics step (~1 s on first use)
         n = self.robot.n
@@ -206,7 +140,7 @@ class SimBridgeNode(Node):
         self._dropout: bool | None = None
         self._waiting = True  # lockstep: no command since start or reset
         self._last_activity = time.monotonic()
-        self._aux_period = 1.0 / self.values["aux_publish_rate"]
+        self._aux_period = 1.0 / self.config.aux_publish_rate
         self._last_aux = -math.inf  # sim time [s]
         self.steps = 0
         self.rejected = 0
@@ -219,8 +153,8 @@ class SimBridgeNode(Node):
         self._running = False
         self._thread: threading.Thread | None = None
 
-        self._reset_world(self.values["workpiece"], self.values["hole_dx"], self.values["hole_dy"],
-                          self.values["hole_yaw"], None, self.values["seed"])
+        self._reset_world(self.config.workpiece, self.config.hole_dx, self.config.hole_dy,
+                          self.config.hole_yaw, None, self.config.seed)
         prof = self.profile
         self._pub_js = self.create_publisher(JointState, prof.topic(prof.state_topic),
                                              qos_profile_sensor_data)
@@ -252,7 +186,7 @@ class SimBridgeNode(Node):
         self.create_service(ResetSim, "/sim/reset", self._on_reset)
         self.create_service(Snapshot, "/sim/snapshot", self._on_snapshot)
         if self.mode == "lockstep":
-            self.create_timer(1.0 / self.values["idle_publish_rate"], self._on_idle)
+            self.create_timer(1.0 / self.config.idle_publish_rate, self._on_idle)
 
     # ----- lifecycle of the physics thread
     def start(self) -> None:
@@ -266,7 +200,7 @@ class SimBridgeNode(Node):
             return
         self.get_logger().info(
             f"ready: mode {self.mode}, robot profile {self.profile.name}, workpiece "
-            f"{self.values['workpiece']}, dt {self.dt * 1e3:g} ms, "
+            f"{self.config.workpiece}, dt {self.dt * 1e3:g} ms, "
             f"{'GUI' if self._gui else 'headless'}"
         )
         self._publish_state(force_aux=True)
@@ -442,7 +376,7 @@ class SimBridgeNode(Node):
             self.dropouts += 1
             why = "no torque command yet" if math.isinf(age) else f"last command {age * 1e3:.0f} ms old"
             self.get_logger().error(f"command drop-out #{self.dropouts}: {why} (timeout "
-                                    f"{self.values['command_timeout'] * 1e3:.0f} ms); "
+                                    f"{self.config.command_timeout * 1e3:.0f} ms); "
                                     "gravity compensation only")
         elif self._dropout is not None:
             self.get_logger().info("torque commands are back: commanding resumed")
@@ -452,9 +386,9 @@ class SimBridgeNode(Node):
     def _loop(self) -> None:
         """Realtime physics: one step per period on absolute monotonic deadlines."""
         period = self.dt
-        timeout = self.values["command_timeout"]
-        wake_slice = self.values["wake_slice"]
-        enter_realtime_loop(self.values["rt_priority"], self.get_logger())
+        timeout = self.config.command_timeout
+        wake_slice = self.config.wake_slice
+        enter_realtime_loop(self.config.rt_priority, self.get_logger())
         deadline = time.monotonic()
         last_step = -math.inf  # monotonic [s]
         while self._running:

@@ -12,7 +12,6 @@ import os
 import struct
 import tempfile
 import zlib
-from dataclasses import asdict, dataclass
 from operator import itemgetter
 from pathlib import Path
 from typing import Any
@@ -20,10 +19,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from eda_ros.config_paths import config_dir, config_file
 from eda_ros.core._kernels import NON_FINITE, clamped_copy
-from eda_ros.core.robot_model import default_urdf_path
-from eda_ros.core.validation import finite_array, finite_scalar, non_negative, positive
+from eda_ros.core.validation import finite_array, finite_scalar
+from sim_bridge.config import MAX_HOLE_OFFSET, SimConfig
 from sim_bridge.urdf_merge import MergedFrame, merge_fixed_links
 from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_xyzw
 
@@ -52,10 +50,6 @@ PEG_MARKER = "<!-- PEG_COLLISION -->"
 #: default 1 mm would round the chamfer edges. Boxes keep their size (margin inside), convex hulls grow by
 #: it, so the prisms are built inset by it. Box-box contacts ignore margins anyway.
 FIXTURE_MARGIN = 1e-5
-#: Section of ``sim_bridge.yaml`` with the ROS node's own parameters (not part of ``SimConfig``).
-NODE_SECTION = "node"
-#: Largest hole offset from the nominal position along x and y accepted by ``reset`` [m].
-MAX_HOLE_OFFSET = 0.1
 # fields of pb.getJointStates: position, velocity, the velocity motor's torque (the drive friction)
 _JOINT_POSITION, _JOINT_VELOCITY, _MOTOR_TORQUE = itemgetter(0), itemgetter(1), itemgetter(3)
 # The table and the prism fixture are static rigid bodies, not multibodies with a fixed base: the same
@@ -64,119 +58,6 @@ _JOINT_POSITION, _JOINT_VELOCITY, _MOTOR_TORQUE = itemgetter(0), itemgetter(1), 
 # multibodies: as rigid bodies their chamfer edges were found 0.16 mm off (test_sim_world.py).
 _STATIC: dict[str, Any] = {"useMaximalCoordinates": True}
 _CONTACT_DISTANCE = itemgetter(8)  # field of pb.getContactPoints [m], negative = penetration
-
-
-def default_config_path() -> Path:
-    """``sim_bridge.yaml`` in the config directory (source tree or share dir, ``eda_ros.config_paths``)."""
-    return config_file("sim_bridge.yaml")
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """Simulation settings (see ``config/sim_bridge.yaml`` for the meaning and units of each field)."""
-
-    timestep: float = 0.001
-    solver_iterations: int = 50
-    contact_breaking_threshold: float = 0.001
-    gravity: float = 9.81
-    urdf: str = ""
-    workpieces_file: str = "workpieces.yaml"
-    hole_position: tuple[float, float, float] = (0.58, 0.0, 0.15)
-    q_home: tuple[float, ...] = (0.0,) * 7
-    table_half_extents: tuple[float, float, float] = (0.3, 0.4, 0.025)
-    lateral_friction: float = 0.3
-    torque_noise_std: float = 0.0
-    joint_coulomb_friction: tuple[float, ...] = (0.0,) * 7
-    joint_viscous_friction: tuple[float, ...] = (0.0,) * 7
-    track_penetration: bool = True
-    camera_distance: float = 0.45
-    camera_yaw: float = 50.0
-    camera_pitch: float = -25.0
-    cache_dir: str = ""
-    fixture_shapes: str = "prisms"
-
-    def __post_init__(self) -> None:
-        positive("timestep", self.timestep)
-        if self.timestep > 0.01:
-            raise ValueError(f"timestep: at most 0.01 s for stable contact, got {self.timestep!r}")
-        if isinstance(self.solver_iterations, bool) or not isinstance(self.solver_iterations, int) \
-                or self.solver_iterations < 1:
-            raise ValueError(f"solver_iterations: expected an integer >= 1, got {self.solver_iterations!r}")
-        non_negative("gravity", self.gravity)
-        if not 1e-5 <= positive("contact_breaking_threshold", self.contact_breaking_threshold) <= 0.02:
-            raise ValueError("contact_breaking_threshold: must be in [1e-5, 0.02] m, "
-                             f"got {self.contact_breaking_threshold!r}")
-        hole = finite_array("hole_position", self.hole_position, (3,))
-        object.__setattr__(self, "hole_position", tuple(hole))
-        object.__setattr__(self, "q_home", tuple(finite_array("q_home", self.q_home, (7,))))
-        th = finite_array("table_half_extents", self.table_half_extents, (3,))
-        if np.any(th <= 0):
-            raise ValueError(f"table_half_extents: must be > 0, got {self.table_half_extents!r}")
-        object.__setattr__(self, "table_half_extents", tuple(th))
-        non_negative("lateral_friction", self.lateral_friction)
-        if self.fixture_shapes not in ("prisms", "boxes"):
-            raise ValueError(f"fixture_shapes: expected 'prisms' or 'boxes', got {self.fixture_shapes!r}")
-        non_negative("torque_noise_std", self.torque_noise_std)
-        for key in ("joint_coulomb_friction", "joint_viscous_friction"):
-            values = finite_array(key, getattr(self, key), (7,))
-            if np.any(values < 0.0):
-                raise ValueError(f"{key}: every joint's friction must be >= 0, got {getattr(self, key)!r}")
-            object.__setattr__(self, key, tuple(float(v) for v in values))
-        positive("camera_distance", self.camera_distance)
-        finite_scalar("camera_yaw", self.camera_yaw)
-        finite_scalar("camera_pitch", self.camera_pitch)
-
-    @classmethod
-    def from_yaml(cls, path: str | Path | None = None) -> SimConfig:
-        """Load ``config/sim_bridge.yaml`` (or ``path``); unknown keys raise ``ValueError``."""
-        import yaml
-
-        p = Path(path) if path is not None else default_config_path()
-        with p.open("r", encoding="utf-8") as fh:
-            data = yaml.safe_load(fh) or {}
-        return cls.from_dict(data)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> SimConfig:
-        """Flatten the sections of the YAML layout (physics/robot/scene/contact/sensors/render) and build;
-        the ``node`` section belongs to the ``sim_bridge`` node (``sim_bridge/node.py``) and is skipped."""
-        if not isinstance(data, dict):
-            raise ValueError(f"sim_bridge config: expected a mapping, got {data!r}")
-        flat: dict[str, Any] = {}
-        for section, values in data.items():
-            if section == NODE_SECTION:
-                continue
-            if isinstance(values, dict):
-                flat.update(values)
-            else:
-                flat[section] = values
-        known = set(cls.__dataclass_fields__)
-        unknown = set(flat) - known
-        if unknown:
-            raise ValueError(f"sim_bridge config: unknown key(s) {sorted(unknown)}")
-        for key in ("hole_position", "q_home", "table_half_extents", "joint_coulomb_friction",
-                    "joint_viscous_friction"):
-            if key in flat:
-                flat[key] = tuple(flat[key])
-        return cls(**flat)
-
-    def replaced(self, settings: dict[str, Any]) -> SimConfig:
-        """This configuration with ``settings`` (flat keys of this class) in place, validated; an unknown
-        key raises ``ValueError`` naming it."""
-        unknown = set(settings) - set(self.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"simulator: unknown key(s) {sorted(unknown)} "
-                             f"(known: {', '.join(sorted(self.__dataclass_fields__))})")
-        return SimConfig.from_dict({**asdict(self), **settings}) if settings else self
-
-    def resolve(self, rel: str) -> Path:
-        """``rel`` unless absolute, else relative to the config directory (``eda_ros.config_paths``)."""
-        p = Path(rel)
-        return p if p.is_absolute() else config_dir() / p
-
-    def urdf_path(self) -> Path:
-        """The robot URDF: ``urdf`` resolved like :meth:`resolve`, or the shipped iiwa 14 when empty."""
-        return default_urdf_path() if not self.urdf else self.resolve(self.urdf)
 
 
 def _peg_xml(wp: Workpiece, mesh_path: Path | None) -> str:

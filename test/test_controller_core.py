@@ -180,12 +180,13 @@ def test_step_before_activation_is_an_error(robot):
         ctrl.step(Q_HOME, np.zeros(7), 0.0)
 
 
-def test_shipped_controller_config_file_matches_the_schema_defaults():
+def test_shipped_controller_config_file_holds_overrides_of_the_schema_only():
     from eda_ros.config_paths import config_file
     from eda_ros.core.controller_config import CONTROLLER_SCHEMA
 
-    shipped = CONTROLLER_SCHEMA.load_yaml(config_file("impedance_controller.yaml"))
-    assert shipped == CONTROLLER_SCHEMA.defaults()
+    shipped = CONTROLLER_SCHEMA.load_yaml(config_file("impedance_controller.yaml"), overrides_only=True)
+    defaults = CONTROLLER_SCHEMA.defaults()
+    assert not {k for k, v in shipped.items() if v == defaults[k]}, "a default repeated in the file"
 
 
 # ------------------------------------------------------------------------------------------- loop timing

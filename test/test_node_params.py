@@ -17,6 +17,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
+from eda_ros.config_paths import config_file
 from eda_ros.nodes import convert
 from eda_ros.nodes.impedance_controller import ImpedanceControllerNode
 from eda_ros.nodes.primitive_sequencer import PrimitiveSequencerNode, overrides_from_goal
@@ -172,7 +173,7 @@ def test_controller_empty_cancel_and_default_frame(ros_args: list[str]) -> None:
         assert ctrl.trajectory.submovements[0].cancel_time == pytest.approx(0.1)  # type: ignore[union-attr]
         msg = ImpedanceMsg(stiffness=[500.0] * 3 + [50.0] * 3, damping_ratio=[0.7] * 6,
                            max_control_force=[100.0] * 3 + [20.0] * 3)
-        z, *_ = convert.impedance_from_msg(msg, node.values["stiffness_frame"])
+        z, *_ = convert.impedance_from_msg(msg, node.config.stiffness_frame)
         assert z.frame == "world"
         assert convert.impedance_from_msg(msg)[0].frame == "tool"
     finally:
@@ -229,6 +230,15 @@ def test_undeclared_overrides_are_refused_naming_them(name: str, ros_args: list[
     node = NODES[name]()
     assert node.get_parameter("use_sim_time").value is False
     node.destroy_node()
+
+@pytest.mark.parametrize("name", ["sim_bridge", "impedance_controller"])
+def test_shipped_params_files_start_their_nodes(name: str, ros_args: list[str]) -> None:
+    """``config/<node>.yaml`` is a ROS params file of that node: ``--params-file`` takes it."""
+    rclpy.init(args=["--ros-args", "--params-file", str(config_file(f"{name}.yaml"))])
+    node = NODES[name]()
+    assert node.get_parameter("mode").value == "realtime"
+    node.destroy_node()
+
 
 def test_sequencer_names_algorithm1_keys_goal_overrides(ros_args: list[str]) -> None:
     _init(ros_args, force_threshold=-5.0)

@@ -80,7 +80,7 @@ def test_viscous_friction_is_read_by_the_sensor() -> None:
 @pytest.mark.parametrize(
     "key, value, message",
     [
-        ("joint_coulomb_friction", (1.0, -0.1, 0, 0, 0, 0, 0), "joint_coulomb_friction: every joint"),
+        ("joint_coulomb_friction", (1.0, -0.1, 0, 0, 0, 0, 0), r"joint_coulomb_friction\[1\]: must be >= 0"),
         ("joint_viscous_friction", (1.0,) * 6, "joint_viscous_friction"),
         ("joint_coulomb_friction", (float("nan"),) * 7, "joint_coulomb_friction"),
     ],

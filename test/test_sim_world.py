@@ -267,7 +267,7 @@ def test_invalid_reset_arguments(world: SimWorld) -> None:
     with pytest.raises(ValueError, match="timestep"):
         SimConfig(timestep=-1.0)
     with pytest.raises(ValueError, match="unknown"):
-        SimConfig.from_dict({"physics": {"time_step": 0.001}})
+        SimConfig.from_values({"time_step": 0.001})
 
 
 def test_snapshot_and_png(world: SimWorld, tmp_path: Path) -> None:

@@ -49,21 +49,10 @@ def add_sim_settings(parser: argparse.ArgumentParser) -> None:
 
 def sim_config(items: list[str]) -> Any:
     """``SimConfig`` of config/sim_bridge.yaml with the ``--sim`` settings; ValueError names the key."""
-    import yaml
+    from sim_bridge.config import SimConfig
 
-    from sim_bridge.world import SimConfig
-
-    settings: dict[str, Any] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"--sim: {item!r}: expected key=value")
-        try:
-            settings[key.strip()] = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"--sim {key.strip()}: cannot parse {text!r}: {exc}") from None
     try:
-        return SimConfig.from_yaml().replaced(settings)
+        return SimConfig.from_yaml().replaced(SimConfig.schema().parse_overrides(items))
     except ValueError as exc:
         raise ValueError(f"--sim: {exc}") from None
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import hashlib
+import json
 import os
 import sys
 from pathlib import Path
@@ -64,17 +65,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def trial_inputs() -> dict[str, str]:
-    """sha256 (16 hex digits) of the files besides the campaign config that decide a trial: the
-    simulator's config, its workpieces and the robot URDF."""
-    from sim_bridge.world import SimConfig, default_config_path
+    """sha256 (16 hex digits) of what decides a trial besides the campaign config: the simulator's
+    settings (the defaults with the overrides of sim_bridge.yaml), its workpieces file and the robot URDF."""
+    from sim_bridge.config import SimConfig
 
     sim = SimConfig.from_yaml()
-    files = {
-        "sim_bridge.yaml": default_config_path(),
-        "workpieces.yaml": sim.resolve(sim.workpieces_file),
-        "urdf": sim.urdf_path(),
-    }
-    return {name: hashlib.sha256(path.read_bytes()).hexdigest()[:16] for name, path in files.items()}
+    settings = json.dumps(sim.values(), sort_keys=True).encode()
+    files = {"workpieces.yaml": sim.resolve(sim.workpieces_file), "urdf": sim.urdf_path()}
+    digests = {"sim_bridge.yaml": hashlib.sha256(settings).hexdigest()[:16]}
+    digests.update({name: hashlib.sha256(path.read_bytes()).hexdigest()[:16] for name, path in files.items()})
+    return digests
 
 
 def effective_config(

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from eda_ros.core import so3
 from eda_ros.core.controller import ControllerOutput, EdaController, SafetyLimits
-from eda_ros.core.controller_config import CONTROLLER_SCHEMA
+from eda_ros.core.controller_config import ControllerConfig
 from eda_ros.core.impedance import DAMPING_RATIO_RANGE, CartesianImpedance, JointImpedance
 from eda_ros.core.kuka import core_to_xyzabc, xyzabc_index_to_core, xyzabc_to_core
 from eda_ros.core.validation import finite_array, finite_scalar, in_range, non_negative
@@ -37,16 +37,7 @@ from eda_ros_msgs.msg import Submovement as SubmovementMsg
 FRAMES = ("tool", "world")
 
 # The limits the sequencer sends with every impedance: the controller's defaults
-_DEFAULTS = CONTROLLER_SCHEMA.defaults()
-SEQUENCER_LIMITS = {
-    key: _DEFAULTS[key]
-    for key in (
-        "max_path_deviation",
-        "max_cartesian_velocity",
-        "max_cartesian_angular_velocity",
-        "max_control_force",
-    )
-}
+SEQUENCER_LIMITS = ControllerConfig()
 
 
 def stamp_to_seconds(stamp: Time) -> float:
@@ -305,10 +296,10 @@ def command_messages(cmds: list[Command], t: float) -> list[tuple[str, object]]:
         if isinstance(cmd, SetImpedance):
             m = impedance_to_msg(cmd.impedance)
             m.transition_time = cmd.transition
-            m.max_path_deviation = SEQUENCER_LIMITS["max_path_deviation"]
-            m.max_cartesian_velocity = SEQUENCER_LIMITS["max_cartesian_velocity"]
-            m.max_cartesian_angular_velocity = SEQUENCER_LIMITS["max_cartesian_angular_velocity"]
-            m.max_control_force = SEQUENCER_LIMITS["max_control_force"]
+            m.max_path_deviation = list(SEQUENCER_LIMITS.max_path_deviation)
+            m.max_cartesian_velocity = SEQUENCER_LIMITS.max_cartesian_velocity
+            m.max_cartesian_angular_velocity = SEQUENCER_LIMITS.max_cartesian_angular_velocity
+            m.max_control_force = list(SEQUENCER_LIMITS.max_control_force)
             out.append(("/eda/impedance", m))
         elif isinstance(cmd, SendSubmovement):
             s = SubmovementMsg(id=cmd.id, duration=cmd.duration, frame=cmd.frame, start_time=stamp)

@@ -38,7 +38,7 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 
 from eda_ros.core.controller import ControllerOutput, EdaController
-from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
+from eda_ros.core.controller_config import CONTROLLER_SCHEMA, ControllerConfig, build_controller
 from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process, sleep_until
 from eda_ros.core.validation import finite_vector
 from eda_ros.core.velocity import FilteredDifference
@@ -81,7 +81,7 @@ class ImpedanceControllerNode(LifecycleNode):
         refuse_undeclared_overrides(self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.ctrl: EdaController | None = None
-        self.values: dict[str, Any] = {}
+        self.config = ControllerConfig()
         self._lock = threading.Lock()
         self._sample: _Sample | None = None
         # realtime: the newest /joint_states as received (serialized) and when [monotonic s]; the loop
@@ -131,8 +131,9 @@ class ImpedanceControllerNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
             profile = load_profile(read_schema(self, CONTROLLER_SCHEMA)["robot_profile"])
-            self.values = controller_values(read_schema(self, CONTROLLER_SCHEMA), profile)
-            self.ctrl = build_controller(self.values)
+            values = controller_values(read_schema(self, CONTROLLER_SCHEMA), profile)
+            self.config = ControllerConfig.from_values(values)
+            self.ctrl = build_controller(self.config)
             if len(profile.joint_names) != self.ctrl.robot.n:
                 raise ValueError(f"{profile.name}: joint_names: the model has {self.ctrl.robot.n} joints, "
                                  f"the profile names {len(profile.joint_names)}")
@@ -146,11 +147,11 @@ class ImpedanceControllerNode(LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         self.profile = profile
         robot = self.ctrl.robot
-        self._cmd_order = np.array([robot.joint_names.index(n) for n in self.values["joint_names"]])
+        self._cmd_order = np.array([robot.joint_names.index(n) for n in self.config.joint_names])
         self._velocity = (FilteredDifference(robot.n, profile.velocity_cutoff_hz)
                           if profile.derive_velocity else None)
         self._pub_state = self.create_publisher(ControllerState, "/eda/controller_state", 10)
-        realtime = self.values["mode"] == "realtime"
+        realtime = self.config.mode == "realtime"
         self._gate = ActivationGate(profile, check_period=realtime)
         self._subs = [
             self.create_subscription(
@@ -176,8 +177,8 @@ class ImpedanceControllerNode(LifecycleNode):
             *(x.subscription for x in (self._external, self._fri) if x is not None),
         ]
         self.get_logger().info(
-            f"configured: robot profile {profile.name}, mode {self.values['mode']}, "
-            f"{self.values['rate_hz']:g} Hz, TCP {self.values['tcp_frame']}, state "
+            f"configured: robot profile {profile.name}, mode {self.config.mode}, "
+            f"{self.config.rate_hz:g} Hz, TCP {self.config.tcp_frame}, state "
             f"{profile.topic(profile.state_topic)}, command {self._sender.topic} ({profile.command_type})"
         )
         return TransitionCallbackReturn.SUCCESS
@@ -186,15 +187,15 @@ class ImpedanceControllerNode(LifecycleNode):
         prepare_control_process()  # gc.collect() + freeze first: a collection later stalls the loop ~10 ms
         self._take_raw_state()  # realtime: the newest state received while inactive
         with self._lock:
-            lockstep = self.values["mode"] == "lockstep"
+            lockstep = self.config.mode == "lockstep"
             if self._sample is not None and (lockstep or self._steady()):
                 self._start_commanding(self._sample)
             else:
                 self._pending_activation = True
                 which = "the first" if lockstep else "a steady stream of"
                 self.get_logger().info(f"activated: waiting for {which} /joint_states to set x0")
-        if self.values["mode"] == "realtime":
-            self._periods = PeriodStats(1.0 / self.values["rate_hz"])
+        if self.config.mode == "realtime":
+            self._periods = PeriodStats(1.0 / self.config.rate_hz)
             self._running = True
             self._thread = threading.Thread(target=self._loop, name="eda_control_loop", daemon=True)
             self._thread.start()
@@ -344,18 +345,18 @@ class ImpedanceControllerNode(LifecycleNode):
             self._backwards = 0
             self._seq += 1
             arrival = time.monotonic() if received is None else received
-            if arrival - self._last_arrival > self.values["watchdog_timeout"]:
+            if arrival - self._last_arrival > self.config.watchdog_timeout:
                 self._steady_since = arrival
             self._last_arrival = arrival
             self._sample = _Sample(q, dq, t, arrival, self._seq)
             assert self._gate is not None and self._external is not None
             self._gate.note_state(t, self._seq if count is None else count)
             self._external.q = q
-            if self._pending_activation and (self.values.get("mode") == "lockstep" or self._steady()):
+            if self._pending_activation and (self.config.mode == "lockstep" or self._steady()):
                 self._start_commanding(self._sample)
             elif self._pending_activation:
                 self._refuse_if_checks_fail()
-            if self.values.get("mode") == "lockstep" and self._commanding:
+            if self.config.mode == "lockstep" and self._commanding:
                 now = time.monotonic()
                 if t != self._answered_t or now - self._answered_at > REANSWER_AFTER:
                     self._answered_t, self._answered_at = t, now
@@ -363,7 +364,7 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _steady(self) -> bool:
         """Realtime: joint states have arrived for STEADY_TIMEOUTS watchdog timeouts without a gap."""
-        return self._last_arrival - self._steady_since >= STEADY_TIMEOUTS * self.values["watchdog_timeout"]
+        return self._last_arrival - self._steady_since >= STEADY_TIMEOUTS * self.config.watchdog_timeout
 
     def _order_state(self, js: wire.WireJointState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """q, dq in the robot's joint order from a serialized state, joints mapped by the profile's names
@@ -385,18 +386,18 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _on_submovement(self, msg: Submovement, t: float) -> None:
         assert self.ctrl is not None
-        convert.add_submovement_msg(self.ctrl, msg, t, self.values["stale_stamp_tolerance"])
+        convert.add_submovement_msg(self.ctrl, msg, t, self.config.stale_stamp_tolerance)
 
     def _on_oscillation(self, msg: Oscillation, t: float) -> None:
         assert self.ctrl is not None
-        convert.add_oscillation_msg(self.ctrl, msg, t, self.values["stale_stamp_tolerance"])
+        convert.add_oscillation_msg(self.ctrl, msg, t, self.config.stale_stamp_tolerance)
 
     def _on_impedance(self, msg: ImpedanceMsg, t: float) -> None:
         assert self.ctrl is not None
         assert self.profile is not None
         cap_impedance_limits(msg, self.profile)
         z, transition, limits, max_force, nullspace = convert.impedance_from_msg(
-            msg, self.values["stiffness_frame"]
+            msg, self.config.stiffness_frame
         )
         self.ctrl.set_impedance(z, transition, t)
         self.ctrl.set_limits(limits)
@@ -482,7 +483,7 @@ class ImpedanceControllerNode(LifecycleNode):
         if self._periods is not None:  # realtime: the time of this command, before the state message
             self._periods.mark()
         # decimated on the joint-state clock, so lockstep runs publish at the same sim-time rate
-        if sample.t - self._last_state_pub >= 1.0 / self.values["state_publish_rate"] - 1e-9:
+        if sample.t - self._last_state_pub >= 1.0 / self.config.state_publish_rate - 1e-9:
             self._last_state_pub = sample.t
             self._publish_state(sample.t)
 
@@ -498,10 +499,10 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _run_loop(self) -> None:
         """1 kHz loop on absolute deadlines: sleeps of at most wake_slice, then SPIN_BEFORE_DEADLINE spun."""
-        period = 1.0 / self.values["rate_hz"]
-        timeout = self.values["watchdog_timeout"]
-        wake_slice = self.values["wake_slice"]
-        enter_realtime_loop(self.values["rt_priority"], self.get_logger())
+        period = 1.0 / self.config.rate_hz
+        timeout = self.config.watchdog_timeout
+        wake_slice = self.config.wake_slice
+        enter_realtime_loop(self.config.rt_priority, self.get_logger())
         deadline = time.monotonic()
         while self._running:
             if not self._commanding:
@@ -529,7 +530,7 @@ class ImpedanceControllerNode(LifecycleNode):
                             f"{self._last_error}; sent the hold torque, stopped commanding")
                         self._send_hold_locked(sample)  # still _commanding: re-arms when states are back
                         self._tripped_pub = -1e9
-                    if now - self._tripped_pub >= 1.0 / self.values["state_publish_rate"]:
+                    if now - self._tripped_pub >= 1.0 / self.config.state_publish_rate:
                         self._tripped_pub = now  # keep reporting while tripped: silence would look dead
                         self._publish_state(sample.t)
                     continue

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from eda_ros.core.controller import ControllerOutput, EdaController
-from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
+from eda_ros.core.controller_config import ControllerConfig, build_controller
 from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
 from eda_ros.primitives import Oscillation, Submovement
@@ -77,7 +77,7 @@ class TrialSpec:
         if self.sequence not in SEQUENCES:
             raise ValueError(f"sequence: must be one of {', '.join(SEQUENCES)}; got {self.sequence!r}")
         params: SequenceParams = SEQUENCES[self.sequence][1].from_values(self.overrides)
-        params.check_speeds(CONTROLLER_SCHEMA.defaults()["max_cartesian_velocity"] if max_speed is None
+        params.check_speeds(ControllerConfig.max_cartesian_velocity if max_speed is None
                             else max_speed)
         return params
 
@@ -162,8 +162,8 @@ def run_trial(
     """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step; ``bag`` is the directory
     of a rosbag2 bag to write with every step's topics (it must not exist)."""
     machine = SEQUENCES[spec.sequence][0] if spec.sequence in SEQUENCES else SequenceMachine
-    values = CONTROLLER_SCHEMA.validate({**machine.CONTROLLER_VALUES, **(controller_values or {})})
-    params = spec.validate(values["max_cartesian_velocity"])
+    config = ControllerConfig.from_values({**machine.CONTROLLER_VALUES, **(controller_values or {})})
+    params = spec.validate(config.max_cartesian_velocity)
     single_threaded_blas()
     wall0 = time.perf_counter()
     recorder = None
@@ -193,7 +193,7 @@ def run_trial(
     own_world = world is None
     world = world or SimWorld(SimConfig.from_yaml())
     try:
-        result = _run(spec, params, world, values, on_step, wall0)
+        result = _run(spec, params, world, config, on_step, wall0)
     except BaseException:
         if recorder is not None:
             recorder.writer.close()
@@ -210,14 +210,13 @@ def _run(
     spec: TrialSpec,
     params: SequenceParams,
     world: SimWorld,
-    values: dict[str, Any],
+    config: ControllerConfig,
     on_step: StepHook | None,
     wall0: float,
 ) -> TrialResult:
-    """The trial of the validated ``spec`` / ``params`` with the validated controller ``values``."""
+    """The trial of the validated ``spec`` / ``params`` with the controller's ``config``."""
     dt = world.config.timestep
-    values["rate_hz"] = 1.0 / dt
-    ctrl = build_controller(values)
+    ctrl = build_controller(config.replaced({"rate_hz": 1.0 / dt}))
     world.reset(spec.shape, spec.hole_dx, spec.hole_dy, spec.hole_yaw, seed=spec.seed)
     estimator = ExternalWrenchEstimator(ctrl.robot)
     q, dq, _ = world.joint_state()

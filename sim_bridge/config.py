@@ -1,0 +1,202 @@
+"""The parameters of the simulator (:class:`SimConfig`) and of its ROS node (:class:`SimNodeConfig`), and
+``config/sim_bridge.yaml``, a ROS params file of the ``sim_bridge`` node holding overrides of both.
+
+ROS-free: the in-process trial and the campaign read the same file as the node. SI units; positions in
+the world frame (robot base at the origin, z up).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Self
+
+from eda_ros.config_paths import config_dir, config_file
+from eda_ros.core.realtime import WAKE_SLICE
+from eda_ros.core.robot_model import default_urdf_path
+from eda_ros.params import Config, Schema, param
+
+#: The node (and ROS params section) name of the simulator.
+NODE_NAME = "sim_bridge"
+#: Largest hole offset from the nominal position along x and y accepted by ``reset`` [m].
+MAX_HOLE_OFFSET = 0.1
+
+
+def default_config_path() -> Path:
+    """``sim_bridge.yaml`` in the config directory (source tree or share dir, ``eda_ros.config_paths``)."""
+    return config_file("sim_bridge.yaml")
+
+
+@dataclass(frozen=True)
+class SimConfig(Config):
+    """Simulation settings of ``SimWorld``, validated on construction."""
+
+    COMPONENT = NODE_NAME
+
+    timestep: float = param(0.001, "fixed physics step (1 kHz, as the iiwa FRI loop)", "s", 1e-5, 0.01)
+    solver_iterations: int = param(
+        50, "PGS iterations per step: box-box contact stable, peak penetration < 0.1 mm", "", 1, 10000
+    )
+    # Bullet keeps persistent contact points until they drift this far (its default 0.02). With 0.02 stale
+    # points (e.g. with the 45 deg chamfer normal) survive while the peg slides down and jam mesh pegs at
+    # the chamfer; 0.001 and 0.0001 let all four pegs insert (test/test_sim_world.py). 0.0001 also keeps
+    # the walls 0.07-0.1 mm away out of the manifold: circle 62 -> 4 contacts, 394 -> 115 us/step
+    # (bench/sim_step.py).
+    contact_breaking_threshold: float = param(
+        0.0001, "distance at which Bullet drops a persistent contact point", "m", 1e-5, 0.02
+    )
+    gravity: float = param(9.81, "gravity along -z", "m/s^2", 0.0)
+    urdf: str = param(
+        "",
+        "robot URDF, absolute or relative to the config directory; empty = the shipped iiwa 14 "
+        "(the peg geometry is inserted per workpiece)",
+    )
+    workpieces_file: str = param(
+        "workpieces.yaml", "the workpieces, absolute or relative to the config directory"
+    )
+    hole_position: tuple[float, ...] = param(
+        [0.58, 0.0, 0.15], "nominal hole entry centre (top surface) in the world", "m", length=3
+    )
+    # Home: peg vertical (tip z = world -z, tip x = world -x), tip 40 mm above the nominal hole entry,
+    # arm in the x-z plane, elbow up, cond(J_tip) = 8.3, joint 4 at -90 deg (0.53 rad from its limit).
+    # Obtained offline with `python -m sim_bridge.home_pose` (Pinocchio Gauss-Newton IK on joints 2, 4, 6, 7).
+    q_home: tuple[float, ...] = param(
+        [0.0, 0.765942938, 0.0, -1.568784421, 0.0, 0.806865295, 0.0],
+        "home joint positions: peg vertical, tip 40 mm above the nominal hole entry",
+        "rad",
+        length=7,
+    )
+    table_half_extents: tuple[float, ...] = param(
+        [0.3, 0.4, 0.025], "table box; its top carries the fixture", "m", 1e-4, 10.0, 3
+    )
+    # PLA on PLA ~0.3; set on the peg, the fixture's is 1 (Bullet multiplies the pair's coefficients)
+    lateral_friction: float = param(0.3, "Coulomb coefficient peg-fixture/table", "", 0.0, 10.0)
+    torque_noise_std: float = param(
+        0.0, "std of Gaussian joint torque sensor noise (seeded by reset(seed)), 0 = none", "Nm", 0.0, 100.0
+    )
+    # Friction in each joint's drive, on the motor side of the joint torque sensors: the sensors
+    # (tau_measured) read the torque after it. 0 = ideal drives.
+    joint_coulomb_friction: tuple[float, ...] = param(
+        [0.0] * 7, "per joint drive: a stiction brake of this size", "Nm", 0.0, 1e3, 7
+    )
+    joint_viscous_friction: tuple[float, ...] = param(
+        [0.0] * 7, "per joint drive: viscous friction", "Nm s/rad", 0.0, 1e3, 7
+    )
+    track_penetration: bool = param(
+        True, "record the max penetration at every step (one getContactPoints call per step)"
+    )
+    camera_distance: float = param(
+        0.45, "TinyRenderer camera distance from the target (the hole entry)", "m", 1e-3, 100.0
+    )
+    camera_yaw: float = param(50.0, "TinyRenderer camera yaw", "deg", -360.0, 360.0)
+    camera_pitch: float = param(-25.0, "TinyRenderer camera pitch", "deg", -90.0, 90.0)
+    cache_dir: str = param("", "generated URDF/OBJ files; empty = <tmp>/eda_ros_sim_bridge")
+    fixture_shapes: str = param(
+        "prisms",
+        "prisms: one convex hull per hole side, fastest for mesh pegs; boxes: wall, chamfer and top boxes "
+        "per side (costs: bench/sim_step.py)",
+        choices=("prisms", "boxes"),
+    )
+
+    @classmethod
+    def from_yaml(cls, path: str | Path | None = None) -> Self:
+        """The defaults with the overrides of ``config/sim_bridge.yaml`` (or ``path``); a key of neither
+        this class nor :class:`SimNodeConfig` raises ``ValueError`` naming it."""
+        overrides = file_overrides(path)
+        return cls.from_values({k: v for k, v in overrides.items() if k in cls.schema().params})
+
+    def replaced(self, overrides: Any) -> Self:
+        """This configuration with ``overrides`` (keys of this class) in place, validated; an unknown key
+        raises ``ValueError`` naming it."""
+        unknown = set(overrides) - set(self.schema().params)
+        if unknown:
+            raise ValueError(f"simulator: unknown key(s) {sorted(unknown)} "
+                             f"(known: {', '.join(self.schema().params)})")
+        return super().replaced(overrides)
+
+    def resolve(self, rel: str) -> Path:
+        """``rel`` unless absolute, else relative to the config directory (``eda_ros.config_paths``)."""
+        p = Path(rel)
+        return p if p.is_absolute() else config_dir() / p
+
+    def urdf_path(self) -> Path:
+        """The robot URDF: ``urdf`` resolved like :meth:`resolve`, or the shipped iiwa 14 when empty."""
+        return default_urdf_path() if not self.urdf else self.resolve(self.urdf)
+
+
+@dataclass(frozen=True)
+class SimNodeConfig(Config):
+    """The ``sim_bridge`` node's own parameters (the simulator's are :class:`SimConfig`)."""
+
+    COMPONENT = NODE_NAME
+
+    robot_profile: str = param(
+        "sim",
+        "the robot stack whose interfaces the bridge speaks: sim, kuka_drivers, lbr_fri_ros2_stack "
+        "(config/robot_profile_<name>.yaml) or a YAML path",
+    )
+    mode: str = param(
+        "realtime",
+        "realtime: wall-clock paced 1 kHz thread; lockstep: one physics step per torque command",
+        choices=("realtime", "lockstep"),
+    )
+    command_timeout: float = param(
+        0.05, "realtime: an older command => gravity compensation only (drop-out, logged)", "s", 0.001, 10.0
+    )
+    rt_priority: int = param(
+        80,
+        "realtime: SCHED_FIFO priority of the physics thread, 0 = normal scheduler (needs root, "
+        "CAP_SYS_NICE or an rtprio limit, else a warning and normal)",
+        "",
+        0,
+        99,
+    )
+    wake_slice: float = param(
+        WAKE_SLICE,
+        "realtime: longest sleep of the physics thread, 0 = one sleep per step (keeps a virtual CPU from "
+        "being descheduled by its host)",
+        "s",
+        0.0,
+        0.01,
+    )
+    idle_publish_rate: float = param(
+        10.0, "lockstep: state rate before the first command (and after a reset)", "Hz", 0.1, 1000.0
+    )
+    aux_publish_rate: float = param(
+        250.0,
+        "rate of /eda/external_wrench, /sim/contact_wrench, /sim/peg_pose, the depth (<= 1/timestep)",
+        "Hz",
+        0.1,
+        10000.0,
+    )
+    gui: bool = param(False, "PyBullet GUI window (needs a display)")
+    workpiece: str = param("square", "initial workpiece (as /sim/reset)")
+    hole_dx: float = param(0.0, "initial hole offset x", "m", -MAX_HOLE_OFFSET, MAX_HOLE_OFFSET)
+    hole_dy: float = param(0.0, "initial hole offset y", "m", -MAX_HOLE_OFFSET, MAX_HOLE_OFFSET)
+    hole_yaw: float = param(0.0, "initial hole yaw offset", "rad", -math.pi, math.pi)
+    seed: int = param(0, "torque sensor noise seed", "", 0, 2**32 - 1)
+    observer_gain: float = param(200.0, "momentum observer gain of the wrench estimate", "1/s", 1.0, 1e4)
+    wrench_cutoff_hz: float = param(20.0, "low-pass of the wrench estimate, 0 = off", "Hz", 0.0, 1e4)
+
+
+#: Every parameter of the node: its own, then the simulator's (flat names).
+SIM_BRIDGE_SCHEMA = Schema(
+    NODE_NAME, [*SimNodeConfig.schema().params.values(), *SimConfig.schema().params.values()]
+)
+
+
+def file_overrides(path: str | Path | None = None) -> dict[str, Any]:
+    """The checked overrides of ``config/sim_bridge.yaml`` (or ``path``): keys of
+    :data:`SIM_BRIDGE_SCHEMA`."""
+    file = Path(path) if path is not None else default_config_path()
+    return SIM_BRIDGE_SCHEMA.load_yaml(file, overrides_only=True)
+
+
+def node_schema(path: str | Path | None = None) -> Schema:
+    """:data:`SIM_BRIDGE_SCHEMA` with the defaults of ``config/sim_bridge.yaml`` (or ``path``)."""
+    overrides = file_overrides(path)
+    return Schema(
+        NODE_NAME,
+        [replace(p, default=overrides.get(p.name, p.default)) for p in SIM_BRIDGE_SCHEMA.params.values()],
+    )
