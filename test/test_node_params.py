@@ -125,7 +125,7 @@ def test_goal_override_index_on_a_scalar_is_refused() -> None:
 def test_sequencer_final_orientation_parameter(ros_args: list[str]) -> None:
     _init(ros_args, final_orientation="[0.0,1.0,0.0,0.0]")
     node = PrimitiveSequencerNode()
-    assert node.values["final_orientation"] == [0.0, 1.0, 0.0, 0.0]
+    assert node.config.final_orientation == (0.0, 1.0, 0.0, 0.0)
     node.destroy_node()
     rclpy.shutdown()
     rclpy.init(args=["--ros-args", "-p", "final_orientation:=[0.0,1.0,0.0]"])
@@ -137,7 +137,7 @@ def test_sequencer_watchdog_ends_a_trial_when_the_controller_falls_silent(ros_ar
     _init(ros_args, controller_timeout=0.2)
     node = PrimitiveSequencerNode()
     try:
-        assert node.values["final_orientation"] == []
+        assert node.config.final_orientation == ()
         R = np.diag([-1.0, 1.0, -1.0])
         obs = Observation(1.0, np.array([0.58, 0.0, 0.19]), R, np.zeros(6))
         seq = Algorithm1(Algorithm1Params.from_values({}), TaskFrame(np.array([0.58, 0.0, 0.15]), R))

@@ -15,6 +15,7 @@ import json
 import math
 import threading
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -30,7 +31,7 @@ from rclpy.task import Future
 from eda_ros.core import so3
 from eda_ros.nodes import convert, spin
 from eda_ros.nodes.ros_params import declare_schema, read_schema, refuse_undeclared_overrides
-from eda_ros.params import Param, Schema
+from eda_ros.params import Config, param
 from eda_ros.sequencer import (
     ALGORITHM1_SCHEMA,
     Algorithm1,
@@ -53,56 +54,43 @@ LATEST_ONLY = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=qos_profile_sensor_data.durability
 )
 
-NODE_SCHEMA = Schema(
-    "primitive_sequencer",
-    [
-        Param(
-            "hole_position",
-            "float_list",
-            [0.58, 0.0, 0.15],
-            "nominal hole entry centre in world",
-            "m",
-            -5.0,
-            5.0,
-            3,
-        ),
-        Param(
-            "final_orientation",
-            "float_list",
-            [],
-            "TCP quaternion x y z w of the aligned peg; empty = the TCP orientation when the goal arrives",
-        ),
-        Param("shape", "str", "", "workpiece name recorded in the trial result"),
-        Param(
-            "wrench_timeout",
-            "float",
-            0.1,
-            "a goal fails if the wrench estimate is older than this",
-            "s",
-            0.001,
-            10.0,
-        ),
-        Param(
-            "controller_timeout",
-            "float",
-            5.0,
-            "a running trial fails if no /eda/controller_state arrives for this long (wall clock)",
-            "s",
-            0.1,
-            600.0,
-        ),
-        Param(
-            "state_timeout",
-            "float",
-            30.0,
-            "a goal waits this long (wall clock) for /eda/controller_state, a fresh wrench estimate and the "
-            "controller's command subscriptions",
-            "s",
-            0.0,
-            600.0,
-        ),
-    ],
-)
+@dataclass(frozen=True)
+class SequencerNodeConfig(Config):
+    """The primitive_sequencer's own parameters (Algorithm 1's are per-goal overrides), validated."""
+
+    COMPONENT = "primitive_sequencer"
+
+    hole_position: tuple[float, ...] = param(
+        [0.58, 0.0, 0.15], "nominal hole entry centre in world", "m", -5.0, 5.0, 3
+    )
+    final_orientation: tuple[float, ...] = param(
+        [], "TCP quaternion x y z w of the aligned peg; empty = the TCP orientation when the goal arrives"
+    )
+    shape: str = param("", "workpiece name recorded in the trial result")
+    wrench_timeout: float = param(
+        0.1, "a goal fails if the wrench estimate is older than this", "s", 0.001, 10.0
+    )
+    controller_timeout: float = param(
+        5.0, "a running trial fails if no /eda/controller_state arrives for this long (wall clock)", "s",
+        0.1, 600.0,
+    )
+    state_timeout: float = param(
+        30.0,
+        "a goal waits this long (wall clock) for /eda/controller_state, a fresh wrench estimate and the "
+        "controller's command subscriptions",
+        "s",
+        0.0,
+        600.0,
+    )
+
+    def check(self) -> None:
+        """The final orientation is empty or a unit quaternion."""
+        q = self.final_orientation
+        if q and (len(q) != 4 or abs(float(np.linalg.norm(q)) - 1.0) > 1e-3):
+            raise ValueError(f"final_orientation: expected [] or a unit quaternion x y z w, got {list(q)}")
+
+
+NODE_SCHEMA = SequencerNodeConfig.schema()
 
 
 def overrides_from_goal(keys: list[str], values: list[float]) -> dict[str, Any]:
@@ -142,10 +130,7 @@ class PrimitiveSequencerNode(Node):
         refuse_undeclared_overrides(
             self, "Algorithm 1 parameters are per-goal overrides of /eda/assemble (override_keys/values)"
         )
-        self.values = read_schema(self, NODE_SCHEMA)
-        q = self.values["final_orientation"]
-        if q and (len(q) != 4 or abs(float(np.linalg.norm(q)) - 1.0) > 1e-3):
-            raise ValueError(f"final_orientation: expected [] or a unit quaternion x y z w, got {q}")
+        self.config = SequencerNodeConfig.from_values(read_schema(self, NODE_SCHEMA))
         self._lock = threading.Lock()
         self._seq: Algorithm1 | None = None
         self._goal_handle: ServerGoalHandle | None = None
@@ -196,7 +181,7 @@ class PrimitiveSequencerNode(Node):
             silent = time.monotonic() - self._state_wall
             if gh is not None and gh.is_cancel_requested:
                 cmds = seq.abort("cancelled by the client", obs.t)
-            elif silent > self.values["controller_timeout"]:
+            elif silent > self.config.controller_timeout:
                 cmds = seq.abort(f"no /eda/controller_state for {silent:.1f} s (wall clock)", obs.t)
             else:
                 return
@@ -245,7 +230,7 @@ class PrimitiveSequencerNode(Node):
             gh = self._goal_handle
             if gh is not None and gh.is_cancel_requested:
                 cmds = seq.abort("cancelled by the client", t)
-            elif t - self._wrench_t > self.values["wrench_timeout"]:
+            elif t - self._wrench_t > self.config.wrench_timeout:
                 cmds = seq.abort(f"no /eda/external_wrench for {t - self._wrench_t:.3f} s", t)
             else:
                 cmds = seq.update(obs)
@@ -269,7 +254,7 @@ class PrimitiveSequencerNode(Node):
         if obs is None:
             return "no /eda/controller_state received"
         age = obs.t - self._wrench_t
-        if age > self.values["wrench_timeout"]:
+        if age > self.config.wrench_timeout:
             what = "received" if self._wrench_t < 0.0 else f"newer than {age:.3f} s"
             return f"no /eda/external_wrench {what}"
         return ""
@@ -285,14 +270,14 @@ class PrimitiveSequencerNode(Node):
             "subscriptions"
         )
         timer = self.create_timer(
-            max(self.values["state_timeout"], 1e-3), lambda: ready.done() or ready.set_result(False)
+            max(self.config.state_timeout, 1e-3), lambda: ready.done() or ready.set_result(False)
         )
         await ready
         self.destroy_timer(timer)
         with self._lock:
             self._ready = None
             missing = self._missing_inputs()
-        return f"{missing} within {self.values['state_timeout']:g} s" if missing else ""
+        return f"{missing} within {self.config.state_timeout:g} s" if missing else ""
 
     def _send(self, cmds: list[Command]) -> None:
         # start time 0 = on receipt: this node may lag the controller's clock (a lockstep simulation runs
@@ -305,7 +290,7 @@ class PrimitiveSequencerNode(Node):
 
     def _finish(self, seq: Algorithm1, t: float) -> None:
         res = TrialResult(
-            shape=self.values["shape"],
+            shape=self.config.shape,
             success=seq.success,
             partial_success=seq.partial_success,
             reason=seq.reason,
@@ -334,9 +319,9 @@ class PrimitiveSequencerNode(Node):
         with self._lock:
             obs = self._last_obs
             assert obs is not None
-            q = self.values["final_orientation"]
+            q = self.config.final_orientation
             R_final = so3.quat_to_matrix(np.array(q) / np.linalg.norm(q)) if q else obs.R
-            task = TaskFrame(np.array(self.values["hole_position"]), R_final)
+            task = TaskFrame(np.array(self.config.hole_position), R_final)
             seq = Algorithm1(Algorithm1Params.from_values(overrides), task)
             try:
                 cmds = seq.start(Observation(obs.t, obs.p, obs.R, self._wrench.copy()))

@@ -11,7 +11,7 @@ is written, sets the result and closes the bag; the next message opens the next 
 ``output_dir``. SIGINT/SIGTERM close the open bag with its metadata. An error of the bag (disk full, ...)
 is logged and ends the node with exit code 1.
 
-Parameters: :data:`NODE_SCHEMA`, read once at start and declared read-only; a bad value, an override of
+Parameters: :class:`RecorderConfig`, read once at start and declared read-only; a bad value, an override of
 an undeclared parameter or an unusable ``output_dir`` ends the node at start with exit code 1.
 """
 
@@ -21,6 +21,7 @@ import json
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -34,7 +35,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
 from eda_ros.nodes.ros_params import declare_schema, read_schema, refuse_undeclared_overrides
-from eda_ros.params import Param, Schema
+from eda_ros.params import Config, param
 from eda_ros.recording.bag import RecordingError, TrialBagWriter, bag_dir, check_bag_target
 from eda_ros.recording.qos import QosProfile
 from eda_ros.recording.reader import message_class
@@ -67,49 +68,46 @@ TRIAL_TOPICS = [
 SUBSCRIPTION_DEPTH = 1000  # [-] history of each subscription: > 1 s of a 1 kHz stream
 MIN_PERIOD = 0.01  # [s] shortest flush and discovery period (timer resolution of this node)
 
-NODE_SCHEMA = Schema(
-    "trial_recorder",
-    [
-        Param("output_dir", "str", "bags", "directory the trial bags are written into"),
-        Param("trial_id", "str", "", "name of the first bag, then <trial_id>_1, ...; empty = UTC time"),
-        Param("topics", "str_list", TRIAL_TOPICS, "topics recorded (subscribed once a publisher appears)"),
-        Param(
-            "robot_profile",
-            "str",
-            "sim",
-            "robot stack (config/robot_profile_<name>.yaml or a file): its state, command, external torque "
-            "or wrench and FRI state topics are recorded too",
-        ),
-        Param("split_on_result", "bool", True, f"a message on {TRIAL_RESULT_TOPIC} closes the bag"),
-        Param(
-            "flush_period",
-            "float",
-            0.5,
-            "the open chunk reaches the disk within this time (what a SIGKILL can lose)",
-            "s",
-            MIN_PERIOD,
-            3600.0,
-        ),
-        Param(
-            "min_free_mb",
-            "float",
-            50.0,
-            "a bag is not opened with less free space than this on its file system",
-            "MiB",
-            0.0,
-            1e7,
-        ),
-        Param(
-            "discovery_period",
-            "float",
-            0.1,
-            "how often the graph is searched for publishers of the topics not yet subscribed",
-            "s",
-            MIN_PERIOD,
-            60.0,
-        ),
-    ],
-)
+@dataclass(frozen=True)
+class RecorderConfig(Config):
+    """The trial_recorder's parameters, validated on construction."""
+
+    COMPONENT = "trial_recorder"
+
+    output_dir: str = param("bags", "directory the trial bags are written into")
+    trial_id: str = param("", "name of the first bag, then <trial_id>_1, ...; empty = UTC time")
+    topics: tuple[str, ...] = param(TRIAL_TOPICS, "topics recorded (subscribed once a publisher appears)")
+    robot_profile: str = param(
+        "sim",
+        "robot stack (config/robot_profile_<name>.yaml or a file): its state, command, external torque "
+        "or wrench and FRI state topics are recorded too",
+    )
+    split_on_result: bool = param(True, f"a message on {TRIAL_RESULT_TOPIC} closes the bag")
+    flush_period: float = param(
+        0.5,
+        "the open chunk reaches the disk within this time (what a SIGKILL can lose)",
+        "s",
+        MIN_PERIOD,
+        3600.0,
+    )
+    min_free_mb: float = param(
+        50.0, "a bag is not opened with less free space than this on its file system", "MiB", 0.0, 1e7
+    )
+    discovery_period: float = param(
+        0.1,
+        "how often the graph is searched for publishers of the topics not yet subscribed",
+        "s",
+        MIN_PERIOD,
+        60.0,
+    )
+
+    def check(self) -> None:
+        """At least one topic, none empty."""
+        if not self.topics or not all(self.topics):
+            raise ValueError(f"topics: expected a list of topic names, got {list(self.topics)}")
+
+
+NODE_SCHEMA = RecorderConfig.schema()
 
 
 def recorded_topics(topics: list[str], profile: RobotProfile) -> list[str]:
@@ -152,15 +150,13 @@ class TrialRecorderNode(Node):
         super().__init__("trial_recorder")
         declare_schema(self, NODE_SCHEMA)
         refuse_undeclared_overrides(self)
-        values = read_schema(self, NODE_SCHEMA)
-        if not values["topics"] or not all(values["topics"]):
-            raise ValueError(f"topics: expected a list of topic names, got {values['topics']}")
-        self.output_dir = Path(values["output_dir"])
-        self.base_id = values["trial_id"] or datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
-        self.topics: list[str] = recorded_topics(values["topics"], load_profile(values["robot_profile"]))
-        self.split_on_result: bool = values["split_on_result"]
-        self.flush_period: float = values["flush_period"]
-        self.min_free_mb: float = values["min_free_mb"]
+        cfg = RecorderConfig.from_values(read_schema(self, NODE_SCHEMA))
+        self.output_dir = Path(cfg.output_dir)
+        self.base_id = cfg.trial_id or datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+        self.topics: list[str] = recorded_topics(list(cfg.topics), load_profile(cfg.robot_profile))
+        self.split_on_result = cfg.split_on_result
+        self.flush_period = cfg.flush_period
+        self.min_free_mb = cfg.min_free_mb
         self.registry = TypeRegistry()
         self.writer: TrialBagWriter | None = None
         self.bag_index = 0
@@ -175,7 +171,7 @@ class TrialRecorderNode(Node):
         # the first bag's target is checked now: an unusable output_dir is an error at start, not when the
         # trial begins (RecordingError, main exits 1)
         check_bag_target(bag_dir(self.output_dir, self.base_id), int(self.min_free_mb * 2**20))
-        self.create_timer(values["discovery_period"], self._discover)
+        self.create_timer(cfg.discovery_period, self._discover)
         # a chunk whose topics fell quiet reaches the disk within the flush period too
         self.create_timer(max(self.flush_period / 2.0, MIN_PERIOD), self._flush_if_due)
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.output_dir}/{self.base_id}")

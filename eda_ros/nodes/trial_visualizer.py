@@ -14,6 +14,7 @@ robot (no sim_bridge) the hole is the taught ``hole_pose`` parameter [x, y, z (m
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 
 import numpy as np
 import rclpy
@@ -29,7 +30,7 @@ from eda_ros.core.robot_model import RobotModel, default_urdf_path
 from eda_ros.nodes import convert
 from eda_ros.nodes.ros_params import declare_schema, read_schema, refuse_undeclared_overrides
 from eda_ros.nodes.spin import init, spin_until_stopped
-from eda_ros.params import Param, Schema
+from eda_ros.params import Config, param
 from eda_ros.visual import ros_visuals
 from eda_ros.visual.fixture import fixture
 from eda_ros.visual.scene import SceneSample, link_poses
@@ -39,12 +40,27 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LOG_THROTTLE = 2.0  # [s]
 
-SCHEMA = Schema("trial_visualizer", (
-    Param("rate_hz", "float", ros_visuals.VISUAL_RATE, "rate of /tf and the markers", "Hz", 1.0, 100.0),
-    Param("workpiece", "str", "square", "workpiece until sim_bridge's /sim/workpiece says otherwise"),
-    Param("hole_pose", "float_list", [], "taught hole entry [x, y, z (m), yaw (rad)] in the world; empty = "
-          "the nominal hole of sim_bridge.yaml; /sim/hole_pose replaces it", length=None),
-))
+@dataclass(frozen=True)
+class VisualizerConfig(Config):
+    """The trial_visualizer's parameters, validated on construction."""
+
+    COMPONENT = "trial_visualizer"
+
+    rate_hz: float = param(ros_visuals.VISUAL_RATE, "rate of /tf and the markers", "Hz", 1.0, 100.0)
+    workpiece: str = param("square", "workpiece until sim_bridge's /sim/workpiece says otherwise")
+    hole_pose: tuple[float, ...] = param(
+        [],
+        "taught hole entry [x, y, z (m), yaw (rad)] in the world; empty = the simulator's nominal hole; "
+        "/sim/hole_pose replaces it",
+    )
+
+    def check(self) -> None:
+        """The hole pose is empty or x, y, z, yaw."""
+        if self.hole_pose and len(self.hole_pose) != 4:
+            raise ValueError(f"hole_pose: expected [x, y, z, yaw] or [], got {list(self.hole_pose)}")
+
+
+SCHEMA = VisualizerConfig.schema()
 
 
 class TrialVisualizerNode(Node):
@@ -54,14 +70,12 @@ class TrialVisualizerNode(Node):
         super().__init__("trial_visualizer")
         declare_schema(self, SCHEMA)
         refuse_undeclared_overrides(self)
-        values = read_schema(self, SCHEMA)
-        hole = values["hole_pose"]
-        if hole and len(hole) != 4:
-            raise ValueError(f"hole_pose: expected [x, y, z, yaw] or [], got {hole}")
+        cfg = VisualizerConfig.from_values(read_schema(self, SCHEMA))
+        hole = cfg.hole_pose
         self.robot = RobotModel.from_urdf()
         self._data = self.robot.model.createData()
         self._index = {name: i for i, name in enumerate(self.robot.joint_names)}
-        self._workpiece: str = values["workpiece"]
+        self._workpiece = cfg.workpiece
         self._hole = (np.array(hole[:3]), float(hole[3])) if hole else None
         fixture(self._workpiece)  # an unknown workpiece fails at start
         self._q: np.ndarray | None = None
@@ -83,7 +97,7 @@ class TrialVisualizerNode(Node):
         self.create_subscription(PoseStamped, "/sim/hole_pose", self._on_hole, LATCHED)
         self.create_subscription(String, "/sim/workpiece", self._on_workpiece, LATCHED)
         self._publish_fixture()
-        self.create_timer(1.0 / values["rate_hz"], self._tick)
+        self.create_timer(1.0 / cfg.rate_hz, self._tick)
 
     # ----- inputs (validated; a bad message is dropped with a throttled warning, the last good one kept)
     def _bad(self, topic: str, exc: Exception) -> None:
