@@ -16,7 +16,8 @@ States (``TRANSITIONS`` is the table a reader can check against the algorithm, l
 Every state has a timeout that ends the trial as a failure naming the state. The force condition uses
 the external wrench *estimated from joint torques*; the depth is the TCP below the nominal hole surface
 along the hole axis, from the measured TCP pose (no simulator ground truth).
-Parameters: :data:`ALGORITHM1_SCHEMA` (``config/algorithm1.yaml`` cites the line of each one).
+Parameters: :data:`ALGORITHM1_SCHEMA` (each cites its line of Algorithm 1; ``config/algorithm1.yaml``
+holds overrides of its defaults).
 """
 
 from __future__ import annotations
@@ -179,11 +180,15 @@ ALGORITHM1_SCHEMA = Schema(
         Param("settle_time", "float", 0.2, "wait after approach and alignment", "s", 0.0, 5.0),
         Param("insert_distance", "float", 0.045, "linRel along -z (lines 14-20)", "m", 0.001, 0.2),
         Param("insert_speed", "float", 0.01, "speed of the insertion submovement", "m/s", 1e-3, 0.2),
+        # Sunrise's sine overlay semantics: 0.15 Nm / K_A (5 Nm/rad) = 0.03 rad of x0. With the paper's 0.6
+        # (0.12 rad) the simulated square and hexagon jam at 10.6 and 16.4 mm (zero offset): the simulated
+        # wrist has no drive friction and only link 7's inertia plus 0.03 kg m^2 standing for the rotor
+        # (see the URDF; docs/usage.md).
         Param(
             "oscillation_amplitude",
             "float",
             0.15,
-            "force-type amplitude about A (line 17: 0.6 on the real robot; 0.15 here, see config)",
+            "force-type amplitude about A (line 17: 0.6 on the real robot; 0.15 here, see docs/usage.md)",
             "Nm",
             0.0,
             20.0,

@@ -1,8 +1,8 @@
 """The authors' real-robot campaign protocol (KUKA Sunrise application of the EDA peg-in-hole campaign) as
 a ROS-free state machine beside Algorithm 1.
 
-The steps, as the authors' robot application runs each trial (``config/campaign_protocol.yaml`` gives
-every number with its source):
+The steps, as the authors' robot application runs each trial (:data:`PROTOCOL_SCHEMA` gives every
+number with its source; ``config/campaign_protocol.yaml`` holds overrides):
 
 - START (ours): from the simulator's home pose to the fixed start pose above the workpiece, position
   controlled. The authors' start pose is not published: ours holds the peg tilted by ``start_incline``
@@ -22,7 +22,7 @@ every number with its source):
 
 Position control is a stiff Cartesian impedance (``position_stiffness``) in this controller. Speeds
 are mean speeds (a submovement of distance d takes d / speed); the authors give them as fractions of
-the joint speed limits, converted at the start pose (``config/campaign_protocol.yaml``).
+the joint speed limits, converted at the start pose (:data:`PROTOCOL_SCHEMA`).
 :data:`TRANSITIONS` is the table the machine runs: a handler names an event, the table gives the next
 state, and the next state's entry action returns its commands.
 """
@@ -88,57 +88,71 @@ def _speed(name: str, default: float, doc: str, unit: str = "m/s") -> Param:
     return Param(name, "float", default, doc, unit, 1e-3, 2.0)
 
 
+# Every description gives its source: "step N" of the authors' published robot application (KUKA Sunrise,
+# LBR iiwa 14), or "ours" where the application publishes nothing or this controller differs. Speeds are
+# mean speeds of the move; the application gives them as a fraction of the joint speed limits (iiwa 14
+# datasheet: 85 85 100 75 130 135 135 deg/s, as in the URDF), converted here at the home pose with the
+# pseudo-inverse of the TCP Jacobian: the TCP speed at which the most loaded joint reaches that fraction
+# (test/test_protocol.py recomputes them).
 PROTOCOL_SCHEMA = Schema(
     "campaign_protocol",
     [
         stiffness_param("position_stiffness", [3000.0, 3000.0, 3000.0, 200.0, 200.0, 200.0],
-                        "X Y Z A B C standing for position control (steps 1-2)"),
-        damping_param("position_damping", "damping ratio of the position-control stand-in"),
+                        "ours: X Y Z A B C, a stiff impedance standing for position control (steps 1-2)"),
+        damping_param("position_damping", "ours: damping ratio of the position-control stand-in"),
         Param("start_offset", "float_list", [0.015, 0.020, 0.0212],
-              "TCP of the start pose from the taught hole entry, world x y z", "m", -0.2, 0.2, 3),
-        Param("start_incline", "float", 0.2, "tilt of the peg at the start pose", "rad", 0.0, 0.6),
-        _speed("start_speed", 0.05, "speed to the start pose"),
+              "ours: TCP of the start pose from the taught hole entry, world x y z; steps 1-2 end over the "
+              "hole centre 0.8 mm below the entry, the tilted peg's leading corner 5 mm below it",
+              "m", -0.2, 0.2, 3),
+        Param("start_incline", "float", 0.2, "ours: tilt of the peg at the start pose (step 3 turns the peg "
+              "upright)", "rad", 0.0, 0.6),
+        _speed("start_speed", 0.05, "ours: from the simulator's home pose to the start pose"),
         Param("descend_distance", "float", 0.020, "step 1: down along world z", "m", 0.0, 0.2),
-        _speed("descend_speed", 0.027, "step 1 (3 % of the joint speed limits)"),
+        _speed("descend_speed", 0.027, "step 1: 3 % of the joint speed limits, along world -z"),
         Param("touch_displacement", "float_list", [-0.015, -0.020, -0.002],
               "step 2: linear move, world x y z", "m", -0.1, 0.1, 3),
-        _speed("touch_speed", 0.019, "step 2 (3 % of the joint speed limits)"),
-        Param("touch_force", "float", 10.0, "step 2: spatial force condition", "N", 1.0, 100.0),
-        Param("wait_time", "float", 0.2, "step 2: wait after contact", "s", 0.0, 5.0),
+        _speed("touch_speed", 0.019, "step 2: 3 % of the joint speed limits, along the move"),
+        Param("touch_force", "float", 10.0, "step 2: spatial force condition at the TCP", "N", 1.0, 100.0),
+        Param("wait_time", "float", 0.2, "step 2: wait after the contact", "s", 0.0, 5.0),
         stiffness_param("align_stiffness", [400.0, 400.0, 400.0, 5.0, 100.0, 100.0],
-                        "the trial's Z, X Y Z A B C (steps 3-4)"),
-        damping_param("align_damping", "the trial's damping ratios (step 3; translation also step 4)"),
-        Param("impedance_transition", "float", 0.0, "blend time of the switch to Z", "s", 0.0, 2.0),
-        Param("final_depth", "float", 0.035, "taught final pose: TCP depth below the hole entry", "m",
-              0.0, 0.1),
+                        "steps 3-4: the trial's Z, X Y Z A B C (a campaign sets it per trial)"),
+        damping_param("align_damping", "step 3: the trial's damping ratios (translation also step 4)"),
+        Param("impedance_transition", "float", 0.0, "step 3: blend time of the switch to Z (Sunrise "
+              "switches the control mode at once)", "s", 0.0, 2.0),
+        Param("final_depth", "float", 0.035, "ours: taught final pose, TCP depth below the hole entry (the "
+              "peg on the hole floor, 35 mm deep)", "m", 0.0, 0.1),
         Param("align_overshoot", "float", 0.006, "step 3: x0 this far deeper than the final pose", "m",
               0.0, 0.05),
-        _speed("align_speed", 0.09, "step 3 (10 % of the joint speed limits)"),
-        _speed("align_angular_speed", 0.176, "step 3 (10 % of the joint speed limits)", "rad/s"),
+        _speed("align_speed", 0.09, "step 3: 10 % of the joint speed limits, along world -z"),
+        _speed("align_angular_speed", 0.176, "step 3: 10 % of the joint speed limits, about tool y",
+               "rad/s"),
         Param("insert_distance", "float", 0.090, "step 4: down along world z", "m", 0.001, 0.2),
-        _speed("insert_speed", 0.027, "step 4 (3 % of the joint speed limits)"),
+        _speed("insert_speed", 0.027, "step 4: 3 % of the joint speed limits"),
         Param("insert_force", "float", 55.0, "step 4: force condition along the tool's Z", "N", 1.0, 200.0),
         Param("insert_rotational_damping", "float", 0.7, "step 4: Sunrise's default rotational damping "
               "ratio (Z's reaches the alignment only)", "", 0.0, 2.0),
-        Param("oscillation_amplitude", "float", 0.6, "step 4: sine overlay on A, force type", "Nm",
-              0.0, 20.0),
+        Param("oscillation_amplitude", "float", 0.6, "step 4: sine overlay on A, force type (x0 amplitude "
+              "= amplitude / K_A)", "Nm", 0.0, 20.0),
         Param("oscillation_frequency", "float", 4.5, "step 4: sine overlay on A", "Hz", 0.1, 20.0),
-        Param("oscillation_rise_time", "float", 0.2, "step 4: envelope rise of the overlay", "s", 0.0, 5.0),
-        Param("hold_time", "float", 0.3, "step 5: hold before judging", "s", 0.0, 5.0),
-        Param("success_depth", "float", 0.030, "tip depth below the entry for success", "m", 0.001, 0.1),
-        Param("partial_depth", "float", 0.010, "tip depth for partial success", "m", 0.0, 0.1),
-        Param("lift_distance", "float", 0.0, "step 6: up along world z after judging (0 = stay; the "
-              "application lifts 0.175)", "m",
+        Param("oscillation_rise_time", "float", 0.2, "ours: envelope rise of the overlay", "s", 0.0, 5.0),
+        Param("hold_time", "float", 0.3, "step 5: hold before judging (the robot holds where it is; the "
+              "application: joint impedance 400 Nm/rad)", "s", 0.0, 5.0),
+        Param("success_depth", "float", 0.030, "step 5: tip depth below the entry for success (full depth, "
+              "5 mm short of the floor)", "m", 0.001, 0.1),
+        Param("partial_depth", "float", 0.010, "step 5: tip depth for partial success (20 mm short of full "
+              "depth, as on the robot)", "m", 0.0, 0.1),
+        Param("lift_distance", "float", 0.0, "step 6: up along world z after judging, 0 = stay (the "
+              "application lifts 0.175 m; it cannot change an outcome, so trials skip it)", "m",
               0.0, 0.3),
-        _speed("lift_speed", 0.027, "step 6"),
+        _speed("lift_speed", 0.027, "ours: step 6"),
         stiffness_param("lift_stiffness", [350.0, 350.0, 500.0, 20.0, 35.0, 35.0], "step 6, X Y Z A B C"),
         damping_param("lift_damping", "step 6"),
-        Param("timeout_start", "float", 5.0, "state timeout", "s", 0.1, 120.0),
-        Param("timeout_descend", "float", 5.0, "state timeout", "s", 0.1, 120.0),
-        Param("timeout_touch", "float", 5.0, "state timeout", "s", 0.1, 120.0),
-        Param("timeout_align", "float", 5.0, "state timeout", "s", 0.1, 120.0),
-        Param("timeout_insert", "float", 10.0, "state timeout", "s", 0.1, 120.0),
-        Param("timeout_lift", "float", 15.0, "state timeout", "s", 0.1, 120.0),
+        Param("timeout_start", "float", 5.0, "ours: state timeout", "s", 0.1, 120.0),
+        Param("timeout_descend", "float", 5.0, "ours: state timeout", "s", 0.1, 120.0),
+        Param("timeout_touch", "float", 5.0, "ours: state timeout", "s", 0.1, 120.0),
+        Param("timeout_align", "float", 5.0, "ours: state timeout", "s", 0.1, 120.0),
+        Param("timeout_insert", "float", 10.0, "ours: state timeout", "s", 0.1, 120.0),
+        Param("timeout_lift", "float", 15.0, "ours: state timeout", "s", 0.1, 120.0),
     ],
 )
 
