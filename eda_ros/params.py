@@ -262,10 +262,10 @@ class Config:
         """Cross-field checks of a subclass (ValueError naming the field)."""
 
     @classmethod
-    def from_values(cls, values: Mapping[str, Any], base: Config | None = None) -> Self:
-        """``values`` (e.g. overrides) over ``base`` (default: the defaults), validated."""
-        merged = cls.schema().validate(values, base.values() if base is not None else None)
-        return cls(**merged)
+    def from_values(cls, values: Mapping[str, Any], base: Mapping[str, Any] | None = None) -> Self:
+        """``values`` (e.g. overrides) over ``base`` (every parameter by name; default: the defaults),
+        validated."""
+        return cls(**cls.schema().validate(values, base))
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> Self:
@@ -277,11 +277,11 @@ class Config:
             message = str(exc)
             raise ValueError(message if message.startswith(f"{file}:") else f"{file}: {message}") from None
 
-    def values(self) -> dict[str, Any]:
+    def as_dict(self) -> dict[str, Any]:
         """Every parameter by name, lists as lists (the form of YAML and ROS parameters)."""
         out = {name: getattr(self, name) for name in self.schema().params}
         return {name: list(v) if isinstance(v, tuple) else v for name, v in out.items()}
 
     def replaced(self, overrides: Mapping[str, Any]) -> Self:
         """This configuration with ``overrides`` in place, validated."""
-        return self.from_values(overrides, self) if overrides else self
+        return self.from_values(overrides, self.as_dict()) if overrides else self

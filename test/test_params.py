@@ -27,8 +27,8 @@ def test_config_is_frozen_typed_and_read_by_attribute() -> None:
         cfg.mode = "lockstep"  # type: ignore[misc]
     stiff = ControllerConfig.from_values({"stiffness": [1000, 1000, 1000, 50, 50, 50], "rate_hz": 500})
     assert stiff.stiffness == (1000.0, 1000.0, 1000.0, 50.0, 50.0, 50.0) and stiff.rate_hz == 500.0
-    assert stiff.values()["stiffness"] == [1000.0, 1000.0, 1000.0, 50.0, 50.0, 50.0]
-    assert ControllerConfig.from_values(stiff.values()) == stiff
+    assert stiff.as_dict()["stiffness"] == [1000.0, 1000.0, 1000.0, 50.0, 50.0, 50.0]
+    assert ControllerConfig.from_values(stiff.as_dict()) == stiff
     assert stiff.replaced({"mode": "lockstep"}).stiffness == stiff.stiffness
     assert build_controller(stiff).law.config.dt == pytest.approx(1 / 500)
 

@@ -110,12 +110,12 @@ def test_every_state_has_a_timeout(state):
     seq.start(_obs(0.0))
     t = 0.0
     if state != "APPROACH":
-        seq.p.values["timeout_approach"] = 100.0
+        seq.p = seq.p.replaced({"timeout_approach": 100.0})
         t, _ = _run_until(seq, State.SEARCH, t)
     if state in ("ALIGN", "INSERT"):
         t, _ = _run_until(seq, State.ALIGN, t, f=20.0)
     if state == "INSERT":
-        seq.p.values["timeout_align"] = 100.0
+        seq.p = seq.p.replaced({"timeout_align": 100.0})
         t, _ = _run_until(seq, State.INSERT, t)
     _run_until(seq, State.FAILED, t)
     assert f"timeout in {state}" in seq.reason

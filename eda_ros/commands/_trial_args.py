@@ -22,7 +22,7 @@ def add_shape_and_overrides(
         help="algorithm1 (the paper's Algorithm 1) or protocol (the authors' real-robot campaign protocol, "
         f"config/campaign_protocol.yaml); default: {sequence_default or 'the campaign config'}",
     )
-    keys = {name: ", ".join(sorted(params.SCHEMA.params)) for name, (_, params) in SEQUENCES.items()}
+    keys = {name: ", ".join(sorted(params.schema().params)) for name, (_, params) in SEQUENCES.items()}
     parser.add_argument(
         "--set",
         dest="overrides",
@@ -60,6 +60,6 @@ def sim_config(items: list[str]) -> Any:
 def parse_overrides(items: list[str], sequence: str = "algorithm1") -> dict[str, Any]:
     """Checked overrides of ``sequence``'s parameters; ValueError names the key."""
     params = SEQUENCES[sequence][1]
-    overrides = params.SCHEMA.parse_overrides(items)
+    overrides = params.schema().parse_overrides(items)
     params.from_values(overrides)
     return overrides

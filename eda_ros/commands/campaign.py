@@ -70,7 +70,7 @@ def trial_inputs() -> dict[str, str]:
     from sim_bridge.config import SimConfig
 
     sim = SimConfig.from_yaml()
-    settings = json.dumps(sim.values(), sort_keys=True).encode()
+    settings = json.dumps(sim.as_dict(), sort_keys=True).encode()
     files = {"workpieces.yaml": sim.resolve(sim.workpieces_file), "urdf": sim.urdf_path()}
     digests = {"sim_bridge.yaml": hashlib.sha256(settings).hexdigest()[:16]}
     digests.update({name: hashlib.sha256(path.read_bytes()).hexdigest()[:16] for name, path in files.items()})

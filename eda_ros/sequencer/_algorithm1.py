@@ -23,6 +23,7 @@ holds overrides of its defaults).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
@@ -30,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from eda_ros.core import so3
-from eda_ros.params import Param, Schema
+from eda_ros.params import param
 from eda_ros.primitives import Submovement
 
 from ._commands import (
@@ -83,147 +84,83 @@ TRANSITIONS: tuple[tuple[State, str, State, str], ...] = (
 )
 
 
-ALGORITHM1_SCHEMA = Schema(
-    "algorithm1",
-    [
-        Param(
-            "force_threshold",
-            "float",
-            15.0,
-            "spatial force condition |F_TCP| < F (lines 2, 14)",
-            "N",
-            1.0,
-            100.0,
-        ),
-        Param("incline_angle", "float", 0.2, "peg inclination at the approach (line 1)", "rad", 0.0, 0.6),
-        Param(
-            "approach_depth",
-            "float",
-            0.003,
-            "leading peg edge below the surface after the approach, inside the hole (line 1)",
-            "m",
-            -0.02,
-            0.02,
-        ),
-        Param(
-            "peg_half_width",
-            "float",
-            0.015,
-            "nominal peg half width toward the search direction (line 1)",
-            "m",
-            0.001,
-            0.05,
-        ),
-        Param(
-            "approach_duration", "float", 1.5, "duration of the approach submovement (line 1)", "s", 0.1, 20.0
-        ),
-        Param(
-            "approach_offset",
-            "float",
-            0.012,
-            "TCP offset against the search direction (line 1)",
-            "m",
-            0.0,
-            0.03,
-        ),
-        Param(
-            "search_step",
-            "float",
-            0.006,
-            "length of one linRel search submovement (lines 3-4)",
-            "m",
-            1e-4,
-            0.05,
-        ),
-        Param(
-            "search_speed", "float", 0.01, "speed of the search submovements (lines 3-4)", "m/s", 1e-3, 0.2
-        ),
-        Param(
-            "search_distance",
-            "float",
-            0.045,
-            "search gives up after this distance (lines 2-5)",
-            "m",
-            1e-3,
-            0.2,
-        ),
-        Param(
-            "search_depth_ratio",
-            "float",
-            0.3,
-            "vertical/lateral ratio of the search motion (lines 3-4)",
-            "",
-            0.0,
-            5.0,
-        ),
-        stiffness_param(
-            "approach_stiffness", [800.0, 800.0, 800.0, 150.0, 150.0, 150.0], "X Y Z A B C during lines 1-5"
-        ),
-        damping_param("approach_damping", "damping ratio during lines 1-5"),
-        stiffness_param(
-            "align_stiffness",
-            [400.0, 400.0, 400.0, 5.0, 100.0, 100.0],
-            "X Y Z A B C, lines 6-20 (TRANSL 400, A 5, B/C 100)",
-        ),
-        damping_param("align_damping", "damping ratio 0.7 on all (lines 6-20)"),
-        Param("impedance_transition", "float", 0.1, "blend time of impedance changes", "s", 0.0, 2.0),
-        Param("align_duration", "float", 1.0, "rotation to the final pose (lines 6-13)", "s", 0.05, 20.0),
-        Param(
-            "align_press",
-            "float",
-            0.002,
-            "x0 this far into the hole beyond the TCP while aligning (lines 6-13)",
-            "m",
-            0.0,
-            0.02,
-        ),
-        Param("settle_time", "float", 0.2, "wait after approach and alignment", "s", 0.0, 5.0),
-        Param("insert_distance", "float", 0.045, "linRel along -z (lines 14-20)", "m", 0.001, 0.2),
-        Param("insert_speed", "float", 0.01, "speed of the insertion submovement", "m/s", 1e-3, 0.2),
-        # Sunrise's sine overlay semantics: 0.15 Nm / K_A (5 Nm/rad) = 0.03 rad of x0. With the paper's 0.6
-        # (0.12 rad) the simulated square and hexagon jam at 10.6 and 16.4 mm (zero offset): the simulated
-        # wrist has no drive friction and only link 7's inertia plus 0.03 kg m^2 standing for the rotor
-        # (see the URDF; docs/usage.md).
-        Param(
-            "oscillation_amplitude",
-            "float",
-            0.15,
-            "force-type amplitude about A (line 17: 0.6 on the real robot; 0.15 here, see docs/usage.md)",
-            "Nm",
-            0.0,
-            20.0,
-        ),
-        Param("oscillation_frequency", "float", 4.5, "oscillation about A (line 17)", "Hz", 0.1, 20.0),
-        Param("oscillation_rise_time", "float", 0.2, "oscillation envelope rise", "s", 0.0, 5.0),
-        Param("success_depth", "float", 0.030, "tip depth below the surface for success", "m", 0.001, 0.1),
-        Param(
-            "partial_depth", "float", 0.010, "tip depth below the surface for partial success", "m", 0.0, 0.1
-        ),
-        Param("retract_distance", "float", 0.0, "linRel +z after judging (0 = stay)", "m", 0.0, 0.2),
-        Param("retract_speed", "float", 0.02, "retract speed", "m/s", 1e-3, 0.5),
-        Param("timeout_approach", "float", 5.0, "state timeout", "s", 0.1, 120.0),
-        Param("timeout_search", "float", 8.0, "state timeout", "s", 0.1, 120.0),
-        Param("timeout_align", "float", 4.0, "state timeout", "s", 0.1, 120.0),
-        Param("timeout_insert", "float", 10.0, "state timeout", "s", 0.1, 120.0),
-        Param("timeout_retract", "float", 6.0, "state timeout", "s", 0.1, 120.0),
-    ],
-)
-
-
 def configured_defaults() -> dict[str, Any]:
     """The parameters of ``config/algorithm1.yaml`` (source tree or installed share dir), validated."""
     return Algorithm1Params.configured_defaults()
 
 
+@dataclass(frozen=True)
 class Algorithm1Params(SequenceParams):
-    """Validated parameters (see :data:`ALGORITHM1_SCHEMA`); 6-vectors here are X Y Z A B C."""
+    """Validated parameters of Algorithm 1, each citing its line; 6-vectors here are X Y Z A B C."""
 
-    SCHEMA = ALGORITHM1_SCHEMA
+    COMPONENT = "algorithm1"
     CONFIG_FILE = CONFIG_FILE
     STIFFNESS_KEYS = ("approach_stiffness", "align_stiffness")
 
+    force_threshold: float = param(15.0, "spatial force condition |F_TCP| < F (lines 2, 14)", "N", 1.0, 100.0)
+    incline_angle: float = param(0.2, "peg inclination at the approach (line 1)", "rad", 0.0, 0.6)
+    approach_depth: float = param(
+        0.003,
+        "leading peg edge below the surface after the approach, inside the hole (line 1)",
+        "m",
+        -0.02,
+        0.02,
+    )
+    peg_half_width: float = param(
+        0.015, "nominal peg half width toward the search direction (line 1)", "m", 0.001, 0.05
+    )
+    approach_duration: float = param(1.5, "duration of the approach submovement (line 1)", "s", 0.1, 20.0)
+    approach_offset: float = param(0.012, "TCP offset against the search direction (line 1)", "m", 0.0, 0.03)
+    search_step: float = param(
+        0.006, "length of one linRel search submovement (lines 3-4)", "m", 0.0001, 0.05
+    )
+    search_speed: float = param(0.01, "speed of the search submovements (lines 3-4)", "m/s", 0.001, 0.2)
+    search_distance: float = param(0.045, "search gives up after this distance (lines 2-5)", "m", 0.001, 0.2)
+    search_depth_ratio: float = param(
+        0.3, "vertical/lateral ratio of the search motion (lines 3-4)", "", 0.0, 5.0
+    )
+    approach_stiffness: tuple[float, ...] = stiffness_param(
+        [800.0, 800.0, 800.0, 150.0, 150.0, 150.0], "X Y Z A B C during lines 1-5"
+    )
+    approach_damping: tuple[float, ...] = damping_param("damping ratio during lines 1-5")
+    align_stiffness: tuple[float, ...] = stiffness_param(
+        [400.0, 400.0, 400.0, 5.0, 100.0, 100.0], "X Y Z A B C, lines 6-20 (TRANSL 400, A 5, B/C 100)"
+    )
+    align_damping: tuple[float, ...] = damping_param("damping ratio 0.7 on all (lines 6-20)")
+    impedance_transition: float = param(0.1, "blend time of impedance changes", "s", 0.0, 2.0)
+    align_duration: float = param(1.0, "rotation to the final pose (lines 6-13)", "s", 0.05, 20.0)
+    align_press: float = param(
+        0.002, "x0 this far into the hole beyond the TCP while aligning (lines 6-13)", "m", 0.0, 0.02
+    )
+    settle_time: float = param(0.2, "wait after approach and alignment", "s", 0.0, 5.0)
+    insert_distance: float = param(0.045, "linRel along -z (lines 14-20)", "m", 0.001, 0.2)
+    insert_speed: float = param(0.01, "speed of the insertion submovement", "m/s", 0.001, 0.2)
+    # Sunrise's sine overlay semantics: 0.15 Nm / K_A (5 Nm/rad) = 0.03 rad of x0. With the paper's 0.6
+    # (0.12 rad) the simulated square and hexagon jam at 10.6 and 16.4 mm (zero offset): the simulated
+    # wrist has no drive friction and only link 7's inertia plus 0.03 kg m^2 standing for the rotor
+    # (see the URDF; docs/usage.md).
+    oscillation_amplitude: float = param(
+        0.15,
+        "force-type amplitude about A (line 17: 0.6 on the real robot; 0.15 here, see docs/usage.md)",
+        "Nm",
+        0.0,
+        20.0,
+    )
+    oscillation_frequency: float = param(4.5, "oscillation about A (line 17)", "Hz", 0.1, 20.0)
+    oscillation_rise_time: float = param(0.2, "oscillation envelope rise", "s", 0.0, 5.0)
+    success_depth: float = param(0.03, "tip depth below the surface for success", "m", 0.001, 0.1)
+    partial_depth: float = param(0.01, "tip depth below the surface for partial success", "m", 0.0, 0.1)
+    retract_distance: float = param(0.0, "linRel +z after judging (0 = stay)", "m", 0.0, 0.2)
+    retract_speed: float = param(0.02, "retract speed", "m/s", 0.001, 0.5)
+    timeout_approach: float = param(5.0, "state timeout", "s", 0.1, 120.0)
+    timeout_search: float = param(8.0, "state timeout", "s", 0.1, 120.0)
+    timeout_align: float = param(4.0, "state timeout", "s", 0.1, 120.0)
+    timeout_insert: float = param(10.0, "state timeout", "s", 0.1, 120.0)
+    timeout_retract: float = param(6.0, "state timeout", "s", 0.1, 120.0)
+
     def check(self) -> None:
-        """Both impedances can be built."""
+        """The common checks; both impedances can be built."""
+        super().check()
         for which in ("approach", "align"):
             try:
                 self.impedance(which)
@@ -249,6 +186,10 @@ class Algorithm1Params(SequenceParams):
                     f"{key}: the submovement peaks at {peak:.3f} m/s, above the controller's "
                     f"max_cartesian_velocity {max_speed:g} m/s"
                 )
+
+
+ALGORITHM1_SCHEMA = Algorithm1Params.schema()
+
 
 class Algorithm1(SequenceMachine):
     """The state machine of Algorithm 1. Call :meth:`start` once, then :meth:`update` with every

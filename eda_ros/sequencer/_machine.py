@@ -9,11 +9,11 @@ parameters ends a state as a failure.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from enum import StrEnum
 from functools import lru_cache
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,19 +21,19 @@ from numpy.typing import NDArray
 from eda_ros.config_paths import config_file
 from eda_ros.core.impedance import MAX_ROTATIONAL_STIFFNESS, CartesianImpedance
 from eda_ros.core.kuka import xyzabc_to_core
-from eda_ros.params import Param, Schema
+from eda_ros.params import Config, Schema, param
 
 from ._commands import Cancel, Command, Observation, SendSubmovement, TaskFrame
 
 
-def stiffness_param(name: str, default: list[float], doc: str) -> Param:
-    """An X Y Z A B C stiffness [N/m, Nm/rad]."""
-    return Param(name, "float_list", default, doc, "N/m, Nm/rad", 0.0, 20000.0, 6)
+def stiffness_param(default: list[float], doc: str) -> Any:
+    """A field of an X Y Z A B C stiffness [N/m, Nm/rad]."""
+    return param(default, doc, "N/m, Nm/rad", 0.0, 20000.0, 6)
 
 
-def damping_param(name: str, doc: str, default: list[float] | None = None) -> Param:
-    """An X Y Z A B C damping ratio."""
-    return Param(name, "float_list", default or [0.7] * 6, doc, "", 0.0, 2.0, 6)
+def damping_param(doc: str, default: list[float] | None = None) -> Any:
+    """A field of an X Y Z A B C damping ratio."""
+    return param(default or [0.7] * 6, doc, "", 0.0, 2.0, 6)
 
 
 @lru_cache(maxsize=8)
@@ -42,48 +42,49 @@ def _load_configured(schema: Schema, file: str) -> dict[str, Any]:
 
 
 @dataclass(frozen=True)
-class SequenceParams:
-    """Validated parameters of a sequence (``SCHEMA`` over ``CONFIG_FILE``); 6-vectors in X Y Z A B C."""
+class SequenceParams(Config):
+    """Validated parameters of a sequence (its fields, the defaults with the overrides of
+    ``CONFIG_FILE``), read by attribute; 6-vectors in X Y Z A B C."""
 
-    SCHEMA: ClassVar[Schema]
     CONFIG_FILE: ClassVar[str]
     #: the X Y Z A B C stiffness keys whose rotational entries must stay within the law's limit
     STIFFNESS_KEYS: ClassVar[tuple[str, ...]] = ()
     #: durations [s] of states that last a set time and have no timeout of their own
     TIMED_KEYS: ClassVar[tuple[str, ...]] = ()
 
-    values: dict[str, Any]
-
     @classmethod
     def configured_defaults(cls) -> dict[str, Any]:
-        """The parameters of the config file (source tree or installed share dir), validated."""
-        return dict(_load_configured(cls.SCHEMA, cls.CONFIG_FILE))
+        """The defaults with the overrides of the config file (source tree or installed share dir)."""
+        return dict(_load_configured(cls.schema(), cls.CONFIG_FILE))
 
     @classmethod
-    def from_values(cls, values: dict[str, Any], base: dict[str, Any] | None = None) -> Any:
-        """``values`` over ``base`` (default: the config file), validated, cross-field checks."""
-        v = cls.SCHEMA.validate(values, base if base is not None else cls.configured_defaults())
-        if v["partial_depth"] > v["success_depth"]:
+    def from_values(cls, values: Mapping[str, Any], base: Mapping[str, Any] | None = None) -> Self:
+        """``values`` over ``base`` (default: :meth:`configured_defaults`), validated, cross-field checks."""
+        return super().from_values(values, base if base is not None else cls.configured_defaults())
+
+    @property
+    def values(self) -> dict[str, Any]:
+        """Every parameter by name (lists as lists)."""
+        return self.as_dict()
+
+    def check(self) -> None:
+        """Cross-field checks (ValueError naming the field); a subclass adds its own after these."""
+        if self["partial_depth"] > self["success_depth"]:
             raise ValueError(
-                f"partial_depth: must be <= success_depth ({v['success_depth']}), got {v['partial_depth']}"
+                f"partial_depth: must be <= success_depth ({self['success_depth']}), "
+                f"got {self['partial_depth']}"
             )
-        for key in cls.STIFFNESS_KEYS:
+        for key in self.STIFFNESS_KEYS:
             for i in (3, 4, 5):  # A, B, C
-                if v[key][i] > MAX_ROTATIONAL_STIFFNESS:
+                if self[key][i] > MAX_ROTATIONAL_STIFFNESS:
                     raise ValueError(
                         f"{key}[{i}]: rotational stiffness at most {MAX_ROTATIONAL_STIFFNESS:g} Nm/rad, "
-                        f"got {v[key][i]:g}"
+                        f"got {self[key][i]:g}"
                     )
-        if v["oscillation_amplitude"] > 0.0 and v["align_stiffness"][3] <= 0.0:
+        if self["oscillation_amplitude"] > 0.0 and self["align_stiffness"][3] <= 0.0:
             raise ValueError(
                 "oscillation_amplitude: a force-type amplitude about A needs align_stiffness[3] (K_A) > 0"
             )
-        params = cls(v)
-        params.check()
-        return params
-
-    def check(self) -> None:
-        """Cross-field checks of a subclass (ValueError naming the field)."""
 
     def check_speeds(self, max_speed: float) -> None:
         """ValueError naming the speed whose submovement peaks above ``max_speed`` [m/s] (the controller's
@@ -91,14 +92,17 @@ class SequenceParams:
         raise NotImplementedError
 
     def __getitem__(self, key: str) -> Any:
-        return self.values[key]
+        """The parameter ``key`` (as its attribute)."""
+        if key not in self.schema().params:
+            raise KeyError(key)
+        return getattr(self, key)
 
     def impedance(self, which: str, damping: list[float] | None = None) -> CartesianImpedance:
         """The ``<which>_stiffness`` / ``<which>_damping`` impedance (tool frame); ``damping`` replaces
         the damping ratios when given."""
         return CartesianImpedance(
-            xyzabc_to_core(self.values[f"{which}_stiffness"]),
-            xyzabc_to_core(damping if damping is not None else self.values[f"{which}_damping"]),
+            xyzabc_to_core(self[f"{which}_stiffness"]),
+            xyzabc_to_core(damping if damping is not None else self[f"{which}_damping"]),
             frame="tool",
         )
 
@@ -230,7 +234,7 @@ class SequenceMachine:
         self.max_force = max(self.max_force, force)
         self.depth = self.depth_of(obs.p)
         self._track(obs)
-        timeout = self.p.values.get(self._timeout_key)
+        timeout = getattr(self.p, self._timeout_key, None)
         if timeout is not None and obs.t - self._t_state > timeout:
             return self.abort(f"timeout in {self.state.value} after {timeout:g} s", obs.t)
         out: list[Command] = self._handler(obs, force)

@@ -30,13 +30,15 @@ state, and the next state's entry action returns its commands.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from eda_ros.core import so3
-from eda_ros.params import Param, Schema
+from eda_ros.params import param
 from eda_ros.primitives import Submovement
 
 from ._commands import Command, HoldPose, Observation, SendOscillation, SetImpedance, TaskFrame
@@ -84,89 +86,140 @@ def _world_z(dz: float) -> NDArray[np.float64]:
     return np.array([0.0, 0.0, dz])
 
 
-def _speed(name: str, default: float, doc: str, unit: str = "m/s") -> Param:
-    return Param(name, "float", default, doc, unit, 1e-3, 2.0)
+def _speed(default: float, doc: str, unit: str = "m/s") -> Any:
+    """A field of a mean speed of a move."""
+    return param(default, doc, unit, 1e-3, 2.0)
 
 
-# Every description gives its source: "step N" of the authors' published robot application (KUKA Sunrise,
-# LBR iiwa 14), or "ours" where the application publishes nothing or this controller differs. Speeds are
-# mean speeds of the move; the application gives them as a fraction of the joint speed limits (iiwa 14
-# datasheet: 85 85 100 75 130 135 135 deg/s, as in the URDF), converted here at the home pose with the
-# pseudo-inverse of the TCP Jacobian: the TCP speed at which the most loaded joint reaches that fraction
-# (test/test_protocol.py recomputes them).
-PROTOCOL_SCHEMA = Schema(
-    "campaign_protocol",
-    [
-        stiffness_param("position_stiffness", [3000.0, 3000.0, 3000.0, 200.0, 200.0, 200.0],
-                        "ours: X Y Z A B C, a stiff impedance standing for position control (steps 1-2)"),
-        damping_param("position_damping", "ours: damping ratio of the position-control stand-in"),
-        Param("start_offset", "float_list", [0.015, 0.020, 0.0212],
-              "ours: TCP of the start pose from the taught hole entry, world x y z; steps 1-2 end over the "
-              "hole centre 0.8 mm below the entry, the tilted peg's leading corner 5 mm below it",
-              "m", -0.2, 0.2, 3),
-        Param("start_incline", "float", 0.2, "ours: tilt of the peg at the start pose (step 3 turns the peg "
-              "upright)", "rad", 0.0, 0.6),
-        _speed("start_speed", 0.05, "ours: from the simulator's home pose to the start pose"),
-        Param("descend_distance", "float", 0.020, "step 1: down along world z", "m", 0.0, 0.2),
-        _speed("descend_speed", 0.027, "step 1: 3 % of the joint speed limits, along world -z"),
-        Param("touch_displacement", "float_list", [-0.015, -0.020, -0.002],
-              "step 2: linear move, world x y z", "m", -0.1, 0.1, 3),
-        _speed("touch_speed", 0.019, "step 2: 3 % of the joint speed limits, along the move"),
-        Param("touch_force", "float", 10.0, "step 2: spatial force condition at the TCP", "N", 1.0, 100.0),
-        Param("wait_time", "float", 0.2, "step 2: wait after the contact", "s", 0.0, 5.0),
-        stiffness_param("align_stiffness", [400.0, 400.0, 400.0, 5.0, 100.0, 100.0],
-                        "steps 3-4: the trial's Z, X Y Z A B C (a campaign sets it per trial)"),
-        damping_param("align_damping", "step 3: the trial's damping ratios (translation also step 4)"),
-        Param("impedance_transition", "float", 0.0, "step 3: blend time of the switch to Z (Sunrise "
-              "switches the control mode at once)", "s", 0.0, 2.0),
-        Param("final_depth", "float", 0.035, "ours: taught final pose, TCP depth below the hole entry (the "
-              "peg on the hole floor, 35 mm deep)", "m", 0.0, 0.1),
-        Param("align_overshoot", "float", 0.006, "step 3: x0 this far deeper than the final pose", "m",
-              0.0, 0.05),
-        _speed("align_speed", 0.09, "step 3: 10 % of the joint speed limits, along world -z"),
-        _speed("align_angular_speed", 0.176, "step 3: 10 % of the joint speed limits, about tool y",
-               "rad/s"),
-        Param("insert_distance", "float", 0.090, "step 4: down along world z", "m", 0.001, 0.2),
-        _speed("insert_speed", 0.027, "step 4: 3 % of the joint speed limits"),
-        Param("insert_force", "float", 55.0, "step 4: force condition along the tool's Z", "N", 1.0, 200.0),
-        Param("insert_rotational_damping", "float", 0.7, "step 4: Sunrise's default rotational damping "
-              "ratio (Z's reaches the alignment only)", "", 0.0, 2.0),
-        Param("oscillation_amplitude", "float", 0.6, "step 4: sine overlay on A, force type (x0 amplitude "
-              "= amplitude / K_A)", "Nm", 0.0, 20.0),
-        Param("oscillation_frequency", "float", 4.5, "step 4: sine overlay on A", "Hz", 0.1, 20.0),
-        Param("oscillation_rise_time", "float", 0.2, "ours: envelope rise of the overlay", "s", 0.0, 5.0),
-        Param("hold_time", "float", 0.3, "step 5: hold before judging (the robot holds where it is; the "
-              "application: joint impedance 400 Nm/rad)", "s", 0.0, 5.0),
-        Param("success_depth", "float", 0.030, "step 5: tip depth below the entry for success (full depth, "
-              "5 mm short of the floor)", "m", 0.001, 0.1),
-        Param("partial_depth", "float", 0.010, "step 5: tip depth for partial success (20 mm short of full "
-              "depth, as on the robot)", "m", 0.0, 0.1),
-        Param("lift_distance", "float", 0.0, "step 6: up along world z after judging, 0 = stay (the "
-              "application lifts 0.175 m; it cannot change an outcome, so trials skip it)", "m",
-              0.0, 0.3),
-        _speed("lift_speed", 0.027, "ours: step 6"),
-        stiffness_param("lift_stiffness", [350.0, 350.0, 500.0, 20.0, 35.0, 35.0], "step 6, X Y Z A B C"),
-        damping_param("lift_damping", "step 6"),
-        Param("timeout_start", "float", 5.0, "ours: state timeout", "s", 0.1, 120.0),
-        Param("timeout_descend", "float", 5.0, "ours: state timeout", "s", 0.1, 120.0),
-        Param("timeout_touch", "float", 5.0, "ours: state timeout", "s", 0.1, 120.0),
-        Param("timeout_align", "float", 5.0, "ours: state timeout", "s", 0.1, 120.0),
-        Param("timeout_insert", "float", 10.0, "ours: state timeout", "s", 0.1, 120.0),
-        Param("timeout_lift", "float", 15.0, "ours: state timeout", "s", 0.1, 120.0),
-    ],
-)
-
-
+@dataclass(frozen=True)
 class ProtocolParams(SequenceParams):
-    """Validated parameters of the campaign protocol (:data:`PROTOCOL_SCHEMA`); 6-vectors X Y Z A B C."""
+    """Validated parameters of the campaign protocol, each with its source; 6-vectors X Y Z A B C."""
 
-    SCHEMA = PROTOCOL_SCHEMA
+    COMPONENT = "campaign_protocol"
     CONFIG_FILE = CONFIG_FILE
     STIFFNESS_KEYS = ("position_stiffness", "align_stiffness", "lift_stiffness")
     TIMED_KEYS = ("wait_time", "hold_time")
 
+    # Every description gives its source: "step N" of the authors' published robot application (KUKA Sunrise,
+    # LBR iiwa 14), or "ours" where the application publishes nothing or this controller differs. Speeds are
+    # mean speeds of the move; the application gives them as a fraction of the joint speed limits (iiwa 14
+    # datasheet: 85 85 100 75 130 135 135 deg/s, as in the URDF), converted here at the home pose with the
+    # pseudo-inverse of the TCP Jacobian: the TCP speed at which the most loaded joint reaches that fraction
+    # (test/test_protocol.py recomputes them).
+    position_stiffness: tuple[float, ...] = stiffness_param(
+        [3000.0, 3000.0, 3000.0, 200.0, 200.0, 200.0],
+        "ours: X Y Z A B C, a stiff impedance standing for position control (steps 1-2)",
+    )
+    position_damping: tuple[float, ...] = damping_param(
+        "ours: damping ratio of the position-control stand-in"
+    )
+    start_offset: tuple[float, ...] = param(
+        [0.015, 0.02, 0.0212],
+        "ours: TCP of the start pose from the taught hole entry, world x y z; steps 1-2 end over the hole "
+        "centre 0.8 mm below the entry, the tilted peg's leading corner 5 mm below it",
+        "m",
+        -0.2,
+        0.2,
+        3,
+    )
+    start_incline: float = param(
+        0.2, "ours: tilt of the peg at the start pose (step 3 turns the peg upright)", "rad", 0.0, 0.6
+    )
+    start_speed: float = _speed(0.05, "ours: from the simulator's home pose to the start pose")
+    descend_distance: float = param(0.02, "step 1: down along world z", "m", 0.0, 0.2)
+    descend_speed: float = _speed(0.027, "step 1: 3 % of the joint speed limits, along world -z")
+    touch_displacement: tuple[float, ...] = param(
+        [-0.015, -0.02, -0.002], "step 2: linear move, world x y z", "m", -0.1, 0.1, 3
+    )
+    touch_speed: float = _speed(0.019, "step 2: 3 % of the joint speed limits, along the move")
+    touch_force: float = param(10.0, "step 2: spatial force condition at the TCP", "N", 1.0, 100.0)
+    wait_time: float = param(0.2, "step 2: wait after the contact", "s", 0.0, 5.0)
+    align_stiffness: tuple[float, ...] = stiffness_param(
+        [400.0, 400.0, 400.0, 5.0, 100.0, 100.0],
+        "steps 3-4: the trial's Z, X Y Z A B C (a campaign sets it per trial)",
+    )
+    align_damping: tuple[float, ...] = damping_param(
+        "step 3: the trial's damping ratios (translation also step 4)"
+    )
+    impedance_transition: float = param(
+        0.0,
+        "step 3: blend time of the switch to Z (Sunrise switches the control mode at once)",
+        "s",
+        0.0,
+        2.0,
+    )
+    final_depth: float = param(
+        0.035,
+        "ours: taught final pose, TCP depth below the hole entry (the peg on the hole floor, 35 mm deep)",
+        "m",
+        0.0,
+        0.1,
+    )
+    align_overshoot: float = param(0.006, "step 3: x0 this far deeper than the final pose", "m", 0.0, 0.05)
+    align_speed: float = _speed(0.09, "step 3: 10 % of the joint speed limits, along world -z")
+    align_angular_speed: float = _speed(
+        0.176, "step 3: 10 % of the joint speed limits, about tool y", "rad/s"
+    )
+    insert_distance: float = param(0.09, "step 4: down along world z", "m", 0.001, 0.2)
+    insert_speed: float = _speed(0.027, "step 4: 3 % of the joint speed limits")
+    insert_force: float = param(55.0, "step 4: force condition along the tool's Z", "N", 1.0, 200.0)
+    insert_rotational_damping: float = param(
+        0.7,
+        "step 4: Sunrise's default rotational damping ratio (Z's reaches the alignment only)",
+        "",
+        0.0,
+        2.0,
+    )
+    oscillation_amplitude: float = param(
+        0.6, "step 4: sine overlay on A, force type (x0 amplitude = amplitude / K_A)", "Nm", 0.0, 20.0
+    )
+    oscillation_frequency: float = param(4.5, "step 4: sine overlay on A", "Hz", 0.1, 20.0)
+    oscillation_rise_time: float = param(0.2, "ours: envelope rise of the overlay", "s", 0.0, 5.0)
+    hold_time: float = param(
+        0.3,
+        "step 5: hold before judging (the robot holds where it is; the application: joint impedance "
+        "400 Nm/rad)",
+        "s",
+        0.0,
+        5.0,
+    )
+    success_depth: float = param(
+        0.03,
+        "step 5: tip depth below the entry for success (full depth, 5 mm short of the floor)",
+        "m",
+        0.001,
+        0.1,
+    )
+    partial_depth: float = param(
+        0.01,
+        "step 5: tip depth for partial success (20 mm short of full depth, as on the robot)",
+        "m",
+        0.0,
+        0.1,
+    )
+    lift_distance: float = param(
+        0.0,
+        "step 6: up along world z after judging, 0 = stay (the application lifts 0.175 m; it cannot "
+        "change an outcome, so trials skip it)",
+        "m",
+        0.0,
+        0.3,
+    )
+    lift_speed: float = _speed(0.027, "ours: step 6")
+    lift_stiffness: tuple[float, ...] = stiffness_param(
+        [350.0, 350.0, 500.0, 20.0, 35.0, 35.0], "step 6, X Y Z A B C"
+    )
+    lift_damping: tuple[float, ...] = damping_param("step 6")
+    timeout_start: float = param(5.0, "ours: state timeout", "s", 0.1, 120.0)
+    timeout_descend: float = param(5.0, "ours: state timeout", "s", 0.1, 120.0)
+    timeout_touch: float = param(5.0, "ours: state timeout", "s", 0.1, 120.0)
+    timeout_align: float = param(5.0, "ours: state timeout", "s", 0.1, 120.0)
+    timeout_insert: float = param(10.0, "ours: state timeout", "s", 0.1, 120.0)
+    timeout_lift: float = param(15.0, "ours: state timeout", "s", 0.1, 120.0)
+
     def check(self) -> None:
-        """Every impedance can be built."""
+        """The common checks; every impedance can be built."""
+        super().check()
         for which in ("position", "align", "lift"):
             try:
                 self.impedance(which)
@@ -188,6 +241,9 @@ class ProtocolParams(SequenceParams):
             if peak > max_speed:
                 raise ValueError(f"{key}: the submovement peaks at {peak:.3f} m/s, above the controller's "
                                  f"max_cartesian_velocity {max_speed:g} m/s")
+
+
+PROTOCOL_SCHEMA = ProtocolParams.schema()
 
 
 class CampaignProtocol(SequenceMachine):
