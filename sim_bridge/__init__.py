@@ -3,7 +3,8 @@
 The only package of eda_ros that imports PyBullet. ``SimWorld`` is the in-process, ROS-free API.
 """
 
+from sim_bridge.config import SimConfig
 from sim_bridge.workpieces import Workpiece, load_workpieces
-from sim_bridge.world import SimConfig, SimWorld
+from sim_bridge.world import SimWorld
 
 __all__ = ["SimConfig", "SimWorld", "Workpiece", "load_workpieces"]

@@ -14,6 +14,7 @@ from eda_ros.commands.params import COMPONENTS, regenerate, stale_tables, table
 from eda_ros.config_paths import config_file
 from eda_ros.core.controller_config import CONTROLLER_SCHEMA, ControllerConfig, build_controller
 from eda_ros.params import Config
+from eda_ros.sequencer import Algorithm1Params
 from sim_bridge.config import SIM_BRIDGE_SCHEMA, SimConfig, SimNodeConfig, file_overrides, node_schema
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
@@ -133,3 +134,31 @@ def test_params_check_fails_on_drift_and_write_repairs_it(
     assert main(["params", "--check", str(doc)]) == 0
     assert doc.read_text(encoding="utf-8") == DOC.read_text(encoding="utf-8")
     assert main(["params", "--check", str(tmp_path / "missing.md")]) == 2
+
+
+def test_sequence_params_are_the_defaults_with_the_config_file_overrides(tmp_path: Path) -> None:
+    file = tmp_path / "algorithm1.yaml"
+    file.write_text("force_threshold: 20.0\n")
+
+    @dataclasses.dataclass(frozen=True)
+    class Local(Algorithm1Params):
+        CONFIG_FILE = str(file)
+
+    params = Local.from_values({"incline_angle": 0.1})
+    assert params.force_threshold == 20.0 and params["force_threshold"] == 20.0
+    assert params.incline_angle == 0.1 and params.align_stiffness == (400.0, 400.0, 400.0, 5.0, 100.0, 100.0)
+    assert params.values["align_stiffness"] == [400.0, 400.0, 400.0, 5.0, 100.0, 100.0]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        params.force_threshold = 1.0  # type: ignore[misc]
+    with pytest.raises(KeyError):
+        params["check"]
+    with pytest.raises(ValueError, match=r"partial_depth: must be <= success_depth"):
+        params.replaced({"partial_depth": 0.05})
+    file.write_text("force_treshold: 20.0\n")
+
+    @dataclasses.dataclass(frozen=True)
+    class Misspelt(Algorithm1Params):
+        CONFIG_FILE = str(file)
+
+    with pytest.raises(ValueError, match="algorithm1.yaml: force_treshold: unknown parameter of algorithm1"):
+        Misspelt.from_values({})
