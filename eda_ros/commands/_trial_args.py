@@ -22,7 +22,7 @@ def add_shape_and_overrides(
         help="algorithm1 (the paper's Algorithm 1) or protocol (the authors' real-robot campaign protocol, "
         f"config/campaign_protocol.yaml); default: {sequence_default or 'the campaign config'}",
     )
-    keys = {name: ", ".join(sorted(params.SCHEMA.params)) for name, (_, params) in SEQUENCES.items()}
+    keys = {name: ", ".join(sorted(params.schema().params)) for name, (_, params) in SEQUENCES.items()}
     parser.add_argument(
         "--set",
         dest="overrides",
@@ -49,21 +49,10 @@ def add_sim_settings(parser: argparse.ArgumentParser) -> None:
 
 def sim_config(items: list[str]) -> Any:
     """``SimConfig`` of config/sim_bridge.yaml with the ``--sim`` settings; ValueError names the key."""
-    import yaml
+    from sim_bridge.config import SimConfig
 
-    from sim_bridge.world import SimConfig
-
-    settings: dict[str, Any] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"--sim: {item!r}: expected key=value")
-        try:
-            settings[key.strip()] = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"--sim {key.strip()}: cannot parse {text!r}: {exc}") from None
     try:
-        return SimConfig.from_yaml().replaced(settings)
+        return SimConfig.from_yaml().replaced(SimConfig.schema().parse_overrides(items))
     except ValueError as exc:
         raise ValueError(f"--sim: {exc}") from None
 
@@ -71,6 +60,6 @@ def sim_config(items: list[str]) -> Any:
 def parse_overrides(items: list[str], sequence: str = "algorithm1") -> dict[str, Any]:
     """Checked overrides of ``sequence``'s parameters; ValueError names the key."""
     params = SEQUENCES[sequence][1]
-    overrides = params.SCHEMA.parse_overrides(items)
+    overrides = params.schema().parse_overrides(items)
     params.from_values(overrides)
     return overrides

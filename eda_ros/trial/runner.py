@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from eda_ros.core.controller import ControllerOutput, EdaController
-from eda_ros.core.controller_config import CONTROLLER_SCHEMA, build_controller
+from eda_ros.core.controller_config import ControllerConfig, build_controller
 from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
 from eda_ros.primitives import Oscillation, Submovement
@@ -77,7 +77,7 @@ class TrialSpec:
         if self.sequence not in SEQUENCES:
             raise ValueError(f"sequence: must be one of {', '.join(SEQUENCES)}; got {self.sequence!r}")
         params: SequenceParams = SEQUENCES[self.sequence][1].from_values(self.overrides)
-        params.check_speeds(CONTROLLER_SCHEMA.defaults()["max_cartesian_velocity"] if max_speed is None
+        params.check_speeds(ControllerConfig.max_cartesian_velocity if max_speed is None
                             else max_speed)
         return params
 
@@ -162,12 +162,13 @@ def task_frame(world: SimWorld, ctrl: EdaController) -> TaskFrame:
 
 def trial_parameters(
     spec: TrialSpec, controller_values: dict[str, Any] | None = None
-) -> tuple[dict[str, Any], SequenceParams]:
-    """The validated controller values (the sequence's own over the defaults, then ``controller_values``)
-    and the validated sequence parameters of ``spec``; ValueError naming the bad field."""
+) -> tuple[ControllerConfig, SequenceParams]:
+    """The validated controller config (the sequence's own values over the defaults, then
+    ``controller_values``) and the validated sequence parameters of ``spec``; ValueError naming the bad
+    field."""
     machine = SEQUENCES[spec.sequence][0] if spec.sequence in SEQUENCES else SequenceMachine
-    values = CONTROLLER_SCHEMA.validate({**machine.CONTROLLER_VALUES, **(controller_values or {})})
-    return values, spec.validate(values["max_cartesian_velocity"])
+    config = ControllerConfig.from_values({**machine.CONTROLLER_VALUES, **(controller_values or {})})
+    return config, spec.validate(config.max_cartesian_velocity)
 
 
 def run_trial(
@@ -178,13 +179,13 @@ def run_trial(
 ) -> TrialResult:
     """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step
     (:func:`eda_ros.nodes.trial_bag.record_trial` writes them into a bag)."""
-    values, params = trial_parameters(spec, controller_values)
+    config, params = trial_parameters(spec, controller_values)
     single_threaded_blas()
     wall0 = time.perf_counter()
     own_world = world is None
     world = world or SimWorld(SimConfig.from_yaml())
     try:
-        return _run(spec, params, world, values, on_step, wall0)
+        return _run(spec, params, world, config, on_step, wall0)
     finally:
         if own_world:
             world.close()
@@ -194,14 +195,13 @@ def _run(
     spec: TrialSpec,
     params: SequenceParams,
     world: SimWorld,
-    values: dict[str, Any],
+    config: ControllerConfig,
     on_step: StepHook | None,
     wall0: float,
 ) -> TrialResult:
-    """The trial of the validated ``spec`` / ``params`` with the validated controller ``values``."""
+    """The trial of the validated ``spec`` / ``params`` with the controller's ``config``."""
     dt = world.config.timestep
-    values["rate_hz"] = 1.0 / dt
-    ctrl = build_controller(values)
+    ctrl = build_controller(config.replaced({"rate_hz": 1.0 / dt}))
     world.reset(spec.shape, spec.hole_dx, spec.hole_dy, spec.hole_yaw, seed=spec.seed)
     estimator = ExternalWrenchEstimator(ctrl.robot)
     q, dq, _ = world.joint_state()
