@@ -16,8 +16,8 @@ import time
 import numpy as np
 import pinocchio as pin
 
+from eda_ros.controller.eda_controller import EdaController
 from eda_ros.core.control_law import ImpedanceLaw, LawConfig
-from eda_ros.core.controller import EdaController
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
 from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.robot_model import RobotModel

@@ -24,7 +24,7 @@ from typing import Any
 
 import eda_ros.trial.runner as runner
 from eda_ros.commands import add_sim_settings, sim_config
-from eda_ros.core.controller import EdaController
+from eda_ros.controller.eda_controller import EdaController
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
 from eda_ros.sequencer import SEQUENCES, SequenceMachine
 from eda_ros.trial.runner import SHAPES, TrialSpec, run_trial

@@ -10,9 +10,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from eda_ros.controller.eda_controller import EdaController, SafetyLimits
 from eda_ros.core import realtime
 from eda_ros.core.control_law import LawConfig
-from eda_ros.core.controller import EdaController, SafetyLimits
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
 from eda_ros.core.realtime import PeriodStats, raise_other_threads, set_realtime_priority, sleep_until
 from eda_ros.core.robot_model import RobotModel
@@ -182,7 +182,7 @@ def test_step_before_activation_is_an_error(robot):
 
 def test_shipped_controller_config_file_holds_overrides_of_the_schema_only():
     from eda_ros.config_paths import config_file
-    from eda_ros.core.controller_config import CONTROLLER_SCHEMA
+    from eda_ros.controller.config import CONTROLLER_SCHEMA
 
     shipped = CONTROLLER_SCHEMA.load_yaml(config_file("impedance_controller.yaml"), overrides_only=True)
     defaults = CONTROLLER_SCHEMA.defaults()

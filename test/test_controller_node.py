@@ -35,7 +35,7 @@ from ros_helpers import spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from eda_ros.core.controller_config import CONTROLLER_SCHEMA
+from eda_ros.controller.config import CONTROLLER_SCHEMA
 from eda_ros.nodes.convert import seconds_to_stamp, stamp_to_seconds
 from eda_ros_msgs.msg import Cancel, CartesianImpedance, ControllerState, Oscillation, Submovement
 from eda_ros_msgs.srv import ResetSim

@@ -73,7 +73,7 @@ import numpy as np
 from numba.core.dispatcher import Dispatcher
 from eda_ros.core import kernels
 from eda_ros.core.control_law import LawConfig
-from eda_ros.core.controller import EdaController, SafetyLimits
+from eda_ros.controller.eda_controller import EdaController, SafetyLimits
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.primitives import Oscillation, Submovement

@@ -12,7 +12,7 @@ import pytest
 from eda_ros.cli import main
 from eda_ros.commands.params import COMPONENTS, regenerate, stale_tables, table
 from eda_ros.config_paths import config_file
-from eda_ros.core.controller_config import CONTROLLER_SCHEMA, ControllerConfig, build_controller
+from eda_ros.controller.config import CONTROLLER_SCHEMA, ControllerConfig, build_controller
 from eda_ros.params import Config
 from eda_ros.sequencer import Algorithm1Params
 from sim_bridge.config import SIM_BRIDGE_SCHEMA, SimConfig, SimNodeConfig, file_overrides, node_schema

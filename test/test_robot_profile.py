@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from eda_ros.config_paths import config_file
-from eda_ros.core.controller_config import CONTROLLER_SCHEMA
+from eda_ros.controller.config import CONTROLLER_SCHEMA
 from eda_ros.core.startup_checks import external_wrench_error, first_command_error, state_period_error
 from eda_ros.core.velocity import FilteredDifference
 from eda_ros.robot_profile import (

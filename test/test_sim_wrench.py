@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from eda_ros.controller.eda_controller import EdaController
 from eda_ros.core.control_law import LawConfig
-from eda_ros.core.controller import EdaController
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
 from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.robot_model import RobotModel

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from eda_ros.core.controller import ControllerOutput, EdaController
+from eda_ros.controller.eda_controller import ControllerOutput, EdaController
 from eda_ros.sequencer import Command, SequenceMachine
 from eda_ros.trial import TrialSpec
 from sim_bridge.world import SimWorld

@@ -20,7 +20,7 @@ _BLOCK = re.compile(r"<!-- params:([a-z0-9_]+) -->\n(.*?)" + re.escape(END_MARKE
 
 
 def _controller() -> Schema:
-    from eda_ros.core.controller_config import ControllerConfig
+    from eda_ros.controller.config import ControllerConfig
 
     return ControllerConfig.schema()
 

@@ -12,9 +12,9 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, Twist, Vector3, Wrench
 from numpy.typing import NDArray
 
+from eda_ros.controller.config import ControllerConfig
+from eda_ros.controller.eda_controller import ControllerOutput, EdaController, SafetyLimits
 from eda_ros.core import so3
-from eda_ros.core.controller import ControllerOutput, EdaController, SafetyLimits
-from eda_ros.core.controller_config import ControllerConfig
 from eda_ros.core.impedance import DAMPING_RATIO_RANGE, CartesianImpedance, JointImpedance
 from eda_ros.core.kuka import core_to_xyzabc, xyzabc_index_to_core, xyzabc_to_core
 from eda_ros.core.validation import finite_array, finite_scalar, in_range, non_negative

@@ -38,8 +38,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 
-from eda_ros.core.controller import ControllerOutput, EdaController
-from eda_ros.core.controller_config import CONTROLLER_SCHEMA, ControllerConfig, build_controller
+from eda_ros.controller.config import CONTROLLER_SCHEMA, ControllerConfig, build_controller
+from eda_ros.controller.eda_controller import ControllerOutput, EdaController
 from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process, sleep_until
 from eda_ros.core.validation import finite_vector
 from eda_ros.core.velocity import FilteredDifference

@@ -19,7 +19,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from eda_ros.core.controller import ControllerOutput, EdaController
+from eda_ros.controller.eda_controller import ControllerOutput, EdaController
 from eda_ros.nodes import convert
 from eda_ros.recording import TrialBagWriter
 from eda_ros.sequencer import Command, SequenceMachine

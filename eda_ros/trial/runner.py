@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from eda_ros.core.controller import ControllerOutput, EdaController
-from eda_ros.core.controller_config import ControllerConfig, build_controller
+from eda_ros.controller.config import ControllerConfig, build_controller
+from eda_ros.controller.eda_controller import ControllerOutput, EdaController
 from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
 from eda_ros.primitives import Oscillation, Submovement

@@ -13,7 +13,7 @@ from builtin_interfaces.msg import Time
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from eda_ros.core.controller import ControllerOutput
+from eda_ros.controller.eda_controller import ControllerOutput
 from eda_ros.core.robot_model import RobotModel, default_urdf_path
 from eda_ros.visual import ros_visuals
 from eda_ros.visual.fixture import fixture

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from eda_ros.core.controller import ControllerOutput, EdaController
+from eda_ros.controller.eda_controller import ControllerOutput, EdaController
 from eda_ros.sequencer import Command, SequenceMachine
 from eda_ros.visual.scene import SceneSample
 from sim_bridge.world import SimWorld

@@ -21,6 +21,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from eda_ros.core.control_law import ImpedanceLaw, LawConfig, LawOutput, MotionChecks
+from eda_ros.core.impedance import CartesianImpedance, ImpedanceSum, interpolate
+from eda_ros.core.robot_model import RobotModel, RobotState
+from eda_ros.core.validation import finite_array, non_negative, non_negative_array
 from eda_ros.primitives import (
     Oscillation,
     Submovement,
@@ -28,11 +32,6 @@ from eda_ros.primitives import (
     force_amplitude_to_displacement,
     min_jerk,
 )
-
-from .control_law import ImpedanceLaw, LawConfig, LawOutput, MotionChecks
-from .impedance import CartesianImpedance, ImpedanceSum, interpolate
-from .robot_model import RobotModel, RobotState
-from .validation import finite_array, non_negative, non_negative_array
 
 
 @dataclass(frozen=True)

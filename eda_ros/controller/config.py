@@ -10,14 +10,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eda_ros.controller.eda_controller import EdaController, SafetyLimits
+from eda_ros.core.control_law import IIWA14_TORQUE_LIMIT, LawConfig
+from eda_ros.core.impedance import DAMPING_RATIO_RANGE, CartesianImpedance, JointImpedance
+from eda_ros.core.kuka import xyzabc_to_core
+from eda_ros.core.realtime import WAKE_SLICE
+from eda_ros.core.robot_model import DEFAULT_TCP_FRAME, RobotModel
 from eda_ros.params import Config, param
-
-from .control_law import IIWA14_TORQUE_LIMIT, LawConfig
-from .controller import EdaController, SafetyLimits
-from .impedance import DAMPING_RATIO_RANGE, CartesianImpedance, JointImpedance
-from .kuka import xyzabc_to_core
-from .realtime import WAKE_SLICE
-from .robot_model import DEFAULT_TCP_FRAME, RobotModel
 
 IIWA14_JOINTS = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
 _ZETA_LOW, _ZETA_HIGH = DAMPING_RATIO_RANGE
