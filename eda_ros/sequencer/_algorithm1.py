@@ -200,6 +200,7 @@ class Algorithm1(SequenceMachine):
 
     State = State
     TRANSITIONS = TRANSITIONS
+    p: Algorithm1Params
 
     def __init__(self, params: Algorithm1Params, task: TaskFrame) -> None:
         super().__init__(params, task)
@@ -213,7 +214,7 @@ class Algorithm1(SequenceMachine):
         perpendicular to the search direction, so the leading edge (in the search direction) is lowest."""
         axis_world = np.cross(self.task.axis_in, self._search_dir)
         return (
-            so3.exp3(-self.p["incline_angle"] * axis_world / np.linalg.norm(axis_world)) @ self.task.R_final
+            so3.exp3(-self.p.incline_angle * axis_world / np.linalg.norm(axis_world)) @ self.task.R_final
         )
 
     # ------------------------------------------------------------------ entry actions
@@ -221,51 +222,51 @@ class Algorithm1(SequenceMachine):
         """Line 1: approach the nominal hole centre with the peg inclined."""
         R_inc = self.incline_rotation()
         # the leading edge ends approach_depth below the surface: the tip sits higher by the incline's drop
-        lift = self.p["peg_half_width"] * math.sin(self.p["incline_angle"]) - self.p["approach_depth"]
-        p_target = self.task.p - lift * self.task.axis_in - self.p["approach_offset"] * self._search_dir
+        lift = self.p.peg_half_width * math.sin(self.p.incline_angle) - self.p.approach_depth
+        p_target = self.task.p - lift * self.task.axis_in - self.p.approach_offset * self._search_dir
         return [
-            SetImpedance(self.p.impedance("approach"), self.p["impedance_transition"]),
-            self._submovement(obs.t, self.p["approach_duration"], frame="world", target=(p_target, R_inc)),
+            SetImpedance(self.p.impedance("approach"), self.p.impedance_transition),
+            self._submovement(obs.t, self.p.approach_duration, frame="world", target=(p_target, R_inc)),
         ]
 
     def _begin_search(self, obs: Observation) -> list[Command]:
         return [self._search_step(obs.t)]
 
     def _search_step(self, t: float) -> SendSubmovement:
-        step = min(self.p["search_step"], self.p["search_distance"] - self._searched)  # never beyond it
+        step = min(self.p.search_step, self.p.search_distance - self._searched)  # never beyond it
         self._searched += step
         lateral = self._search_dir * step
-        down = self.task.axis_in * step * self.p["search_depth_ratio"]
-        return self._submovement(t, step / self.p["search_speed"], displacement=lateral + down, frame="world")
+        down = self.task.axis_in * step * self.p.search_depth_ratio
+        return self._submovement(t, step / self.p.search_speed, displacement=lateral + down, frame="world")
 
     def _begin_align(self, obs: Observation) -> list[Command]:
         """Lines 6-13: x0 goes from where it is to the current TCP pose (pressed align_press into the hole)
         while rotating to the final orientation, under the compliant impedance."""
-        p_target = obs.p + self.p["align_press"] * self.task.axis_in
+        p_target = obs.p + self.p.align_press * self.task.axis_in
         return [
-            SetImpedance(self.p.impedance("align"), self.p["impedance_transition"]),
+            SetImpedance(self.p.impedance("align"), self.p.impedance_transition),
             self._submovement(
-                obs.t, self.p["align_duration"], frame="world", target=(p_target, self.task.R_final)
+                obs.t, self.p.align_duration, frame="world", target=(p_target, self.task.R_final)
             ),
         ]
 
     def _begin_insert(self, obs: Observation) -> list[Command]:
         """Lines 14-20: linRel along the hole axis, oscillation about A."""
-        dist = self.p["insert_distance"]
+        dist = self.p.insert_distance
         cmds: list[Command] = [
             self._submovement(
-                obs.t, dist / self.p["insert_speed"], displacement=self.task.axis_in * dist, frame="world"
+                obs.t, dist / self.p.insert_speed, displacement=self.task.axis_in * dist, frame="world"
             )
         ]
-        amp = self.p["oscillation_amplitude"]
+        amp = self.p.oscillation_amplitude
         if amp > 0.0:
             self._osc_id = self._new_id()
             cmds.append(
                 SendOscillation(
                     self._osc_id,
                     np.array([0, 0, 0, 0, 0, amp]),
-                    self.p["oscillation_frequency"],
-                    self.p["oscillation_rise_time"],
+                    self.p.oscillation_frequency,
+                    self.p.oscillation_rise_time,
                 )
             )
         return cmds
@@ -275,43 +276,43 @@ class Algorithm1(SequenceMachine):
         return self._fire("depth >= success_depth" if self.success else "depth < success_depth", obs)
 
     def _begin_retract(self, obs: Observation) -> list[Command]:
-        dist = self.p["retract_distance"]
+        dist = self.p.retract_distance
         if dist <= 0.0:
             self._busy_until = obs.t
             self._active_sub = None
             return []
         return [
             self._submovement(
-                obs.t, dist / self.p["retract_speed"], displacement=-self.task.axis_in * dist, frame="world"
+                obs.t, dist / self.p.retract_speed, displacement=-self.task.axis_in * dist, frame="world"
             )
         ]
 
     # ------------------------------------------------------------------ handlers: name the event
     def _on_approach(self, obs: Observation, force: float) -> list[Command]:
-        if force >= self.p["force_threshold"]:
+        if force >= self.p.force_threshold:
             return self._fail("|F| >= force_threshold (contact before the search)",
                               f"unexpected contact during APPROACH (|F| = {force:.1f} N)", obs)
-        if self._busy(obs, self.p["settle_time"]):
+        if self._busy(obs, self.p.settle_time):
             return []
         return self._fire("approach submovement finished and settled", obs)
 
     def _on_search(self, obs: Observation, force: float) -> list[Command]:
-        if force >= self.p["force_threshold"]:
+        if force >= self.p.force_threshold:
             return [*self._stop_all(), *self._fire("|F| >= force_threshold", obs)]
         if self._busy(obs):
             return []
-        if self._searched >= self.p["search_distance"] - SEARCH_TOLERANCE:
+        if self._searched >= self.p.search_distance - SEARCH_TOLERANCE:
             return self._fail("search distance exhausted without contact",
-                              f"no contact within the search distance {self.p['search_distance']:g} m", obs)
+                              f"no contact within the search distance {self.p.search_distance:g} m", obs)
         return [self._search_step(obs.t)]
 
     def _on_align(self, obs: Observation, force: float) -> list[Command]:
-        if self._busy(obs, self.p["settle_time"]):
+        if self._busy(obs, self.p.settle_time):
             return []
         return self._fire("rotation finished and settled", obs)
 
     def _on_insert(self, obs: Observation, force: float) -> list[Command]:
-        if force >= self.p["force_threshold"]:
+        if force >= self.p.force_threshold:
             event = "|F| >= force_threshold"
         elif self._busy(obs):
             return []

@@ -252,6 +252,7 @@ class CampaignProtocol(SequenceMachine):
 
     State = State
     TRANSITIONS = TRANSITIONS
+    p: ProtocolParams
     #: the controller's settings this sequence needs: x0 runs up to final_depth + align_overshoot +
     #: insert_distance (131 mm) ahead of a peg that sticks at the entry, and Sunrise applies no path
     #: deviation limit unless the application sets one (the authors' does not)
@@ -270,7 +271,7 @@ class CampaignProtocol(SequenceMachine):
         n = float(np.linalg.norm(axis))
         if n < 1e-9:
             return self.task.R_final
-        return so3.exp3(-self.p["start_incline"] * axis / n) @ self.task.R_final
+        return so3.exp3(-self.p.start_incline * axis / n) @ self.task.R_final
 
     def _move_to(self, t: float, p: NDArray[np.float64], R: NDArray[np.float64], p_from: NDArray[np.float64],
                  R_from: NDArray[np.float64], speed: float, angular_speed: float) -> Command:
@@ -285,41 +286,41 @@ class CampaignProtocol(SequenceMachine):
 
     # ------------------------------------------------------------------ entry actions
     def _begin_start(self, obs: Observation) -> list[Command]:
-        p = self.task.p + np.array(self.p["start_offset"])
+        p = self.task.p + np.array(self.p.start_offset)
         return [
             SetImpedance(self.p.impedance("position"), 0.0),
-            self._move_to(obs.t, p, self.start_rotation(), obs.p, obs.R, self.p["start_speed"],
-                          self.p["align_angular_speed"]),
+            self._move_to(obs.t, p, self.start_rotation(), obs.p, obs.R, self.p.start_speed,
+                          self.p.align_angular_speed),
         ]
 
     def _begin_descend(self, obs: Observation) -> list[Command]:
-        return [self._linear(obs.t, _world_z(-self.p["descend_distance"]), self.p["descend_speed"])]
+        return [self._linear(obs.t, _world_z(-self.p.descend_distance), self.p.descend_speed)]
 
     def _begin_touch(self, obs: Observation) -> list[Command]:
-        d = np.array(self.p["touch_displacement"], dtype=np.float64)
-        return [self._linear(obs.t, d, self.p["touch_speed"])]
+        d = np.array(self.p.touch_displacement, dtype=np.float64)
+        return [self._linear(obs.t, d, self.p.touch_speed)]
 
     def _begin_align(self, obs: Observation) -> list[Command]:
-        depth = self.p["final_depth"] + self.p["align_overshoot"]
+        depth = self.p.final_depth + self.p.align_overshoot
         p = self.task.p + self.task.axis_in * depth
         return [
             HoldPose(obs.p, obs.R),
-            SetImpedance(self.p.impedance("align"), self.p["impedance_transition"]),
-            self._move_to(obs.t, p, self.task.R_final, obs.p, obs.R, self.p["align_speed"],
-                          self.p["align_angular_speed"]),
+            SetImpedance(self.p.impedance("align"), self.p.impedance_transition),
+            self._move_to(obs.t, p, self.task.R_final, obs.p, obs.R, self.p.align_speed,
+                          self.p.align_angular_speed),
         ]
 
     def _begin_insert(self, obs: Observation) -> list[Command]:
-        damping = list(self.p["align_damping"][:3]) + [self.p["insert_rotational_damping"]] * 3
+        damping = list(self.p.align_damping[:3]) + [self.p.insert_rotational_damping] * 3
         cmds: list[Command] = [
             SetImpedance(self.p.impedance("align", damping), 0.0),
-            self._linear(obs.t, _world_z(-self.p["insert_distance"]), self.p["insert_speed"]),
+            self._linear(obs.t, _world_z(-self.p.insert_distance), self.p.insert_speed),
         ]
-        amp = self.p["oscillation_amplitude"]
+        amp = self.p.oscillation_amplitude
         if amp > 0.0:
             self._osc_id = self._new_id()
             cmds.append(SendOscillation(self._osc_id, np.array([0, 0, 0, 0, 0, amp]),
-                                        self.p["oscillation_frequency"], self.p["oscillation_rise_time"]))
+                                        self.p.oscillation_frequency, self.p.oscillation_rise_time))
         return cmds
 
     def _begin_hold(self, obs: Observation) -> list[Command]:
@@ -327,13 +328,13 @@ class CampaignProtocol(SequenceMachine):
 
     def _begin_lift(self, obs: Observation) -> list[Command]:
         self.judge(obs.p)
-        dist = self.p["lift_distance"]
+        dist = self.p.lift_distance
         if dist <= 0.0:
             self._active_sub = None
             self._busy_until = obs.t
             return []
         return [SetImpedance(self.p.impedance("lift"), 0.0),
-                self._linear(obs.t, _world_z(dist), self.p["lift_speed"])]
+                self._linear(obs.t, _world_z(dist), self.p.lift_speed)]
 
     # ------------------------------------------------------------------ handlers: name the event
     def _moved(self, obs: Observation) -> list[Command]:
@@ -346,13 +347,13 @@ class CampaignProtocol(SequenceMachine):
         return self._moved(obs)
 
     def _on_touch(self, obs: Observation, force: float) -> list[Command]:
-        if force >= self.p["touch_force"]:
+        if force >= self.p.touch_force:
             self.touched = True
             return [*self._stop_all(), *self._fire("contact", obs)]
         return self._moved(obs)
 
     def _on_wait(self, obs: Observation, force: float) -> list[Command]:
-        return [] if obs.t - self._t_state < self.p["wait_time"] else self._fire("waited", obs)
+        return [] if obs.t - self._t_state < self.p.wait_time else self._fire("waited", obs)
 
     def _on_align(self, obs: Observation, force: float) -> list[Command]:
         return self._moved(obs)
@@ -360,12 +361,12 @@ class CampaignProtocol(SequenceMachine):
     def _on_insert(self, obs: Observation, force: float) -> list[Command]:
         z = obs.R[:, 2]
         along = abs(float(z @ obs.wrench[:3]))
-        if along >= self.p["insert_force"]:
+        if along >= self.p.insert_force:
             return self._fire("force", obs)
         return self._moved(obs)
 
     def _on_hold(self, obs: Observation, force: float) -> list[Command]:
-        return [] if obs.t - self._t_state < self.p["hold_time"] else self._fire("held", obs)
+        return [] if obs.t - self._t_state < self.p.hold_time else self._fire("held", obs)
 
     def _on_lift(self, obs: Observation, force: float) -> list[Command]:
         if self._busy(obs):
