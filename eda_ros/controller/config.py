@@ -93,6 +93,10 @@ class ControllerConfig(Config):
         0.1, "joint-limit avoidance starts this far from a limit", "rad", 0.0, 1.0
     )
     joint_limit_stiffness: float = param(200.0, "joint-limit avoidance spring", "Nm/rad", 0.0, 1e4)
+    joint_limit_damping_ratio: float = param(
+        0.7, "damping ratio of the joint-limit avoidance spring (D = 2 xi sqrt(K M_ii))", "", _ZETA_LOW,
+        _ZETA_HIGH
+    )
     watchdog_timeout: float = param(
         0.01, "no joint state for this long stops commanding", "s", 0.001, 10.0
     )
@@ -132,6 +136,7 @@ class ControllerConfig(Config):
             nullspace=JointImpedance(ns, self.nullspace_damping_ratio) if ns > 0.0 else None,
             joint_limit_margin=self.joint_limit_margin,
             joint_limit_stiffness=self.joint_limit_stiffness,
+            joint_limit_damping_ratio=self.joint_limit_damping_ratio,
         )
 
 
