@@ -1,17 +1,19 @@
-"""Calibration: fit the simulator's drive friction to the real square campaign's fingerprint.
+"""Calibration: fit the simulator's drive and peg friction to the real square campaign's fingerprint.
 
 Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--friction 1 2 3]
-     [--wrist 1 2] [--shape square] [--reference config/fingerprint_square_real.yaml]
+     [--wrist 1 2] [--mu 0.3 0.5] [--shape square] [--reference config/fingerprint_square_real.yaml]
 
 Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
 their rated torque (iiwa 14: 320 320 176 176 110 40 40 Nm, the URDF's effort limits: a larger gear has
-more friction), joints 5-7 times ``wrist``. Per candidate, the first ``--trials`` keys of the default
-campaign (config/campaign.yaml: the campaign protocol, the 3^8 grid in its seeded order) run through the
-real campaign code into DIR/<candidate>/campaign.sqlite (re-running resumes), and the store's
-fingerprint is compared with the reference (eda_ros.learn.fingerprint): the mean absolute difference of
-the 24 bin rates, the overall rate, and the low/high bins of k_z, k_B and k_C. The candidates are
-printed best first. The figures are reduced campaigns: with N trials a bin holds about N/3 of them, so
-a bin rate carries a binomial error of about sqrt(p (1 - p) 3 / N).
+more friction), joints 5-7 times ``wrist``, and the peg's Coulomb coefficient ``mu`` against the
+fixture and table (SimConfig ``lateral_friction``; left out: the campaign's setting). Per candidate,
+the first ``--trials`` keys of the default campaign (config/campaign.yaml: the campaign protocol, the
+3^8 grid in its seeded order) run through the real campaign code into DIR/<candidate>/campaign.sqlite
+(re-running resumes), and the store's fingerprint is compared with the reference
+(eda_ros.learn.fingerprint): the mean absolute difference of the 24 bin rates, the overall rate, and
+the low/high bins of k_z, k_B and k_C. The candidates are printed best first. The figures are reduced
+campaigns: with N trials a bin holds about N/3 of them, so a bin rate carries a binomial error of about
+sqrt(p (1 - p) 3 / N). Every candidate runs the same keys, so the same Z samples.
 """
 
 from __future__ import annotations
@@ -43,10 +45,11 @@ def friction_vector(friction: float, wrist: float) -> list[float]:
     return [round(float(v), 4) for v in f]
 
 
-def run_candidate(out: Path, shape: str, vec: list[float], trials: int, workers: int) -> Path:
-    """The reduced campaign of one friction vector; returns its store."""
+def run_candidate(out: Path, shape: str, simulator: dict[str, object], trials: int, workers: int) -> Path:
+    """The reduced campaign of one candidate's simulator settings (over the campaign's); returns its
+    store."""
     cfg = CampaignConfig.from_yaml()
-    cfg = dataclasses.replace(cfg, simulator={**cfg.simulator, "joint_coulomb_friction": vec})
+    cfg = dataclasses.replace(cfg, simulator={**cfg.simulator, **simulator})
     cfg = effective_config(cfg, {}, "grid")
     out.mkdir(parents=True, exist_ok=True)
     store = CampaignStore(out / STORE_NAME, cfg, shape)
@@ -71,6 +74,8 @@ def main() -> int:
     ap.add_argument("--friction", type=float, nargs="+", default=[1.0, 2.0, 3.0],
                     help="Coulomb friction of joint 1 [Nm]")
     ap.add_argument("--wrist", type=float, nargs="+", default=[1.0], help="factor of joints 5-7")
+    ap.add_argument("--mu", type=float, nargs="+", default=[None],
+                    help="peg Coulomb coefficient against fixture and table (default: the campaign's)")
     ap.add_argument("--shape", default="square")
     ap.add_argument("--reference", type=Path, default=None,
                     help="reference fingerprint (default config/fingerprint_square_real.yaml)")
@@ -79,22 +84,31 @@ def main() -> int:
         raise SystemExit("--trials: must be >= 1")
     if any(f < 0 for f in args.friction) or any(w < 0 for w in args.wrist):
         raise SystemExit("--friction, --wrist: must be >= 0")
+    if any(m is not None and m < 0 for m in args.mu):
+        raise SystemExit("--mu: must be >= 0")
     ref = load_reference(args.reference or config_file("fingerprint_square_real.yaml"))
     rows = []
     for f in args.friction:
         for w in args.wrist:
-            vec = friction_vector(f, w)
-            store = run_candidate(args.out / f"friction{f:g}_wrist{w:g}", args.shape, vec, args.trials,
-                                  args.workers)
-            fp = fingerprint(store)
-            cmp = fp.distance(ref)
-            key = {n: fp[n].success_pct for n in ("k_z", "k_B", "k_C")}
-            rows.append((cmp.mean_abs_diff, f, w, fp.success_pct, fp.trials, key, vec))
+            for mu in args.mu:
+                vec = friction_vector(f, w)
+                sim: dict[str, object] = {"joint_coulomb_friction": vec}
+                name = f"friction{f:g}_wrist{w:g}"
+                if mu is not None:
+                    sim["lateral_friction"] = mu
+                    name += f"_mu{mu:g}"
+                store = run_candidate(args.out / name, args.shape, sim, args.trials, args.workers)
+                fp = fingerprint(store)
+                cmp = fp.distance(ref)
+                key = {n: fp[n].success_pct for n in ("k_z", "k_B", "k_C")}
+                label = "campaign" if mu is None else f"{mu:g}"
+                rows.append((cmp.mean_abs_diff, f, w, label, fp.success_pct, fp.trials, key, vec))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
-    print("friction wrist  trials  success   MAD  | k_z low/high  k_B low/high  k_C low/high | friction [Nm]")
-    for mad, f, w, rate, n, key, vec in sorted(rows, key=lambda r: r[0]):
+    print("friction wrist       mu  trials  success   MAD  | k_z low/high  k_B low/high  k_C low/high "
+          "| friction [Nm]")
+    for mad, f, w, mu_label, rate, n, key, vec in sorted(rows, key=lambda r: r[0]):
         lohi = "  ".join(f"{key[k][0]:5.1f}/{key[k][-1]:5.1f}" for k in ("k_z", "k_B", "k_C"))
-        print(f"{f:8g} {w:5g} {n:7d} {rate:7.1f} % {mad:5.1f} | {lohi} | {vec}")
+        print(f"{f:8g} {w:5g} {mu_label:>8} {n:7d} {rate:7.1f} % {mad:5.1f} | {lohi} | {vec}")
     return 0
 
 

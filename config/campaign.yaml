@@ -29,12 +29,14 @@ campaign:
   # refused: Z would replace it; of a key they set in part (e.g. only k_A), Z replaces those entries and
   # the others stay
   overrides: {}
-  # simulator settings over config/sim_bridge.yaml for every trial (flat keys of SimConfig). The drive
-  # friction fitted to the real square campaign's fingerprint (docs/campaign_protocol.md): 2.0 Nm at
-  # joint 1, the others scaled by their rated torque, joints 5-7 x 1.5; the best of the candidates of
-  # `python bench/calibrate_sim.py --trials 150` (2026-12-21; docs/benchmarks.md, Calibration)
+  # simulator settings over config/sim_bridge.yaml for every trial (flat keys of SimConfig). Fitted to
+  # the real square campaign's fingerprint (docs/campaign_protocol.md, Calibration): the drive friction,
+  # 3.0 Nm at joint 1, the other joints scaled by their rated torque, joints 5-7 x 1.0, and the peg's
+  # Coulomb coefficient against fixture and table, 0.15; the best of the candidates of
+  # `python bench/calibrate_sim.py --trials 300` (2026-12-21; docs/benchmarks.md, Calibration)
   simulator:
-    joint_coulomb_friction: [2.0, 2.0, 1.1, 1.1, 1.0312, 0.375, 0.375]
+    joint_coulomb_friction: [3.0, 3.0, 1.65, 1.65, 1.0312, 0.375, 0.375]
+    lateral_friction: 0.15
   parameters:
     k_x: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m
     k_y: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m
