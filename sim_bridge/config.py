@@ -70,7 +70,8 @@ class SimConfig(Config):
     table_half_extents: tuple[float, ...] = param(
         [0.3, 0.4, 0.025], "table box; its top carries the fixture", "m", 1e-4, 10.0, 3
     )
-    # PLA on PLA ~0.3; set on the peg, the fixture's is 1 (Bullet multiplies the pair's coefficients)
+    # PLA on PLA ~0.3; set on the peg, the fixture's is 1 (Bullet multiplies the pair's coefficients).
+    # The campaign runs with a value fitted to the real robot (config/campaign.yaml, simulator:)
     lateral_friction: float = param(0.3, "Coulomb coefficient peg-fixture/table", "", 0.0, 10.0)
     torque_noise_std: float = param(
         0.0, "std of Gaussian joint torque sensor noise (seeded by reset(seed)), 0 = none", "Nm", 0.0, 100.0
