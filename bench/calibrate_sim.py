@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import os
 from pathlib import Path
 
@@ -33,6 +34,7 @@ from eda_ros.config_paths import config_file
 from eda_ros.learn.fingerprint import fingerprint, load_reference
 from eda_ros.learn.space import CampaignConfig
 from eda_ros.learn.store import CampaignStore
+from sim_bridge.config import SimConfig
 
 RATED_TORQUE = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # [Nm] iiwa 14 datasheet / URDF
 
@@ -84,25 +86,28 @@ def main() -> int:
         raise SystemExit("--trials: must be >= 1")
     if any(f < 0 for f in args.friction) or any(w < 0 for w in args.wrist):
         raise SystemExit("--friction, --wrist: must be >= 0")
-    if any(m is not None and m < 0 for m in args.mu):
-        raise SystemExit("--mu: must be >= 0")
+    sim_defaults = SimConfig.from_yaml()
+    candidates = []
+    for f, w, mu in itertools.product(args.friction, args.wrist, args.mu):
+        vec = friction_vector(f, w)
+        sim: dict[str, object] = {"joint_coulomb_friction": vec}
+        name = f"friction{f:g}_wrist{w:g}"
+        if mu is not None:
+            sim["lateral_friction"] = mu
+            name += f"_mu{mu:g}"
+        try:  # the simulator's own schema: every candidate valid before the first one runs
+            sim_defaults.replaced(sim)
+        except ValueError as e:
+            raise SystemExit(f"{name}: {e}") from None
+        candidates.append((f, w, mu, name, sim, vec))
     ref = load_reference(args.reference or config_file("fingerprint_square_real.yaml"))
     rows = []
-    for f in args.friction:
-        for w in args.wrist:
-            for mu in args.mu:
-                vec = friction_vector(f, w)
-                sim: dict[str, object] = {"joint_coulomb_friction": vec}
-                name = f"friction{f:g}_wrist{w:g}"
-                if mu is not None:
-                    sim["lateral_friction"] = mu
-                    name += f"_mu{mu:g}"
-                store = run_candidate(args.out / name, args.shape, sim, args.trials, args.workers)
-                fp = fingerprint(store)
-                cmp = fp.distance(ref)
-                key = {n: fp[n].success_pct for n in ("k_z", "k_B", "k_C")}
-                label = "campaign" if mu is None else f"{mu:g}"
-                rows.append((cmp.mean_abs_diff, f, w, label, fp.success_pct, fp.trials, key, vec))
+    for f, w, mu, name, sim, vec in candidates:
+        fp = fingerprint(run_candidate(args.out / name, args.shape, sim, args.trials, args.workers))
+        cmp = fp.distance(ref)
+        key = {n: fp[n].success_pct for n in ("k_z", "k_B", "k_C")}
+        label = "campaign" if mu is None else f"{mu:g}"
+        rows.append((cmp.mean_abs_diff, f, w, label, fp.success_pct, fp.trials, key, vec))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
     print("friction wrist       mu  trials  success   MAD  | k_z low/high  k_B low/high  k_C low/high "
           "| friction [Nm]")
