@@ -1,19 +1,23 @@
 """Calibration: fit the simulator's drive and peg friction to the real square campaign's fingerprint.
 
 Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--friction 1 2 3]
-     [--wrist 1 2] [--mu 0.3 0.5] [--shape square] [--reference config/fingerprint_square_real.yaml]
+     [--wrist 1 2] [--mu 0.3 0.5] [--mu-spread 0 0.1] [--hole-offset=0.3,0.4 ...] [--shape square]
+     [--reference config/fingerprint_square_real.yaml]
 
 Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
 their rated torque (iiwa 14: 320 320 176 176 110 40 40 Nm, the URDF's effort limits: a larger gear has
-more friction), joints 5-7 times ``wrist``, and the peg's Coulomb coefficient ``mu`` against the
-fixture and table (SimConfig ``lateral_friction``; left out: the campaign's setting). Per candidate,
-the first ``--trials`` keys of the default campaign (config/campaign.yaml: the campaign protocol, the
-3^8 grid in its seeded order) run through the real campaign code into DIR/<candidate>/campaign.sqlite
-(re-running resumes), and the store's fingerprint is compared with the reference
-(eda_ros.learn.fingerprint): the mean absolute difference of the 24 bin rates, the overall rate, and
-the low/high bins of k_z, k_B and k_C. The candidates are printed best first. The figures are reduced
-campaigns: with N trials a bin holds about N/3 of them, so a bin rate carries a binomial error of about
-sqrt(p (1 - p) 3 / N). Every candidate runs the same keys, so the same Z samples.
+more friction), joints 5-7 times ``wrist``; the peg's Coulomb coefficient ``mu`` against the fixture and
+table (SimConfig ``lateral_friction``) and its spread from trial to trial (``lateral_friction_spread``:
+each trial draws mu +- spread, seeded by the trial); and the teaching error of the hole pose, the hole
+displaced by ``dx,dy`` mm from the pose the protocol was taught (the campaign's ``hole_offset_mm``).
+What a candidate leaves out keeps the campaign's setting. Per candidate, the first ``--trials`` keys of
+the default campaign (config/campaign.yaml: the campaign protocol, the 3^8 grid in its seeded order)
+run through the real campaign code into DIR/<candidate>/campaign.sqlite (re-running resumes), and the
+store's fingerprint is compared with the reference (eda_ros.learn.fingerprint): the mean absolute
+difference of the 24 bin rates, the overall rate, and the low/high bins of k_z, k_B and k_C. The
+candidates are printed best first. The figures are reduced campaigns: with N trials a bin holds about
+N/3 of them, so a bin rate carries a binomial error of about sqrt(p (1 - p) 3 / N). Every candidate
+runs the same keys, so the same Z samples.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from eda_ros.campaign.strategy import make_strategy
 from eda_ros.commands.campaign import STORE_NAME, effective_config
 from eda_ros.config_paths import config_file
 from eda_ros.learn.fingerprint import fingerprint, load_reference
-from eda_ros.learn.space import CampaignConfig
+from eda_ros.learn.space import CampaignConfig, HoleDistribution
 from eda_ros.learn.store import CampaignStore
 from sim_bridge.config import SimConfig
 
@@ -47,11 +51,21 @@ def friction_vector(friction: float, wrist: float) -> list[float]:
     return [round(float(v), 4) for v in f]
 
 
-def run_candidate(out: Path, shape: str, simulator: dict[str, object], trials: int, workers: int) -> Path:
-    """The reduced campaign of one candidate's simulator settings (over the campaign's); returns its
-    store."""
+def parse_offset(text: str) -> HoleDistribution:
+    """``dx,dy`` [mm] as the campaign's fixed ``hole_offset_mm`` (its checks; SystemExit naming the flag)."""
+    try:
+        dx, dy = (float(v) for v in text.split(","))
+        return HoleDistribution.from_config([dx, dy], 0.0)
+    except ValueError as e:
+        raise SystemExit(f"--hole-offset {text!r}: need dx,dy in mm ({e})") from None
+
+
+def run_candidate(out: Path, shape: str, simulator: dict[str, object], trials: int, workers: int,
+                  hole: HoleDistribution | None = None) -> Path:
+    """The reduced campaign of one candidate's simulator settings (over the campaign's) and hole
+    displacement (None: the campaign's); returns its store."""
     cfg = CampaignConfig.from_yaml()
-    cfg = dataclasses.replace(cfg, simulator={**cfg.simulator, **simulator})
+    cfg = dataclasses.replace(cfg, simulator={**cfg.simulator, **simulator}, hole=hole or cfg.hole)
     cfg = effective_config(cfg, {}, "grid")
     out.mkdir(parents=True, exist_ok=True)
     store = CampaignStore(out / STORE_NAME, cfg, shape)
@@ -78,6 +92,11 @@ def main() -> int:
     ap.add_argument("--wrist", type=float, nargs="+", default=[1.0], help="factor of joints 5-7")
     ap.add_argument("--mu", type=float, nargs="+", default=[None],
                     help="peg Coulomb coefficient against fixture and table (default: the campaign's)")
+    ap.add_argument("--mu-spread", type=float, nargs="+", default=[None],
+                    help="per trial: mu drawn from mu +- this (default: the campaign's)")
+    ap.add_argument("--hole-offset", action="append", metavar="DX,DY",
+                    help="teaching error: hole displaced from the taught pose [mm], one candidate per use "
+                    "(--hole-offset=-0.3,-0.4 for a negative dx; default: the campaign's)")
     ap.add_argument("--shape", default="square")
     ap.add_argument("--reference", type=Path, default=None,
                     help="reference fingerprint (default config/fingerprint_square_real.yaml)")
@@ -86,34 +105,45 @@ def main() -> int:
         raise SystemExit("--trials: must be >= 1")
     if any(f < 0 for f in args.friction) or any(w < 0 for w in args.wrist):
         raise SystemExit("--friction, --wrist: must be >= 0")
-    sim_defaults = SimConfig.from_yaml()
+    sim_defaults = SimConfig.from_yaml().replaced(CampaignConfig.from_yaml().simulator)
     candidates = []
-    for f, w, mu in itertools.product(args.friction, args.wrist, args.mu):
+    grid = itertools.product(args.friction, args.wrist, args.mu, args.mu_spread, args.hole_offset or [None])
+    for f, w, mu, spread, offset in grid:
         vec = friction_vector(f, w)
         sim: dict[str, object] = {"joint_coulomb_friction": vec}
         name = f"friction{f:g}_wrist{w:g}"
         if mu is not None:
             sim["lateral_friction"] = mu
             name += f"_mu{mu:g}"
+        if spread is not None:
+            sim["lateral_friction_spread"] = spread
+            name += f"_spread{spread:g}"
+        hole = None if offset is None else parse_offset(offset)
+        if hole is not None:
+            name += f"_hole{hole.dx_mm[0]:g},{hole.dy_mm[0]:g}"
         try:  # the simulator's own schema: every candidate valid before the first one runs
             sim_defaults.replaced(sim)
         except ValueError as e:
             raise SystemExit(f"{name}: {e}") from None
-        candidates.append((f, w, mu, name, sim, vec))
+        candidates.append((f, w, sim, hole, name, vec))
     ref = load_reference(args.reference or config_file("fingerprint_square_real.yaml"))
     rows = []
-    for f, w, mu, name, sim, vec in candidates:
-        fp = fingerprint(run_candidate(args.out / name, args.shape, sim, args.trials, args.workers))
+    for f, w, sim, hole, name, vec in candidates:
+        fp = fingerprint(run_candidate(args.out / name, args.shape, sim, args.trials, args.workers, hole))
         cmp = fp.distance(ref)
         key = {n: fp[n].success_pct for n in ("k_z", "k_B", "k_C")}
-        label = "campaign" if mu is None else f"{mu:g}"
-        rows.append((cmp.mean_abs_diff, f, w, label, fp.success_pct, fp.trials, key, vec))
+        mu_label = f"{sim.get('lateral_friction', 'campaign')}"
+        if "lateral_friction_spread" in sim:
+            mu_label += f"+-{sim['lateral_friction_spread']:g}"
+        hole_label = "campaign" if hole is None else f"{hole.dx_mm[0]:g},{hole.dy_mm[0]:g}"
+        rows.append((cmp.mean_abs_diff, f, w, mu_label, hole_label, fp.success_pct, fp.trials, key, vec))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
-    print("friction wrist       mu  trials  success   MAD  | k_z low/high  k_B low/high  k_C low/high "
-          "| friction [Nm]")
-    for mad, f, w, mu_label, rate, n, key, vec in sorted(rows, key=lambda r: r[0]):
+    print("friction wrist           mu  hole [mm]  trials  success   MAD  | k_z low/high  k_B low/high  "
+          "k_C low/high | friction [Nm]")
+    for mad, f, w, mu_label, hole_label, rate, n, key, vec in sorted(rows, key=lambda r: r[0]):
         lohi = "  ".join(f"{key[k][0]:5.1f}/{key[k][-1]:5.1f}" for k in ("k_z", "k_B", "k_C"))
-        print(f"{f:8g} {w:5g} {mu_label:>8} {n:7d} {rate:7.1f} % {mad:5.1f} | {lohi} | {vec}")
+        print(f"{f:8g} {w:5g} {mu_label:>12} {hole_label:>10} {n:7d} {rate:7.1f} % {mad:5.1f} | {lohi} "
+              f"| {vec}")
     return 0
 
 

@@ -73,6 +73,16 @@ class SimConfig(Config):
     # PLA on PLA ~0.3; set on the peg, the fixture's is 1 (Bullet multiplies the pair's coefficients).
     # The campaign runs with a value fitted to the real robot (config/campaign.yaml, simulator:)
     lateral_friction: float = param(0.3, "Coulomb coefficient peg-fixture/table", "", 0.0, 10.0)
+    # A real campaign's contact friction varies from trial to trial (where the peg touches, wear of the
+    # printed parts over thousands of insertions); each reset draws the coefficient from this range.
+    lateral_friction_spread: float = param(
+        0.0,
+        "per trial: the coefficient drawn uniformly from lateral_friction +- this (seeded by reset(seed)), "
+        "0 = fixed",
+        "",
+        0.0,
+        10.0,
+    )
     torque_noise_std: float = param(
         0.0, "std of Gaussian joint torque sensor noise (seeded by reset(seed)), 0 = none", "Nm", 0.0, 100.0
     )
@@ -115,6 +125,12 @@ class SimConfig(Config):
             raise ValueError(f"simulator: unknown key(s) {sorted(unknown)} "
                              f"(known: {', '.join(self.schema().params)})")
         return super().replaced(overrides)
+
+    def check(self) -> None:
+        """The drawn contact friction cannot be negative."""
+        if self.lateral_friction_spread > self.lateral_friction:
+            raise ValueError(f"lateral_friction_spread: at most lateral_friction "
+                             f"({self.lateral_friction:g}), got {self.lateral_friction_spread:g}")
 
     def resolve(self, rel: str) -> Path:
         """``rel`` unless absolute, else relative to the config directory (``eda_ros.config_paths``)."""

@@ -169,6 +169,8 @@ class SimWorld:
         self._n_steps = 0
         self._max_pen = 0.0
         self._rng = np.random.default_rng(0)
+        #: the peg's Coulomb coefficient of this trial (``lateral_friction``, drawn per reset when spread)
+        self.lateral_friction = self.config.lateral_friction
         self._hole_pos = np.zeros(3)
         self._hole_rot = np.eye(3)
 
@@ -198,7 +200,8 @@ class SimWorld:
               hole_yaw: float = 0.0, q0: ArrayLike | None = None, seed: int = 0) -> None:
         """Rebuild the world: ``workpiece`` fixture with its entry centre at the configured hole position
         shifted by (``hole_dx``, ``hole_dy``) [m] and turned by ``hole_yaw`` [rad] about z; robot at ``q0``
-        [rad] (default ``q_home``) at rest; time 0; ``seed`` seeds the torque sensor noise.
+        [rad] (default ``q_home``) at rest; time 0; ``seed`` seeds the torque sensor noise and the
+        trial's contact friction (``lateral_friction_spread``).
         """
         if workpiece not in self.workpieces:
             raise ValueError(f"workpiece: unknown {workpiece!r}, expected one of {sorted(self.workpieces)}")
@@ -274,7 +277,11 @@ class SimWorld:
             pb.changeDynamics(self._robot, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                               physicsClientId=cid)
         # Bullet multiplies the two bodies' coefficients: fixture 1.0 x peg mu = mu.
-        pb.changeDynamics(self._robot, self._peg_link, lateralFriction=cfg.lateral_friction,
+        self.lateral_friction = cfg.lateral_friction
+        if cfg.lateral_friction_spread > 0.0:  # its own stream: the sensor noise stays that of the seed
+            self.lateral_friction += float(np.random.default_rng([int(seed), 1]).uniform(
+                -cfg.lateral_friction_spread, cfg.lateral_friction_spread))
+        pb.changeDynamics(self._robot, self._peg_link, lateralFriction=self.lateral_friction,
                           spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=cid)
         margin = pb.getDynamicsInfo(self._robot, self._peg_link, physicsClientId=cid)[-1]
         if not wp.uses_box_peg and abs(margin - wp.peg_edge_radius) > 1e-9:

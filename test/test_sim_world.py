@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pybullet as pb
 import pytest
+from numpy.typing import NDArray
 
 from sim_bridge import SimConfig, SimWorld
 from sim_bridge.push import StraightPush
@@ -142,6 +143,23 @@ def test_straight_push_inserts_to_full_depth(config: SimConfig, name: str, style
     w.close()
 
 
+def _drag(world: SimWorld, top: float = 0.0) -> NDArray[np.float64]:
+    """Press the peg onto the surface ``top`` [m] above the fixture's top (~9 N) and drag it along +x at
+    20 mm/s: the mean contact wrench on the peg over the last 0.2 s."""
+    ctl = StraightPush(world, overshoot=-0.0305)  # set point 4.5 mm below the top surface: ~9 N
+    ctl.run(ctl.duration + 0.3)
+    assert world.insertion_depth() == pytest.approx(-top, abs=1e-4)
+    x0 = world.peg_pose()[0][0]
+    wrenches = []
+    for i in range(300):
+        ctl.offset = np.array([i * 0.02e-3, 0.0, 0.0])  # 20 mm/s
+        world.step(ctl.torque())
+        if i >= 100:
+            wrenches.append(world.contact_wrench())
+    assert world.peg_pose()[0][0] - x0 > 2e-3
+    return np.mean(wrenches, axis=0)
+
+
 @pytest.mark.parametrize("surface", ["fixture", "plate"])
 def test_friction_opposes_sliding(world: SimWorld, surface: str) -> None:
     """Peg pressed onto the flat top and dragged along +x: friction on the peg points along -x, ~mu * N.
@@ -158,22 +176,32 @@ def test_friction_opposes_sliding(world: SimWorld, surface: str) -> None:
         plate = pb.createMultiBody(0.0, col, basePosition=[hp[0] - 0.03, hp[1], hp[2] + 0.5 * top],
                                    physicsClientId=cid)
         pb.changeDynamics(plate, -1, lateralFriction=1.0, physicsClientId=cid)
-    ctl = StraightPush(world, overshoot=-0.0305)  # set point 4.5 mm below the top surface: ~9 N
-    ctl.run(ctl.duration + 0.3)
-    assert world.insertion_depth() == pytest.approx(-top, abs=1e-4)
-    x0 = world.peg_pose()[0][0]
-    wrenches = []
-    for i in range(300):
-        ctl.offset = np.array([i * 0.02e-3, 0.0, 0.0])  # 20 mm/s
-        world.step(ctl.torque())
-        if i >= 100:
-            wrenches.append(world.contact_wrench())
-    assert world.peg_pose()[0][0] - x0 > 2e-3
-    w = np.mean(wrenches, axis=0)
+    w = _drag(world, top)
     mu = world.config.lateral_friction
+    assert world.lateral_friction == mu
     assert w[2] > 5.0
     assert w[0] < 0.0
     assert -w[0] == pytest.approx(mu * w[2], rel=0.1)
+
+
+def test_contact_friction_drawn_per_trial(config: SimConfig) -> None:
+    """lateral_friction_spread: each reset draws the coefficient from mu +- spread by its seed (the same
+    seed, the same coefficient), and the peg slides with that coefficient; a spread above mu is refused."""
+    world = SimWorld(config.replaced({"lateral_friction": 0.3, "lateral_friction_spread": 0.2}))
+    try:
+        drawn: dict[int, float] = {}
+        for seed in (3, 4, 3):
+            world.reset("square", hole_dx=0.035, seed=seed)
+            drawn.setdefault(seed, world.lateral_friction)
+            assert world.lateral_friction == drawn[seed]
+            assert 0.1 <= world.lateral_friction <= 0.5
+            w = _drag(world)
+            assert -w[0] == pytest.approx(world.lateral_friction * w[2], rel=0.1)
+        assert abs(drawn[3] - drawn[4]) > 0.02
+    finally:
+        world.close()
+    with pytest.raises(ValueError, match="lateral_friction_spread: at most lateral_friction"):
+        config.replaced({"lateral_friction": 0.1, "lateral_friction_spread": 0.2})
 
 
 def test_home_pose_and_frames(world: SimWorld) -> None:
