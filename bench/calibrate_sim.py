@@ -1,12 +1,14 @@
 """Calibration: fit the simulator's drive and peg friction to the real square campaign's fingerprint.
 
 Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--friction 1 2 3]
-     [--wrist 1 2] [--mu 0.3 0.5] [--mu-spread 0 0.1] [--hole-offset=0.3,0.4 ...] [--shape square]
+     [--wrist 1 2] [--drive-spread 0 0.3] [--mu 0.3 0.5] [--mu-spread 0 0.1] [--hole-offset=0.3,0.4 ...]
+     [--shape square]
      [--reference config/fingerprint_square_real.yaml]
 
 Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
 their rated torque (iiwa 14: 320 320 176 176 110 40 40 Nm, the URDF's effort limits: a larger gear has
-more friction), joints 5-7 times ``wrist``; the peg's Coulomb coefficient ``mu`` against the fixture and
+more friction), joints 5-7 times ``wrist``, all of it times a factor each trial draws from 1 +-
+``drive-spread`` (``joint_friction_spread``); the peg's Coulomb coefficient ``mu`` against the fixture and
 table (SimConfig ``lateral_friction``) and its spread from trial to trial (``lateral_friction_spread``:
 each trial draws mu +- spread, seeded by the trial); and the teaching error of the hole pose, the hole
 displaced by ``dx,dy`` mm from the pose the protocol was taught (the campaign's ``hole_offset_mm``).
@@ -90,6 +92,8 @@ def main() -> int:
     ap.add_argument("--friction", type=float, nargs="+", default=[1.0, 2.0, 3.0],
                     help="Coulomb friction of joint 1 [Nm]")
     ap.add_argument("--wrist", type=float, nargs="+", default=[1.0], help="factor of joints 5-7")
+    ap.add_argument("--drive-spread", type=float, nargs="+", default=[None],
+                    help="per trial: the drive friction times 1 +- this (default: the campaign's)")
     ap.add_argument("--mu", type=float, nargs="+", default=[None],
                     help="peg Coulomb coefficient against fixture and table (default: the campaign's)")
     ap.add_argument("--mu-spread", type=float, nargs="+", default=[None],
@@ -107,17 +111,21 @@ def main() -> int:
         raise SystemExit("--friction, --wrist: must be >= 0")
     sim_defaults = SimConfig.from_yaml().replaced(CampaignConfig.from_yaml().simulator)
     candidates = []
-    grid = itertools.product(args.friction, args.wrist, args.mu, args.mu_spread, args.hole_offset or [None])
-    for f, w, mu, spread, offset in grid:
+    grid = itertools.product(args.friction, args.wrist, args.drive_spread, args.mu, args.mu_spread,
+                             args.hole_offset or [None])
+    for f, w, drive_spread, mu, spread, offset in grid:
         vec = friction_vector(f, w)
         sim: dict[str, object] = {"joint_coulomb_friction": vec}
         name = f"friction{f:g}_wrist{w:g}"
+        if drive_spread is not None:
+            sim["joint_friction_spread"] = drive_spread
+            name += f"_spread{drive_spread:g}"
         if mu is not None:
             sim["lateral_friction"] = mu
             name += f"_mu{mu:g}"
         if spread is not None:
             sim["lateral_friction_spread"] = spread
-            name += f"_spread{spread:g}"
+            name += f"_muspread{spread:g}"
         hole = None if offset is None else parse_offset(offset)
         if hole is not None:
             name += f"_hole{hole.dx_mm[0]:g},{hole.dy_mm[0]:g}"
@@ -136,13 +144,17 @@ def main() -> int:
         if "lateral_friction_spread" in sim:
             mu_label += f"+-{sim['lateral_friction_spread']:g}"
         hole_label = "campaign" if hole is None else f"{hole.dx_mm[0]:g},{hole.dy_mm[0]:g}"
-        rows.append((cmp.mean_abs_diff, f, w, mu_label, hole_label, fp.success_pct, fp.trials, key, vec))
+        w_label = f"{w:g}"
+        if "joint_friction_spread" in sim:
+            w_label += f"+-{sim['joint_friction_spread']:g}"
+        rows.append((cmp.mean_abs_diff, f, w_label, mu_label, hole_label, fp.success_pct, fp.trials, key,
+                     vec))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
-    print("friction wrist           mu  hole [mm]  trials  success   MAD  | k_z low/high  k_B low/high  "
+    print("friction     wrist           mu  hole [mm]  trials  success   MAD  | k_z low/high  k_B low/high  "
           "k_C low/high | friction [Nm]")
     for mad, f, w, mu_label, hole_label, rate, n, key, vec in sorted(rows, key=lambda r: r[0]):
         lohi = "  ".join(f"{key[k][0]:5.1f}/{key[k][-1]:5.1f}" for k in ("k_z", "k_B", "k_C"))
-        print(f"{f:8g} {w:5g} {mu_label:>12} {hole_label:>10} {n:7d} {rate:7.1f} % {mad:5.1f} | {lohi} "
+        print(f"{f:8g} {w:>9} {mu_label:>12} {hole_label:>10} {n:7d} {rate:7.1f} % {mad:5.1f} | {lohi} "
               f"| {vec}")
     return 0
 

@@ -94,6 +94,16 @@ class SimConfig(Config):
     joint_viscous_friction: tuple[float, ...] = param(
         [0.0] * 7, "per joint drive: viscous friction", "Nm s/rad", 0.0, 1e3, 7
     )
+    # A drive's friction changes with its temperature and load over a campaign of hours; each reset
+    # scales every joint's Coulomb and viscous friction by one factor drawn from 1 +- this.
+    joint_friction_spread: float = param(
+        0.0,
+        "per trial: the drive friction times a factor drawn uniformly from 1 +- this (seeded by "
+        "reset(seed)), 0 = fixed",
+        "",
+        0.0,
+        1.0,
+    )
     track_penetration: bool = param(
         True, "record the max penetration at every step (one getContactPoints call per step)"
     )

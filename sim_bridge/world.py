@@ -171,6 +171,8 @@ class SimWorld:
         self._rng = np.random.default_rng(0)
         #: the peg's Coulomb coefficient of this trial (``lateral_friction``, drawn per reset when spread)
         self.lateral_friction = self.config.lateral_friction
+        #: this trial's factor on the drive friction (1; drawn per reset with ``joint_friction_spread``)
+        self.friction_factor = 1.0
         self._hole_pos = np.zeros(3)
         self._hole_rot = np.eye(3)
 
@@ -201,7 +203,7 @@ class SimWorld:
         """Rebuild the world: ``workpiece`` fixture with its entry centre at the configured hole position
         shifted by (``hole_dx``, ``hole_dy``) [m] and turned by ``hole_yaw`` [rad] about z; robot at ``q0``
         [rad] (default ``q_home``) at rest; time 0; ``seed`` seeds the torque sensor noise and the
-        trial's contact friction (``lateral_friction_spread``).
+        trial's contact and drive friction (``lateral_friction_spread``, ``joint_friction_spread``).
         """
         if workpiece not in self.workpieces:
             raise ValueError(f"workpiece: unknown {workpiece!r}, expected one of {sorted(self.workpieces)}")
@@ -292,10 +294,15 @@ class SimWorld:
         # Drive friction: each joint's velocity motor at zero target speed, its force capped at the
         # Coulomb friction, is a stiction constraint that Bullet solves with the contacts (it holds the
         # joint still below the cap and brakes it with the cap above). The torques are then added on top.
+        self.friction_factor = 1.0
+        if cfg.joint_friction_spread > 0.0:  # its own stream, as the contact friction's
+            self.friction_factor += float(np.random.default_rng([int(seed), 2]).uniform(
+                -cfg.joint_friction_spread, cfg.joint_friction_spread))
+        coulomb = self.friction_factor * np.array(cfg.joint_coulomb_friction)
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.VELOCITY_CONTROL,
-                                     targetVelocities=[0.0] * 7, forces=list(cfg.joint_coulomb_friction),
+                                     targetVelocities=[0.0] * 7, forces=coulomb.tolist(),
                                      physicsClientId=cid)
-        self._viscous = np.array(cfg.joint_viscous_friction)
+        self._viscous = self.friction_factor * np.array(cfg.joint_viscous_friction)
         self._has_viscous = bool(np.any(self._viscous > 0.0))
 
         self._wp = wp

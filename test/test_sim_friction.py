@@ -77,6 +77,31 @@ def test_viscous_friction_is_read_by_the_sensor() -> None:
         w.close()
 
 
+def test_drive_friction_drawn_per_trial() -> None:
+    """joint_friction_spread: each reset scales the brakes by a factor drawn from 1 +- spread by its
+    seed (the same seed, the same factor); a joint driven above its friction is braked by the scaled
+    friction."""
+    w = SimWorld(dataclasses.replace(SimConfig.from_yaml(), joint_coulomb_friction=FRICTION,
+                                     joint_friction_spread=0.5))
+    try:
+        factors: dict[int, float] = {}
+        for seed in (1, 2, 1):
+            w.reset("square", seed=seed)
+            factors.setdefault(seed, w.friction_factor)
+            assert w.friction_factor == factors[seed] and 0.5 <= w.friction_factor <= 1.5
+            q0, _, _ = w.joint_state()
+            extra = np.zeros(7)
+            extra[3] = 2.0 * FRICTION[3]  # above joint 4's largest friction, 1.5 x 1.1 Nm
+            for _ in range(200):
+                w.step(_gravity(w, q0) + extra)
+            assert w.drive_friction[3] == pytest.approx(-w.friction_factor * FRICTION[3], abs=1e-6)
+        assert abs(factors[1] - factors[2]) > 0.05
+    finally:
+        w.close()
+    with pytest.raises(ValueError, match="joint_friction_spread: must be <= 1"):
+        dataclasses.replace(SimConfig.from_yaml(), joint_friction_spread=1.5)
+
+
 @pytest.mark.parametrize(
     "key, value, message",
     [
