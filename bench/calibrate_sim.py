@@ -2,8 +2,7 @@
 
 Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--friction 1 2 3]
      [--wrist 1 2] [--drive-spread 0 0.3] [--mu 0.3 0.5] [--mu-spread 0 0.1] [--hole-offset=0.3,0.4 ...]
-     [--shape square]
-     [--reference config/fingerprint_square_real.yaml]
+     [--shape square] [--set key=value ...] [--reference config/fingerprint_square_real.yaml]
 
 Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
 their rated torque (iiwa 14: 320 320 176 176 110 40 40 Nm, the URDF's effort limits: a larger gear has
@@ -12,7 +11,8 @@ more friction), joints 5-7 times ``wrist``, all of it times a factor each trial 
 table (SimConfig ``lateral_friction``) and its spread from trial to trial (``lateral_friction_spread``:
 each trial draws mu +- spread, seeded by the trial); and the teaching error of the hole pose, the hole
 displaced by ``dx,dy`` mm from the pose the protocol was taught (the campaign's ``hole_offset_mm``).
-What a candidate leaves out keeps the campaign's setting. Per candidate, the first ``--trials`` keys of
+What a candidate leaves out keeps the campaign's setting; ``--set`` overrides the sequence's
+parameters in every candidate (as ``eda-ros campaign --set``). Per candidate, the first ``--trials`` keys of
 the default campaign (config/campaign.yaml: the campaign protocol, the 3^8 grid in its seeded order)
 run through the real campaign code into DIR/<candidate>/campaign.sqlite (re-running resumes), and the
 store's fingerprint is compared with the reference (eda_ros.learn.fingerprint): the mean absolute
@@ -29,12 +29,14 @@ import dataclasses
 import itertools
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from eda_ros.campaign.backends import make_backend
 from eda_ros.campaign.driver import run_campaign
 from eda_ros.campaign.strategy import make_strategy
+from eda_ros.commands._trial_args import parse_overrides
 from eda_ros.commands.campaign import STORE_NAME, effective_config
 from eda_ros.config_paths import config_file
 from eda_ros.learn.fingerprint import fingerprint, load_reference
@@ -63,12 +65,12 @@ def parse_offset(text: str) -> HoleDistribution:
 
 
 def run_candidate(out: Path, shape: str, simulator: dict[str, object], trials: int, workers: int,
-                  hole: HoleDistribution | None = None) -> Path:
+                  hole: HoleDistribution | None = None, overrides: dict[str, Any] | None = None) -> Path:
     """The reduced campaign of one candidate's simulator settings (over the campaign's) and hole
     displacement (None: the campaign's); returns its store."""
     cfg = CampaignConfig.from_yaml()
     cfg = dataclasses.replace(cfg, simulator={**cfg.simulator, **simulator}, hole=hole or cfg.hole)
-    cfg = effective_config(cfg, {}, "grid")
+    cfg = effective_config(cfg, overrides or {}, "grid")
     out.mkdir(parents=True, exist_ok=True)
     store = CampaignStore(out / STORE_NAME, cfg, shape)
     try:
@@ -102,6 +104,8 @@ def main() -> int:
                     help="teaching error: hole displaced from the taught pose [mm], one candidate per use "
                     "(--hole-offset=-0.3,-0.4 for a negative dx; default: the campaign's)")
     ap.add_argument("--shape", default="square")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="a parameter of the campaign's sequence in every candidate (repeatable)")
     ap.add_argument("--reference", type=Path, default=None,
                     help="reference fingerprint (default config/fingerprint_square_real.yaml)")
     args = ap.parse_args()
@@ -109,7 +113,13 @@ def main() -> int:
         raise SystemExit("--trials: must be >= 1")
     if any(f < 0 for f in args.friction) or any(w < 0 for w in args.wrist):
         raise SystemExit("--friction, --wrist: must be >= 0")
-    sim_defaults = SimConfig.from_yaml().replaced(CampaignConfig.from_yaml().simulator)
+    campaign = CampaignConfig.from_yaml()
+    try:
+        overrides = parse_overrides(args.overrides, campaign.sequence)
+        effective_config(campaign, overrides, "grid")
+    except ValueError as e:
+        raise SystemExit(str(e) if str(e).startswith("--set") else f"--set: {e}") from None
+    sim_defaults = SimConfig.from_yaml().replaced(campaign.simulator)
     candidates = []
     grid = itertools.product(args.friction, args.wrist, args.drive_spread, args.mu, args.mu_spread,
                              args.hole_offset or [None])
@@ -137,7 +147,8 @@ def main() -> int:
     ref = load_reference(args.reference or config_file("fingerprint_square_real.yaml"))
     rows = []
     for f, w, sim, hole, name, vec in candidates:
-        fp = fingerprint(run_candidate(args.out / name, args.shape, sim, args.trials, args.workers, hole))
+        store = run_candidate(args.out / name, args.shape, sim, args.trials, args.workers, hole, overrides)
+        fp = fingerprint(store)
         cmp = fp.distance(ref)
         key = {n: fp[n].success_pct for n in ("k_z", "k_B", "k_C")}
         mu_label = f"{sim.get('lateral_friction', 'campaign')}"

@@ -8,6 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from eda_ros.core import so3
 from eda_ros.core.robot_model import RobotModel
 from eda_ros.sequencer import PROTOCOL_TRANSITIONS as TRANSITIONS
 from eda_ros.sequencer import (
@@ -75,6 +76,29 @@ def test_the_table_runs_the_protocol_step_by_step() -> None:
     assert visited == ["START", "DESCEND", "TOUCH", "WAIT", "ALIGN", "INSERT", "HOLD", "LIFT", "SUCCEEDED"]
 
 
+@pytest.mark.parametrize("start", ["commanded", "measured"])
+def test_the_insertion_starts_x0_where_insert_start_says(start: str) -> None:
+    """insert_start: commanded continues x0 from the end of step 3's move; measured restarts it at the
+    measured TCP position with the taught final orientation, then moves it down."""
+    params = ProtocolParams.from_values({"insert_start": start})
+    seq = CampaignProtocol(params, TaskFrame(HOLE, R_DOWN))
+    seq.start(_obs(0.0))
+    t, _ = _advance(seq, State.WAIT, 0.0, f=(0.0, 0.0, 12.0))
+    tilted = so3.exp3(np.array([0.05, 0.0, 0.0])) @ R_DOWN
+    t, _ = _advance(seq, State.ALIGN, t)
+    while seq.state is State.ALIGN:
+        cmds = seq.update(Observation(t, HOLE + [0.0, 0.0, -0.004], tilted, np.zeros(6)))
+        t += 0.001
+    holds = [c for c in cmds if isinstance(c, HoldPose)]
+    if start == "commanded":
+        assert holds == []
+    else:
+        assert np.allclose(holds[0].p, HOLE + [0.0, 0.0, -0.004]) and np.allclose(holds[0].R, R_DOWN)
+        assert cmds.index(holds[0]) == 0
+    moves = [c for c in cmds if isinstance(c, SendSubmovement)]
+    assert np.allclose(moves[0].displacement, [0.0, 0.0, -0.09])
+
+
 def test_every_state_in_the_table_and_no_transition_outside_it() -> None:
     states = {a for a, *_ in TRANSITIONS} | {b for _, _, b, _ in TRANSITIONS}
     assert states == set(State)
@@ -121,6 +145,7 @@ def test_speeds_are_the_fraction_of_the_joint_speed_limits(
         ({"partial_depth": 0.05}, "partial_depth: must be <= success_depth"),
         ({"insert_speed": 0.4}, "insert_speed: the submovement peaks"),
         ({"unknown": 1}, "unknown: unknown parameter of campaign_protocol"),
+        ({"insert_start": "actual"}, "insert_start: must be one of"),
     ],
 )
 def test_bad_parameters_refused_naming_them(values: dict[str, object], message: str) -> None:

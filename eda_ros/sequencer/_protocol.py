@@ -14,6 +14,7 @@ number with its source; ``config/campaign_protocol.yaml`` holds overrides):
   measured pose; linear move to the taught final pose of the peg in the hole, ``align_overshoot``
   deeper, which also turns the peg upright.
 - INSERT (step 4): linear move ``insert_distance`` down along world z under Z with the sine overlay on A
+  (x0 starting where step 3's move ended, or with ``insert_start`` measured at the measured position)
   (force-type ``oscillation_amplitude`` at ``oscillation_frequency``); Z's rotational damping is
   Sunrise's default ``insert_rotational_damping`` here. Ends early on |F . tool z| >= ``insert_force``.
 - HOLD (step 5): the robot stops where it is for ``hold_time``; then the depth is judged (success at
@@ -159,6 +160,14 @@ class ProtocolParams(SequenceParams):
     align_speed: float = _speed(0.09, "step 3: 10 % of the joint speed limits, along world -z")
     align_angular_speed: float = _speed(
         0.176, "step 3: 10 % of the joint speed limits, about tool y", "rad/s"
+    )
+    insert_start: str = param(
+        "commanded",
+        "step 4: where x0 starts the move: commanded (it continues from the end of step 3's move) or "
+        "measured (the measured TCP position with the taught final orientation, as a controller that "
+        "takes the actual position as its setpoint when a motion changes the control mode); the "
+        "application does not say which",
+        choices=("commanded", "measured"),
     )
     insert_distance: float = param(0.09, "step 4: down along world z", "m", 0.001, 0.2)
     insert_speed: float = _speed(0.027, "step 4: 3 % of the joint speed limits")
@@ -316,6 +325,8 @@ class CampaignProtocol(SequenceMachine):
             SetImpedance(self.p.impedance("align", damping), 0.0),
             self._linear(obs.t, _world_z(-self.p.insert_distance), self.p.insert_speed),
         ]
+        if self.p.insert_start == "measured":
+            cmds.insert(0, HoldPose(obs.p, self.task.R_final))
         amp = self.p.oscillation_amplitude
         if amp > 0.0:
             self._osc_id = self._new_id()
