@@ -14,9 +14,9 @@ number with its source; ``config/campaign_protocol.yaml`` holds overrides):
   measured pose; linear move to the taught final pose of the peg in the hole, ``align_overshoot``
   deeper, which also turns the peg upright.
 - INSERT (step 4): linear move ``insert_distance`` down along world z under Z with the sine overlay on A
-  (x0 starting where step 3's move ended, or with ``insert_start`` measured at the measured position)
   (force-type ``oscillation_amplitude`` at ``oscillation_frequency``); Z's rotational damping is
-  Sunrise's default ``insert_rotational_damping`` here. Ends early on |F . tool z| >= ``insert_force``.
+  Sunrise's default ``insert_rotational_damping`` here. x0 starts where step 3's move ended, or at the
+  measured position (``insert_start``). Ends early on |F . tool z| >= ``insert_force``.
 - HOLD (step 5): the robot stops where it is for ``hold_time``; then the depth is judged (success at
   ``success_depth``, partial success at ``partial_depth``).
 - LIFT (step 6): linear move ``lift_distance`` up under a fixed impedance (0 = stay).
