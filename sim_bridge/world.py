@@ -60,6 +60,12 @@ _STATIC: dict[str, Any] = {"useMaximalCoordinates": True}
 _CONTACT_DISTANCE = itemgetter(8)  # field of pb.getContactPoints [m], negative = penetration
 
 
+def _trial_draw(seed: int, stream: int, spread: float) -> float:
+    """A trial's draw from [-spread, spread] on its own seeded stream (``stream`` >= 1 keeps it apart from
+    the torque sensor noise of the same seed); 0 without a spread."""
+    return float(np.random.default_rng([seed, stream]).uniform(-spread, spread)) if spread > 0.0 else 0.0
+
+
 def _peg_xml(wp: Workpiece, mesh_path: Path | None) -> str:
     """URDF collision + visual elements of the peg, in the peg link frame."""
     if mesh_path is None:
@@ -279,10 +285,7 @@ class SimWorld:
             pb.changeDynamics(self._robot, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                               physicsClientId=cid)
         # Bullet multiplies the two bodies' coefficients: fixture 1.0 x peg mu = mu.
-        self.lateral_friction = cfg.lateral_friction
-        if cfg.lateral_friction_spread > 0.0:  # its own stream: the sensor noise stays that of the seed
-            self.lateral_friction += float(np.random.default_rng([int(seed), 1]).uniform(
-                -cfg.lateral_friction_spread, cfg.lateral_friction_spread))
+        self.lateral_friction = cfg.lateral_friction + _trial_draw(int(seed), 1, cfg.lateral_friction_spread)
         pb.changeDynamics(self._robot, self._peg_link, lateralFriction=self.lateral_friction,
                           spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=cid)
         margin = pb.getDynamicsInfo(self._robot, self._peg_link, physicsClientId=cid)[-1]
@@ -294,10 +297,7 @@ class SimWorld:
         # Drive friction: each joint's velocity motor at zero target speed, its force capped at the
         # Coulomb friction, is a stiction constraint that Bullet solves with the contacts (it holds the
         # joint still below the cap and brakes it with the cap above). The torques are then added on top.
-        self.friction_factor = 1.0
-        if cfg.joint_friction_spread > 0.0:  # its own stream, as the contact friction's
-            self.friction_factor += float(np.random.default_rng([int(seed), 2]).uniform(
-                -cfg.joint_friction_spread, cfg.joint_friction_spread))
+        self.friction_factor = 1.0 + _trial_draw(int(seed), 2, cfg.joint_friction_spread)
         coulomb = self.friction_factor * np.array(cfg.joint_coulomb_friction)
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.VELOCITY_CONTROL,
                                      targetVelocities=[0.0] * 7, forces=coulomb.tolist(),
