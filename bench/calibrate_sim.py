@@ -64,12 +64,13 @@ def parse_offset(text: str) -> HoleDistribution:
         raise SystemExit(f"--hole-offset {text!r}: need dx,dy in mm ({e})") from None
 
 
-def run_candidate(out: Path, shape: str, simulator: dict[str, object], trials: int, workers: int,
-                  hole: HoleDistribution | None = None, overrides: dict[str, Any] | None = None) -> Path:
-    """The reduced campaign of one candidate's simulator settings (over the campaign's) and hole
+def run_candidate(campaign: CampaignConfig, out: Path, shape: str, simulator: dict[str, object], trials: int,
+                  workers: int, hole: HoleDistribution | None = None,
+                  overrides: dict[str, Any] | None = None) -> Path:
+    """The reduced campaign of one candidate's simulator settings (over ``campaign``'s) and hole
     displacement (None: the campaign's); returns its store."""
-    cfg = CampaignConfig.from_yaml()
-    cfg = dataclasses.replace(cfg, simulator={**cfg.simulator, **simulator}, hole=hole or cfg.hole)
+    cfg = dataclasses.replace(campaign, simulator={**campaign.simulator, **simulator},
+                              hole=hole or campaign.hole)
     cfg = effective_config(cfg, overrides or {}, "grid")
     out.mkdir(parents=True, exist_ok=True)
     store = CampaignStore(out / STORE_NAME, cfg, shape)
@@ -126,38 +127,37 @@ def main() -> int:
     for f, w, drive_spread, mu, spread, offset in grid:
         vec = friction_vector(f, w)
         sim: dict[str, object] = {"joint_coulomb_friction": vec}
-        name = f"friction{f:g}_wrist{w:g}"
+        name, w_label = f"friction{f:g}_wrist{w:g}", f"{w:g}"
+        mu_label = "campaign"
         if drive_spread is not None:
             sim["joint_friction_spread"] = drive_spread
             name += f"_spread{drive_spread:g}"
+            w_label += f"+-{drive_spread:g}"
         if mu is not None:
             sim["lateral_friction"] = mu
             name += f"_mu{mu:g}"
+            mu_label = f"{mu:g}"
         if spread is not None:
             sim["lateral_friction_spread"] = spread
             name += f"_muspread{spread:g}"
+            mu_label += f"+-{spread:g}"
         hole = None if offset is None else parse_offset(offset)
+        hole_label = "campaign" if hole is None else f"{hole.dx_mm[0]:g},{hole.dy_mm[0]:g}"
         if hole is not None:
-            name += f"_hole{hole.dx_mm[0]:g},{hole.dy_mm[0]:g}"
+            name += f"_hole{hole_label}"
         try:  # the simulator's own schema: every candidate valid before the first one runs
             sim_defaults.replaced(sim)
         except ValueError as e:
             raise SystemExit(f"{name}: {e}") from None
-        candidates.append((f, w, sim, hole, name, vec))
+        candidates.append((f, w_label, mu_label, hole_label, sim, hole, name, vec))
     ref = load_reference(args.reference or config_file("fingerprint_square_real.yaml"))
     rows = []
-    for f, w, sim, hole, name, vec in candidates:
-        store = run_candidate(args.out / name, args.shape, sim, args.trials, args.workers, hole, overrides)
+    for f, w_label, mu_label, hole_label, sim, hole, name, vec in candidates:
+        store = run_candidate(campaign, args.out / name, args.shape, sim, args.trials, args.workers, hole,
+                              overrides)
         fp = fingerprint(store)
         cmp = fp.distance(ref)
         key = {n: fp[n].success_pct for n in ("k_z", "k_B", "k_C")}
-        mu_label = f"{sim.get('lateral_friction', 'campaign')}"
-        if "lateral_friction_spread" in sim:
-            mu_label += f"+-{sim['lateral_friction_spread']:g}"
-        hole_label = "campaign" if hole is None else f"{hole.dx_mm[0]:g},{hole.dy_mm[0]:g}"
-        w_label = f"{w:g}"
-        if "joint_friction_spread" in sim:
-            w_label += f"+-{sim['joint_friction_spread']:g}"
         rows.append((cmp.mean_abs_diff, f, w_label, mu_label, hole_label, fp.success_pct, fp.trials, key,
                      vec))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
