@@ -9,7 +9,7 @@ clearance c enters only while tilted less than about c / D rad (square: 0.14 mm 
 under Coulomb drive friction tau_f [Nm] a rotational stiffness K [Nm/rad] leaves up to tau_f / K rad of
 tilt. Example (the campaign's calibrated friction, Algorithm 1 with the paper's amplitude):
   python bench/align_tilt.py --set oscillation_amplitude=0.6 \
-      --sim "joint_coulomb_friction=[3.0,3.0,1.65,1.65,1.0312,0.375,0.375]" --sim lateral_friction=0.15
+      --sim "joint_coulomb_friction=[2.9,2.9,1.595,1.595,0.9969,0.3625,0.3625]" --sim lateral_friction=0.15
 """
 
 from __future__ import annotations

@@ -31,11 +31,12 @@ campaign:
   overrides: {}
   # simulator settings over config/sim_bridge.yaml for every trial (flat keys of SimConfig). Fitted to
   # the real square campaign's fingerprint (docs/campaign_protocol.md, Calibration): the drive friction,
-  # 3.0 Nm at joint 1, the other joints scaled by their rated torque, joints 5-7 x 1.0, and the peg's
+  # 2.9 Nm at joint 1, the other joints scaled by their rated torque, joints 5-7 x 1.0, and the peg's
   # Coulomb coefficient against fixture and table, 0.15; the best of the candidates of
-  # `python bench/calibrate_sim.py --trials 300` (2026-12-21; docs/benchmarks.md, Calibration)
+  # `python bench/calibrate_sim.py --trials 300` with the protocol's insert_start=measured, confirmed on
+  # the full grid (2026-12-22; docs/benchmarks.md, Calibration)
   simulator:
-    joint_coulomb_friction: [3.0, 3.0, 1.65, 1.65, 1.0312, 0.375, 0.375]
+    joint_coulomb_friction: [2.9, 2.9, 1.595, 1.595, 0.9969, 0.3625, 0.3625]
     lateral_friction: 0.15
   parameters:
     k_x: {bins: [[50, 300], [301, 700], [701, 1000]]}      # N/m

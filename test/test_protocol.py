@@ -67,7 +67,8 @@ def test_the_table_runs_the_protocol_step_by_step() -> None:
     osc = [c for c in cmds if isinstance(c, SendOscillation)]
     assert osc and osc[0].amplitude[5] == pytest.approx(0.6) and osc[0].frequency == 4.5
     # Z with Sunrise's default rotational damping in the sine mode (the trial's ratios here: 0.3)
-    assert np.allclose(cmds[0].impedance.damping_ratio, [0.3, 0.3, 0.3, 0.7, 0.7, 0.7])
+    z = [c for c in cmds if isinstance(c, SetImpedance)]
+    assert np.allclose(z[0].impedance.damping_ratio, [0.3, 0.3, 0.3, 0.7, 0.7, 0.7])
     t, _ = _advance(seq, State.HOLD, t, depth=0.032, f=(0.0, 0.0, 56.0))  # 55 N along the tool's Z
     t, _ = _advance(seq, State.LIFT, t, depth=0.032)
     assert seq.success and seq.final_depth == pytest.approx(0.032)

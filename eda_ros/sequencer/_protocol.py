@@ -15,8 +15,8 @@ number with its source; ``config/campaign_protocol.yaml`` holds overrides):
   deeper, which also turns the peg upright.
 - INSERT (step 4): linear move ``insert_distance`` down along world z under Z with the sine overlay on A
   (force-type ``oscillation_amplitude`` at ``oscillation_frequency``); Z's rotational damping is
-  Sunrise's default ``insert_rotational_damping`` here. x0 starts where step 3's move ended, or at the
-  measured position (``insert_start``). Ends early on |F . tool z| >= ``insert_force``.
+  Sunrise's default ``insert_rotational_damping`` here. x0 starts at the measured position, or where
+  step 3's move ended (``insert_start``). Ends early on |F . tool z| >= ``insert_force``.
 - HOLD (step 5): the robot stops where it is for ``hold_time``; then the depth is judged (success at
   ``success_depth``, partial success at ``partial_depth``).
 - LIFT (step 6): linear move ``lift_distance`` up under a fixed impedance (0 = stay).
@@ -162,11 +162,12 @@ class ProtocolParams(SequenceParams):
         0.176, "step 3: 10 % of the joint speed limits, about tool y", "rad/s"
     )
     insert_start: str = param(
-        "commanded",
-        "step 4: where x0 starts the move: commanded (it continues from the end of step 3's move) or "
-        "measured (the measured TCP position with the taught final orientation, as a controller that "
-        "takes the actual position as its setpoint when a motion changes the control mode); the "
-        "application does not say which",
+        "measured",
+        "step 4: where x0 starts the move: measured (the measured TCP position with the taught final "
+        "orientation, as a controller that takes the actual position as its setpoint when a motion "
+        "changes the control mode, here from impedance to sine impedance) or commanded (it continues "
+        "from the end of step 3's move); the application does not say which, measured is the reading "
+        "the square's calibration chose (docs/campaign_protocol.md)",
         choices=("commanded", "measured"),
     )
     insert_distance: float = param(0.09, "step 4: down along world z", "m", 0.001, 0.2)
