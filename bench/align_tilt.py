@@ -1,15 +1,14 @@
 """Why a sequence stops at the hole's entry: the peg's tilt and depth at the end of each state of one trial.
 
 Run: python bench/align_tilt.py [--shape square] [--sequence algorithm1] [--set KEY=VALUE ...]
-     [--sim KEY=VALUE ...]
+     [--calibrated] [--sim KEY=VALUE ...]
 
 Prints, per state the trial passed through, its last sim time [s], the angle between the peg's axis and
 world z [deg] and the insertion depth [mm], then the trial's reason. A peg of width D in a hole with total
 clearance c enters only while tilted less than about c / D rad (square: 0.14 mm / 30 mm = 0.27 deg);
 under Coulomb drive friction tau_f [Nm] a rotational stiffness K [Nm/rad] leaves up to tau_f / K rad of
 tilt. Example (the campaign's calibrated friction, Algorithm 1 with the paper's amplitude):
-  python bench/align_tilt.py --set oscillation_amplitude=0.6 \
-      --sim "joint_coulomb_friction=[2.9,2.9,1.595,1.595,0.9969,0.3625,0.3625]" --sim lateral_friction=0.15
+  python bench/align_tilt.py --set oscillation_amplitude=0.6 --calibrated
 """
 
 from __future__ import annotations
@@ -20,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from eda_ros.commands import parse_overrides, sim_config
+from eda_ros.commands import add_sim_settings, parse_overrides, sim_config
 from eda_ros.core import so3
 from eda_ros.trial import TrialSpec, run_trial
 from sim_bridge.world import SimWorld
@@ -31,14 +30,14 @@ def main() -> None:
     ap.add_argument("--shape", default="square")
     ap.add_argument("--sequence", default="algorithm1")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="sequence parameter")
-    ap.add_argument("--sim", action="append", default=[], metavar="KEY=VALUE", help="simulator setting")
+    add_sim_settings(ap)
     args = ap.parse_args()
     spec = TrialSpec(args.shape, overrides=parse_overrides(args.set, args.sequence), sequence=args.sequence)
-    world = SimWorld(sim_config(args.sim))
+    world = SimWorld(sim_config(args.sim_settings, args.calibrated))
     last: dict[str, tuple[float, float, float]] = {}
 
     def hook(t: float, w: SimWorld, ctrl: Any, seq: Any, *_: Any) -> None:
-        _, q = w.peg_pose()
+        _pos, q = w.peg_pose()
         axis = so3.quat_to_matrix(np.asarray(q))[:, 2]
         tilt = math.degrees(math.acos(min(1.0, abs(axis[2]))))
         last[seq.state.value] = (t, tilt, 1e3 * w.insertion_depth())

@@ -1,9 +1,10 @@
 """Benchmark: real-time factor (sim time / wall time) of the in-process lockstep trial, per workpiece.
 
 Run: python bench/trial_speed.py [--shapes square hexagon ...] [--no-breakdown] [--sequence protocol]
-     [--sim KEY=VALUE ...]
+     [--calibrated] [--sim KEY=VALUE ...]
 Each shape runs ``run_trial(TrialSpec(shape))`` with default parameters once (``--sequence``: Algorithm 1
-by default; ``--sim``: simulator settings, e.g. the campaign's drive friction, to measure what it costs),
+by default; ``--calibrated``: the campaign's drive and peg friction, to measure what it costs; ``--sim``:
+other simulator settings),
 on one SimWorld kept for all shapes (as a campaign worker does) after a 10 ms warm-up trial (compiled
 kernels loaded, URDF built). The per-step breakdown wraps the runner's calls (physics step, joint-state
 read, estimator, controller, sequencer) with perf_counter in this process only; the wrappers themselves
@@ -93,7 +94,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"load average before (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     rows = []
-    config = sim_config(args.sim_settings)
+    config = sim_config(args.sim_settings, args.calibrated)
     print(f"sequence {args.sequence}; drive friction {list(config.joint_coulomb_friction)} Nm")
     world = SimWorld(config)  # one world for all trials, as a campaign worker keeps it
     overrides: dict[str, Any] = {}

@@ -105,6 +105,19 @@ def test_sim_settings_refuse_unknown_keys_naming_them() -> None:
         cfg.replaced({"mode": "lockstep"})  # a node parameter, not a simulator setting
 
 
+def test_calibrated_gives_the_campaigns_simulator_settings_under_the_sim_ones() -> None:
+    from eda_ros.commands import sim_config
+    from eda_ros.learn import CampaignConfig
+
+    campaign = CampaignConfig.from_yaml().simulator
+    calibrated = sim_config([], calibrated=True)
+    assert list(calibrated.joint_coulomb_friction) == campaign["joint_coulomb_friction"]
+    assert calibrated.lateral_friction == campaign["lateral_friction"]
+    assert sim_config([]).joint_coulomb_friction != calibrated.joint_coulomb_friction
+    over = sim_config(["lateral_friction=0.4"], calibrated=True)
+    assert over.lateral_friction == 0.4 and over.joint_coulomb_friction == calibrated.joint_coulomb_friction
+
+
 def test_every_component_has_a_table_in_the_docs_and_it_is_current() -> None:
     text = DOC.read_text(encoding="utf-8")
     for name in COMPONENTS:

@@ -65,6 +65,8 @@ def _cli(*args):
         (["trial", "--shape", "square", "--set", "incline_angle"], "key=value"),
         (["sweep", "--shape", "square", "--range-mm", "9"], "--range-mm"),
         (["trial", "--shape", "square", "--seed", "-1"], "seed"),
+        (["trial", "--shape", "square", "--ros", "--calibrated"], "--calibrated: in-process only"),
+        (["sweep", "--shape", "square", "--calibrated", "--sim", "lateral_friction=-1"], "lateral_friction"),
         (["trial", "--shape", "square", "--set", "retract_distance=0.01", "--set", "retract_speed=0.3"],
          "retract_speed"),
     ],

@@ -35,7 +35,13 @@ def add_shape_and_overrides(
 
 
 def add_sim_settings(parser: argparse.ArgumentParser) -> None:
-    """--sim KEY=VALUE: simulator settings over config/sim_bridge.yaml."""
+    """--calibrated and --sim KEY=VALUE: simulator settings over config/sim_bridge.yaml."""
+    parser.add_argument(
+        "--calibrated",
+        action="store_true",
+        help="the campaign's simulator settings (the `simulator:` of config/campaign.yaml: the drive and "
+        "peg friction calibrated against the real iiwa) over config/sim_bridge.yaml; --sim applies over them",
+    )
     parser.add_argument(
         "--sim",
         dest="sim_settings",
@@ -47,12 +53,21 @@ def add_sim_settings(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def sim_config(items: list[str]) -> Any:
-    """``SimConfig`` of config/sim_bridge.yaml with the ``--sim`` settings; ValueError names the key."""
+def sim_config(items: list[str], calibrated: bool = False) -> Any:
+    """``SimConfig`` of config/sim_bridge.yaml, with the campaign's ``simulator:`` settings if
+    ``calibrated``, then the ``--sim`` settings; ValueError names the key."""
     from sim_bridge.config import SimConfig
 
+    config = SimConfig.from_yaml()
+    if calibrated:
+        from eda_ros.learn import CampaignConfig
+
+        try:
+            config = config.replaced(CampaignConfig.from_yaml().simulator)
+        except ValueError as exc:
+            raise ValueError(f"--calibrated: {exc}") from None
     try:
-        return SimConfig.from_yaml().replaced(SimConfig.schema().parse_overrides(items))
+        return config.replaced(SimConfig.schema().parse_overrides(items))
     except ValueError as exc:
         raise ValueError(f"--sim: {exc}") from None
 

@@ -97,7 +97,7 @@ def plot(results: list[dict[str, Any]], shape: str, path: Path) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the grid; exit 0 if every point succeeded, 1 otherwise."""
     overrides = parse_overrides(args.overrides, args.sequence)
-    sim = sim_config(args.sim_settings)
+    sim = sim_config(args.sim_settings, args.calibrated)
     step = positive("--step-mm", args.step_mm)
     rng = args.range_mm
     if not 0.0 <= rng <= 1e3 * MAX_HOLE_OFFSET:
@@ -133,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
         "step_mm": step,
         "sequence": args.sequence,
         "overrides": overrides,
+        "calibrated": args.calibrated,
         "simulator": args.sim_settings,
         "succeeded": n_ok,
         "trials": len(results),

@@ -104,9 +104,10 @@ def run(args: argparse.Namespace) -> int:
     spec = spec_from_args(args)
     if args.robot_profile != "sim" and not args.ros:
         raise ValueError("--robot-profile: needs --ros (the in-process trial is the simulator's own profile)")
-    sim = sim_config(args.sim_settings)
-    if args.ros and args.sim_settings:
-        raise ValueError("--sim: in-process only; with --ros set the sim_bridge node's parameters")
+    sim = sim_config(args.sim_settings, args.calibrated)
+    if args.ros and (args.sim_settings or args.calibrated):
+        flag = "--sim" if args.sim_settings else "--calibrated"
+        raise ValueError(f"{flag}: in-process only; with --ros set the sim_bridge node's parameters")
     if args.view_for is not None and not (args.view and args.view_for > 0):
         raise ValueError(f"--view-for: needs --view and a positive number of seconds, got {args.view_for!r}")
     if args.ros:
