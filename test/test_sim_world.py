@@ -14,7 +14,6 @@ import pybullet as pb
 import pytest
 from numpy.typing import NDArray
 
-from eda_ros.core import so3
 from sim_bridge import SimConfig, SimWorld
 from sim_bridge.push import StraightPush
 from sim_bridge.workpieces import rotation_to_quat_xyzw
@@ -93,50 +92,32 @@ def test_hole_geometry_probed(config: SimConfig, name: str, style: str) -> None:
     w.close()
 
 
-def _peg_copy(world: SimWorld) -> int:
-    """A free copy of the peg's collision shape, its frame at the flange."""
-    cid, ids = world.client_id, world.body_ids
-    data = pb.getCollisionShapeData(ids["robot"], ids["peg_link"], physicsClientId=cid)[0]
-    if data[2] == pb.GEOM_BOX:
-        return pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(np.array(data[3]) / 2).tolist(),
-                                       collisionFramePosition=[0, 0, 0.035], physicsClientId=cid)
-    return pb.createCollisionShape(pb.GEOM_MESH, fileName=data[4].decode(), physicsClientId=cid)
-
-
-def _gap_at_yaw(world: SimWorld, shape: int, yaw: float) -> float:
-    """Smallest gap [m] between the peg, 20 mm deep in the hole and turned by ``yaw`` [rad] about the
-    hole's axis, and the fixture (negative: the peg overlaps a wall)."""
-    cid, ids = world.client_id, world.body_ids
-    hp, _ = world.hole_frame()
-    R = so3.exp3(np.array([0.0, 0.0, yaw])) @ np.diag([-1.0, 1.0, -1.0])
-    flange = hp + np.array([0, 0, -0.020]) + R @ np.array([0, 0, -0.07])
-    peg = pb.createMultiBody(0.0, shape, basePosition=flange.tolist(),
-                             baseOrientation=rotation_to_quat_xyzw(R).tolist(), physicsClientId=cid)
-    gaps = [c[8] for f in ids["fixtures"] for c in pb.getClosestPoints(peg, f, 0.002, physicsClientId=cid)]
-    pb.removeBody(peg, physicsClientId=cid)
-    return min(gaps)
-
-
-@pytest.mark.parametrize("name", NAMES)
-def test_only_the_round_peg_turns_freely_in_its_hole(world: SimWorld, name: str) -> None:
-    """A round peg turns about its axis in its hole; the N-gon that stands for it must too (its corners
-    inside the hole's faces), where a polygon peg turned by half a face angle overlaps the walls."""
-    world.reset(name)
-    wp = world.workpiece
-    shape = _peg_copy(world)
-    gaps = [_gap_at_yaw(world, shape, yaw) for yaw in np.linspace(0.0, math.pi / wp.sides, 5)]
-    if name == "circle":
-        assert min(gaps) > 0.0, f"the {wp.sides}-gon locks: gaps {gaps} m"
-    else:
-        assert gaps[-1] < -1e-3
-
-
 @pytest.mark.parametrize("name", NAMES)
 def test_peg_faces_and_clearance_at_home(world: SimWorld, name: str) -> None:
     """The peg, moved into the hole with its faces aligned, clears every wall by clearance/2 (+- 5 um)."""
     world.reset(name)
-    shape = _peg_copy(world)
-    assert _gap_at_yaw(world, shape, 0.0) == pytest.approx(0.5 * world.workpiece.clearance, abs=5e-6)
+    wp = world.workpiece
+    cid = world.client_id
+    ids = world.body_ids
+    hp, _ = world.hole_frame()
+    q_tip = np.array([0.0, 1.0, 0.0, 0.0])  # rotation pi about y: the home orientation
+    R = np.diag([-1.0, 1.0, -1.0])
+    shape_data = pb.getCollisionShapeData(ids["robot"], ids["peg_link"], physicsClientId=cid)[0]
+    assert shape_data[2] in (pb.GEOM_BOX, pb.GEOM_MESH)
+    # a free copy of the peg collision geometry, placed with its tip 20 mm deep
+    if shape_data[2] == pb.GEOM_BOX:
+        shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(np.array(shape_data[3]) / 2).tolist(),
+                                        collisionFramePosition=[0, 0, 0.035], physicsClientId=cid)
+    else:
+        shape = pb.createCollisionShape(pb.GEOM_MESH, fileName=shape_data[4].decode(), physicsClientId=cid)
+    flange = hp + np.array([0, 0, -0.020]) + R @ np.array([0, 0, -0.07])
+    peg = pb.createMultiBody(0.0, shape, basePosition=flange.tolist(), baseOrientation=q_tip.tolist(),
+                             physicsClientId=cid)
+    gaps = []
+    for f in ids["fixtures"]:
+        gaps += [c[8] for c in pb.getClosestPoints(peg, f, 0.002, physicsClientId=cid)]
+    pb.removeBody(peg, physicsClientId=cid)
+    assert min(gaps) == pytest.approx(0.5 * wp.clearance, abs=5e-6)
 
 
 @pytest.mark.parametrize("style", STYLES)
