@@ -21,6 +21,8 @@ from typing import Any, ClassVar, Self
 
 import yaml
 
+from eda_ros import yaml_numbers
+
 
 @dataclass(frozen=True)
 class Param:
@@ -124,7 +126,7 @@ class Schema:
                     f"{key}: unknown parameter of {self.component} (known: {', '.join(sorted(self.params))})"
                 )
             try:
-                value = yaml.safe_load(text)
+                value = yaml_numbers.safe_load(text)
             except yaml.YAMLError as exc:
                 raise ValueError(f"{key}: cannot parse {text!r}: {exc}") from None
             out[key] = self.params[key].validate(value)
@@ -135,7 +137,7 @@ class Schema:
         the defaults updated with the file's, or (``overrides_only``) the file's alone, checked."""
         file = Path(path)
         try:
-            data = yaml.safe_load(file.read_text()) or {}
+            data = yaml_numbers.safe_load(file.read_text()) or {}
         except OSError as exc:
             raise ValueError(f"{file}: cannot read: {exc.strerror}") from None
         except yaml.YAMLError as exc:

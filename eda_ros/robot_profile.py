@@ -21,6 +21,7 @@ from typing import Any
 
 import yaml
 
+from eda_ros import yaml_numbers
 from eda_ros.config_paths import config_dir, config_file
 
 DEFAULT_PROFILE = "sim"
@@ -133,7 +134,7 @@ def load_profile(name_or_path: str = DEFAULT_PROFILE) -> RobotProfile:
     """Load and validate a profile; ValueError names the profile and the field."""
     path = profile_path(name_or_path)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = yaml_numbers.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
         raise ValueError(f"robot_profile: {path} is not valid YAML: {exc}") from None
     return profile_from_dict(data, str(path))

@@ -334,9 +334,10 @@ def default_workpieces_path() -> Path:
 
 def load_workpieces(path: str | Path | None = None) -> dict[str, Workpiece]:
     """Read and validate a workpieces YAML file (default: ``config/workpieces.yaml``)."""
-    import yaml
+
+    from eda_ros import yaml_numbers
 
     p = Path(path) if path is not None else default_workpieces_path()
     with p.open("r", encoding="utf-8") as fh:
-        data = yaml.safe_load(fh)
+        data = yaml_numbers.safe_load(fh)
     return workpieces_from_dict(data)

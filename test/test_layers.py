@@ -13,7 +13,7 @@ from typing import Any
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("eda_ros", "sim_bridge")
-ROS_FREE_LAYERS = range(7, 16)  # rows of the table, 1-based: the ROS-free trial down to the utilities
+ROS_FREE_LAYERS = range(7, 17)  # rows of the table, 1-based: the ROS-free trial down to the utilities
 
 
 def contracts() -> dict[str, dict[str, Any]]:

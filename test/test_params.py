@@ -105,6 +105,19 @@ def test_sim_settings_refuse_unknown_keys_naming_them() -> None:
         cfg.replaced({"mode": "lockstep"})  # a node parameter, not a simulator setting
 
 
+def test_exponent_numbers_without_a_dot_are_numbers_on_the_command_line_and_in_files(tmp_path) -> None:
+    """YAML 1.1 would read 1e-6 as a string; the overrides and the parameter files read it as YAML 1.2."""
+    schema = SimConfig.schema()
+    items = ["torque_noise_std=1e-2", "joint_viscous_friction=[1e-3, 0, 0, 0, 0, 0, 2E-1]"]
+    assert schema.parse_overrides(items) == {
+        "torque_noise_std": 0.01, "joint_viscous_friction": [0.001, 0.0, 0.0, 0.0, 0.0, 0.0, 0.2]}
+    file = tmp_path / "sim.yaml"
+    file.write_text("sim_bridge:\n  ros__parameters:\n    torque_noise_std: 5e-3\n")
+    assert SimConfig.from_yaml(file).torque_noise_std == 0.005
+    with pytest.raises(ValueError, match="torque_noise_std: expected a number, got '1e'"):
+        schema.parse_overrides(["torque_noise_std=1e"])
+
+
 def test_calibrated_gives_the_campaigns_simulator_settings_under_the_sim_ones() -> None:
     from eda_ros.commands import sim_config
     from eda_ros.learn import CampaignConfig

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from eda_ros import yaml_numbers
 from eda_ros.learn.data import Dataset, load_dataset
 from eda_ros.learn.space import KNOWN_PARAMETERS, CampaignConfig
 from eda_ros.learn.store import is_store, read_store_config
@@ -407,7 +408,7 @@ def load_reference(path: str | Path) -> Fingerprint:
     except OSError as exc:
         raise ValueError(f"{file}: cannot read the reference: {exc.strerror}") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml_numbers.safe_load(text)
     except yaml.YAMLError as exc:
         raise ValueError(f"{file}: not YAML: {exc}") from None
     try:

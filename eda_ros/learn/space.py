@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from eda_ros import yaml_numbers
+
 # parameter name -> (Algorithm 1 key, indices of that 6-vector it sets, unit, allowed value range)
 KNOWN_PARAMETERS: dict[str, tuple[str, tuple[int, ...], str, tuple[float, float]]] = {
     "k_x": ("align_stiffness", (0,), "N/m", (0.0, 5000.0)),
@@ -303,7 +305,7 @@ class CampaignConfig:
         else:
             file = Path(path)
         try:
-            data = yaml.safe_load(file.read_text())
+            data = yaml_numbers.safe_load(file.read_text())
         except OSError as exc:
             raise ValueError(f"{file}: cannot read: {exc.strerror}") from None
         except yaml.YAMLError as exc:
