@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from eda_ros.commands import add_sim_settings, parse_overrides, sim_config
+from eda_ros.commands import add_overrides, add_sim_settings, parse_overrides, sim_config
 from eda_ros.core import so3
 from eda_ros.trial import TrialSpec, run_trial
 from sim_bridge.world import SimWorld
@@ -29,10 +29,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--shape", default="square")
     ap.add_argument("--sequence", default="algorithm1")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="sequence parameter")
+    add_overrides(ap)
     add_sim_settings(ap)
     args = ap.parse_args()
-    spec = TrialSpec(args.shape, overrides=parse_overrides(args.set, args.sequence), sequence=args.sequence)
+    spec = TrialSpec(args.shape, overrides=parse_overrides(args.overrides, args.sequence),
+                     sequence=args.sequence)
     world = SimWorld(sim_config(args.sim_settings, args.calibrated))
     last: dict[str, tuple[float, float, float]] = {}
 

@@ -36,7 +36,7 @@ import numpy as np
 from eda_ros.campaign.backends import make_backend
 from eda_ros.campaign.driver import run_campaign
 from eda_ros.campaign.strategy import make_strategy
-from eda_ros.commands._trial_args import parse_overrides
+from eda_ros.commands import add_overrides, parse_overrides
 from eda_ros.commands.campaign import STORE_NAME, effective_config
 from eda_ros.config_paths import config_file
 from eda_ros.learn.fingerprint import fingerprint, load_reference
@@ -105,8 +105,7 @@ def main() -> int:
                     help="teaching error: hole displaced from the taught pose [mm], one candidate per use "
                     "(--hole-offset=-0.3,-0.4 for a negative dx; default: the campaign's)")
     ap.add_argument("--shape", default="square")
-    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                    help="a parameter of the campaign's sequence in every candidate (repeatable)")
+    add_overrides(ap)  # the campaign's sequence, in every candidate
     ap.add_argument("--reference", type=Path, default=None,
                     help="reference fingerprint (default config/fingerprint_square_real.yaml)")
     args = ap.parse_args()

@@ -7,8 +7,8 @@ the sequence's parameters, defaults otherwise; ``--calibrated``: the campaign's 
 to measure what it costs; ``--sim``: other simulator settings), on one SimWorld kept for all shapes (as a
 campaign worker does) after a 10 ms warm-up trial (compiled kernels loaded, URDF built). The per-step
 breakdown wraps the runner's calls (physics step, joint-state read, estimator, controller, sequencer)
-with perf_counter in this process only; the wrappers themselves
-cost well under 1 us per call, and ``--no-breakdown`` runs without them. The machine may be shared: the
+with perf_counter in this process only; the wrappers themselves cost well under 1 us per call, and
+``--no-breakdown`` runs without them. The machine may be shared: the
 load average is printed with the figures, and the column ``stolen`` is the share of the run's CPU time
 the hypervisor gave to other guests (``steal`` of /proc/stat, on the cores this process may use); ratios
 are only comparable within one run.
@@ -24,7 +24,7 @@ from contextlib import contextmanager
 from typing import Any
 
 import eda_ros.trial.runner as runner
-from eda_ros.commands import add_sim_settings, parse_overrides, sim_config
+from eda_ros.commands import add_overrides, add_sim_settings, parse_overrides, sim_config
 from eda_ros.controller.eda_controller import EdaController
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
 from eda_ros.sequencer import SEQUENCES, SequenceMachine
@@ -90,8 +90,7 @@ def main() -> None:
     parser.add_argument("--shapes", nargs="+", default=list(SHAPES), choices=SHAPES)
     parser.add_argument("--no-breakdown", action="store_true", help="run without the per-call timers")
     parser.add_argument("--sequence", choices=tuple(SEQUENCES), default="algorithm1")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                        help="a parameter of the sequence (YAML value; repeatable), e.g. its Z")
+    add_overrides(parser)
     add_sim_settings(parser)
     args = parser.parse_args()
     print(f"load average before (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

@@ -334,7 +334,6 @@ def default_workpieces_path() -> Path:
 
 def load_workpieces(path: str | Path | None = None) -> dict[str, Workpiece]:
     """Read and validate a workpieces YAML file (default: ``config/workpieces.yaml``)."""
-
     from eda_ros import yaml_numbers
 
     p = Path(path) if path is not None else default_workpieces_path()

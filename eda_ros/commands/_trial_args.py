@@ -22,6 +22,12 @@ def add_shape_and_overrides(
         help="algorithm1 (the paper's Algorithm 1) or protocol (the authors' real-robot campaign protocol, "
         f"config/campaign_protocol.yaml); default: {sequence_default or 'the campaign config'}",
     )
+    add_overrides(parser)
+
+
+def add_overrides(parser: argparse.ArgumentParser) -> None:
+    """--set KEY=VALUE (repeatable) into ``overrides``: parameters of the sequence, checked by
+    :func:`parse_overrides`."""
     keys = {name: ", ".join(sorted(params.schema().params)) for name, (_, params) in SEQUENCES.items()}
     parser.add_argument(
         "--set",
