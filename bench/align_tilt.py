@@ -32,7 +32,7 @@ def main() -> None:
     add_overrides(ap)
     add_sim_settings(ap)
     args = ap.parse_args()
-    spec = TrialSpec(args.shape, overrides=parse_overrides(args.overrides, args.sequence),
+    spec = TrialSpec(args.shape, overrides=parse_overrides(args.overrides, args.sequence, args.params_file),
                      sequence=args.sequence)
     world = SimWorld(sim_config(args.sim_settings, args.calibrated))
     last: dict[str, tuple[float, float, float]] = {}

@@ -115,7 +115,7 @@ def main() -> int:
         raise SystemExit("--friction, --wrist: must be >= 0")
     campaign = CampaignConfig.from_yaml()
     try:
-        overrides = parse_overrides(args.overrides, campaign.sequence)
+        overrides = parse_overrides(args.overrides, campaign.sequence, args.params_file)
         effective_config(campaign, overrides, "grid")
     except ValueError as e:
         raise SystemExit(str(e) if str(e).startswith("--set") else f"--set: {e}") from None

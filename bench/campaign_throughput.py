@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from eda_ros.campaign.backends import BACKENDS, make_backend
+from eda_ros.campaign.backends import SIMULATION_BACKENDS, make_backend
 from eda_ros.campaign.driver import run_campaign
 from eda_ros.campaign.strategy import GridStrategy
 from eda_ros.commands import parse_overrides
@@ -78,7 +78,7 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=8, help="trials per measurement (default 8)")
     ap.add_argument("--shapes", nargs="+", choices=SHAPES, default=list(SHAPES))
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="default: every core")
-    ap.add_argument("--backend", choices=BACKENDS, default="local")
+    ap.add_argument("--backend", choices=SIMULATION_BACKENDS, default="local")
     ap.add_argument("--no-scaling", action="store_true", help="skip the one-worker run")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()

@@ -98,7 +98,7 @@ def main() -> None:
     config = sim_config(args.sim_settings, args.calibrated)
     print(f"sequence {args.sequence}; drive friction {list(config.joint_coulomb_friction)} Nm")
     world = SimWorld(config)  # one world for all trials, as a campaign worker keeps it
-    overrides = parse_overrides(args.overrides, args.sequence)
+    overrides = parse_overrides(args.overrides, args.sequence, args.params_file)
     for shape in args.shapes:
         spec = TrialSpec(shape, sequence=args.sequence, overrides=overrides)
         warm = TrialSpec(shape, sequence=args.sequence, overrides=overrides, max_sim_time=0.01)

@@ -25,6 +25,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("train", "train the success classifier g(Z) on a campaign store or real-robot TSV"),
     "predict": ("predict", "P(success) of a trained model for one Z or every row of a data file"),
     "region": ("region", "feasible intervals, largest feasible box and 2-D slice maps of a model"),
+    "recommend": (
+        "recommend",
+        "the best Z for the robot from a campaign's outcomes: P(success), box, families, parameter files",
+    ),
     "fingerprint": (
         "fingerprint",
         "success per bin of every parameter of a campaign store, its distance to a reference (real robot)",

@@ -16,7 +16,8 @@ from multiprocessing import get_context
 from eda_ros.campaign.backend_base import Backend, Outcome, worker_died
 from eda_ros.campaign.job import Job, init_worker, run_job
 
-BACKENDS = ("local", "ray")
+SIMULATION_BACKENDS = ("local", "ray")
+BACKENDS = (*SIMULATION_BACKENDS, "replay")  # replay: eda_ros.campaign.replay_backend, made with its log
 
 
 class LocalBackend:
@@ -78,4 +79,6 @@ def make_backend(name: str, workers: int, ray_address: str | None = None) -> Bac
         from eda_ros.campaign.ray_backend import RayBackend
 
         return RayBackend(workers, ray_address)
+    if name == "replay":
+        raise ValueError("--backend replay: needs --log FILE (the recorded campaign that answers)")
     raise ValueError(f"--backend: must be one of {', '.join(BACKENDS)}, got {name!r}")

@@ -14,6 +14,7 @@ from typing import Any
 from eda_ros.campaign.backend_base import Backend
 from eda_ros.campaign.job import make_job
 from eda_ros.campaign.strategy import Strategy
+from eda_ros.learn.pool import Pool
 from eda_ros.learn.space import CampaignConfig
 from eda_ros.learn.store import CampaignStore
 from eda_ros.progress import ProgressBar
@@ -39,9 +40,12 @@ def run_campaign(
     backend: Backend,
     progress: bool = True,
     bag_dir: str | None = None,
+    pool: Pool | None = None,
 ) -> RunSummary:
     """Run the strategy's batches on the backend until it has none left; ``base`` holds the Algorithm 1
-    overrides Z does not set; with ``bag_dir`` every trial records a bag there."""
+    overrides Z does not set; with ``bag_dir`` every trial records a bag there. ``pool`` gives each key's
+    Z (default: the campaign's grid, each key's draw)."""
+    pool = pool or Pool.of_grid(cfg)
     t0 = time.monotonic()
     done = strategy.done(store)
     ok = store.successes()
@@ -53,13 +57,13 @@ def run_campaign(
             queue = deque(batch)
             while queue or backend.pending():
                 while queue and backend.pending() < QUEUED_PER_WORKER * backend.workers:
-                    backend.submit(make_job(cfg, shape, base, *queue.popleft(), bag_dir))
+                    key = queue.popleft()
+                    backend.submit(make_job(cfg, shape, base, *key, bag_dir, pool.z(key)))
                 for cell, sample, row in backend.wait():
                     if (cell, sample) in stored:
                         duplicates += 1
                         continue
-                    z, _ = cfg.sample(cell, sample)
-                    store.add(cell, sample, z, row)
+                    store.add(cell, sample, pool.z((cell, sample)), row)
                     stored.add((cell, sample))
                     done += 1
                     ran += 1

@@ -41,11 +41,18 @@ class Job:
 
 
 def make_job(
-    cfg: CampaignConfig, shape: str, base: dict[str, Any], cell: int, sample: int, bag_dir: str | None = None
+    cfg: CampaignConfig,
+    shape: str,
+    base: dict[str, Any],
+    cell: int,
+    sample: int,
+    bag_dir: str | None = None,
+    z: dict[str, float] | None = None,
 ) -> Job:
-    """The job of key (cell, sample): Z over ``base`` overrides, the key's hole and seed; its bag goes
-    into ``bag_dir`` when given."""
-    z, seed = cfg.sample(cell, sample)
+    """The job of key (cell, sample): Z (the key's draw unless given: a replayed log's recorded Z) over
+    ``base`` overrides, the key's hole and seed; its bag goes into ``bag_dir`` when given."""
+    drawn, seed = cfg.sample(cell, sample)
+    z = drawn if z is None else z
     dx, dy, yaw = cfg.hole_of(cell, sample)
     return Job(cell, sample, shape, dx, dy, yaw, seed, overrides_for(z, base), bag_dir, cfg.sequence,
                cfg.simulator)

@@ -4,6 +4,7 @@ overrides of the sequence's parameters."""
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from eda_ros.sequencer import SEQUENCES
@@ -37,6 +38,15 @@ def add_overrides(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="override a parameter of the sequence (YAML value syntax; repeatable); keys: "
         + "; ".join(f"{name}: {k}" for name, k in keys.items()),
+    )
+    parser.add_argument(
+        "--params",
+        dest="params_file",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="parameters of the sequence from a YAML file of key: value pairs (e.g. a file of eda-ros "
+        "recommend); --set applies over it",
     )
 
 
@@ -78,9 +88,18 @@ def sim_config(items: list[str], calibrated: bool = False) -> Any:
         raise ValueError(f"--sim: {exc}") from None
 
 
-def parse_overrides(items: list[str], sequence: str = "algorithm1") -> dict[str, Any]:
-    """Checked overrides of ``sequence``'s parameters; ValueError names the key."""
+def parse_overrides(
+    items: list[str], sequence: str = "algorithm1", params_file: Path | None = None
+) -> dict[str, Any]:
+    """Checked overrides of ``sequence``'s parameters: those of ``params_file`` (``--params``), then the
+    ``--set`` ``items`` over them; ValueError names the key (and the file)."""
     params = SEQUENCES[sequence][1]
-    overrides = params.schema().parse_overrides(items)
+    overrides: dict[str, Any] = {}
+    if params_file is not None:
+        try:
+            overrides = params.schema().load_yaml(params_file, overrides_only=True)
+        except ValueError as exc:
+            raise ValueError(f"--params: {exc}") from None
+    overrides.update(params.schema().parse_overrides(items))
     params.from_values(overrides)
     return overrides

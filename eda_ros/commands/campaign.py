@@ -24,6 +24,7 @@ from eda_ros.campaign.backends import BACKENDS
 from eda_ros.learn.space import DEFAULT_CONFIG, STRATEGIES, CampaignConfig
 
 STORE_NAME = "campaign.sqlite"
+PRIOR_NAME = "prior.joblib"  # the prior's model, beside the store of a campaign run with --prior
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,7 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--config", type=Path, default=None, help=f"campaign YAML (default: the packaged {DEFAULT_CONFIG})"
     )
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="parallel trials")
+    parser.add_argument(
+        "--workers", type=int, default=None,
+        help="parallel trials (default: the CPU count; replay: one, a robot runs one trial at a time)",
+    )
     parser.add_argument(
         "--backend", choices=BACKENDS, default="local", help="worker processes here or Ray actors"
     )
@@ -51,6 +55,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--strategy", choices=STRATEGIES, default=None, help="sampling strategy (default: the config's)"
+    )
+    parser.add_argument(
+        "--log",
+        type=Path,
+        default=None,
+        help="--backend replay: the recorded campaign that answers the trials (a real-robot TSV in the "
+        "authors' format, or a campaign store); the strategy chooses among its Z",
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="the campaign's seed (default: the config's): the Z of every key, the run order of the grid "
+        "and of a replayed log, the active strategies' draws",
+    )
+    parser.add_argument(
+        "--prior",
+        type=Path,
+        default=None,
+        help="--strategy active: a simulated campaign's store (or an eda-ros train model) whose "
+        "P(success | Z) is the prior of the model fitted to this campaign's outcomes",
+    )
+    parser.add_argument(
+        "--until-stable",
+        action="store_true",
+        help="--strategy active on a robot or with --prior: also stop when the top recommendations "
+        "no longer change (see docs/learning.md)",
     )
     parser.add_argument(
         "--force", action="store_true", help="delete an existing store in --out and start over"
@@ -103,21 +134,54 @@ def effective_config(
 
 
 def run(args: argparse.Namespace) -> int:
+    from eda_ros.campaign.backend_base import Backend
     from eda_ros.campaign.backends import make_backend
     from eda_ros.campaign.driver import run_campaign
-    from eda_ros.campaign.strategy import make_strategy
+    from eda_ros.campaign.replay_backend import ReplayBackend
+    from eda_ros.campaign.strategy import RobotActiveStrategy, make_strategy
     from eda_ros.commands._trial_args import parse_overrides
     from eda_ros.learn.store import CampaignStore
 
     cfg = CampaignConfig.from_yaml(args.config)
-    if args.workers < 1:
+    if args.seed is not None:
+        if args.seed < 0:
+            raise ValueError(f"--seed: must be >= 0, got {args.seed}")
+        cfg = dataclasses.replace(cfg, seed=args.seed)
+    if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: must be >= 1, got {args.workers}")
+    if args.backend == "replay" and args.workers not in (None, 1):
+        raise ValueError(f"--workers: a replayed robot runs one trial at a time, got {args.workers}")
+    workers = args.workers or os.cpu_count() or 1
     if args.limit is not None and args.limit < 1:
         raise ValueError(f"--limit: must be >= 1, got {args.limit}")
     if args.ray_address and args.backend != "ray":
         raise ValueError("--ray-address: only with --backend ray")
+    if args.log is not None and args.backend != "replay":
+        raise ValueError("--log: only with --backend replay")
+    if args.backend == "replay" and args.log is None:
+        raise ValueError("--backend replay: needs --log FILE (the recorded campaign that answers)")
+    if args.backend == "replay" and args.bags is not None:
+        raise ValueError("--bags: a replayed trial records no bag")
     sequence = args.sequence or cfg.sequence
-    cfg = effective_config(cfg, parse_overrides(args.overrides, sequence), args.strategy, sequence)
+    overrides = parse_overrides(args.overrides, sequence, args.params_file)
+    cfg = effective_config(cfg, overrides, args.strategy, sequence)
+    log = pool = None
+    if args.log is not None:
+        from eda_ros.learn.replay import ReplayLog
+
+        log = ReplayLog.load(args.log, cfg)
+        pool = log.pool(cfg.seed)
+        # a replayed store is identified by its log, not by the simulator's files
+        cfg = dataclasses.replace(cfg, inputs={"replay_log": log.digest})
+    if args.limit is not None and pool is not None and args.limit > len(pool):
+        raise ValueError(f"--limit: {args.limit} trials, but the log holds {len(pool)}")
+    prior = None
+    if args.prior is not None:
+        from eda_ros.learn.prior import load_prior
+
+        if cfg.strategy != "active":
+            raise ValueError("--prior: only with --strategy active")
+        prior = load_prior(args.prior, cfg, cfg.seed)
     base = dict(cfg.overrides)
     out: Path = args.out
     if out.exists() and not out.is_dir():
@@ -137,24 +201,44 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     store = CampaignStore(path, cfg, args.shape)
     try:
-        strategy = make_strategy(cfg.strategy, cfg, args.limit)
+        if prior is not None:  # eda-ros recommend OUT finds it here, trained once
+            prior.model.save(out / PRIOR_NAME)
+            store.set_meta("prior", {"source": prior.source, "model": PRIOR_NAME, "digest": prior.digest})
+        strategy = make_strategy(
+            cfg.strategy, cfg, args.limit, pool, prior, one_at_a_time=log is not None,
+            until_stable=args.until_stable,
+        )
         done = strategy.done(store)
+        of = f"{len(pool)} trials of the log {log.source}" if log is not None and pool is not None else (
+            f"{cfg.n_trials} trials in {cfg.n_cells} cells"
+        )
+        with_prior = f", prior {prior.source}" if prior is not None else ""
         sys.stderr.write(
-            f"campaign {store.config_hash} ({cfg.strategy}, {args.backend}): {cfg.n_trials} trials in "
-            f"{cfg.n_cells} cells; running {strategy.total - done} of {strategy.total} "
-            f"({done} already in {path})\n"
+            f"campaign {store.config_hash} ({cfg.strategy}, {args.backend}{with_prior}): {of}; running "
+            f"{strategy.total - done} of {strategy.total} ({done} already in {path})\n"
         )
         summary = None
         if done < strategy.total:
-            backend = make_backend(args.backend, min(args.workers, strategy.total - done), args.ray_address)
+            backend: Backend
+            if log is not None:
+                backend = ReplayBackend(log)
+            else:
+                backend = make_backend(
+                    args.backend, min(workers, strategy.total - done), args.ray_address
+                )
             try:
-                summary = run_campaign(cfg, args.shape, base, store, strategy, backend, bag_dir=bag_dir)
+                summary = run_campaign(
+                    cfg, args.shape, base, store, strategy, backend, bag_dir=bag_dir, pool=pool
+                )
             finally:
                 backend.close()
         count, ok = store.count(), store.successes()
     finally:
         store.close()
-    print(f"{path}: {count} trials stored, {ok} succeeded; {cfg.n_trials - count} of the campaign left")
+    size = len(pool) if pool is not None else cfg.n_trials
+    print(f"{path}: {count} trials stored, {ok} succeeded; {size - count} of the campaign left")
+    if isinstance(strategy, RobotActiveStrategy) and strategy.stable:
+        print(f"stopped: the top {strategy.top} recommendations no longer change (--until-stable)")
     if summary is not None:
         lost = f", {summary.resubmitted} resubmitted after a lost worker" if summary.resubmitted else ""
         dup = f", {summary.duplicates} duplicate results dropped" if summary.duplicates else ""

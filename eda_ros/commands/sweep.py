@@ -96,7 +96,7 @@ def plot(results: list[dict[str, Any]], shape: str, path: Path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the grid; exit 0 if every point succeeded, 1 otherwise."""
-    overrides = parse_overrides(args.overrides, args.sequence)
+    overrides = parse_overrides(args.overrides, args.sequence, args.params_file)
     sim = sim_config(args.sim_settings, args.calibrated)
     step = positive("--step-mm", args.step_mm)
     rng = args.range_mm

@@ -73,7 +73,7 @@ def spec_from_args(args: argparse.Namespace) -> TrialSpec:
         dy * 1e-3,
         math.radians(args.hole_yaw_deg),
         args.seed,
-        parse_overrides(args.overrides, args.sequence),
+        parse_overrides(args.overrides, args.sequence, args.params_file),
         sequence=args.sequence,
     )
     try:

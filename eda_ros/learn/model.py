@@ -182,14 +182,23 @@ def scores(y: np.ndarray, p: np.ndarray, threshold: float = 0.5) -> dict[str, fl
     }
 
 
-def cross_validate(X: np.ndarray, y: np.ndarray, opts: TrainOptions) -> dict[str, Any]:
-    """Stratified k-fold out-of-fold scores (k reduced to the minority count; none below 2)."""
+def out_of_fold(X: np.ndarray, y: np.ndarray, opts: TrainOptions) -> tuple[int, np.ndarray | None]:
+    """(k, P(success) of each trial from the model of the k - 1 folds without it), stratified k-fold
+    with k reduced to the minority count; (0, None) below 2."""
     k = min(opts.folds, int(np.bincount(y, minlength=2).min()))
     if k < 2:
-        return {"folds": 0, "note": "fewer than 2 trials of a class: no cross-validation"}
+        return 0, None
     p = np.zeros(len(y))
     for train, test in StratifiedKFold(k, shuffle=True, random_state=opts.seed).split(X, y):
         p[test] = _fit(X[train], y[train], opts).predict_proba(X[test])[:, 1]
+    return k, p
+
+
+def cross_validate(X: np.ndarray, y: np.ndarray, opts: TrainOptions) -> dict[str, Any]:
+    """Stratified k-fold out-of-fold scores (k reduced to the minority count; none below 2)."""
+    k, p = out_of_fold(X, y, opts)
+    if p is None:
+        return {"folds": 0, "note": "fewer than 2 trials of a class: no cross-validation"}
     return {"folds": k, **scores(y, p)}
 
 

@@ -14,11 +14,22 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
-from eda_ros.learn.model import SuccessModel
+
+class Classifier(Protocol):
+    """What a feasible region is searched on: P(success) over named parameters and their bins (a
+    :class:`eda_ros.learn.model.SuccessModel`, or the robot model of :mod:`eda_ros.learn.recommend`)."""
+
+    @property
+    def names(self) -> list[str]: ...
+
+    @property
+    def bins(self) -> dict[str, list[list[float]]]: ...
+
+    def predict(self, X: np.ndarray) -> np.ndarray: ...
 
 
 @dataclass
@@ -44,7 +55,7 @@ class Region:
         }
 
 
-def parameter_ranges(model: SuccessModel) -> tuple[np.ndarray, np.ndarray]:
+def parameter_ranges(model: Classifier) -> tuple[np.ndarray, np.ndarray]:
     """(low, high) of every parameter over the model's bins, in the model's order."""
     lo = np.array([min(b[0] for b in model.bins[n]) for n in model.names])
     hi = np.array([max(b[1] for b in model.bins[n]) for n in model.names])
@@ -80,7 +91,7 @@ def _intervals(values: np.ndarray, ok: np.ndarray) -> list[tuple[float, float]]:
 
 
 def _cross(
-    model: SuccessModel, ticks: list[np.ndarray], start: np.ndarray, threshold: float, rounds: int = 4
+    model: Classifier, ticks: list[np.ndarray], start: np.ndarray, threshold: float, rounds: int = 4
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per axis the run of feasible ticks through the centre (others at the centre), re-centred on the
     runs' middles while that point is feasible; (lo, hi, centre) tick indices. ``start`` must be
@@ -113,7 +124,7 @@ def _cross(
 
 
 def _shrink(
-    model: SuccessModel,
+    model: Classifier,
     ticks: list[np.ndarray],
     lo_i: np.ndarray,
     hi_i: np.ndarray,
@@ -159,7 +170,7 @@ def _shrink(
 
 
 def _check(
-    model: SuccessModel,
+    model: Classifier,
     ticks: list[np.ndarray],
     lo_i: np.ndarray,
     hi_i: np.ndarray,
@@ -198,7 +209,7 @@ def _check(
 
 
 def find_region(
-    model: SuccessModel,
+    model: Classifier,
     threshold: float = 0.5,
     n_ticks: int = 41,
     probe: int = 3,

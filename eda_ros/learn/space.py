@@ -342,6 +342,22 @@ class CampaignConfig:
         blob = json.dumps({"shape": shape, **self.design_dict()}, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) of every parameter, in ``names`` order: the corners of the campaign's space."""
+        return np.array([p.low for p in self.parameters]), np.array([p.high for p in self.parameters])
+
+    def cell_of_z(self, z: list[float]) -> int:
+        """The cell whose bins hold Z (values in ``names`` order); ValueError naming the first parameter
+        whose value lies in none of its bins."""
+        bins = []
+        for p, v in zip(self.parameters, z, strict=True):
+            b = next((i for i, (lo, hi) in enumerate(p.bins) if lo <= v <= hi), None)
+            if b is None:
+                shown = ", ".join(f"[{lo:g}, {hi:g}]" for lo, hi in p.bins)
+                raise ValueError(f"{p.name} {v:g} lies in none of the campaign's bins ({shown})")
+            bins.append(b)
+        return self.cell_of(bins)
+
     def cell_bins(self, cell: int) -> list[int]:
         """Bin index per parameter of a cell (mixed radix, first parameter fastest)."""
         if not 0 <= cell < self.n_cells:

@@ -166,17 +166,26 @@ class CampaignStore:
     def done_keys(self) -> set[tuple[int, int]]:
         return {(int(c), int(s)) for c, s in self.db.execute("SELECT cell, sample FROM trials")}
 
-    def labelled(self) -> tuple[list[tuple[int, int]], list[list[float]], list[int]]:
-        """(keys, Z rows in ``names`` order, success labels) of the stored trials that did not raise."""
+    def labelled(
+        self, in_run_order: bool = False
+    ) -> tuple[list[tuple[int, int]], list[list[float]], list[int]]:
+        """(keys, Z rows in ``names`` order, success labels) of the stored trials that did not raise,
+        ordered by key, or ``in_run_order`` (the order they were stored)."""
+        order = "rowid" if in_run_order else "cell, sample"
         rows = self.db.execute(
             f"SELECT cell, sample, {', '.join(self.names)}, success FROM trials "
-            "WHERE error IS NULL OR error = 0 ORDER BY cell, sample"
+            f"WHERE error IS NULL OR error = 0 ORDER BY {order}"
         ).fetchall()
         return (
             [(int(r[0]), int(r[1])) for r in rows],
             [list(map(float, r[2:-1])) for r in rows],
             [int(r[-1] or 0) for r in rows],
         )
+
+    def set_meta(self, key: str, value: Any) -> None:
+        """Keep ``value`` (JSON) under ``key`` in the store's meta table (e.g. the prior a campaign used)."""
+        with self.db:
+            self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, json.dumps(value)))
 
     def successes(self) -> int:
         return int(self.db.execute("SELECT COUNT(*) FROM trials WHERE success = 1").fetchone()[0])
@@ -224,6 +233,18 @@ def read_store(
         [int(r[n + 1] or 0) for r in rows],
         [[math.nan if v is None else float(v) for v in r[n + 2 :]] for r in rows],
     )
+
+
+def read_store_meta(path: Path, key: str) -> Any:
+    """The JSON value a store keeps under ``key`` (:meth:`CampaignStore.set_meta`), None if it has none."""
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        row = db.execute("SELECT value FROM meta WHERE key=?", (key,)).fetchone()
+    except sqlite3.DatabaseError as exc:
+        raise ValueError(f"{path}: not a campaign store: {exc}") from None
+    finally:
+        db.close()
+    return None if row is None else json.loads(row[0])
 
 
 def read_store_config(path: Path) -> dict[str, Any]:
