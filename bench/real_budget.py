@@ -248,7 +248,8 @@ def main() -> None:
               f"{prior_alone[1] / ceil['auc']:>6.3f}")
     if times:
         print(f"choosing the next trial from a pool of {len(log)}: median "
-              f"{1e3 * float(np.median(times)):.0f} ms, max {1e3 * max(times):.0f} ms over {len(times)} choices")
+              f"{1e3 * float(np.median(times)):.0f} ms, max {1e3 * max(times):.0f} ms "
+              f"over {len(times)} choices")
     if args.json is not None:
         args.json.write_text(json.dumps({
             "log": log.source, "prior": None if args.prior is None else str(args.prior),
