@@ -175,6 +175,8 @@ def run(args: argparse.Namespace) -> int:
         cfg = dataclasses.replace(cfg, inputs={"replay_log": log.digest})
     if args.limit is not None and pool is not None and args.limit > len(pool):
         raise ValueError(f"--limit: {args.limit} trials, but the log holds {len(pool)}")
+    if args.until_stable and (cfg.strategy != "active" or (args.prior is None and args.log is None)):
+        raise ValueError("--until-stable: only with --strategy active, on a robot or with --prior")
     prior = None
     if args.prior is not None:
         from eda_ros.learn.prior import load_prior

@@ -13,8 +13,9 @@ Each is fitted by its maximum a posteriori (Newton's method) with a Laplace appr
 posterior, which gives the uncertainty of every prediction and each model's evidence (marginal
 likelihood). Predictions average the two models by their posterior probability (Bayesian model
 averaging, equal prior odds): a prior that the robot's trials contradict loses its weight after a few
-trials, and the real-only model takes over, so a wrong simulator costs little. Without a prior only the
-``real`` model is used.
+trials, and the real-only model takes over, so a wrong simulator costs little. A prior whose fitted
+weight a is not positive (the robot ranks the Z the other way round) is left out. Without a prior only
+the ``real`` model is used.
 
 The next trial is the untried Z whose P(success) is the most uncertain (the largest standard deviation
 of P under the posterior): it lies where the model's boundary is least known, which is what moves the
@@ -185,10 +186,12 @@ class TransferModel:
 
 def fit(U: np.ndarray, y: np.ndarray, s: np.ndarray | None) -> TransferModel:
     """The real-only model and, with the prior's logit ``s`` at the labelled rows, the prior model,
-    weighted by their evidence."""
+    weighted by their evidence; the prior model only while its weight a of the simulator is positive."""
     models = [fit_posterior(U, y, None)]
     if s is not None:
-        models.append(fit_posterior(U, y, s))
+        with_prior = fit_posterior(U, y, s)
+        if with_prior.mean[0] > 0.0:  # a simulator whose ranking the robot turns around is not used
+            models.append(with_prior)
     ev = np.array([m.log_evidence for m in models])
     w = np.exp(ev - ev.max())
     return TransferModel(tuple(models), w / w.sum())
