@@ -177,6 +177,7 @@ def main() -> None:
     ap.add_argument("--top", type=int, default=100)
     ap.add_argument("--json", type=Path, default=None, help="write every figure here")
     ap.add_argument("--plot", type=Path, default=None, help="the curve as a PNG")
+    ap.add_argument("--title", default=None, help="the plot's subtitle (default: the file names)")
     args = ap.parse_args()
     cfg = CampaignConfig.from_yaml()
     cfg = effective_config(dataclasses.replace(cfg, strategy="active"), {}, "active")
@@ -263,7 +264,8 @@ def main() -> None:
         }, indent=1) + "\n")
         print(f"-> {args.json}")
     if args.plot is not None:
-        plot(args.plot, summary, ceil, prior_alone, args.top, f"{log.source}, prior {args.prior}")
+        title = args.title or f"{Path(log.source).name}, prior {args.prior.name if args.prior else '-'}"
+        plot(args.plot, summary, ceil, prior_alone, args.top, title)
         print(f"-> {args.plot}")
 
 

@@ -136,10 +136,9 @@ def test_active_with_a_prior_finds_the_region_and_recommends_it(
 
 
 def test_the_impedance_file_is_a_valid_message(tmp_path: Path) -> None:
-    from eda_ros_msgs.msg import CartesianImpedance
-
     from eda_ros.learn.recommend import impedance_message, sequence_parameters
     from eda_ros.nodes.convert import impedance_from_msg
+    from eda_ros_msgs.msg import CartesianImpedance
 
     z = {"k_x": 200.0, "k_y": 300.0, "k_z": 900.0, "k_A": 50.0, "k_B": 150.0, "k_C": 120.0,
          "damp_t": 0.7, "damp_r": 0.2}
@@ -263,3 +262,27 @@ def test_pool_and_store_keep_the_run_order(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="not in this campaign's pool"):
         pool.z((10**6, 0))
     store.close()
+
+
+def test_fingerprint_ranks_a_real_log_with_the_stores_classifier(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = CampaignConfig.from_yaml()
+    (tmp_path / "sim").mkdir()
+    store = CampaignStore(tmp_path / "sim" / "campaign.sqlite", cfg, "square")
+    pool = Pool.of_grid(cfg)
+    y = _truth(pool.Z[:500], cfg.names)
+    for key, ok in zip(pool.keys[:500], y, strict=True):
+        store.add(*key, pool.z(key), {"success": int(ok), "partial_success": int(ok), "error": 0})
+    store.close()
+    right = _write_log(tmp_path / "real.tsv")
+    flipped = _write_log(tmp_path / "flipped.tsv", flip=True)
+    figures = {}
+    for name, log in (("right", right), ("flipped", flipped)):
+        assert main(["fingerprint", str(tmp_path / "sim"), "--real-log", str(log), "--top", "50", "--json"]) == 0
+        figures[name] = json.loads(capsys.readouterr().out)["sim_to_real"]
+    assert figures["right"]["roc_auc"] > 0.9 and figures["right"]["top_success"] >= 0.9
+    assert figures["flipped"]["roc_auc"] < 0.1 and figures["flipped"]["top_success"] <= 0.1
+    assert figures["right"]["trials"] == N_LOG and figures["right"]["top"] == 50
+    assert main(["fingerprint", str(right), "--real-log", str(right)]) == 2
+    assert "is not one" in capsys.readouterr().err

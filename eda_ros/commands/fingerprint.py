@@ -41,6 +41,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="a strong trend: |high-bin rate - low-bin rate| >= this many points "
         f"(default {DEFAULT_TREND_THRESHOLD:g})",
     )
+    parser.add_argument(
+        "--real-log",
+        type=Path,
+        default=None,
+        metavar="LOG",
+        help="a real campaign (TSV or store): how the store's classifier (eda-ros train) ranks its trials, "
+        "ROC AUC and the real success of the --top it ranks highest",
+    )
+    parser.add_argument("--top", type=int, default=100, help="with --real-log: how many (default 100)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
     parser.add_argument("--force", action="store_true", help="overwrite files in --out")
 
@@ -176,6 +185,24 @@ def plot(fp: Fingerprint, ref: Fingerprint | None, path: Path) -> None:
     plt.close(fig)
 
 
+def _sim_to_real(store: Path, log: Path, top: int) -> Any:
+    """The store's classifier, trained as eda-ros train trains it, ranking the real log's trials."""
+    from eda_ros.learn.prior import load_prior, sim_to_real
+    from eda_ros.learn.space import CampaignConfig
+    from eda_ros.learn.store import is_store, read_store_config
+
+    file = store / "campaign.sqlite" if store.is_dir() else store
+    if not is_store(file):
+        raise ValueError(f"--real-log: compares a campaign store with the robot; {store} is not one")
+    stored = read_store_config(file)
+    cfg = CampaignConfig.from_dict({"parameters": stored["parameters"]})
+    try:
+        prior = load_prior(store, cfg)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("--prior:", "store:", 1)) from None
+    return sim_to_real(prior, log, top)
+
+
 def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.trend_threshold) and args.trend_threshold > 0):
         raise ValueError(f"--trend-threshold: must be finite and > 0, got {args.trend_threshold:g}")
@@ -192,10 +219,19 @@ def run(args: argparse.Namespace) -> int:
     if ref is not None and cmp is not None:
         blob["reference"] = ref.to_dict()["fingerprint"]
         blob["comparison"] = cmp.to_dict()
+    s2r = None if args.real_log is None else _sim_to_real(args.store, args.real_log, args.top)
+    if s2r is not None:
+        blob["sim_to_real"] = s2r.to_dict()
     if args.json:
         print(json.dumps(blob, indent=1))
     else:
         print(table(fp, ref, cmp, args.trend_threshold))
+        if s2r is not None:
+            print(
+                f"\nsim-to-real: the store's classifier on the {s2r.trials} trials of {s2r.log} "
+                f"({100 * s2r.real_success:.1f} % succeeded): ROC AUC {s2r.roc_auc:.3f}; real success of "
+                f"its top {s2r.top}: {100 * s2r.top_success:.0f} %"
+            )
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "fingerprint.json").write_text(json.dumps(blob, indent=1))

@@ -69,3 +69,38 @@ def load_prior(path: Path, cfg: CampaignConfig, seed: int = 0) -> Prior:
     model = SuccessModel.load(file)
     _check_space(str(path), model.names, model.bins, cfg)
     return Prior(model, str(path))
+
+
+@dataclass(frozen=True)
+class SimToReal:
+    """How a simulator's ranking fares on a real campaign: ROC AUC of its P(success) over the real
+    trials and the real success rate of the ``top`` trials it ranks highest."""
+
+    log: str
+    trials: int
+    real_success: float  # share of the log's trials that succeeded
+    roc_auc: float
+    top: int
+    top_success: float
+
+    def to_dict(self) -> dict[str, object]:
+        return dict(self.__dict__)
+
+
+def sim_to_real(prior: Prior, log_path: Path, top: int = 100) -> SimToReal:
+    """The prior's ranking of the real trials of ``log_path`` (a labelled TSV or store)."""
+    from sklearn.metrics import roc_auc_score
+
+    data = load_dataset(log_path)
+    if data.y is None:
+        raise ValueError(f"--real-log: {log_path}: no success column")
+    prior.model.check_names(data.names, f"--real-log {log_path}")
+    if not 1 <= top <= len(data):
+        raise ValueError(f"--top: must be within 1 .. {len(data)} (the log's trials), got {top}")
+    p = prior.predict(data.names, data.X)
+    both = len(np.unique(data.y)) == 2
+    order = np.argsort(-p, kind="stable")[:top]
+    return SimToReal(
+        str(log_path), len(data), float(data.y.mean()),
+        float(roc_auc_score(data.y, p)) if both else float("nan"), top, float(data.y[order].mean()),
+    )

@@ -23,6 +23,7 @@ from eda_ros.learn.space import CampaignConfig
 from eda_ros.learn.transfer import TransferModel, fit, prior_logit, unit
 
 MAX_FAMILIES = 6
+KMEANS_STARTS = 4  # K-means runs from seeded starts per number of families; the best is kept
 FAMILY_SAMPLE = 2000  # feasible Z used for the silhouette score at most (it is quadratic in them)
 
 
@@ -138,7 +139,7 @@ def families(cfg: CampaignConfig, X: np.ndarray, seed: int = 0) -> Families | No
     sample = rng.choice(len(U), size=min(len(U), FAMILY_SAMPLE), replace=False)
     best_fit: tuple[float, Any] | None = None
     for k in range(2, min(MAX_FAMILIES, len(U) - 1) + 1):
-        km = KMeans(k, n_init=10, random_state=seed).fit(U)
+        km = KMeans(k, n_init=KMEANS_STARTS, random_state=seed).fit(U)
         labels = km.labels_[sample]
         if len(np.unique(labels)) < 2:
             continue

@@ -102,7 +102,7 @@ class Posterior:
     def logit_moments(self, U: np.ndarray, s: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """Mean and variance of the logit at each row of U."""
         D = self.design(U, s)
-        return D @ self.mean, np.einsum("ij,jk,ik->i", D, self.cov, D)
+        return D @ self.mean, np.sum((D @ self.cov) * D, axis=1)
 
 
 def _prior_moments(d_phi: int, with_prior: bool) -> tuple[np.ndarray, np.ndarray]:
