@@ -49,7 +49,8 @@ def _write_log(path: Path, n: int = N_LOG, flip: bool = False, success: bool = T
 
 
 def _campaign(out: Path, log: Path, *extra: str) -> list[str]:
-    return ["campaign", "--shape", "square", "--backend", "replay", "--log", str(log), "--out", str(out), *extra]
+    return ["campaign", "--shape", "square", "--backend", "replay", "--log", str(log), "--out", str(out),
+            *extra]
 
 
 def _rows(db: Path) -> list[tuple[float, ...]]:
@@ -62,7 +63,9 @@ def _rows(db: Path) -> list[tuple[float, ...]]:
         con.close()
 
 
-def test_replay_grid_answers_with_the_log_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_replay_grid_answers_with_the_log_and_resumes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     log_file = _write_log(tmp_path / "real.tsv")
     out = tmp_path / "camp"
     assert main(_campaign(out, log_file, "--limit", "25")) == 0
@@ -225,7 +228,8 @@ def test_bad_replay_input_is_refused(
     if "OTHER" in args:
         assert main(["train", str(small), "--out", str(other), "--alpha", "1", "--folds", "2"]) == 0
     names = {"LOG": log, "MISSING": missing, "OUTSIDE": outside, "OTHER": other}
-    argv = ["campaign", "--shape", "square", "--out", str(tmp_path / "c"), *[str(names.get(a, a)) for a in args]]
+    argv = ["campaign", "--shape", "square", "--out", str(tmp_path / "c"),
+            *[str(names.get(a, a)) for a in args]]
     capsys.readouterr()
     assert main(argv) == 2
     err = capsys.readouterr().err
@@ -279,7 +283,8 @@ def test_fingerprint_ranks_a_real_log_with_the_stores_classifier(
     flipped = _write_log(tmp_path / "flipped.tsv", flip=True)
     figures = {}
     for name, log in (("right", right), ("flipped", flipped)):
-        assert main(["fingerprint", str(tmp_path / "sim"), "--real-log", str(log), "--top", "50", "--json"]) == 0
+        argv = ["fingerprint", str(tmp_path / "sim"), "--real-log", str(log), "--top", "50", "--json"]
+        assert main(argv) == 0
         figures[name] = json.loads(capsys.readouterr().out)["sim_to_real"]
     assert figures["right"]["roc_auc"] > 0.9 and figures["right"]["top_success"] >= 0.9
     assert figures["flipped"]["roc_auc"] < 0.1 and figures["flipped"]["top_success"] <= 0.1
