@@ -15,7 +15,7 @@ ALPHA_GRID by AUC).
 Strategies: ``random``: the first N of the log in a seeded random order, the real-only model;
 ``random+prior``: the same trials, the model with the prior; ``active``: the one-at-a-time active
 strategy without a prior; ``active+prior``: with ``--prior``; ``prior alone``: the prior's own ranking
-of the whole pool, no real trial. ``--other-prior S`` adds ``active+prior S`` (a wrong prior, e.g.
+of the whole pool, no real trial. ``--other-prior S`` adds ``active+prior of S`` (a wrong prior, e.g.
 another shape's store); ``--reverse-prior PARAM`` adds ``active+prior, PARAM reversed`` (the prior's
 P(success | Z) with PARAM reflected within its range: its trend turned around). Choosing the next
 trial is timed (median and maximum), with the size of the pool.
@@ -46,7 +46,7 @@ from eda_ros.learn.prior import Prior, load_prior
 from eda_ros.learn.recommend import fit_robot_model
 from eda_ros.learn.replay import ReplayLog
 from eda_ros.learn.space import CampaignConfig
-from eda_ros.learn.store import CampaignStore
+from eda_ros.learn.store import CampaignStore, is_store, read_store_config
 
 
 class ReversedPrior:
@@ -65,6 +65,14 @@ class ReversedPrior:
         i = names.index(self.name)
         X[:, i] = self.low + self.high - X[:, i]
         return self.prior.predict(names, X)
+
+
+def prior_label(path: Path) -> str:
+    """``the <shape> store`` for a campaign store, else the file's name."""
+    file = path / "campaign.sqlite" if path.is_dir() else path
+    if is_store(file):
+        return f"the {read_store_config(file).get('shape', '?')} store"
+    return path.name
 
 
 def ceiling(log: ReplayLog, top: int, seed: int) -> dict[str, Any]:
@@ -203,7 +211,7 @@ def main() -> None:
         main_prior = load_prior(args.prior, cfg)
         priors["active+prior"] = main_prior
         for other in args.other_prior:
-            priors[f"active+prior {other}"] = load_prior(other, cfg)
+            priors[f"active+prior of {prior_label(other)}"] = load_prior(other, cfg)
         for name in args.reverse_prior:
             priors[f"active+prior, {name} reversed"] = ReversedPrior(main_prior, name, cfg)
     prior_alone = None
