@@ -10,6 +10,7 @@ from typing import Any, Protocol
 from eda_ros.campaign.job import Job
 
 MAX_RESTARTS = 3
+DEFAULT_RETRIES = 2  # runs of a key again after a faulted attempt (eda-ros campaign --retries)
 Outcome = tuple[int, int, dict[str, Any]]
 
 

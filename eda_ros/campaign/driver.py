@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
-from eda_ros.campaign.backend_base import Backend
+from eda_ros.campaign.backend_base import DEFAULT_RETRIES, Backend
 from eda_ros.campaign.job import make_job
 from eda_ros.campaign.strategy import Strategy
 from eda_ros.learn.pool import Pool
@@ -29,6 +29,8 @@ class RunSummary:
     wall_time_s: float
     resubmitted: int = 0  # jobs the backend ran again because their worker was lost
     duplicates: int = 0  # results dropped because their key was already stored
+    faulted: int = 0  # attempts spoiled by a fault (stored as faults, never as outcomes)
+    skipped: list[tuple[int, int]] = field(default_factory=list)  # keys given up on after ``retries``
 
 
 def run_campaign(
@@ -41,15 +43,18 @@ def run_campaign(
     progress: bool = True,
     bag_dir: str | None = None,
     pool: Pool | None = None,
+    retries: int = DEFAULT_RETRIES,
 ) -> RunSummary:
     """Run the strategy's batches on the backend until it has none left; ``base`` holds the Algorithm 1
     overrides Z does not set; with ``bag_dir`` every trial records a bag there. ``pool`` gives each key's
-    Z (default: the campaign's grid, each key's draw)."""
+    Z (default: the campaign's grid, each key's draw). A result with a ``fault`` (a reason) is stored
+    as a fault and its key run again, ``retries`` times at most; then the key is skipped for this run."""
     pool = pool or Pool.of_grid(cfg)
     t0 = time.monotonic()
     done = strategy.done(store)
     ok = store.successes()
-    ran = ran_ok = duplicates = 0
+    ran = ran_ok = duplicates = faulted = 0
+    attempts: dict[tuple[int, int], int] = {}
     stored = store.done_keys()
     bar = ProgressBar(strategy.total, backend.workers) if progress else None
     try:
@@ -63,6 +68,15 @@ def run_campaign(
                     if (cell, sample) in stored:
                         duplicates += 1
                         continue
+                    if row.get("fault"):
+                        store.add_fault(cell, sample, str(row["fault"]))
+                        faulted += 1
+                        attempts[(cell, sample)] = n = attempts.get((cell, sample), 0) + 1
+                        if n <= retries:
+                            queue.appendleft((cell, sample))
+                        else:
+                            store.skipped.add((cell, sample))
+                        continue
                     store.add(cell, sample, pool.z((cell, sample)), row)
                     stored.add((cell, sample))
                     done += 1
@@ -74,4 +88,6 @@ def run_campaign(
     finally:
         if bar is not None:
             bar.close()
-    return RunSummary(ran, ran_ok, time.monotonic() - t0, backend.resubmitted, duplicates)
+    return RunSummary(
+        ran, ran_ok, time.monotonic() - t0, backend.resubmitted, duplicates, faulted, sorted(store.skipped)
+    )

@@ -53,7 +53,7 @@ class GridStrategy:
         return sum(1 for k in self.keys if k in stored)
 
     def next_batch(self, store: CampaignStore, workers: int) -> list[Key]:
-        stored = store.done_keys()
+        stored = store.closed_keys()
         return [k for k in self.keys if k not in stored]
 
 
@@ -81,7 +81,7 @@ class ActiveStrategy:
         return min(store.count(), self.total)
 
     def next_batch(self, store: CampaignStore, workers: int) -> list[Key]:
-        stored = store.done_keys()
+        stored = store.closed_keys()
         room = self.total - len(stored)
         if room <= 0:
             return []
@@ -143,7 +143,7 @@ class RobotActiveStrategy:
         return fit(self.U[rows], np.asarray(y, dtype=np.float64), self._prior_at(rows))
 
     def next_batch(self, store: CampaignStore, workers: int) -> list[Key]:
-        stored = store.done_keys()
+        stored = store.closed_keys()
         if len(stored) >= self.total:
             return []
         first = [k for k in self.initial if k not in stored]

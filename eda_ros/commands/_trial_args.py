@@ -12,10 +12,10 @@ from eda_ros.trial.runner import SHAPES
 
 
 def add_shape_and_overrides(
-    parser: argparse.ArgumentParser, sequence_default: str | None = "algorithm1"
+    parser: argparse.ArgumentParser, sequence_default: str | None = "algorithm1", shape_required: bool = True
 ) -> None:
     """--shape, --sequence (``sequence_default`` None: the caller's config decides) and --set."""
-    parser.add_argument("--shape", required=True, choices=SHAPES, help="workpiece")
+    parser.add_argument("--shape", required=shape_required, choices=SHAPES, help="workpiece")
     parser.add_argument(
         "--sequence",
         choices=tuple(SEQUENCES),

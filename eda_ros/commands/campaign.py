@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from eda_ros.campaign.backends import BACKENDS
+from eda_ros.campaign.backend_base import DEFAULT_RETRIES
 from eda_ros.learn.space import DEFAULT_CONFIG, STRATEGIES, CampaignConfig
 
 STORE_NAME = "campaign.sqlite"
@@ -30,8 +31,18 @@ PRIOR_NAME = "prior.joblib"  # the prior's model, beside the store of a campaign
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from eda_ros.commands._trial_args import add_shape_and_overrides
 
-    add_shape_and_overrides(parser, sequence_default=None)
-    parser.add_argument("--out", type=Path, required=True, help=f"campaign directory (holds {STORE_NAME})")
+    add_shape_and_overrides(parser, sequence_default=None, shape_required=False)
+    parser.add_argument(
+        "--out", type=Path, default=None, help=f"campaign directory (holds {STORE_NAME}); required"
+    )
+    parser.add_argument(
+        "--status", type=Path, default=None, metavar="DIR",
+        help="print the counts of a campaign directory (succeeded, failed, faulted, left) and exit",
+    )
+    parser.add_argument(
+        "--retries", type=int, default=DEFAULT_RETRIES,
+        help=f"runs of a key again after a faulted trial, then skipped (default {DEFAULT_RETRIES})",
+    )
     parser.add_argument(
         "--config", type=Path, default=None, help=f"campaign YAML (default: the packaged {DEFAULT_CONFIG})"
     )
@@ -133,6 +144,48 @@ def effective_config(
     )
 
 
+def status(directory: Path) -> str:
+    """The counts of the campaign in ``directory``: trials succeeded and failed, faulted attempts (and
+    the keys they left without an outcome), and the keys left of the campaign's pool."""
+    from eda_ros.learn.store import is_store, read_store_config, read_store_meta
+
+    path = directory / STORE_NAME if directory.is_dir() else directory
+    if not is_store(path):
+        raise ValueError(f"--status: {directory}: no campaign store ({STORE_NAME})")
+    import sqlite3
+
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        ok, failed, errors = db.execute(
+            "SELECT COALESCE(SUM(success = 1 AND (error IS NULL OR error = 0)), 0), "
+            "COALESCE(SUM(success != 1 AND (error IS NULL OR error = 0)), 0), "
+            "COALESCE(SUM(error = 1), 0) FROM trials"
+        ).fetchone()
+        has_faults = db.execute("SELECT name FROM sqlite_master WHERE name = 'faults'").fetchone()
+        faults = open_keys = 0
+        if has_faults:
+            faults = db.execute("SELECT COUNT(*) FROM faults").fetchone()[0]
+            open_keys = db.execute(
+                "SELECT COUNT(*) FROM (SELECT DISTINCT cell, sample FROM faults EXCEPT "
+                "SELECT cell, sample FROM trials)"
+            ).fetchone()[0]
+    finally:
+        db.close()
+    cfg = read_store_config(path)
+    pool = read_store_meta(path, "pool_size")
+    if pool is None:
+        pool = 1
+        for spec in cfg["parameters"].values():
+            pool *= len(spec["bins"])
+        pool *= int(cfg.get("samples_per_cell", 1))
+    stored = int(ok) + int(failed) + int(errors)
+    text = (
+        f"{path} [{cfg.get('shape', '?')}]: {ok} succeeded, {failed} failed, {faults} faulted attempts "
+        f"({open_keys} keys without an outcome yet), {int(pool) - stored} of {pool} left"
+    )
+    return text + (f"; {errors} trials raised in the simulator" if errors else "")
+
+
 def run(args: argparse.Namespace) -> int:
     from eda_ros.campaign.backend_base import Backend
     from eda_ros.campaign.backends import make_backend
@@ -142,6 +195,14 @@ def run(args: argparse.Namespace) -> int:
     from eda_ros.commands._trial_args import parse_overrides
     from eda_ros.learn.store import CampaignStore
 
+    if args.status is not None:
+        print(status(args.status))
+        return 0
+    for flag, value in (("--shape", args.shape), ("--out", args.out)):
+        if value is None:
+            raise ValueError(f"{flag}: required (or --status DIR)")
+    if args.retries < 0:
+        raise ValueError(f"--retries: must be >= 0, got {args.retries}")
     cfg = CampaignConfig.from_yaml(args.config)
     if args.seed is not None:
         if args.seed < 0:
@@ -203,6 +264,7 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     store = CampaignStore(path, cfg, args.shape)
     try:
+        store.set_meta("pool_size", len(pool) if pool is not None else cfg.n_trials)
         if prior is not None:  # eda-ros recommend OUT finds it here, trained once
             prior.model.save(out / PRIOR_NAME)
             store.set_meta("prior", {"source": prior.source, "model": PRIOR_NAME, "digest": prior.digest})
@@ -230,7 +292,8 @@ def run(args: argparse.Namespace) -> int:
                 )
             try:
                 summary = run_campaign(
-                    cfg, args.shape, base, store, strategy, backend, bag_dir=bag_dir, pool=pool
+                    cfg, args.shape, base, store, strategy, backend, bag_dir=bag_dir, pool=pool,
+                    retries=args.retries,
                 )
             finally:
                 backend.close()
@@ -245,4 +308,8 @@ def run(args: argparse.Namespace) -> int:
         lost = f", {summary.resubmitted} resubmitted after a lost worker" if summary.resubmitted else ""
         dup = f", {summary.duplicates} duplicate results dropped" if summary.duplicates else ""
         print(f"this run: {summary.ran} trials in {summary.wall_time_s:.1f} s{lost}{dup}")
+        if summary.faulted:
+            skipped = ", ".join(f"cell {c} sample {s}" for c, s in summary.skipped)
+            print(f"{summary.faulted} faulted attempts stored as faults, not outcomes"
+                  + (f"; skipped after {args.retries} retries: {skipped}" if skipped else ""))
     return 0

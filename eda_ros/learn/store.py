@@ -41,6 +41,14 @@ RESULT_COLUMNS: tuple[tuple[str, str], ...] = (
 HOLE_COLUMNS = ("hole_dx_mm", "hole_dy_mm", "hole_yaw_deg")
 
 
+# A trial spoiled by a fault (the controller's watchdog, a refused start, lost joint states or wrench, a
+# driver restart, the operator's stop) is kept here with its reason, never as an outcome in ``trials``:
+# the key is run again, and nothing that learns from a store reads this table.
+FAULTS_TABLE = (
+    "CREATE TABLE IF NOT EXISTS faults (cell INTEGER NOT NULL, sample INTEGER NOT NULL, "
+    "reason TEXT NOT NULL, finished_unix REAL NOT NULL)"
+)
+
 MAX_DIFFERENCES = 6  # differing values a StoreMismatch names
 _MAX_VALUE_CHARS = 60
 
@@ -97,6 +105,7 @@ class CampaignStore:
         self.config = config
         self.names = config.names
         self.config_hash = config.config_hash(shape)
+        self.skipped: set[tuple[int, int]] = set()  # keys given up on after faults, in this run
         if path.exists() and path.stat().st_size > 0 and not is_store(path):
             raise ValueError(f"{path}: exists and is not a campaign store (SQLite); use another --out")
         self.db = sqlite3.connect(str(path), timeout=30.0, isolation_level=None)
@@ -117,6 +126,7 @@ class CampaignStore:
                     f"({self._differences(other[0] if other else None, row[0], shape)}); "
                     "use another --out or --force to start over"
                 )
+            self.db.execute(FAULTS_TABLE)
             self.db.execute("COMMIT")
         except BaseException:
             self.db.execute("ROLLBACK")
@@ -166,6 +176,11 @@ class CampaignStore:
     def done_keys(self) -> set[tuple[int, int]]:
         return {(int(c), int(s)) for c, s in self.db.execute("SELECT cell, sample FROM trials")}
 
+    def closed_keys(self) -> set[tuple[int, int]]:
+        """Keys a strategy must not choose: those stored, and those this run gave up on after faults
+        (``skipped``; not kept on disk, so a re-run tries them again)."""
+        return self.done_keys() | self.skipped
+
     def labelled(
         self, in_run_order: bool = False
     ) -> tuple[list[tuple[int, int]], list[list[float]], list[int]]:
@@ -186,6 +201,17 @@ class CampaignStore:
         """Keep ``value`` (JSON) under ``key`` in the store's meta table (e.g. the prior a campaign used)."""
         with self.db:
             self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, json.dumps(value)))
+
+    def add_fault(self, cell: int, sample: int, reason: str) -> None:
+        """Record a faulted attempt of key (cell, sample): its reason, not an outcome."""
+        with self.db:
+            self.db.execute("BEGIN IMMEDIATE")
+            self.db.execute("INSERT INTO faults VALUES (?, ?, ?, ?)", (cell, sample, reason, time.time()))
+
+    def faults(self) -> list[tuple[int, int, str]]:
+        """Every faulted attempt (cell, sample, reason), in the order they happened."""
+        rows = self.db.execute("SELECT cell, sample, reason FROM faults ORDER BY rowid").fetchall()
+        return [(int(c), int(s), str(r)) for c, s, r in rows]
 
     def successes(self) -> int:
         return int(self.db.execute("SELECT COUNT(*) FROM trials WHERE success = 1").fetchone()[0])
