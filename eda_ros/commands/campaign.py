@@ -20,8 +20,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from eda_ros.campaign.backends import BACKENDS
 from eda_ros.campaign.backend_base import DEFAULT_RETRIES
+from eda_ros.campaign.backends import BACKENDS
 from eda_ros.learn.space import DEFAULT_CONFIG, STRATEGIES, CampaignConfig
 
 STORE_NAME = "campaign.sqlite"
