@@ -17,7 +17,8 @@ from eda_ros.campaign.backend_base import Backend, Outcome, worker_died
 from eda_ros.campaign.job import Job, init_worker, run_job
 
 SIMULATION_BACKENDS = ("local", "ray")
-BACKENDS = (*SIMULATION_BACKENDS, "replay")  # replay: eda_ros.campaign.replay_backend, made with its log
+# replay (eda_ros.campaign.replay_backend) and ros (eda_ros.campaign.ros_backend): made by eda-ros campaign
+BACKENDS = (*SIMULATION_BACKENDS, "replay", "ros")
 
 
 class LocalBackend:
@@ -79,6 +80,6 @@ def make_backend(name: str, workers: int, ray_address: str | None = None) -> Bac
         from eda_ros.campaign.ray_backend import RayBackend
 
         return RayBackend(workers, ray_address)
-    if name == "replay":
-        raise ValueError("--backend replay: needs --log FILE (the recorded campaign that answers)")
+    if name in ("replay", "ros"):
+        raise ValueError(f"--backend {name}: made by eda-ros campaign, not here")
     raise ValueError(f"--backend: must be one of {', '.join(BACKENDS)}, got {name!r}")

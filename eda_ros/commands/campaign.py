@@ -95,6 +95,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "no longer change (see docs/learning.md)",
     )
     parser.add_argument(
+        "--robot-profile", default=None, metavar="NAME_OR_PATH",
+        help="--backend ros: the robot stack the running nodes drive (a robot profile; default sim)",
+    )
+    parser.add_argument(
+        "--confirm-first", action="store_true",
+        help="--backend ros: wait for the operator (Enter, or --resume) before the first trial",
+    )
+    operator = parser.add_mutually_exclusive_group()
+    operator.add_argument(
+        "--pause", action="store_true", help="pause the campaign running on the robot after its trial"
+    )
+    operator.add_argument("--resume", action="store_true", help="resume the paused campaign")
+    parser.add_argument(
         "--force", action="store_true", help="delete an existing store in --out and start over"
     )
     parser.add_argument(
@@ -198,6 +211,11 @@ def run(args: argparse.Namespace) -> int:
     if args.status is not None:
         print(status(args.status))
         return 0
+    if args.pause or args.resume:
+        from eda_ros.campaign.operator import request_pause
+
+        print(request_pause(args.pause))
+        return 0
     for flag, value in (("--shape", args.shape), ("--out", args.out)):
         if value is None:
             raise ValueError(f"{flag}: required (or --status DIR)")
@@ -210,8 +228,12 @@ def run(args: argparse.Namespace) -> int:
         cfg = dataclasses.replace(cfg, seed=args.seed)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: must be >= 1, got {args.workers}")
-    if args.backend == "replay" and args.workers not in (None, 1):
-        raise ValueError(f"--workers: a replayed robot runs one trial at a time, got {args.workers}")
+    if args.backend in ("replay", "ros") and args.workers not in (None, 1):
+        raise ValueError(f"--workers: a robot runs one trial at a time, got {args.workers}")
+    if args.backend != "ros":
+        for flag, given in (("--robot-profile", args.robot_profile), ("--confirm-first", args.confirm_first)):
+            if given:
+                raise ValueError(f"{flag}: only with --backend ros")
     workers = args.workers or os.cpu_count() or 1
     if args.limit is not None and args.limit < 1:
         raise ValueError(f"--limit: must be >= 1, got {args.limit}")
@@ -234,9 +256,20 @@ def run(args: argparse.Namespace) -> int:
         pool = log.pool(cfg.seed)
         # a replayed store is identified by its log, not by the simulator's files
         cfg = dataclasses.replace(cfg, inputs={"replay_log": log.digest})
+    robot_profile = None
+    if args.backend == "ros":
+        from eda_ros.robot_profile import load_profile
+
+        if args.bags is not None:
+            raise ValueError("--bags: with --backend ros, record with the trial_recorder node")
+        robot_profile = load_profile(args.robot_profile or "sim")  # ValueError names the field
+        # a robot's store is identified by the robot stack, not by the simulator's files
+        cfg = dataclasses.replace(cfg, inputs={"robot_profile": robot_profile.name})
     if args.limit is not None and pool is not None and args.limit > len(pool):
         raise ValueError(f"--limit: {args.limit} trials, but the log holds {len(pool)}")
-    if args.until_stable and (cfg.strategy != "active" or (args.prior is None and args.log is None)):
+    if args.until_stable and (
+        cfg.strategy != "active" or (args.prior is None and args.backend not in ("replay", "ros"))
+    ):
         raise ValueError("--until-stable: only with --strategy active, on a robot or with --prior")
     prior = None
     if args.prior is not None:
@@ -269,7 +302,7 @@ def run(args: argparse.Namespace) -> int:
             prior.model.save(out / PRIOR_NAME)
             store.set_meta("prior", {"source": prior.source, "model": PRIOR_NAME, "digest": prior.digest})
         strategy = make_strategy(
-            cfg.strategy, cfg, args.limit, pool, prior, one_at_a_time=log is not None,
+            cfg.strategy, cfg, args.limit, pool, prior, one_at_a_time=args.backend in ("replay", "ros"),
             until_stable=args.until_stable,
         )
         done = strategy.done(store)
@@ -286,6 +319,12 @@ def run(args: argparse.Namespace) -> int:
             backend: Backend
             if log is not None:
                 backend = ReplayBackend(log)
+            elif robot_profile is not None:
+                from eda_ros.campaign.operator import Operator
+                from eda_ros.campaign.ros_backend import RosBackend
+
+                interactive = sys.stdin is not None and sys.stdin.isatty()
+                backend = RosBackend(Operator(interactive, args.confirm_first))
             else:
                 backend = make_backend(
                     args.backend, min(workers, strategy.total - done), args.ray_address

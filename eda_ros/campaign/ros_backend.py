@@ -1,0 +1,228 @@
+"""``--backend ros``: the campaign on a robot, one trial at a time through the running nodes.
+
+The trials go to ``primitive_sequencer``'s ``/eda/assemble`` action, which commands
+``impedance_controller``, which drives whatever robot stack answers (a real iiwa through kuka_drivers or
+lbr_fri_ros2_stack, or ``sim_bridge`` under a robot profile). The robot is not reset between trials: the
+protocol's LIFT and START bring it back. Before each trial the backend checks that the robot answers and
+that the peg is above the hole entry; otherwise the campaign pauses and says what it found.
+
+A trial spoiled by a fault is returned with ``fault`` (its reason) instead of an outcome, so the driver
+stores it as a fault and runs the key again: a goal the sequencer refuses or ends on lost inputs
+(``Assemble.Result.faulted``), the controller's watchdog, lost ``/eda/controller_state`` (a controller
+or driver restart), or no result in time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from typing import Any
+
+from eda_ros.campaign.backend_base import Outcome
+from eda_ros.campaign.job import Job
+from eda_ros.campaign.operator import Operator
+
+ANSWER_TIMEOUT = 10.0  # [s] wall clock: the robot must answer within this, at start and before a trial
+STATE_SILENCE = 2.0  # [s] wall clock without /eda/controller_state during a trial: a fault
+TRIAL_TIMEOUT = 180.0  # [s] wall clock for one trial's result
+PEG_CLEARANCE = 0.005  # [m] the peg's tip must be this far above the hole entry before a trial
+HOLE_ENTRY_Z = 0.15  # [m] world z of the hole entry: the primitive_sequencer's hole_position default
+
+
+class RobotNotAnswering(ValueError):
+    """No ``/eda/assemble`` action server or no ``/eda/controller_state`` within the answer timeout."""
+
+
+def goal_overrides(overrides: dict[str, Any]) -> tuple[list[str], list[float]]:
+    """The Assemble goal's parallel arrays of a sequence's overrides (``key[i]`` per list entry)."""
+    keys: list[str] = []
+    values: list[float] = []
+    for key, value in overrides.items():
+        if isinstance(value, list | tuple):
+            keys += [f"{key}[{i}]" for i in range(len(value))]
+            values += [float(v) for v in value]
+        elif not isinstance(value, str):
+            keys.append(key)
+            values.append(float(value))
+    return keys, values
+
+
+class RosBackend:
+    """Runs each job as an ``/eda/assemble`` goal on the robot the nodes drive; one at a time."""
+
+    workers = 1
+
+    def __init__(
+        self,
+        operator: Operator,
+        answer_timeout: float = ANSWER_TIMEOUT,
+        trial_timeout: float = TRIAL_TIMEOUT,
+        hole_entry_z: float = HOLE_ENTRY_Z,
+    ) -> None:
+        import rclpy
+        from rclpy.action import ActionClient
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        from eda_ros_msgs.action import Assemble
+        from eda_ros_msgs.msg import ControllerState
+
+        self.operator = operator
+        self.answer_timeout = answer_timeout
+        self.trial_timeout = trial_timeout
+        self.hole_entry_z = hole_entry_z
+        self.resubmitted = 0
+        self._jobs: deque[Job] = deque()
+        self._ctx = Context()
+        # no rclpy signal handlers: Ctrl-C is a KeyboardInterrupt here, which ends the trial held
+        rclpy.init(context=self._ctx, signal_handler_options=SignalHandlerOptions.NO)
+        self._node = rclpy.create_node("eda_ros_campaign", context=self._ctx)
+        self._executor = SingleThreadedExecutor(context=self._ctx)
+        self._executor.add_node(self._node)
+        self._state: Any = None
+        self._state_wall = -math.inf
+        self._node.create_subscription(ControllerState, "/eda/controller_state", self._on_state, 10)
+        self._client = ActionClient(self._node, Assemble, "/eda/assemble")
+        self._assemble = Assemble
+        self.operator.attach(self._node)
+        try:
+            missing = self._wait_until_answering(self.answer_timeout)
+            if missing:
+                raise RobotNotAnswering(
+                    f"--backend ros: no robot answering within {answer_timeout:g} s: {missing}"
+                )
+        except BaseException:
+            self.close()
+            raise
+
+    def _on_state(self, msg: Any) -> None:
+        self._state = msg
+        self._state_wall = time.monotonic()
+
+    def _spin(self, seconds: float) -> None:
+        self._executor.spin_once(timeout_sec=seconds)
+
+    def _missing(self) -> str:
+        if not self._client.server_is_ready():
+            return "no /eda/assemble action server (is primitive_sequencer running?)"
+        if time.monotonic() - self._state_wall > STATE_SILENCE:
+            return "no /eda/controller_state (is impedance_controller running and its robot answering?)"
+        return ""
+
+    def _wait_until_answering(self, timeout: float) -> str:
+        """'' once the action server and a fresh controller state are there, else what is missing."""
+        deadline = time.monotonic() + timeout
+        while (missing := self._missing()) and time.monotonic() < deadline:
+            self._spin(0.05)
+        return missing
+
+    def submit(self, job: Job) -> None:
+        self._jobs.append(job)
+
+    def pending(self) -> int:
+        return len(self._jobs)
+
+    def _ready_for_a_trial(self) -> None:
+        """Wait (pausing the campaign, saying why) until the robot answers and the peg is out of the hole."""
+        while True:
+            self.operator.wait_while_paused(self._spin)
+            missing = self._wait_until_answering(self.answer_timeout)
+            if not missing:
+                z = float(self._state.x.position.z)
+                if z >= self.hole_entry_z + PEG_CLEARANCE:
+                    return
+                low = 1e3 * (self.hole_entry_z + PEG_CLEARANCE - z)
+                missing = f"the TCP is at z {1e3 * z:.1f} mm, {low:.1f} mm too low: lift the peg out of the hole"
+            self.operator.pause(f"before the next trial: {missing}")
+
+    def wait(self) -> list[Outcome]:
+        job = self._jobs.popleft()
+        self._ready_for_a_trial()
+        t0 = time.monotonic()
+        result, fault = self._run_goal(job)
+        row: dict[str, Any] = {
+            "shape": job.shape,
+            "hole_dx_mm": job.hole_dx_mm,
+            "hole_dy_mm": job.hole_dy_mm,
+            "hole_yaw_deg": job.hole_yaw_deg,
+            "seed": job.seed,
+            "error": 0,
+            "wall_time_s": time.monotonic() - t0,
+            "finished_unix": time.time(),
+        }
+        if fault:
+            row["fault"] = fault
+            self.operator.say(f"trial cell {job.cell} sample {job.sample} faulted: {fault}")
+        else:
+            from eda_ros.recording import git_revision, package_version
+
+            row.update(
+                success=int(result.success),
+                partial_success=int(result.partial_success),
+                reason=result.reason,
+                sim_time_s=float(result.duration),
+                final_depth_mm=1e3 * float(result.final_depth),
+                max_force_n=float(result.max_force),
+                package_version=package_version(),
+                git_revision=git_revision(),
+            )
+        return [(job.cell, job.sample, row)]
+
+    def _run_goal(self, job: Job) -> tuple[Any, str]:
+        """(the Assemble result, '') or (None, the fault's reason)."""
+        keys, values = goal_overrides(job.overrides)
+        goal = self._assemble.Goal(override_keys=keys, override_values=values)
+        future = self._client.send_goal_async(goal)
+        deadline = time.monotonic() + self.answer_timeout
+        while not future.done():
+            if time.monotonic() > deadline:
+                return None, f"the goal was not answered within {self.answer_timeout:g} s"
+            self._spin(0.02)
+        handle = future.result()
+        if handle is None or not handle.accepted:
+            return None, "primitive_sequencer refused the goal (a trial running, or a bad parameter)"
+        result_future = handle.get_result_async()
+        deadline = time.monotonic() + self.trial_timeout
+        try:
+            while not result_future.done():
+                fault = self._fault_during_trial(deadline)
+                if fault:
+                    self._cancel(handle)
+                    return None, fault
+                self._spin(0.02)
+        except KeyboardInterrupt:
+            self._cancel(handle)  # the sequencer ends the trial with the robot held
+            raise
+        res = result_future.result().result
+        if getattr(res, "faulted", False):
+            return None, res.reason
+        return res, ""
+
+    def _fault_during_trial(self, deadline: float) -> str:
+        if time.monotonic() > deadline:
+            return f"no result within {self.trial_timeout:g} s"
+        silent = time.monotonic() - self._state_wall
+        if silent > STATE_SILENCE:
+            return f"no /eda/controller_state for {silent:.1f} s (the controller or its driver stopped)"
+        st = self._state
+        if st is not None and st.watchdog_tripped:
+            return "the controller's watchdog tripped (joint states late or lost)"
+        self.operator.poll_terminal()  # a pause typed now takes effect before the next trial
+        return ""
+
+    def _cancel(self, handle: Any) -> None:
+        future = handle.cancel_goal_async()
+        deadline = time.monotonic() + 2.0
+        while not future.done() and time.monotonic() < deadline:
+            self._spin(0.02)
+
+    def close(self) -> None:
+        self._jobs.clear()
+        self.operator.detach()
+        try:
+            self._executor.shutdown()
+            self._node.destroy_node()
+        finally:
+            self._ctx.try_shutdown()
