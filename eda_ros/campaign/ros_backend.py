@@ -134,7 +134,7 @@ class RosBackend:
                 if z >= self.hole_entry_z + PEG_CLEARANCE:
                     return
                 low = 1e3 * (self.hole_entry_z + PEG_CLEARANCE - z)
-                missing = f"the TCP is at z {1e3 * z:.1f} mm, {low:.1f} mm too low: lift the peg out of the hole"
+                missing = f"the TCP is at z {1e3 * z:.1f} mm, {low:.1f} mm too low: lift the peg out"
             self.operator.pause(f"before the next trial: {missing}")
 
     def wait(self) -> list[Outcome]:
