@@ -1,12 +1,14 @@
-"""``primitive_sequencer`` node: Algorithm 1 over ROS, driven only by primitives, impedance and the wrench.
+"""``primitive_sequencer`` node: a peg-in-hole sequence over ROS (Algorithm 1, or the authors' campaign
+protocol with ``sequence:=protocol``), driven only by primitives, impedance and the wrench.
 
 Action server ``/eda/assemble`` (eda_ros_msgs/Assemble; goal overrides are ``key`` or ``key[i]`` with a
 value; an invalid goal is rejected before anything moves; a goal sent before the controller runs waits
 up to ``state_timeout`` for it). Subscribes ``/eda/controller_state`` (TCP pose and clock) and
 ``/eda/external_wrench`` (estimated from joint torques; best effort, newest only); publishes
-``/eda/submovement``, ``/eda/oscillation``, ``/eda/impedance``, ``/eda/cancel``,
+``/eda/submovement``, ``/eda/oscillation``, ``/eda/impedance``, ``/eda/cancel``, ``/eda/virtual_trajectory``,
 ``/eda/sequencer/state`` and ``/eda/trial_result``. The state machine is the same
-:class:`eda_ros.sequencer.Algorithm1` the in-process runner uses.
+:mod:`eda_ros.sequencer` machine the in-process runner uses. A result says ``faulted`` when this node
+ended the trial for a reason outside the task (lost or late inputs, a start refused, a cancel).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.executors import SingleThreadedExecutor
@@ -33,11 +35,10 @@ from eda_ros.nodes import convert, spin
 from eda_ros.nodes.ros_params import declare_schema, read_schema, refuse_undeclared_overrides
 from eda_ros.params import Config, param
 from eda_ros.sequencer import (
-    ALGORITHM1_SCHEMA,
-    Algorithm1,
-    Algorithm1Params,
+    SEQUENCES,
     Command,
     Observation,
+    SequenceMachine,
     TaskFrame,
 )
 from eda_ros_msgs.action import Assemble
@@ -55,7 +56,7 @@ LATEST_ONLY = QoSProfile(
 
 @dataclass(frozen=True)
 class SequencerNodeConfig(Config):
-    """The primitive_sequencer's own parameters (Algorithm 1's are per-goal overrides), validated."""
+    """The primitive_sequencer's own parameters (the sequence's are per-goal overrides), validated."""
 
     COMPONENT = "primitive_sequencer"
 
@@ -63,9 +64,17 @@ class SequencerNodeConfig(Config):
         [0.58, 0.0, 0.15], "nominal hole entry centre in world", "m", -5.0, 5.0, 3
     )
     final_orientation: tuple[float, ...] = param(
-        [], "TCP quaternion x y z w of the aligned peg; empty = the TCP orientation when the goal arrives"
+        [],
+        "TCP quaternion x y z w of the aligned peg; empty = the TCP orientation when the node's first goal "
+        "arrives (kept for every later goal: a campaign's robot is not back at home between trials)",
     )
     shape: str = param("", "workpiece name recorded in the trial result")
+    sequence: str = param(
+        "algorithm1",
+        "the sequence every goal runs: algorithm1 (the paper's Algorithm 1) or protocol (the authors' "
+        "real-robot campaign protocol, eda-ros campaign --backend ros)",
+        choices=tuple(SEQUENCES),
+    )
     wrench_timeout: float = param(
         0.1, "a goal fails if the wrench estimate is older than this", "s", 0.001, 10.0
     )
@@ -92,16 +101,18 @@ class SequencerNodeConfig(Config):
 NODE_SCHEMA = SequencerNodeConfig.schema()
 
 
-def overrides_from_goal(keys: list[str], values: list[float]) -> dict[str, Any]:
-    """Algorithm 1 overrides from the goal's parallel arrays; ``key[i]`` sets one element of a list."""
+def overrides_from_goal(keys: list[str], values: list[float], sequence: str = "algorithm1") -> dict[str, Any]:
+    """The sequence's overrides from the goal's parallel arrays; ``key[i]`` sets one element of a list."""
     if len(keys) != len(values):
         raise ValueError(f"override_keys/override_values: {len(keys)} keys but {len(values)} values")
-    base = Algorithm1Params.configured_defaults()
+    params_cls = SEQUENCES[sequence][1]
+    base = params_cls.configured_defaults()
+    schema = params_cls.schema()
     out: dict[str, Any] = {}
     for key, value in zip(keys, values, strict=True):
         name, _, index = key.partition("[")
-        if name not in ALGORITHM1_SCHEMA.params:
-            raise ValueError(f"{key}: unknown parameter of algorithm1")
+        if name not in schema.params:
+            raise ValueError(f"{key}: unknown parameter of {sequence}")
         if index:
             if not index.endswith("]") or not index[:-1].isdigit():
                 raise ValueError(f"{key}: expected name[index]")
@@ -116,33 +127,37 @@ def overrides_from_goal(keys: list[str], values: list[float]) -> dict[str, Any]:
             out[name] = seq
         else:
             out[name] = value
-    Algorithm1Params.from_values(out)
+    params_cls.from_values(out)
     return out
 
 
 def warm_up() -> None:
-    """Start Algorithm 1 once on a synthetic observation and convert its commands, dropping them: the first
+    """Start each sequence once on a synthetic observation and convert its commands, dropping them: the first
     call in a process loads the compiled kernels it uses (0.7 s on an idle 2-core machine, seconds on a
     busy one). Left to the first goal, that time falls between the goal's observation and its first
     commands, while a lockstep simulation runs on: the approach would start late on the state clock and
     time out."""
     R = np.diag([1.0, -1.0, -1.0])  # peg pointing down
-    seq = Algorithm1(Algorithm1Params.from_values({}), TaskFrame(np.zeros(3), R))
-    convert.command_messages(seq.start(Observation(0.0, np.array([0.0, 0.0, 0.1]), R, np.zeros(6))), 0.0)
+    for machine, params_cls in SEQUENCES.values():
+        seq = machine(params_cls.from_values({}), TaskFrame(np.zeros(3), R))
+        convert.command_messages(seq.start(Observation(0.0, np.array([0.0, 0.0, 0.1]), R, np.zeros(6))), 0.0)
+
 
 
 class PrimitiveSequencerNode(Node):
-    """The ROS shell around :class:`Algorithm1`."""
+    """The ROS shell around a :class:`SequenceMachine` (``sequence``)."""
 
     def __init__(self) -> None:
         super().__init__("primitive_sequencer")
         declare_schema(self, NODE_SCHEMA)
         refuse_undeclared_overrides(
-            self, "Algorithm 1 parameters are per-goal overrides of /eda/assemble (override_keys/values)"
+            self, "the sequence's parameters are per-goal overrides of /eda/assemble (override_keys/values)"
         )
         self.config = SequencerNodeConfig.from_values(read_schema(self, NODE_SCHEMA))
         self._lock = threading.Lock()
-        self._seq: Algorithm1 | None = None
+        self._seq: SequenceMachine | None = None
+        self._fault = ""  # why the node itself ended the running trial (lost inputs, a cancel), if it did
+        self._R_final: np.ndarray | None = None  # the aligned orientation, latched at the first goal
         self._goal_handle: ServerGoalHandle | None = None
         self._done: Future | None = None
         self._wrench = np.zeros(6)
@@ -157,6 +172,9 @@ class PrimitiveSequencerNode(Node):
             "/eda/oscillation": self.create_publisher(OscillationMsg, "/eda/oscillation", RELIABLE),
             "/eda/impedance": self.create_publisher(ImpedanceMsg, "/eda/impedance", RELIABLE),
             "/eda/cancel": self.create_publisher(CancelMsg, "/eda/cancel", RELIABLE),
+            "/eda/virtual_trajectory": self.create_publisher(
+                PoseStamped, "/eda/virtual_trajectory", RELIABLE
+            ),
         }
         self.pub_state = self.create_publisher(SequencerState, "/eda/sequencer/state", 10)
         self.pub_result = self.create_publisher(TrialResult, "/eda/trial_result", RELIABLE)
@@ -191,18 +209,19 @@ class PrimitiveSequencerNode(Node):
                 return
             silent = time.monotonic() - self._state_wall
             if gh is not None and gh.is_cancel_requested:
-                cmds = seq.abort("cancelled by the client", obs.t)
+                self._fault = "cancelled by the client"
             elif silent > self.config.controller_timeout:
-                cmds = seq.abort(f"no /eda/controller_state for {silent:.1f} s (wall clock)", obs.t)
+                self._fault = f"no /eda/controller_state for {silent:.1f} s (wall clock)"
             else:
                 return
+            cmds = seq.abort(self._fault, obs.t)
             self._send(cmds)
             self._publish_state(seq, obs.t)
             self._finish(seq, obs.t)
 
     def _on_goal(self, goal: Assemble.Goal) -> GoalResponse:
         try:
-            overrides_from_goal(list(goal.override_keys), list(goal.override_values))
+            overrides_from_goal(list(goal.override_keys), list(goal.override_values), self.config.sequence)
         except ValueError as exc:
             self.get_logger().error(f"rejected /eda/assemble goal: {exc}")
             return GoalResponse.REJECT
@@ -240,9 +259,11 @@ class PrimitiveSequencerNode(Node):
                 return
             gh = self._goal_handle
             if gh is not None and gh.is_cancel_requested:
-                cmds = seq.abort("cancelled by the client", t)
+                self._fault = "cancelled by the client"
+                cmds = seq.abort(self._fault, t)
             elif t - self._wrench_t > self.config.wrench_timeout:
-                cmds = seq.abort(f"no /eda/external_wrench for {t - self._wrench_t:.3f} s", t)
+                self._fault = f"no /eda/external_wrench for {t - self._wrench_t:.3f} s"
+                cmds = seq.abort(self._fault, t)
             else:
                 cmds = seq.update(obs)
             self._send(cmds)
@@ -296,10 +317,10 @@ class PrimitiveSequencerNode(Node):
         for topic, msg in convert.command_messages(cmds, 0.0):
             self._pubs[topic].publish(msg)
 
-    def _publish_state(self, seq: Algorithm1, t: float) -> None:
+    def _publish_state(self, seq: SequenceMachine, t: float) -> None:
         self.pub_state.publish(convert.sequencer_state_msg(seq, t, float(np.linalg.norm(self._wrench[:3]))))
 
-    def _finish(self, seq: Algorithm1, t: float) -> None:
+    def _finish(self, seq: SequenceMachine, t: float) -> None:
         res = TrialResult(
             shape=self.config.shape,
             success=seq.success,
@@ -316,31 +337,38 @@ class PrimitiveSequencerNode(Node):
             self._done.set_result(True)
 
     async def _execute(self, goal_handle: ServerGoalHandle) -> Assemble.Result:
-        """Start Algorithm 1 and wait (without blocking the executor) until it ends or is cancelled."""
+        """Start the sequence and wait (without blocking the executor) until it ends or is cancelled."""
         goal = goal_handle.request
-        overrides = overrides_from_goal(list(goal.override_keys), list(goal.override_values))
+        overrides = overrides_from_goal(
+            list(goal.override_keys), list(goal.override_values), self.config.sequence
+        )
         missing = await self._wait_for_inputs()
         if goal_handle.is_cancel_requested:
             goal_handle.canceled()
-            return Assemble.Result(success=False, reason="cancelled by the client before the start")
+            return Assemble.Result(
+                success=False, reason="cancelled by the client before the start", faulted=True
+            )
         if missing:
             self.get_logger().error(f"assemble: {missing}")
             goal_handle.abort()
-            return Assemble.Result(success=False, reason=missing)
+            return Assemble.Result(success=False, reason=missing, faulted=True)
         with self._lock:
             obs = self._last_obs
             assert obs is not None
             q = self.config.final_orientation
-            R_final = so3.quat_to_matrix(np.array(q) / np.linalg.norm(q)) if q else obs.R
-            task = TaskFrame(np.array(self.config.hole_position), R_final)
-            seq = Algorithm1(Algorithm1Params.from_values(overrides), task)
+            if self._R_final is None:
+                self._R_final = so3.quat_to_matrix(np.array(q) / np.linalg.norm(q)) if q else obs.R.copy()
+            task = TaskFrame(np.array(self.config.hole_position), self._R_final)
+            machine, params_cls = SEQUENCES[self.config.sequence]
+            seq = machine(params_cls.from_values(overrides), task)
             try:
                 cmds = seq.start(Observation(obs.t, obs.p, obs.R, self._wrench.copy()))
             except ValueError as exc:  # nothing sent, no trial left running
                 self.get_logger().error(f"assemble: could not start: {exc}")
                 goal_handle.abort()
-                return Assemble.Result(success=False, reason=f"could not start: {exc}")
+                return Assemble.Result(success=False, reason=f"could not start: {exc}", faulted=True)
             self._seq = seq
+            self._fault = ""
             self._t_start = t_start = obs.t
             self._goal_handle = goal_handle
             self._done = done = Future()
@@ -358,6 +386,7 @@ class PrimitiveSequencerNode(Node):
             partial_success=seq.partial_success,
             timeline_states=[state for _, state in seq.timeline],
             timeline_times=[t - t_start for t, _ in seq.timeline],
+            faulted=bool(self._fault),
         )
         if goal_handle.is_cancel_requested:
             goal_handle.canceled()
