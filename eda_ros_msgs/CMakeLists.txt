@@ -10,10 +10,12 @@ find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CartesianImpedance.msg"
+  "msg/BreakCondition.msg"
   "msg/Submovement.msg"
   "msg/Oscillation.msg"
   "msg/Cancel.msg"
   "msg/ControllerState.msg"
+  "msg/MotionEvent.msg"
   "msg/TrialResult.msg"
   "msg/SequencerState.msg"
   "srv/ResetSim.srv"

@@ -11,11 +11,18 @@ Safety (all optional, 0 = off):
 - max Cartesian speed [m/s, rad/s]: a submovement whose peak speed exceeds it is rejected; a measured
   TCP speed beyond it freezes x0 at the measured pose and reports ``velocity_limited``;
 - max control force per DOF, torque and torque-rate limits, joint-limit avoidance: in the law.
+
+Break conditions (Sunrise's ``breakWhen``): every submovement and oscillation may carry
+``BreakCondition`` s on the external wrench given to :meth:`EdaController.step`, evaluated in the same
+compiled call as the law; one that fires stops its motion in that very step (a submovement keeps the
+displacement it reached, an oscillation fades out over its fall time), the others go on.
+:attr:`EdaController.motion_events` reports when a motion starts, finishes, breaks or is cancelled.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -26,6 +33,7 @@ from eda_ros.core.impedance import CartesianImpedance, ImpedanceSum, interpolate
 from eda_ros.core.robot_model import RobotModel, RobotState
 from eda_ros.core.validation import finite_array, non_negative, non_negative_array
 from eda_ros.primitives import (
+    BreakCondition,
     Oscillation,
     Submovement,
     VirtualTrajectory,
@@ -49,6 +57,79 @@ class SafetyLimits:
         object.__setattr__(self, "max_path_deviation", dev)
         non_negative("max_cartesian_velocity", self.max_cartesian_velocity)
         non_negative("max_cartesian_angular_velocity", self.max_cartesian_angular_velocity)
+
+
+SUBMOVEMENT = "submovement"
+OSCILLATION = "oscillation"
+STARTED = "started"
+FINISHED = "finished"
+BROKEN = "broken"
+CANCELLED = "cancelled"
+BROKEN_MEMORY = 16  # motions of each kind kept in EdaController.broken
+_NO_WRENCH = np.full(6, np.nan)  # before a wrench is given: no break condition holds
+_NEVER = BreakCondition("force", 1e12)  # warm_up's condition
+
+
+@dataclass(frozen=True)
+class MotionEvent:
+    """What happened to one motion at time ``t`` [s]: ``kind`` SUBMOVEMENT or OSCILLATION, its ``id``,
+    ``event`` STARTED, FINISHED, BROKEN or CANCELLED; BROKEN: the index ``condition`` of the condition that
+    fired and its ``value`` [N or Nm]; the external ``wrench`` (6,) [N, Nm] given to that step (world axes,
+    NaN before the first); ``reason`` of a CANCELLED or BROKEN one."""
+
+    kind: str
+    id: int
+    event: str
+    t: float
+    wrench: NDArray[np.float64]
+    condition: int = -1
+    value: float = 0.0
+    reason: str = ""
+
+
+class _Watch:
+    """The motions the controller follows for :class:`MotionEvent` s: not yet started, or running."""
+
+    def __init__(self) -> None:
+        self.pending: list[tuple[str, Submovement | Oscillation]] = []  # not started, by start time
+        self.running: list[tuple[str, Submovement | Oscillation]] = []
+        self.next_change = math.inf  # [s] the earliest start or end among them
+
+    def add(self, kind: str, prim: Submovement | Oscillation) -> None:
+        self.pending.append((kind, prim))
+        self.next_change = min(self.next_change, prim.start_time)
+
+    def remove(self, prim: Submovement | Oscillation) -> str | None:
+        """Stop following ``prim``; its kind, None if it was not followed."""
+        for group in (self.pending, self.running):
+            for k, (kind, p) in enumerate(group):
+                if p is prim:
+                    del group[k]
+                    return kind
+        return None
+
+    def advance(self, t: float) -> list[tuple[str, Submovement | Oscillation, str]]:
+        """(kind, primitive, STARTED or FINISHED) of what changed by ``t`` [s], in time order."""
+        changes: list[tuple[float, str, Submovement | Oscillation, str]] = []
+        pending = []
+        for kind, prim in self.pending:
+            if prim.start_time <= t:
+                changes.append((prim.start_time, kind, prim, STARTED))
+                self.running.append((kind, prim))
+            else:
+                pending.append((kind, prim))
+        self.pending = pending
+        running = []
+        for kind, prim in self.running:
+            if prim.finished(t):
+                changes.append((prim.end_time, kind, prim, FINISHED))
+            else:
+                running.append((kind, prim))
+        self.running = running
+        self.next_change = min([p.start_time for _, p in pending] + [p.end_time for _, p in running],
+                               default=math.inf)
+        changes.sort(key=lambda c: c[0])
+        return [(kind, prim, what) for _, kind, prim, what in changes]
 
 
 @dataclass
@@ -90,6 +171,15 @@ class EdaController:
         self._z_T = 0.0
         self.trajectory: VirtualTrajectory | None = None
         self.events: list[str] = []
+        #: what happened to the motions, in order (the caller takes them out)
+        self.motion_events: list[MotionEvent] = []
+        #: ids of the motions stopped by a break condition since activation, the last BROKEN_MEMORY of each
+        self.broken: dict[str, deque[int]] = {
+            SUBMOVEMENT: deque(maxlen=BROKEN_MEMORY), OSCILLATION: deque(maxlen=BROKEN_MEMORY)
+        }
+        self._watch = _Watch()
+        self._wrench = _NO_WRENCH
+        self._t = 0.0  # [s] of the last step
         self.path_deviation_stop = False
         self.velocity_limited = False
 
@@ -102,7 +192,10 @@ class EdaController:
         """Start at the measured configuration: x0 = current TCP pose (no jump), torque = g(q)."""
         q = self.robot.check_q("q", q)
         p, R = self.robot.tcp_pose(q)
+        self._drop_all(t, "controller activated again")
         self.trajectory = VirtualTrajectory(p, R)
+        for ids in self.broken.values():
+            ids.clear()
         self.law.reset(q)
         # the impedance in force goes on from here: a blend cut short by a re-arm does not restart
         held = self.impedance_at(t) if t >= self._z_t0 else self._z_to
@@ -111,8 +204,9 @@ class EdaController:
         self.path_deviation_stop = False
         self.velocity_limited = False
 
-    def deactivate(self) -> None:
-        """Stop commanding; primitives are dropped."""
+    def deactivate(self, t: float | None = None) -> None:
+        """Stop commanding; primitives are dropped (CANCELLED at ``t`` [s], default the last step's time)."""
+        self._drop_all(self._t if t is None else t, "controller deactivated")
         self.trajectory = None
 
     def warm_up(self) -> None:
@@ -128,14 +222,21 @@ class EdaController:
         q = self.robot.lower + 0.4 * (self.robot.upper - self.robot.lower)
         dq = np.zeros(n)
         self.activate(q, 0.0)
-        self.add_submovement(Submovement(0.0, 1.0, np.array([0.0, 0.0, 0.001])), 0.0)
-        self.add_oscillation(Oscillation(0.0, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.01]), 1.0), 0.0)
-        self.step(q, dq, 0.001)
-        rows = self._require_active().kernel_inputs(0.002)
-        self.law.compute_along(q, dq, rows, ImpedanceSum((self._z_to,)), self._limit_values)
+        never = (_NEVER,)
+        self.add_submovement(Submovement(0.0, 1.0, np.array([0.0, 0.0, 0.001]), break_conditions=never), 0.0)
+        self.add_oscillation(
+            Oscillation(0.0, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.01]), 1.0, break_conditions=never), 0.0
+        )
+        self.step(q, dq, 0.001, np.zeros(6))
+        traj = self._require_active()
+        rows = traj.kernel_inputs(0.002)
+        self.law.compute_along(q, dq, rows, ImpedanceSum((self._z_to,)), self._limit_values, 0.002,
+                               traj.condition_rows(), np.zeros(6))
         self.step(np.full(n, np.nan), dq, 0.003)
-        self.deactivate()
+        self.deactivate(0.003)
         self.events.clear()
+        self.motion_events.clear()
+        self._wrench = _NO_WRENCH
 
     def impedance_at(self, t: float) -> CartesianImpedance:
         """The blended impedance at ``t`` [s] (minimum-jerk blend over the transition time)."""
@@ -171,6 +272,7 @@ class EdaController:
     def add_submovement(self, sm: Submovement, t: float) -> Submovement:
         """Queue a submovement (a start in the past means now); returns it in world axes."""
         traj = self._require_active()
+        self._check_joints("submovement", sm.break_conditions)
         if sm.start_time < t:
             sm = replace(sm, start_time=t)
         v_max = self.limits.max_cartesian_velocity
@@ -185,7 +287,9 @@ class EdaController:
             raise ValueError(
                 f"submovement.duration: peak angular speed {peak_w:.3f} rad/s exceeds {w_max} rad/s"
             )
-        return traj.add_submovement(sm, t)
+        sm = traj.add_submovement(sm, t)
+        self._follow(SUBMOVEMENT, sm, t)
+        return sm
 
     def add_target(
         self,
@@ -196,41 +300,123 @@ class EdaController:
         basis: str,
         id: int,
         t: float,
+        break_conditions: tuple[BreakCondition, ...] = (),
     ) -> Submovement:
         """Queue a submovement to an absolute pose, from x0 as it will be at its start."""
         traj = self._require_active()
         start = max(start_time, t)
         p_from, R_from = traj.pose_at(start)
-        return self.add_submovement(
-            Submovement.to_target(start, duration, p_from, R_from, p_target, R_target, basis, id), t
-        )
+        sm = Submovement.to_target(start, duration, p_from, R_from, p_target, R_target, basis, id,
+                                   break_conditions)
+        return self.add_submovement(sm, t)
 
     def add_oscillation(self, osc: Oscillation, t: float) -> Oscillation:
         """Overlay an oscillation (displacement amplitudes; see :meth:`displacement_amplitude`)."""
         traj = self._require_active()
+        self._check_joints("oscillation", osc.break_conditions)
         if osc.start_time < t:
             osc = replace(osc, start_time=t)
         traj.add_oscillation(osc)
+        self._follow(OSCILLATION, osc, t)
         return osc
+
+    def _check_joints(self, kind: str, conditions: tuple[BreakCondition, ...]) -> None:
+        """ValueError naming the condition whose joint index is not a joint of the robot."""
+        for i, c in enumerate(conditions):
+            if c.type == "joint_torque" and c.joint >= self.robot.n:
+                raise ValueError(f"{kind}.break_conditions[{i}].joint: a joint index 0 .. "
+                                 f"{self.robot.n - 1}, got {c.joint}")
+
+    def _follow(self, kind: str, prim: Submovement | Oscillation, t: float) -> None:
+        """Report the motion's events from now on (STARTED at once if it starts now)."""
+        self._watch.add(kind, prim)
+        if prim.start_time <= t:
+            self._report_changes(t)
 
     def displacement_amplitude(self, force_amplitude: NDArray[np.float64]) -> NDArray[np.float64]:
         """Force-type amplitude (6,) [N, Nm] as displacement [m, rad] through the target stiffness."""
         return force_amplitude_to_displacement(force_amplitude, np.diag(self._z_to.K_frame))
 
-    def cancel(self, ids: set[int] | None, t: float) -> list[int]:
-        """Stop primitives by id (None = all)."""
-        return self._require_active().cancel(ids, t)
-
-    def set_virtual_pose(self, p0: NDArray[np.float64], R0: NDArray[np.float64]) -> None:
-        """Drive x0 directly (external generator): base = (p0, R0), queued primitives dropped."""
-        self._require_active().reset(finite_array("virtual_trajectory.position", p0, (3,)), R0)
-
-    def step(self, q: NDArray[np.float64], dq: NDArray[np.float64], t: float) -> ControllerOutput:
-        """One control step at measured (q [rad], dq [rad/s]) and time ``t`` [s]."""
+    def cancel(self, ids: set[int] | None, t: float, reason: str = "cancelled") -> list[int]:
+        """Stop primitives by id (None = all) at ``t`` [s]; returns the ids stopped."""
         traj = self._require_active()
+        prims: list[Submovement | Oscillation] = [*traj.submovements, *traj.oscillations]
+        hit = [p for p in prims if (ids is None or p.id in ids) and not p.finished(t)]
+        stopped = traj.cancel(ids, t)
+        for prim in hit:
+            self._stopped(prim, CANCELLED, t, reason=reason)
+        return stopped
+
+    def set_virtual_pose(
+        self, p0: NDArray[np.float64], R0: NDArray[np.float64], t: float | None = None
+    ) -> None:
+        """Drive x0 directly (external generator): base = (p0, R0), queued primitives dropped (CANCELLED at
+        ``t`` [s], default the last step's time)."""
+        traj = self._require_active()
+        p0 = finite_array("virtual_trajectory.position", p0, (3,))
+        traj.reset(p0, R0)
+        self._drop_all(self._t if t is None else t, "x0 set by a pose")
+
+    def _drop_all(self, t: float, reason: str) -> None:
+        """Every followed motion is CANCELLED at ``t`` [s] with ``reason`` (the primitives are dropped)."""
+        watch = self._watch
+        for kind, prim in [*watch.pending, *watch.running]:
+            event = MotionEvent(kind, prim.id, CANCELLED, t, self._wrench.copy(), reason=reason)
+            self.motion_events.append(event)
+        self._watch = _Watch()
+
+    def _stopped(self, prim: Submovement | Oscillation, event: str, t: float, condition: int = -1,
+                 value: float = 0.0, reason: str = "") -> None:
+        """``prim`` was stopped at ``t`` [s] (BROKEN or CANCELLED): report it, stop following it."""
+        kind = self._watch.remove(prim)
+        if kind is not None:
+            self.motion_events.append(
+                MotionEvent(kind, prim.id, event, t, self._wrench.copy(), condition, value, reason)
+            )
+
+    def _report_changes(self, t: float) -> None:
+        """STARTED and FINISHED of the followed motions by ``t`` [s]."""
+        for kind, prim, what in self._watch.advance(t):
+            self.motion_events.append(MotionEvent(kind, prim.id, what, t, self._wrench.copy()))
+
+    def _break(self, traj: VirtualTrajectory, t: float) -> None:
+        """Stop every motion whose break condition fired in this step at ``t`` [s] (BROKEN)."""
+        for prim, i, value in traj.fired_conditions():
+            if prim.cancel_time is not None:
+                continue  # two conditions of one motion fired together: the first is reported
+            traj.stop(prim, t)
+            kind = SUBMOVEMENT if isinstance(prim, Submovement) else OSCILLATION
+            self.broken[kind].append(prim.id)
+            self._stopped(prim, BROKEN, t, i, value, prim.break_conditions[i].describe())
+
+    def step(
+        self,
+        q: NDArray[np.float64],
+        dq: NDArray[np.float64],
+        t: float,
+        external_wrench: NDArray[np.float64] | None = None,
+    ) -> ControllerOutput:
+        """One control step at measured (q [rad], dq [rad/s]) and time ``t`` [s]. ``external_wrench`` (6,)
+        [N, Nm]: the estimated external wrench at the TCP in world axes, a float64 array the break conditions
+        read (None: the last one given; before any, no condition holds)."""
+        traj = self._require_active()
+        self._t = t
+        if external_wrench is not None:
+            self._wrench = external_wrench
+        if t >= self._watch.next_change:
+            self._report_changes(t)
         Z = self.impedance_at(t)
         tau_before = self.law.tau_prev  # the last torque sent: a stop's recomputation is limited from it
-        out, st, x0, checks = self.law.compute_along(q, dq, traj.kernel_inputs(t), Z, self._limit_values)
+        out, st, x0, checks = self.law.compute_along(
+            q, dq, traj.kernel_inputs(t), Z, self._limit_values, t, traj.condition_rows(), self._wrench
+        )
+        if checks.fired:
+            # x0 stops where it is in this step: the broken motions frozen at t, the step computed again
+            self._break(traj, t)
+            self.law.tau_prev = tau_before
+            out, st, x0, checks = self.law.compute_along(
+                q, dq, traj.kernel_inputs(t), Z, self._limit_values, t, traj.condition_rows(), self._wrench
+            )
         if st is None:
             z = np.zeros(3)
             return ControllerOutput(out, z, np.eye(3), np.zeros(6), x0.p, x0.R, Z)
@@ -238,6 +424,7 @@ class EdaController:
         if self._path_deviation_stop(checks) or self._velocity_limited(checks):
             # Freeze x0 at the measured pose, drop primitives, and command from there this very step.
             traj.reset(st.p, st.R)
+            self._drop_all(t, self.events[-1])
             self.law.tau_prev = tau_before
             out, _ = self.law.compute(q, dq, st.p, st.R, np.zeros(6), Z)
             res.law, res.p0, res.R0 = out, st.p, st.R

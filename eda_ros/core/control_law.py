@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from .impedance import CartesianImpedance, ImpedanceSum, JointImpedance
 from .kernels import codes
+from .kernels.breaks import BRK_COLUMNS, evaluate_breaks
 from .kernels.law import law_params_dtype, law_step, limit_torque
 from .kernels.linalg import all_finite
 from .kernels.step import motion_checks, trajectory_law_step
@@ -24,6 +25,8 @@ from .validation import finite_array, non_negative, non_negative_array, positive
 
 IIWA14_TORQUE_LIMIT = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # [Nm]
 SAFE_JOINT_DAMPING = 2.0  # [Nms/rad] joint damping of the safe torque
+_NO_BREAKS = np.zeros((0, BRK_COLUMNS))  # compute_along without break conditions
+_NO_WRENCH = np.full(6, np.nan)
 
 
 @dataclass(frozen=True)
@@ -208,11 +211,17 @@ class ImpedanceLaw:
         x0_rows: TrajectoryRows,
         impedance: CartesianImpedance | ImpedanceSum,
         limits: NDArray[np.float64],
+        t: float = 0.0,
+        breaks: NDArray[np.float64] = _NO_BREAKS,
+        wrench: NDArray[np.float64] = _NO_WRENCH,
     ) -> tuple[LawOutput, RobotState | None, TrajectoryPoint, MotionChecks]:
         """:meth:`compute` with x0 composed from ``x0_rows`` (:meth:`VirtualTrajectory.kernel_inputs`) in the
         same compiled call, plus the controller's checks against ``limits`` (8,) = max path deviation (6,)
         [m, rad] in x0 axes, max speed [m/s], max angular speed [rad/s] (0 = off); see
-        ``kernels.step.motion_checks``. Returns (output, model state, x0, checks)."""
+        ``kernels.step.motion_checks``; and the break-condition rows ``breaks``
+        (:meth:`VirtualTrajectory.condition_rows`, updated in place) at time ``t`` [s] on the external
+        ``wrench`` (6,) [N, Nm] (``kernels.breaks.evaluate_breaks``, whenever the model state is computed).
+        Returns (output, model state, x0, checks)."""
         n = self.robot.n
         x0 = TrajectoryPoint(np.empty(3), np.empty((3, 3)), np.empty(6), np.empty(6))
         x0_out = x0.buffers()
@@ -223,17 +232,19 @@ class ImpedanceLaw:
             state = robot.new_state(q, dq)
             const = self._constants()
             tau, F, e, twist = np.empty(n), np.empty(6), np.empty(6), np.empty(6)
-            status, flags, energy, dof, dev, fast = trajectory_law_step(
+            status, flags, energy, dof, dev, fast, fired = trajectory_law_step(
                 x0_rows, x0_out, q, dq, robot.rigid_body_record, LAMBDA_REGULARISATION, state.buffers(),
-                self._diagonal_args(impedance), const.params, self._memory(q, tau), limits, tau, F, e, twist,
+                self._diagonal_args(impedance), const.params, self._memory(q, tau), limits, t, breaks, wrench,
+                tau, F, e, twist,
             )  # fmt: skip
             if status == codes.X0_NOT_FINITE:
-                return self._safe(q, dq, "non-finite input (q, dq or x0)"), None, x0, _NO_CHECKS
+                out = self._safe(q, dq, "non-finite input (q, dq or x0)")
+                return out, None, x0, MotionChecks(-1, 0.0, False, np.zeros(6), fired)
             if status == codes.MODEL_OK:
                 out = self._output(q, dq, flags, energy, tau, F, e)
                 if out.error:  # the safe torque: no pose error to check, the measured speed still counts
                     dof, dev = -1, 0.0
-                return out, state, x0, MotionChecks(dof, dev, fast, twist)
+                return out, state, x0, MotionChecks(dof, dev, fast, twist, fired)
             if status == codes.STATE_NOT_FINITE:  # x0 was not composed
                 compose_trajectory(*x0_rows, *x0_out)
         else:  # the law's own checks, or an impedance given as matrices
@@ -244,7 +255,8 @@ class ImpedanceLaw:
             return out, st, x0, _NO_CHECKS
         twist = np.empty(6)
         found = motion_checks(st.J, dq, out.pose_error, x0.R, limits, twist)
-        return out, st, x0, MotionChecks(*found, twist)
+        fired = evaluate_breaks(breaks, t, wrench, st.R, st.J) if breaks.shape[0] else 0
+        return out, st, x0, MotionChecks(*found, twist, fired)
 
     def _diagonal_args(self, Z: CartesianImpedance) -> tuple[object, ...]:
         """``kernels.law.ImpedanceArgs`` of a diagonal impedance as a plain tuple (K, D: scratch it fills),
@@ -328,12 +340,14 @@ class ImpedanceLaw:
 class MotionChecks(NamedTuple):
     """The controller's checks of one step (``kernels.step.motion_checks``): the first x0 DOF beyond its path
     deviation limit (-1 if none) and that deviation [m or rad], whether a speed limit was exceeded, and the
-    TCP twist J dq (6,) [m/s, rad/s] they used (zeros when the law could not run)."""
+    TCP twist J dq (6,) [m/s, rad/s] they used (zeros when the law could not run), and how many break
+    conditions fired (``kernels.breaks.evaluate_breaks``)."""
 
     path_dof: int
     deviation: float
     too_fast: bool
     twist: NDArray[np.float64]
+    fired: int = 0
 
 
 _NO_CHECKS = MotionChecks(-1, 0.0, False, np.zeros(6))

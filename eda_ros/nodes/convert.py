@@ -13,12 +13,19 @@ from geometry_msgs.msg import Pose, PoseStamped, Twist, Vector3, Wrench
 from numpy.typing import NDArray
 
 from eda_ros.controller.config import ControllerConfig
-from eda_ros.controller.eda_controller import ControllerOutput, EdaController, SafetyLimits
+from eda_ros.controller.eda_controller import (
+    OSCILLATION,
+    SUBMOVEMENT,
+    ControllerOutput,
+    EdaController,
+    MotionEvent,
+    SafetyLimits,
+)
 from eda_ros.core import so3
 from eda_ros.core.impedance import DAMPING_RATIO_RANGE, CartesianImpedance, JointImpedance
 from eda_ros.core.kuka import core_to_xyzabc, xyzabc_index_to_core, xyzabc_to_core
 from eda_ros.core.validation import finite_array, finite_scalar, in_range, non_negative
-from eda_ros.primitives import Oscillation, Submovement
+from eda_ros.primitives import BREAK_FRAMES, MAX_BREAK_CONDITIONS, BreakCondition, Oscillation, Submovement
 from eda_ros.sequencer import (
     Cancel,
     Command,
@@ -28,13 +35,20 @@ from eda_ros.sequencer import (
     SequenceMachine,
     SetImpedance,
 )
+from eda_ros_msgs.msg import BreakCondition as BreakConditionMsg
 from eda_ros_msgs.msg import Cancel as CancelMsg
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 from eda_ros_msgs.msg import ControllerState, SequencerState
+from eda_ros_msgs.msg import MotionEvent as MotionEventMsg
 from eda_ros_msgs.msg import Oscillation as OscillationMsg
 from eda_ros_msgs.msg import Submovement as SubmovementMsg
 
 FRAMES = ("tool", "world")
+_BREAK_TYPES = {BreakConditionMsg.FORCE: "force", BreakConditionMsg.TORQUE: "torque",
+                BreakConditionMsg.JOINT_TORQUE: "joint_torque"}
+_EVENTS = {"started": MotionEventMsg.STARTED, "finished": MotionEventMsg.FINISHED,
+           "broken": MotionEventMsg.BROKEN, "cancelled": MotionEventMsg.CANCELLED}
+_KINDS = {SUBMOVEMENT: MotionEventMsg.SUBMOVEMENT, OSCILLATION: MotionEventMsg.OSCILLATION}
 
 # The limits the sequencer sends with every impedance: the controller's defaults
 SEQUENCER_LIMITS = ControllerConfig()
@@ -181,17 +195,89 @@ def _start(name: str, stamp: Time, t_now: float, tolerance: float) -> float:
     return max(t, t_now)
 
 
+def break_condition_from_msg(name: str, msg: BreakConditionMsg) -> BreakCondition:
+    """A validated BreakCondition from its message; ValueError naming the field under ``name``."""
+    kind = _BREAK_TYPES.get(msg.type)
+    if kind is None:
+        raise ValueError(f"{name}.type: must be FORCE (0), TORQUE (1) or JOINT_TORQUE (2), got {msg.type}")
+    threshold = finite_scalar(f"{name}.threshold", msg.threshold)
+    if threshold <= 0.0:
+        raise ValueError(f"{name}.threshold: must be > 0, got {threshold!r}")
+    min_duration = non_negative(f"{name}.min_duration", msg.min_duration)
+    if msg.frame not in BREAK_FRAMES:
+        raise ValueError(f"{name}.frame: must be 'world' or 'tool', got {msg.frame!r}")
+    axis = vector3(f"{name}.axis", msg.axis)
+    if kind == "joint_torque":
+        if msg.use_axis or np.any(axis != 0.0):
+            raise ValueError(f"{name}.axis: a JOINT_TORQUE condition has no axis (use_axis false, axis zero)")
+        return BreakCondition(kind, threshold, None, msg.frame, min_duration, int(msg.joint))
+    if not msg.use_axis:
+        if np.any(axis != 0.0):
+            raise ValueError(f"{name}.axis: set use_axis for a condition along the axis, or leave it zero "
+                             "for the magnitude")
+        return BreakCondition(kind, threshold, None, msg.frame, min_duration)
+    if float(np.linalg.norm(axis)) < 1e-9:
+        raise ValueError(f"{name}.axis: zero length, a direction is needed with use_axis")
+    return BreakCondition(kind, threshold, axis, msg.frame, min_duration)
+
+
+def break_conditions_from_msg(name: str, msgs: list[BreakConditionMsg]) -> tuple[BreakCondition, ...]:
+    """The validated conditions of a message's ``break_conditions`` (at most MAX_BREAK_CONDITIONS)."""
+    if len(msgs) > MAX_BREAK_CONDITIONS:
+        raise ValueError(f"{name}: at most {MAX_BREAK_CONDITIONS} conditions, got {len(msgs)}")
+    return tuple(break_condition_from_msg(f"{name}[{i}]", m) for i, m in enumerate(msgs))
+
+
+def break_condition_to_msg(c: BreakCondition) -> BreakConditionMsg:
+    """The message of a condition."""
+    kind = {v: k for k, v in _BREAK_TYPES.items()}[c.type]
+    msg = BreakConditionMsg(type=kind, frame=c.frame, threshold=float(c.threshold),
+                            min_duration=float(c.min_duration), joint=int(c.joint))
+    if c.axis is not None:
+        msg.use_axis = True
+        msg.axis.x, msg.axis.y, msg.axis.z = (float(v) for v in c.axis)
+    return msg
+
+
+def motion_event_msg(event: MotionEvent) -> MotionEventMsg:
+    """The message of a controller's motion event."""
+    msg = _event_msg(event.kind, event.id, _EVENTS[event.event], event.t, event.wrench, event.reason)
+    msg.condition = int(event.condition)
+    msg.value = float(event.value)
+    return msg
+
+
+def rejected_event_msg(
+    kind: str, id: int, t: float, reason: str, wrench: NDArray[np.float64] | None
+) -> MotionEventMsg:
+    """REJECTED of a motion message of ``kind`` (SUBMOVEMENT or OSCILLATION) with ``id`` at ``t`` [s]."""
+    return _event_msg(kind, id, MotionEventMsg.REJECTED, t, wrench, reason)
+
+
+def _event_msg(
+    kind: str, id: int, event: int, t: float, wrench: NDArray[np.float64] | None, reason: str
+) -> MotionEventMsg:
+    """A MotionEvent; a wrench not known yet (None or not finite) as zeros."""
+    msg = MotionEventMsg(kind=_KINDS[kind], id=int(id), event=event, condition=-1, reason=reason)
+    msg.header.stamp = seconds_to_stamp(t)
+    msg.header.frame_id = "world"
+    if wrench is not None:
+        msg.wrench = wrench_to_msg(np.where(np.isfinite(wrench), wrench, 0.0))
+    return msg
+
+
 def add_submovement_msg(
     ctrl: EdaController, msg: SubmovementMsg, t_now: float, tolerance: float
 ) -> Submovement:
     """Validate a Submovement message and queue it on the controller; returns the world-frame submovement."""
     start = _start("submovement.start_time", msg.start_time, t_now, tolerance)
     basis = msg.basis or "min_jerk"
+    breaks = break_conditions_from_msg("submovement.break_conditions", list(msg.break_conditions))
     if msg.mode == SubmovementMsg.ABSOLUTE:
         p, R = pose_from_msg("submovement.target", msg.target)
         if msg.duration <= 0.0 or not math.isfinite(msg.duration):
             raise ValueError(f"submovement.duration: must be > 0, got {msg.duration!r}")
-        return ctrl.add_target(start, msg.duration, p, R, basis, msg.id, t_now)
+        return ctrl.add_target(start, msg.duration, p, R, basis, msg.id, t_now, breaks)
     if msg.mode != SubmovementMsg.RELATIVE:
         raise ValueError(f"submovement.mode: must be RELATIVE (0) or ABSOLUTE (1), got {msg.mode}")
     sm = Submovement(
@@ -202,6 +288,7 @@ def add_submovement_msg(
         basis,
         msg.frame,
         msg.id,
+        break_conditions=breaks,
     )
     return ctrl.add_submovement(sm, t_now)
 
@@ -211,6 +298,7 @@ def add_oscillation_msg(
 ) -> Oscillation:
     """Validate an Oscillation message (force-type amplitudes through the stiffness) and overlay it."""
     start = _start("oscillation.start_time", msg.start_time, t_now, tolerance)
+    breaks = break_conditions_from_msg("oscillation.break_conditions", list(msg.break_conditions))
     amp = xyzabc_to_core(finite_array("oscillation.amplitude", list(msg.amplitude), (6,)))
     if msg.amplitude_type == OscillationMsg.FORCE:
         amp = ctrl.displacement_amplitude(amp)
@@ -247,6 +335,7 @@ def add_oscillation_msg(
         msg.duration,
         msg.frame,
         msg.id,
+        breaks,
     )
     return ctrl.add_oscillation(osc, t_now)
 
@@ -273,6 +362,8 @@ def controller_state_msg(
     subs, oscs = ctrl.trajectory.active_ids(t) if ctrl.trajectory is not None else ([], [])
     msg.active_submovements = subs
     msg.active_oscillations = oscs
+    msg.broken_submovements = list(ctrl.broken[SUBMOVEMENT])
+    msg.broken_oscillations = list(ctrl.broken[OSCILLATION])
     msg.torque_limited = out.law.torque_limited
     msg.torque_rate_limited = out.law.torque_rate_limited
     msg.force_limited = out.law.force_limited
@@ -302,7 +393,8 @@ def command_messages(cmds: list[Command], t: float) -> list[tuple[str, object]]:
             m.max_control_force = list(SEQUENCER_LIMITS.max_control_force)
             out.append(("/eda/impedance", m))
         elif isinstance(cmd, SendSubmovement):
-            s = SubmovementMsg(id=cmd.id, duration=cmd.duration, frame=cmd.frame, start_time=stamp)
+            s = SubmovementMsg(id=cmd.id, duration=cmd.duration, frame=cmd.frame, start_time=stamp,
+                               break_conditions=[break_condition_to_msg(c) for c in cmd.break_conditions])
             if cmd.target is not None:
                 s.mode = SubmovementMsg.ABSOLUTE
                 s.target = pose_to_msg(*cmd.target)

@@ -2,16 +2,17 @@
 
 The robot's side follows the parameter ``robot_profile`` (:mod:`eda_ros.robot_profile`): by default (``sim``)
 it subscribes ``/joint_states`` (sensor QoS) and publishes ``/eda/joint_torque_command``; a real stack's
-profile names its own topics, joint names, message types and start-up checks. Subscribes
-``/eda/submovement``, ``/eda/oscillation``, ``/eda/impedance``,
-``/eda/virtual_trajectory`` (PoseStamped in world), ``/eda/cancel``; publishes
-``/eda/joint_torque_command`` (std_msgs/Float64MultiArray, Nm, in ``joint_names`` order) and
-``/eda/controller_state``. A managed (lifecycle) node: configure loads the model and parameters,
-activate sets x0 to the measured pose once the profile's start-up checks pass (state period, external
-wrench), deactivate sends the hold torque and stops commanding (so do a watchdog trip, SIGINT/SIGTERM and an
-exception in the loop); :mod:`eda_ros.nodes.command_state` names these states and their transitions.
-With ``autostart`` (default) it configures and activates itself. Time is the stamp of the joint states
-(sim time or robot time).
+profile names its own topics, joint names, message types and start-up checks. Subscribes ``/eda/submovement``,
+``/eda/oscillation``, ``/eda/impedance``, ``/eda/virtual_trajectory`` (PoseStamped in world), ``/eda/cancel``;
+publishes ``/eda/joint_torque_command`` (std_msgs/Float64MultiArray, Nm, in ``joint_names`` order),
+``/eda/controller_state`` and ``/eda/motion_event`` (every start, end, break, cancel and rejection of a
+submovement or oscillation; reliable, keep-last ``MOTION_EVENT_DEPTH``). The break conditions of the motions
+are evaluated in every control step on the newest external wrench of the profile's source. A managed
+(lifecycle) node: configure loads the model and parameters, activate sets x0 to the measured pose once the
+profile's start-up checks pass (state period, external wrench), deactivate sends the hold torque and stops
+commanding (so do a watchdog trip, SIGINT/SIGTERM and an exception in the loop);
+:mod:`eda_ros.nodes.command_state` names these states and their transitions. With ``autostart`` (default) it
+configures and activates itself. Time is the stamp of the joint states (sim time or robot time).
 ``/joint_states`` is taken serialized and read with :mod:`eda_ros.nodes.wire`; in realtime mode by the loop
 thread at its deadline, so the executor thread holds the GIL only briefly and the loop does not wait
 behind a joint-state callback.
@@ -34,12 +35,12 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 
 from eda_ros.controller.config import CONTROLLER_SCHEMA, ControllerConfig, build_controller
-from eda_ros.controller.eda_controller import ControllerOutput, EdaController
+from eda_ros.controller.eda_controller import OSCILLATION, SUBMOVEMENT, ControllerOutput, EdaController
 from eda_ros.core.realtime import PeriodStats, enter_realtime_loop, prepare_control_process, sleep_until
 from eda_ros.core.validation import finite_vector
 from eda_ros.core.velocity import FilteredDifference
@@ -49,10 +50,13 @@ from eda_ros.nodes.robot_io import CommandSender, ExternalWrench, FriState
 from eda_ros.nodes.ros_params import check_update, declare_schema, read_schema, refuse_undeclared_overrides
 from eda_ros.nodes.safety import ActivationGate, cap_impedance_limits
 from eda_ros.robot_profile import RobotProfile, controller_values, load_profile, state_index
-from eda_ros_msgs.msg import Cancel, ControllerState, Oscillation, Submovement
+from eda_ros_msgs.msg import Cancel, ControllerState, MotionEvent, Oscillation, Submovement
 from eda_ros_msgs.msg import CartesianImpedance as ImpedanceMsg
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+MOTION_EVENT_DEPTH = 1000  # events kept for a late or slow reader
+MOTION_EVENT_QOS = QoSProfile(depth=MOTION_EVENT_DEPTH, history=HistoryPolicy.KEEP_LAST,
+                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 SPIN_BEFORE_DEADLINE = 150e-6  # [s] the loop sleeps until this close to its deadline, then spins
 CLOCK_RESET_AFTER = 3  # consecutive /joint_states older than the last sample => the clock went back
 # lockstep: a state stamped like the one last answered is a re-publication (the simulator waiting or
@@ -117,6 +121,7 @@ class ImpedanceControllerNode(LifecycleNode):
         self._last_state_pub = 0.0
         self._subs: list[Subscription] = []
         self._pub_state: Publisher | None = None
+        self._pub_events: Publisher | None = None
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Parameters are read on configure: a set is refused while configured, and checked otherwise."""
@@ -155,6 +160,7 @@ class ImpedanceControllerNode(LifecycleNode):
         self._velocity = (FilteredDifference(robot.n, profile.velocity_cutoff_hz)
                           if profile.derive_velocity else None)
         self._pub_state = self.create_publisher(ControllerState, "/eda/controller_state", 10)
+        self._pub_events = self.create_publisher(MotionEvent, "/eda/motion_event", MOTION_EVENT_QOS)
         realtime = self.config.mode == "realtime"
         self._gate = ActivationGate(profile, check_period=realtime)
         self._subs = [
@@ -211,8 +217,9 @@ class ImpedanceControllerNode(LifecycleNode):
         self._send_hold("deactivated")
         with self._lock:
             self._go(CommandState.INACTIVE)
-            if self.ctrl is not None:
+            if self.ctrl is not None and self.ctrl.active:
                 self.ctrl.deactivate()
+                self._publish_motion_events()
         self.get_logger().info("deactivated: not commanding")
         return super().on_deactivate(state)
 
@@ -221,10 +228,11 @@ class ImpedanceControllerNode(LifecycleNode):
         for sub in self._subs:
             self.destroy_subscription(sub)
         self._subs = []
-        for pub in (self._pub_state, self._sender.pub if self._sender is not None else None):
+        command = self._sender.pub if self._sender is not None else None
+        for pub in (self._pub_state, self._pub_events, command):
             if pub is not None:
                 self.destroy_publisher(pub)
-        self._pub_state = None
+        self._pub_state = self._pub_events = None
         self._sender = self._external = self._fri = None
         self.ctrl = None
         self._go(CommandState.UNCONFIGURED)
@@ -287,13 +295,37 @@ class ImpedanceControllerNode(LifecycleNode):
             with self._lock:
                 if self.ctrl is None or not self.ctrl.active or self._sample is None:
                     self._reject(type(msg).__name__, RuntimeError("controller is not active"))
+                    self._publish_rejected(msg, "controller is not active")
                     return
                 try:
                     handler(msg, self._sample.t)
                 except ValueError as exc:
                     self._reject(type(msg).__name__, exc)
+                    self._publish_rejected(msg, str(exc))
+                self._publish_motion_events()
 
         return callback
+
+    def _publish_rejected(self, msg: Any, reason: str) -> None:
+        """Lock held: REJECTED on /eda/motion_event for a refused Submovement or Oscillation."""
+        kinds = ((Submovement, SUBMOVEMENT), (Oscillation, OSCILLATION))
+        kind = next((k for cls, k in kinds if isinstance(msg, cls)), None)
+        if kind is None or self._pub_events is None:
+            return
+        t = self._sample.t if self._sample is not None else 0.0
+        wrench = self._external.wrench if self._external is not None else None
+        self._pub_events.publish(convert.rejected_event_msg(kind, msg.id, t, reason, wrench))
+
+    def _publish_motion_events(self) -> None:
+        """Lock held: the controller's motion events on /eda/motion_event, in order."""
+        assert self.ctrl is not None
+        events = self.ctrl.motion_events
+        if not events:
+            return
+        if self._pub_events is not None:
+            for event in events:
+                self._pub_events.publish(convert.motion_event_msg(event))
+        events.clear()
 
     def _keep_raw_state(self, msg: bytes) -> None:
         """Executor thread, realtime: keep the serialized state for the loop thread."""
@@ -417,7 +449,7 @@ class ImpedanceControllerNode(LifecycleNode):
         if msg.header.frame_id not in ("", "world"):
             raise ValueError(f"header.frame_id: must be 'world', got {msg.header.frame_id!r}")
         p, R = convert.pose_from_msg("pose", msg.pose)
-        self.ctrl.set_virtual_pose(p, R)
+        self.ctrl.set_virtual_pose(p, R, t)
 
     def _on_cancel(self, msg: Cancel, t: float) -> None:
         assert self.ctrl is not None
@@ -456,8 +488,9 @@ class ImpedanceControllerNode(LifecycleNode):
 
     def _control_step(self, sample: _Sample) -> None:
         assert self.ctrl is not None and self._sender is not None and self._cmd_order is not None
+        assert self._external is not None
         try:
-            out = self.ctrl.step(sample.q, sample.dq, sample.t)
+            out = self.ctrl.step(sample.q, sample.dq, sample.t, self._external.wrench)
             if self._state is CommandState.ARMED:
                 hold = self.ctrl.law.hold_torque(sample.q)
                 error = ActivationGate.first_command(
@@ -485,6 +518,8 @@ class ImpedanceControllerNode(LifecycleNode):
         self._sender.send(out.law.tau[self._cmd_order], sample.q[self._cmd_order])
         if self._periods is not None:  # realtime: the time of this command, before the state message
             self._periods.mark()
+        if self.ctrl.motion_events:
+            self._publish_motion_events()
         # decimated on the joint-state clock, so lockstep runs publish at the same sim-time rate
         if sample.t - self._last_state_pub >= 1.0 / self.config.state_publish_rate - 1e-9:
             self._last_state_pub = sample.t

@@ -2,7 +2,8 @@
 
 Action server ``/eda/assemble`` (eda_ros_msgs/Assemble; goal overrides are ``key`` or ``key[i]`` with a
 value; an invalid goal is rejected before anything moves; a goal sent before the controller runs waits
-up to ``state_timeout`` for it). Subscribes ``/eda/controller_state`` (TCP pose and clock) and
+up to ``state_timeout`` for it). Subscribes ``/eda/controller_state`` (TCP pose, clock, the motions
+running and those stopped by their break conditions) and
 ``/eda/external_wrench`` (estimated from joint torques; best effort, newest only); publishes
 ``/eda/submovement``, ``/eda/oscillation``, ``/eda/impedance``, ``/eda/cancel``,
 ``/eda/sequencer/state`` and ``/eda/trial_result``. The state machine is the same
@@ -231,7 +232,8 @@ class PrimitiveSequencerNode(Node):
         t = convert.stamp_to_seconds(msg.header.stamp)
         with self._lock:
             self._state_wall = time.monotonic()
-            obs = Observation(t, p, R, self._wrench.copy(), frozenset(msg.active_submovements))
+            obs = Observation(t, p, R, self._wrench.copy(), frozenset(msg.active_submovements),
+                              frozenset(msg.broken_submovements))
             self._last_obs = obs
             if self._ready is not None and not self._ready.done() and not self._missing_inputs():
                 self._ready.set_result(True)

@@ -19,6 +19,7 @@ from eda_ros.core.validation import (
 )
 
 from ._basis import min_jerk
+from ._break import BreakCondition, break_conditions
 from ._submovement import FRAMES
 
 PATTERNS = tuple(p.name.removeprefix("PATTERN_").lower() for p in sorted(Pattern))  # indexed by code
@@ -36,7 +37,8 @@ class Oscillation:
 
     Envelope: rises over ``rise_time`` with the minimum-jerk profile, holds, falls over ``fall_time``.
     The total length is ``duration`` if > 0, else ``rise + hold + fall`` if ``hold_time`` > 0, else
-    until :meth:`cancel` is called (then it falls over ``fall_time``).
+    until :meth:`cancel` is called (then it falls over ``fall_time``). ``break_conditions``: at most
+    ``MAX_BREAK_CONDITIONS`` conditions that cancel it (the controller evaluates them from its start on).
     """
 
     start_time: float
@@ -53,6 +55,7 @@ class Oscillation:
     duration: float = 0.0
     frame: str = "tool"
     id: int = 0
+    break_conditions: tuple[BreakCondition, ...] = ()
 
     def __post_init__(self) -> None:
         self.start_time = non_negative("oscillation.start_time", self.start_time)
@@ -81,6 +84,7 @@ class Oscillation:
                 f"({self.rise_time + self.fall_time} s)"
             )
         self.frame = one_of("oscillation.frame", self.frame, FRAMES)
+        self.break_conditions = break_conditions("oscillation.break_conditions", self.break_conditions)
         if self.duration > 0.0:
             self._length: float | None = self.duration
         elif self.hold_time > 0.0:
@@ -101,6 +105,11 @@ class Oscillation:
         if self._cancel is not None:
             return self._cancel[0] + self._cancel[2]
         return math.inf if self._length is None else self.start_time + self._length
+
+    @property
+    def cancel_time(self) -> float | None:
+        """When the fall of :meth:`cancel` began [s]; None while the oscillation runs."""
+        return None if self._cancel is None else self._cancel[0]
 
     def cancel(self, t: float) -> None:
         """Start the fall at ``t`` [s] from the envelope value there (no jump in x0). Without a

@@ -11,6 +11,7 @@ from eda_ros.core import so3
 from eda_ros.core.validation import finite_array, non_negative, one_of, positive
 
 from ._basis import BASES, get_basis
+from ._break import BreakCondition, break_conditions
 
 FRAMES = ("world", "tool")
 
@@ -27,6 +28,9 @@ class Submovement:
         basis: name in ``BASES`` (``min_jerk`` by default).
         frame: ``world`` or ``tool`` (axes of x0 when the submovement is added to a trajectory).
         id: user id, for cancelling.
+        cancel_time: [s] when it was stopped (:meth:`cancel`), None while it runs.
+        break_conditions: at most ``MAX_BREAK_CONDITIONS`` conditions that stop it (the controller
+            evaluates them at every step from its start on).
     """
 
     start_time: float
@@ -37,6 +41,7 @@ class Submovement:
     frame: str = "world"
     id: int = 0
     cancel_time: float | None = None
+    break_conditions: tuple[BreakCondition, ...] = ()
 
     def __post_init__(self) -> None:
         self.start_time = non_negative("submovement.start_time", self.start_time)
@@ -50,6 +55,7 @@ class Submovement:
         self.basis = one_of("submovement.basis", self.basis, BASES)
         self.frame = one_of("submovement.frame", self.frame, FRAMES)
         self._basis = get_basis(self.basis)
+        self.break_conditions = break_conditions("submovement.break_conditions", self.break_conditions)
         # D and omega as the row tail of compose_trajectory's rows; change them with dataclasses.replace
         self.kernel_constants = [*self.displacement.tolist(), *self.rotation.tolist()]
 
@@ -64,13 +70,15 @@ class Submovement:
         R_target: ArrayLike,
         basis: str = "min_jerk",
         id: int = 0,
+        break_conditions: tuple[BreakCondition, ...] = (),
     ) -> Submovement:
         """The world-frame submovement that takes x0 from (p_from, R_from) to (p_target, R_target)."""
         p_t = finite_array("submovement.target.position", p_target, (3,))
         R_t = finite_array("submovement.target.orientation", R_target, (3, 3))
         p_f = np.asarray(p_from, dtype=np.float64)
         R_f = np.asarray(R_from, dtype=np.float64)
-        return cls(start_time, duration, p_t - p_f, so3.log3(R_t @ R_f.T), basis, "world", id)
+        return cls(start_time, duration, p_t - p_f, so3.log3(R_t @ R_f.T), basis, "world", id,
+                   break_conditions=break_conditions)
 
     @property
     def end_time(self) -> float:
@@ -90,6 +98,7 @@ class Submovement:
             "world",
             self.id,
             self.cancel_time,
+            self.break_conditions,
         )
 
     def cancel(self, t: float) -> None:

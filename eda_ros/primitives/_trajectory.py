@@ -6,6 +6,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from eda_ros.core import so3
+from eda_ros.core.kernels.breaks import (
+    BRK_COLUMNS,
+    BRK_CONSTANTS,
+    BRK_FIRED,
+    BRK_SINCE,
+    BRK_START,
+    BRK_VALUE,
+)
 from eda_ros.core.kernels.trajectory import OSC_COLUMNS, TrajectoryPoint, TrajectoryRows, compose_trajectory
 from eda_ros.core.validation import finite_array
 
@@ -14,6 +22,13 @@ from ._submovement import Submovement
 
 _NO_SUBMOVEMENT = np.zeros((0, 9))
 _NO_OSCILLATION = np.zeros((0, OSC_COLUMNS))
+_NO_CONDITION = np.zeros((0, BRK_COLUMNS))
+_STATE = slice(BRK_SINCE, BRK_COLUMNS)  # the columns the kernel keeps between steps
+_FRESH = np.zeros(BRK_COLUMNS - BRK_SINCE)  # their values before the first evaluation: does not hold
+_FRESH[0] = -1.0
+
+#: a row of :meth:`VirtualTrajectory.condition_rows`: the motion and the index of its condition
+ConditionOwner = tuple[Submovement | Oscillation, int]
 
 class VirtualTrajectory:
     """x0(t): a base pose, submovements that superpose, and oscillations overlaid on top.
@@ -25,6 +40,8 @@ class VirtualTrajectory:
     applied: p += o_lin, R = exp(o_rot) R (tool-frame offsets are rotated by the submovement pose).
 
     Evaluate with non-decreasing times after a submovement has finished (folding assumes it).
+    The break conditions of the primitives still running (not cancelled) are the rows of
+    :meth:`condition_rows`, evaluated by the controller's step.
     """
 
     def __init__(self, p_base: ArrayLike, R_base: ArrayLike) -> None:
@@ -42,6 +59,9 @@ class VirtualTrajectory:
         # the rows of kernel_inputs, constants filled in, built again whenever a list changes
         self._sub_table: NDArray[np.float64] | None = None
         self._osc_table: NDArray[np.float64] | None = None
+        self._cond_table: NDArray[np.float64] | None = None
+        self._cond_rows_kept = _NO_CONDITION  # the last rows built, whose state carries over
+        self.condition_owners: list[ConditionOwner] = []
 
     def add_submovement(self, sm: Submovement, t_now: float) -> Submovement:
         """Add ``sm`` (a tool-frame one in x0 axes at max(t_now, start)); returns it in world axes."""
@@ -50,12 +70,16 @@ class VirtualTrajectory:
         self.submovements.append(sm)
         self.submovements.sort(key=lambda m: m.start_time)
         self._sub_table = None
+        if sm.break_conditions:
+            self._cond_table = None
         return sm
 
     def add_oscillation(self, osc: Oscillation) -> None:
         """Overlay ``osc``."""
         self.oscillations.append(osc)
         self._osc_table = None
+        if osc.break_conditions:
+            self._cond_table = None
 
     def cancel(self, ids: set[int] | None, t: float) -> list[int]:
         """Stop primitives whose id is in ``ids`` (None = all) at ``t`` [s]; returns the ids stopped."""
@@ -65,7 +89,42 @@ class VirtualTrajectory:
             if (ids is None or prim.id in ids) and not prim.finished(t):
                 prim.cancel(t)
                 stopped.append(prim.id)
+                if prim.break_conditions:
+                    self._cond_table = None
         return stopped
+
+    def stop(self, prim: Submovement | Oscillation, t: float) -> None:
+        """Stop the one primitive ``prim`` at ``t`` [s] (as :meth:`cancel` does)."""
+        prim.cancel(t)
+        self._cond_table = None
+
+    def condition_rows(self) -> NDArray[np.float64]:
+        """The rows of ``kernels.breaks.evaluate_breaks`` (k, BRK_COLUMNS), one per condition of the
+        primitives not cancelled, in :attr:`condition_owners` order; the kernel's state of a condition
+        carries over when the rows are built again. The array is this trajectory's own."""
+        table = self._cond_table
+        if table is None:
+            old = {(id(prim), i): row for (prim, i), row in
+                   zip(self.condition_owners, self._cond_rows_kept, strict=True)}
+            prims: list[Submovement | Oscillation] = [*self.submovements, *self.oscillations]
+            owners = [(prim, i) for prim in prims if prim.cancel_time is None
+                      for i in range(len(prim.break_conditions))]
+            table = np.zeros((len(owners), BRK_COLUMNS)) if owners else _NO_CONDITION
+            for k, (prim, i) in enumerate(owners):
+                table[k, :BRK_CONSTANTS] = prim.break_conditions[i].kernel_constants
+                table[k, BRK_START] = prim.start_time
+                kept = old.get((id(prim), i))
+                table[k, _STATE] = kept[_STATE] if kept is not None else _FRESH
+            self._cond_table = table
+            self.condition_owners = owners
+            self._cond_rows_kept = table
+        return table
+
+    def fired_conditions(self) -> list[tuple[Submovement | Oscillation, int, float]]:
+        """(primitive, index of its condition, value [N or Nm]) of every condition row that fired."""
+        table = self.condition_rows()
+        return [(prim, i, float(table[k, BRK_VALUE]))
+                for k, (prim, i) in enumerate(self.condition_owners) if table[k, BRK_FIRED] != 0.0]
 
     def active_ids(self, t: float) -> tuple[list[int], list[int]]:
         """Ids of the submovements and oscillations still changing x0 at ``t``."""
@@ -99,6 +158,7 @@ class VirtualTrajectory:
             if osc.finished(t):
                 self.oscillations = [o for o in self.oscillations if not o.finished(t)]
                 self._osc_table = None
+                self._cond_table = None
                 break
         return self.p_base, self.R_base, self._sub_rows(t), self._osc_rows(t)
 
@@ -144,6 +204,8 @@ class VirtualTrajectory:
         while self.submovements and self.submovements[0].finished(t):
             sm = self.submovements.pop(0)
             self._sub_table = None
+            if sm.break_conditions:
+                self._cond_table = None
             s = sm.profile(t)[0]
             self.p_base = self.p_base + s * sm.displacement
             self.R_base = so3.exp3(s * sm.rotation) @ self.R_base

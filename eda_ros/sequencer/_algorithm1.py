@@ -7,11 +7,12 @@ entry action returns its commands):
 - APPROACH (line 1): submovement to the nominal hole centre with the peg inclined; when it is done
   and settled -> SEARCH.
 - SEARCH (lines 2-5): linRel along tool -x and +y while |F| < F_max; |F| >= F_max -> ALIGN; search
-  distance exhausted -> FAILED.
+  distance exhausted -> FAILED. Each linRel carries the force condition as its break condition, which the
+  controller evaluates at every step and stops the motion on.
 - ALIGN (lines 6-13): Z_align (TRANSL 400, A 5, B/C 100, xi 0.7), rotate from the current TCP pose to
   the final pose; done and settled -> INSERT.
-- INSERT (lines 14-20): linRel along tool -z while |F| < F_max, oscillation about A; |F| >= F_max or
-  distance travelled -> JUDGE.
+- INSERT (lines 14-20): linRel along tool -z while |F| < F_max (its break condition), oscillation about
+  A; |F| >= F_max or distance travelled -> JUDGE.
 - JUDGE: depth >= success_depth is a success, else a failure; -> RETRACT.
 - RETRACT: oscillation cancelled, linRel +z (optional); done -> SUCCEEDED or FAILED.
 
@@ -34,7 +35,7 @@ from numpy.typing import NDArray
 
 from eda_ros.core import so3
 from eda_ros.params import param
-from eda_ros.primitives import Submovement
+from eda_ros.primitives import BreakCondition, Submovement
 
 from ._commands import (
     Command,
@@ -208,6 +209,8 @@ class Algorithm1(SequenceMachine):
         # search direction: tool -x and +y of the final pose, in world axes
         d = self.task.R_final @ np.array([-1.0, 1.0, 0.0])
         self._search_dir = d / np.linalg.norm(d)
+        # lines 2 and 14: while |F_TCP| < F, the break condition of the linRel motions
+        self._force_condition = (BreakCondition("force", params.force_threshold),)
 
     def incline_rotation(self) -> NDArray[np.float64]:
         """R of the inclined peg: the final orientation tilted by incline_angle about the tool axis
@@ -237,7 +240,8 @@ class Algorithm1(SequenceMachine):
         self._searched += step
         lateral = self._search_dir * step
         down = self.task.axis_in * step * self.p.search_depth_ratio
-        return self._submovement(t, step / self.p.search_speed, displacement=lateral + down, frame="world")
+        return self._submovement(t, step / self.p.search_speed, displacement=lateral + down, frame="world",
+                                 break_conditions=self._force_condition)
 
     def _begin_align(self, obs: Observation) -> list[Command]:
         """Lines 6-13: x0 goes from where it is to the current TCP pose (pressed align_press into the hole)
@@ -255,7 +259,8 @@ class Algorithm1(SequenceMachine):
         dist = self.p.insert_distance
         cmds: list[Command] = [
             self._submovement(
-                obs.t, dist / self.p.insert_speed, displacement=self.task.axis_in * dist, frame="world"
+                obs.t, dist / self.p.insert_speed, displacement=self.task.axis_in * dist, frame="world",
+                break_conditions=self._force_condition,
             )
         ]
         amp = self.p.oscillation_amplitude
@@ -297,7 +302,7 @@ class Algorithm1(SequenceMachine):
         return self._fire("approach submovement finished and settled", obs)
 
     def _on_search(self, obs: Observation, force: float) -> list[Command]:
-        if force >= self.p.force_threshold:
+        if self._condition_met(obs, force, self.p.force_threshold):
             return [*self._stop_all(), *self._fire("|F| >= force_threshold", obs)]
         if self._busy(obs):
             return []
@@ -312,7 +317,7 @@ class Algorithm1(SequenceMachine):
         return self._fire("rotation finished and settled", obs)
 
     def _on_insert(self, obs: Observation, force: float) -> list[Command]:
-        if force >= self.p.force_threshold:
+        if self._condition_met(obs, force, self.p.force_threshold):
             event = "|F| >= force_threshold"
         elif self._busy(obs):
             return []

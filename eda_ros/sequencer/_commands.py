@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from eda_ros.core.impedance import CartesianImpedance
+from eda_ros.primitives import BreakCondition
 
 
 @dataclass(frozen=True)
@@ -31,14 +32,17 @@ class TaskFrame:
 @dataclass
 class Observation:
     """What the sequencer sees at time t [s]: TCP pose (p [m], R) and estimated external wrench (6,)
-    [N, Nm] (world axes), and the ids of the submovements the controller reports running (None: not
-    reported; motions are then timed from the command times, exact when commands act at once)."""
+    [N, Nm] (world axes), the ids of the submovements the controller reports running (None: not
+    reported; motions are then timed from the command times, exact when commands act at once) and of
+    those it reports stopped by a break condition (None: not reported; the sequence then checks its
+    force conditions on ``wrench`` itself and cancels)."""
 
     t: float
     p: NDArray[np.float64]
     R: NDArray[np.float64]
     wrench: NDArray[np.float64]
     active_submovements: frozenset[int] | None = None
+    broken_submovements: frozenset[int] | None = None
 
 
 @dataclass(frozen=True)
@@ -51,7 +55,8 @@ class SetImpedance:
 
 @dataclass(frozen=True)
 class SendSubmovement:
-    """A submovement: displacement (3,) [m] and rotation (3,) [rad] in ``frame``, or an absolute target."""
+    """A submovement: displacement (3,) [m] and rotation (3,) [rad] in ``frame``, or an absolute target;
+    the controller stops it when one of ``break_conditions`` fires."""
 
     id: int
     duration: float
@@ -59,6 +64,7 @@ class SendSubmovement:
     rotation: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     frame: str = "tool"
     target: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+    break_conditions: tuple[BreakCondition, ...] = ()
 
 
 @dataclass(frozen=True)

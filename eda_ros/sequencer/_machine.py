@@ -244,6 +244,15 @@ class SequenceMachine:
             end = max(end, self._finished_at)
         return obs.t < end + settle
 
+    def _condition_met(self, obs: Observation, value: float, threshold: float) -> bool:
+        """Whether the active submovement's force condition (``value`` >= ``threshold``, the break condition
+        it carries) ended it: as the controller reports it (``obs.broken_submovements``), or, where the
+        controller does not report breaks, by the value observed here."""
+        broken = obs.broken_submovements
+        if broken is None:
+            return value >= threshold
+        return self._active_sub is not None and self._active_sub in broken
+
     def depth_of(self, p: NDArray[np.float64]) -> float:
         """TCP depth below the nominal surface along the hole axis [m] (negative above)."""
         x, y, z = p.tolist()

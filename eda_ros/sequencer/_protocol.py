@@ -9,14 +9,15 @@ number with its source; ``config/campaign_protocol.yaml`` holds overrides):
   so that its leading edge meets the workpiece during TOUCH.
 - DESCEND (step 1): linear move ``descend_distance`` down along world z, position controlled, slow.
 - TOUCH (step 2): linear move ``touch_displacement`` in world, position controlled, slow, ending on the
-  spatial force condition |F| >= ``touch_force``; then WAIT ``wait_time``.
+  spatial force condition |F| >= ``touch_force`` (the move's break condition); then WAIT ``wait_time``.
 - ALIGN (step 3): the trial's impedance Z (``align_stiffness``, ``align_damping``) takes over at the
   measured pose; linear move to the taught final pose of the peg in the hole, ``align_overshoot``
   deeper, which also turns the peg upright.
 - INSERT (step 4): linear move ``insert_distance`` down along world z under Z with the sine overlay on A
   (force-type ``oscillation_amplitude`` at ``oscillation_frequency``); Z's rotational damping is
   Sunrise's default ``insert_rotational_damping`` here. x0 starts at the measured position, or where
-  step 3's move ended (``insert_start``). Ends early on |F . tool z| >= ``insert_force``.
+  step 3's move ended (``insert_start``). Ends early on |F . tool z| >= ``insert_force`` (the move's
+  break condition, along the measured TCP's z).
 - HOLD (step 5): the robot stops where it is for ``hold_time``; then the depth is judged (success at
   ``success_depth``, partial success at ``partial_depth``).
 - LIFT (step 6): linear move ``lift_distance`` up under a fixed impedance (0 = stay).
@@ -39,7 +40,7 @@ from numpy.typing import NDArray
 
 from eda_ros.core import so3
 from eda_ros.params import param
-from eda_ros.primitives import Submovement
+from eda_ros.primitives import BreakCondition, Submovement
 
 from ._commands import Command, HoldPose, Observation, SendOscillation, SetImpedance, TaskFrame
 from ._machine import SequenceMachine, SequenceParams, damping_param, stiffness_param
@@ -273,6 +274,9 @@ class CampaignProtocol(SequenceMachine):
         self.touched = False  # TOUCH ended on the force condition
         d = np.array(params["touch_displacement"], dtype=np.float64)
         self._touch_dir = d / max(float(np.linalg.norm(d)), 1e-12)
+        self._touch_condition = (BreakCondition("force", params.touch_force),)
+        self._insert_condition = (BreakCondition("force", params.insert_force, np.array([0.0, 0.0, 1.0]),
+                                                 "tool"),)
 
     def start_rotation(self) -> NDArray[np.float64]:
         """R of the start pose: the final orientation tilted by ``start_incline`` about the horizontal
@@ -290,9 +294,11 @@ class CampaignProtocol(SequenceMachine):
         duration = max(dist / speed, angle / angular_speed, 0.05)
         return self._submovement(t, duration, frame="world", target=(p, R))
 
-    def _linear(self, t: float, displacement: NDArray[np.float64], speed: float) -> Command:
+    def _linear(self, t: float, displacement: NDArray[np.float64], speed: float,
+                conditions: tuple[BreakCondition, ...] = ()) -> Command:
         duration = max(float(np.linalg.norm(displacement)) / speed, 0.05)
-        return self._submovement(t, duration, displacement=displacement, frame="world")
+        return self._submovement(t, duration, displacement=displacement, frame="world",
+                                 break_conditions=conditions)
 
     # ------------------------------------------------------------------ entry actions
     def _begin_start(self, obs: Observation) -> list[Command]:
@@ -308,7 +314,7 @@ class CampaignProtocol(SequenceMachine):
 
     def _begin_touch(self, obs: Observation) -> list[Command]:
         d = np.array(self.p.touch_displacement, dtype=np.float64)
-        return [self._linear(obs.t, d, self.p.touch_speed)]
+        return [self._linear(obs.t, d, self.p.touch_speed, self._touch_condition)]
 
     def _begin_align(self, obs: Observation) -> list[Command]:
         depth = self.p.final_depth + self.p.align_overshoot
@@ -324,7 +330,8 @@ class CampaignProtocol(SequenceMachine):
         damping = list(self.p.align_damping[:3]) + [self.p.insert_rotational_damping] * 3
         cmds: list[Command] = [
             SetImpedance(self.p.impedance("align", damping), 0.0),
-            self._linear(obs.t, _world_z(-self.p.insert_distance), self.p.insert_speed),
+            self._linear(obs.t, _world_z(-self.p.insert_distance), self.p.insert_speed,
+                         self._insert_condition),
         ]
         if self.p.insert_start == "measured":
             cmds.insert(0, HoldPose(obs.p, self.task.R_final))
@@ -359,7 +366,7 @@ class CampaignProtocol(SequenceMachine):
         return self._moved(obs)
 
     def _on_touch(self, obs: Observation, force: float) -> list[Command]:
-        if force >= self.p.touch_force:
+        if self._condition_met(obs, force, self.p.touch_force):
             self.touched = True
             return [*self._stop_all(), *self._fire("contact", obs)]
         return self._moved(obs)
@@ -373,7 +380,7 @@ class CampaignProtocol(SequenceMachine):
     def _on_insert(self, obs: Observation, force: float) -> list[Command]:
         z = obs.R[:, 2]
         along = abs(float(z @ obs.wrench[:3]))
-        if along >= self.p.insert_force:
+        if self._condition_met(obs, along, self.p.insert_force):
             return self._fire("force", obs)
         return self._moved(obs)
 

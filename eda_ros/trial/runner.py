@@ -1,8 +1,9 @@
 """The in-process lockstep trial: the same core code as the nodes, one physics step per control step.
 
-Per step (dt = the physics step): read the simulated joint state, run the controller, estimate the
-external wrench from the measured joint torques (reusing the controller's model terms at the same state),
-let Algorithm 1 react to what it observes, step the physics with the commanded torque. Same seed =>
+Per step (dt = the physics step): read the simulated joint state, run the controller (its break conditions
+on the wrench estimated in the step before), estimate the external wrench from the measured joint torques
+(reusing the controller's model terms at the same state), let Algorithm 1 react to what it observes and
+to the motions the controller broke, step the physics with the commanded torque. Same seed =>
 same result.
 """
 
@@ -16,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from eda_ros.controller.config import ControllerConfig, build_controller
-from eda_ros.controller.eda_controller import ControllerOutput, EdaController
+from eda_ros.controller.eda_controller import BROKEN, SUBMOVEMENT, ControllerOutput, EdaController
 from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
 from eda_ros.primitives import Oscillation, Submovement
@@ -137,10 +138,12 @@ def apply_commands(ctrl: EdaController, cmds: list[Command], t: float) -> None:
             ctrl.set_impedance(cmd.impedance, cmd.transition, t)
         elif isinstance(cmd, SendSubmovement):
             if cmd.target is not None:
-                ctrl.add_target(t, cmd.duration, cmd.target[0], cmd.target[1], "min_jerk", cmd.id, t)
+                ctrl.add_target(t, cmd.duration, cmd.target[0], cmd.target[1], "min_jerk", cmd.id, t,
+                                cmd.break_conditions)
             else:
                 ctrl.add_submovement(
-                    Submovement(t, cmd.duration, cmd.displacement, cmd.rotation, frame=cmd.frame, id=cmd.id),
+                    Submovement(t, cmd.duration, cmd.displacement, cmd.rotation, frame=cmd.frame, id=cmd.id,
+                                break_conditions=cmd.break_conditions),
                     t,
                 )
         elif isinstance(cmd, SendOscillation):
@@ -214,14 +217,20 @@ def _run(
     t = 0.0
     limit = spec.sim_time_limit(params)
     n_max = int(round(limit / dt))
+    wrench = np.zeros(6)  # the estimate of the step before: what the controller's break conditions read
+    broken: frozenset[int] = frozenset()
     for _ in range(n_max):
         q, dq, tau_meas = world.joint_state()
-        out = ctrl.step(q, dq, t)
+        out = ctrl.step(q, dq, t, wrench)
         if out.state is not None:  # the model terms at (q, dq) the controller already computed
             wrench = estimator.update_from_state(out.state, tau_meas, dt)
         else:
             wrench = estimator.update(q, dq, tau_meas, dt)
-        cmds = seq.update(Observation(t, out.p, out.R, wrench))
+        if ctrl.motion_events:
+            events = ctrl.motion_events
+            broken = broken.union(e.id for e in events if e.event == BROKEN and e.kind == SUBMOVEMENT)
+            events.clear()
+        cmds = seq.update(Observation(t, out.p, out.R, wrench, broken_submovements=broken))
         try:
             apply_commands(ctrl, cmds, t)
         except ValueError as exc:  # the controller refused a primitive: the trial fails, as on a robot

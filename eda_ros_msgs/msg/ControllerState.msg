@@ -16,6 +16,10 @@ float64 stored_energy
 # Ids of running submovements / oscillations [-].
 uint32[] active_submovements
 uint32[] active_oscillations
+# Ids of the submovements / oscillations stopped by a break condition since activation, the last 16,
+# oldest first [-].
+uint32[] broken_submovements
+uint32[] broken_oscillations
 # Safety flags (true = active during this sample).
 bool torque_limited
 bool torque_rate_limited

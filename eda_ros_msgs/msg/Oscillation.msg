@@ -41,3 +41,6 @@ float64 fall_time
 float64 duration
 # Frame of the amplitude: FRAME_WORLD or FRAME_TOOL.
 string frame "world"
+# Conditions that stop this oscillation (it fades out over fall_time, or the rise time or one period if
+# that is 0) when one fires (Sunrise's breakWhen), at most 8; /eda/motion_event reports which fired.
+BreakCondition[] break_conditions

@@ -29,3 +29,6 @@ geometry_msgs/Vector3 displacement
 geometry_msgs/Vector3 rotation
 # ABSOLUTE mode: target pose of x0, position [m] and orientation quaternion (x, y, z, w) [-], in world.
 geometry_msgs/Pose target
+# Conditions that stop this submovement where x0 is when one fires (Sunrise's breakWhen), at most 8;
+# /eda/motion_event reports which fired.
+BreakCondition[] break_conditions

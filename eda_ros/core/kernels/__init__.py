@@ -8,7 +8,8 @@ user cache dir when that is not writable; :mod:`.cache` drops it when any module
 
 Modules, bottom up: :mod:`.codes` (every status, flag and mode), :mod:`.linalg`, :mod:`.so3`,
 :mod:`.rigid_body` (the model pass), :mod:`.model` (M^-1, Lambda), :mod:`.impedance`, :mod:`.law`,
-:mod:`.trajectory` (x0), :mod:`.observer` (external wrench), :mod:`.step` (one controller step).
+:mod:`.trajectory` (x0), :mod:`.breaks` (break conditions), :mod:`.observer` (external wrench),
+:mod:`.step` (one controller step).
 
 Structured arguments: constants are one structured record each (``law.law_params_dtype``,
 ``rigid_body.rigid_body_record``: named fields, one argument); what changes per call is a plain tuple in
@@ -23,7 +24,16 @@ This package's public entry for code outside the core: the names below.
 from pathlib import Path
 
 from . import cache, step
-from .codes import NON_FINITE, TORQUE_LIMITED, EstimateStatus, ImpedanceMode, LawFlag, Pattern, StepStatus
+from .codes import (
+    NON_FINITE,
+    TORQUE_LIMITED,
+    BreakType,
+    EstimateStatus,
+    ImpedanceMode,
+    LawFlag,
+    Pattern,
+    StepStatus,
+)
 from .law import clamped_copy, limit_torque
 
 # before any kernel of the package runs and loads its cached code (one cache dir for all its modules)
@@ -34,6 +44,7 @@ if _cache_dir:
 __all__ = [
     "NON_FINITE",
     "TORQUE_LIMITED",
+    "BreakType",
     "EstimateStatus",
     "ImpedanceMode",
     "LawFlag",

@@ -34,6 +34,11 @@ PATTERN_SINE = 0
 PATTERN_LISSAJOUS = 1
 PATTERN_SPIRAL = 2
 
+# Break-condition types of evaluate_breaks (BreakCondition.type names them in lower case).
+BREAK_FORCE = 0
+BREAK_TORQUE = 1
+BREAK_JOINT_TORQUE = 2
+
 
 class LawFlag(IntFlag):
     """The flag bits of the law's torque."""
@@ -77,3 +82,11 @@ class Pattern(IntEnum):
     PATTERN_SINE = PATTERN_SINE
     PATTERN_LISSAJOUS = PATTERN_LISSAJOUS
     PATTERN_SPIRAL = PATTERN_SPIRAL
+
+
+class BreakType(IntEnum):
+    """The break-condition types of ``evaluate_breaks``."""
+
+    BREAK_FORCE = BREAK_FORCE
+    BREAK_TORQUE = BREAK_TORQUE
+    BREAK_JOINT_TORQUE = BREAK_JOINT_TORQUE

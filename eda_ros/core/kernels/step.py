@@ -1,4 +1,5 @@
-"""The controller step in one compiled call: x0, the model state, the law and the motion checks."""
+"""The controller step in one compiled call: x0, the model state, the law, the motion checks and the break
+conditions."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from .breaks import evaluate_breaks
 from .codes import MODEL_OK, STATE_NOT_FINITE, X0_NOT_FINITE
 from .law import law_step
 from .linalg import finite
@@ -61,29 +63,35 @@ def trajectory_law_step(
     law: np.ndarray,
     memory: tuple[Any, ...],
     limits: np.ndarray,
+    t: float,
+    breaks: np.ndarray,
+    wrench: np.ndarray,
     tau: np.ndarray,
     F: np.ndarray,
     e: np.ndarray,
     twist: np.ndarray,
-) -> tuple[int, int, float, int, float, bool]:
+) -> tuple[int, int, float, int, float, bool, int]:
     """One controller step in one call: x0 by :func:`compose_trajectory` from ``rows`` into ``x0``, the
     model state at (q, dq) by :func:`model_terms` into ``st``, the law (:func:`law_step`, a diagonal
-    impedance) and :func:`motion_checks`. Every tuple is plain, in the order of its NamedTuple; ``law``
-    is :func:`law.law_params_dtype`'s record.
+    impedance), :func:`motion_checks` and the break-condition rows ``breaks`` at time ``t`` [s] on the
+    external ``wrench`` (6,) [N, Nm] (:func:`breaks.evaluate_breaks`). Every tuple is plain, in the order of
+    its NamedTuple; ``law`` is :func:`law.law_params_dtype`'s record.
 
-    Returns (status, flags, energy, DOF, deviation, speed exceeded). Status MASS_MATRIX_NOT_PD and
-    TASK_INERTIA_NOT_PD are :func:`model_terms`' and stop after it; X0_NOT_FINITE: the law is not run;
-    STATE_NOT_FINITE (q or dq): nothing is run."""
+    Returns (status, flags, energy, DOF, deviation, speed exceeded, conditions fired). Status
+    MASS_MATRIX_NOT_PD and TASK_INERTIA_NOT_PD are :func:`model_terms`' and stop after it; X0_NOT_FINITE:
+    the law is not run; STATE_NOT_FINITE (q or dq): nothing is run. The conditions are evaluated whenever
+    the model terms are."""
     if not (finite(q) and finite(dq)):
-        return STATE_NOT_FINITE, 0, 0.0, -1, 0.0, False
+        return STATE_NOT_FINITE, 0, 0.0, -1, 0.0, False, 0
     p_base, R_base, subs, oscs = rows
     p0, R0, twist0, accel0 = x0
     compose_trajectory(p_base, R_base, subs, oscs, p0, R0, twist0, accel0)
     status = model_terms(q, dq, body, reg, st)
     if status != MODEL_OK:
-        return status, 0, 0.0, -1, 0.0, False
+        return status, 0, 0.0, -1, 0.0, False, 0
+    fired = evaluate_breaks(breaks, t, wrench, st[1], st[2]) if breaks.shape[0] else 0
     if not (finite(p0) and finite(R0) and finite(twist0)):
-        return X0_NOT_FINITE, 0, 0.0, -1, 0.0, False
+        return X0_NOT_FINITE, 0, 0.0, -1, 0.0, False, fired
     flags, energy = law_step(st, q, dq, p0, R0, twist0, impedance, law, memory, tau, F, e)
     dof, dev, fast = motion_checks(st[2], dq, e, R0, limits, twist)
-    return MODEL_OK, flags, energy, dof, dev, fast
+    return MODEL_OK, flags, energy, dof, dev, fast, fired
