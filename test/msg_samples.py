@@ -8,7 +8,14 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3, Wrench
 from std_msgs.msg import Header
 
-from eda_ros_msgs.msg import CartesianImpedance, ControllerState, Oscillation, Submovement
+from eda_ros_msgs.msg import (
+    BreakCondition,
+    CartesianImpedance,
+    ControllerState,
+    MotionEvent,
+    Oscillation,
+    Submovement,
+)
 
 
 def _header(frame: str) -> Header:
@@ -46,6 +53,11 @@ def submovement() -> Submovement:
         position=Point(x=0.5, y=-0.1, z=0.3),
         orientation=Quaternion(x=1.0, y=0.0, z=0.0, w=0.0),
     )
+    msg.break_conditions = [
+        BreakCondition(type=BreakCondition.FORCE, frame=BreakCondition.FRAME_TOOL, use_axis=True,
+                       axis=Vector3(x=0.0, y=0.0, z=1.0), threshold=10.5, min_duration=0.002),
+        BreakCondition(type=BreakCondition.JOINT_TORQUE, threshold=4.25, joint=6),
+    ]
     return msg
 
 
@@ -66,6 +78,7 @@ def oscillation() -> Oscillation:
     msg.fall_time = 0.3
     msg.duration = 3.5
     msg.frame = Oscillation.FRAME_TOOL
+    msg.break_conditions = [BreakCondition(type=BreakCondition.TORQUE, threshold=1.5)]
     return msg
 
 
@@ -80,6 +93,8 @@ def controller_state() -> ControllerState:
     msg.stored_energy = 0.125
     msg.active_submovements = [1, 2, 4_294_967_295]
     msg.active_oscillations = [7]
+    msg.broken_submovements = [3, 4_294_967_294]
+    msg.broken_oscillations = [9]
     msg.torque_limited = True
     msg.torque_rate_limited = False
     msg.force_limited = True
@@ -93,12 +108,26 @@ def controller_state() -> ControllerState:
     return msg
 
 
+def motion_event() -> MotionEvent:
+    msg = MotionEvent()
+    msg.header = _header("world")
+    msg.kind = MotionEvent.SUBMOVEMENT
+    msg.id = 4_000_000_001
+    msg.event = MotionEvent.BROKEN
+    msg.condition = 1
+    msg.value = 10.0625
+    msg.wrench = Wrench(force=Vector3(x=0.5, y=-0.25, z=10.0), torque=Vector3(x=0.01, y=0.02, z=-0.03))
+    msg.reason = "|F| >= 10 N"
+    return msg
+
+
 # topic name -> (message type, factory)
 SAMPLES: dict[str, tuple[type, Any]] = {
     "/test/cartesian_impedance": (CartesianImpedance, cartesian_impedance),
     "/test/submovement": (Submovement, submovement),
     "/test/oscillation": (Oscillation, oscillation),
     "/test/controller_state": (ControllerState, controller_state),
+    "/test/motion_event": (MotionEvent, motion_event),
 }
 
 

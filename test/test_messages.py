@@ -26,9 +26,11 @@ def _interface_names(kind: str) -> list[str]:
 
 def test_every_interface_file_is_generated() -> None:
     assert _interface_names("msg") == [
+        "BreakCondition",
         "Cancel",
         "CartesianImpedance",
         "ControllerState",
+        "MotionEvent",
         "Oscillation",
         "SequencerState",
         "Submovement",
@@ -77,13 +79,20 @@ def test_constants_and_defaults() -> None:
     assert len(imp.stiffness) == len(imp.damping_ratio) == len(imp.max_control_force) == 6
     assert len(imp.max_path_deviation) == 6
     assert list(imp.stiffness_matrix) == [] and list(imp.damping_matrix) == []
+    brk = eda_ros_msgs.msg.BreakCondition()
+    assert (brk.FORCE, brk.TORQUE, brk.JOINT_TORQUE) == (0, 1, 2)
+    assert (brk.type, brk.frame, brk.use_axis, brk.threshold) == (brk.FORCE, "world", False, 0.0)
+    assert list(sub.break_conditions) == [] and list(osc.break_conditions) == []
+    ev = eda_ros_msgs.msg.MotionEvent()
+    assert (ev.SUBMOVEMENT, ev.OSCILLATION) == (0, 1)
+    assert (ev.STARTED, ev.FINISHED, ev.BROKEN, ev.CANCELLED, ev.REJECTED) == (0, 1, 2, 3, 4)
 
 
 def test_every_field_has_a_comment() -> None:
     """Units / meaning are documented: every field has an inline comment or sits in a block of lines
     (no blank line in between) that starts with a comment."""
     files = [p for p in sorted(PKG_DIR.glob("*/*")) if p.suffix in (".msg", ".srv", ".action")]
-    assert len(files) == 10
+    assert len(files) == 12
     for path in files:
         documented = False
         for number, raw in enumerate(path.read_text().splitlines(), 1):
