@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 import rclpy
 from conftest import REPO_ROOT, RosProcess
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Vector3, WrenchStamped
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.context import Context
@@ -37,7 +37,15 @@ from std_msgs.msg import Float64MultiArray
 
 from eda_ros.controller.config import CONTROLLER_SCHEMA
 from eda_ros.nodes.convert import seconds_to_stamp, stamp_to_seconds
-from eda_ros_msgs.msg import Cancel, CartesianImpedance, ControllerState, Oscillation, Submovement
+from eda_ros_msgs.msg import (
+    BreakCondition,
+    Cancel,
+    CartesianImpedance,
+    ControllerState,
+    MotionEvent,
+    Oscillation,
+    Submovement,
+)
 from eda_ros_msgs.srv import ResetSim
 
 pytestmark = pytest.mark.slow
@@ -86,6 +94,7 @@ class Probe:
         self.n_cmd = 0
         self.bad_cmds: list[list[float]] = []  # non-finite, wrong length or over-limit commands
         self.max_torque_ratio = 0.0  # max |tau_i| / limit_i seen
+        self.nodes: tuple[RosProcess, ...] = ()  # the nodes of a loop of the probe's own
         n = self.node
         n.create_subscription(ControllerState, "/eda/controller_state", self.states.append, 100)
         n.create_subscription(Float64MultiArray, "/eda/joint_torque_command", self._on_cmd, RELIABLE)  # type: ignore[arg-type]
@@ -100,7 +109,19 @@ class Probe:
         self.reset_client = n.create_client(ResetSim, "/sim/reset")
         self.lifecycle = n.create_client(ChangeState, "/impedance_controller/change_state")
 
+    def watch_motion(self) -> None:
+        """Also record /eda/motion_event and /eda/external_wrench (sim time [s], wrench (6,) [N, Nm])."""
+        self.events: list[MotionEvent] = []
+        self.wrenches: list[tuple[float, np.ndarray]] = []
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(MotionEvent, "/eda/motion_event", self.events.append, qos)
+        self.node.create_subscription(WrenchStamped, "/eda/external_wrench", self._on_wrench, 1000)
+
     # ----- callbacks
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        f, m = msg.wrench.force, msg.wrench.torque
+        self.wrenches.append((stamp_to_seconds(msg.header.stamp), np.array([f.x, f.y, f.z, m.x, m.y, m.z])))
+
     def _on_cmd(self, msg: Float64MultiArray, info: Any) -> None:
         self.n_cmd += 1
         self.cmd_source_ns.append(int(info["source_timestamp"]))
@@ -186,12 +207,40 @@ def loop(request: pytest.FixtureRequest) -> Iterator[tuple[Probe, RosProcess, Ro
             p.close()
 
 
-@pytest.fixture
-def fresh(loop: tuple[Probe, RosProcess, RosProcess], request: pytest.FixtureRequest) -> Iterator[Probe]:
-    """The module's loop from the home pose: controller deactivated, sim reset, controller activated,
-    default impedance sent. Fails the test if any torque command was bad or a node died."""
-    probe, sim, ctrl = loop
-    assert sim.running() and ctrl.running(), "a node of the module's loop died"
+@pytest.fixture(scope="module")
+def press_loop() -> Iterator[Probe]:
+    """A lockstep pair of its own (another ROS domain) whose bridge publishes its wrench estimate at every
+    step, with a probe that records the motion events and the estimate; ``probe.nodes`` = (sim, ctrl)."""
+    domain = (int(os.environ.get("ROS_DOMAIN_ID", "0")) + 131) % 233
+    env = {"ROS_DOMAIN_ID": str(domain)}
+    sim = start_node([*SIM, "mode:=lockstep", "-p", "aux_publish_rate:=1000.0"], "sim_bridge_press", env)
+    ctrl = start_node([*CTRL, "mode:=lockstep"], "impedance_controller_press", env)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    probe = Probe(context, "controller_press_probe")
+    probe.watch_motion()
+    probe.nodes = (sim, ctrl)
+    try:
+        sim.wait_for_output("ready: mode lockstep", timeout=90.0)
+        ctrl.wait_for_output("commanding", timeout=90.0)
+        assert probe.spin_until(lambda: len(probe.states) > 0, 60.0), "no controller_state"
+        rearm(probe, sim, ctrl)
+        yield probe
+    except BaseException:
+        for p in (sim, ctrl):
+            sys.stderr.write(f"\n----- output of {p.name} -----\n{p.output()[-20000:]}\n")
+        raise
+    finally:
+        probe.close()
+        rclpy.try_shutdown(context=context)
+        for p in (ctrl, sim):
+            p.close()
+
+
+def rearm(probe: Probe, sim: RosProcess, ctrl: RosProcess) -> None:
+    """From the home pose: controller deactivated, sim reset, controller activated, default impedance
+    sent; the probe's records cleared."""
+    assert sim.running() and ctrl.running(), "a node of the loop died"
     assert probe.transition(Transition.TRANSITION_DEACTIVATE)
     res = probe.call(probe.reset_client, ResetSim.Request(workpiece="square"))
     assert res.success, res.message
@@ -206,6 +255,14 @@ def fresh(loop: tuple[Probe, RosProcess, RosProcess], request: pytest.FixtureReq
     assert not state.path_deviation_stop and not state.watchdog_tripped
     probe.states.clear()
     probe.poses.clear()
+
+
+@pytest.fixture
+def fresh(loop: tuple[Probe, RosProcess, RosProcess], request: pytest.FixtureRequest) -> Iterator[Probe]:
+    """The module's loop from the home pose (:func:`rearm`). Fails the test if any torque command was bad
+    or a node died."""
+    probe, sim, ctrl = loop
+    rearm(probe, sim, ctrl)
     yield probe
     assert sim.running() and ctrl.running(), "a node of the module's loop died during the test"
     assert not probe.bad_cmds, f"bad torque commands: {probe.bad_cmds[:3]}"
@@ -325,6 +382,25 @@ def _bad_inputs(t_now: float) -> list[tuple[str, Any, str]]:
     m = sub("target.position", mode=Submovement.ABSOLUTE)
     m.target.position.x, m.target.orientation.w = float("nan"), 1.0
 
+    def brk(**kw: Any) -> BreakCondition:
+        c = BreakCondition(type=BreakCondition.FORCE, threshold=10.0)
+        for k, v in kw.items():
+            setattr(c, k, v)
+        return c
+
+    sub("break_conditions[0].threshold", break_conditions=[brk(threshold=-10.0)])
+    sub("break_conditions[1].threshold", break_conditions=[brk(), brk(threshold=float("nan"))])
+    sub("break_conditions[0].threshold", break_conditions=[brk(threshold=float("inf"))])
+    sub("break_conditions[0].threshold", break_conditions=[brk(threshold=0.0)])
+    sub("break_conditions[0].min_duration", break_conditions=[brk(min_duration=-0.01)])
+    sub("break_conditions[0].frame", break_conditions=[brk(frame="flange", use_axis=True)])
+    sub("break_conditions[0].type", break_conditions=[brk(type=7)])
+    sub("break_conditions[0].axis", break_conditions=[brk(use_axis=True)])  # zero length
+    sub("break_conditions[0].axis", break_conditions=[brk(use_axis=True, axis=Vector3(x=float("nan")))])
+    sub("break_conditions[0].axis", break_conditions=[brk(axis=Vector3(z=1.0))])  # axis without use_axis
+    sub("break_conditions[0].joint", break_conditions=[brk(type=BreakCondition.JOINT_TORQUE, joint=7)])
+    sub("break_conditions: at most 8", break_conditions=[brk() for _ in range(9)])
+
     def osc(field: str, **kw: Any) -> Oscillation:
         m = Oscillation(id=91, frequency=2.0, frame="world")
         m.amplitude = [0.0, 0.002, 0.0, 0.0, 0.0, 0.0]
@@ -347,6 +423,10 @@ def _bad_inputs(t_now: float) -> list[tuple[str, Any, str]]:
     osc("rise_time", rise_time=-1.0)
     osc("duration", duration=-1.0)
     osc("start_time", start_time=seconds_to_stamp(t_now - 5.0) if t_now > 5.0 else seconds_to_stamp(-5.0))
+    osc("break_conditions[0].threshold",
+        break_conditions=[BreakCondition(type=BreakCondition.TORQUE, threshold=-1.0)])
+    osc("break_conditions: at most 8",
+        break_conditions=[BreakCondition(type=BreakCondition.TORQUE, threshold=1.0) for _ in range(9)])
 
     def imp(field: str, **kw: Any) -> CartesianImpedance:
         m = default_impedance()
@@ -516,6 +596,83 @@ def test_path_deviation_stop_when_the_tcp_is_blocked(fresh: Probe) -> None:
     assert abs(x[1] - (p_home[1] + 0.02)) < 2e-3
     # it stopped on the deviation: x0 was ~50 mm below x when it fired (within 1.4 s of the 3 s move)
     assert t_stop - t0 < 1.5 + 3.0
+    assert not probe.bad_cmds
+
+
+# ---------------------------------------------------------------------------------------- break conditions
+def test_a_press_into_the_table_stops_at_its_break_condition(press_loop: Probe) -> None:
+    """Over the fixture's top surface (z = 0.15 m), a submovement of x0 30 mm into it: with a 10 N force
+    condition it stops within two control cycles of the estimated force (the bridge's /eda/external_wrench,
+    here at 1 kHz) crossing 10 N, and /eda/motion_event names the condition; without it the same motion
+    presses to the impedance's force, K_z 30 mm = 24 N."""
+    probe = press_loop
+    surface = 0.15
+
+    def press(conditions: list[BreakCondition], sub_id: int) -> tuple[float, np.ndarray]:
+        """To 3 mm over the surface, then the 33 mm press; (its start [s], x0 after it)."""
+        side = Submovement(id=sub_id - 2, duration=1.0, frame="world")
+        side.displacement.y = 0.02
+        probe.pub_sub.publish(side)
+        probe.spin_for_sim(1.4)
+        above = Submovement(id=sub_id - 1, duration=1.0, frame="world")
+        above.displacement.z = surface + 0.003 - position(probe.states[-1].x)[2]
+        probe.pub_sub.publish(above)
+        probe.spin_for_sim(1.4)
+        down = Submovement(id=sub_id, duration=2.0, frame="world", break_conditions=conditions)
+        down.displacement.z = -0.033
+        t_start = probe.js_stamp
+        probe.pub_sub.publish(down)
+        probe.spin_for_sim(3.0)
+        assert probe.spin_until(lambda: probe.wrenches[-1][0] >= t_start + 2.9, 60.0), "wrench samples lag"
+        return t_start, position(probe.states[-1].x0)
+
+    n_wrench = len(probe.wrenches)
+    t_start, x0_end = press([BreakCondition(type=BreakCondition.FORCE, threshold=10.0)], 22)
+    broken = [e for e in probe.events if e.event == MotionEvent.BROKEN]
+    assert len(broken) == 1, [(e.id, e.event) for e in probe.events]
+    event = broken[0]
+    assert (event.kind, event.id, event.condition) == (MotionEvent.SUBMOVEMENT, 22, 0)
+    assert event.value >= 10.0 and "10 N" in event.reason
+    t_event = stamp_to_seconds(event.header.stamp)
+    samples = [(t, w) for t, w in probe.wrenches[n_wrench:] if t >= t_start]
+    k = next(i for i, (t, w) in enumerate(samples) if np.linalg.norm(w[:3]) >= 10.0)
+    crossing = samples[k][0]
+    gaps = np.diff([t for t, _ in samples[max(0, k - 5): k + 1]])
+    assert k >= 5 and np.all(gaps < 0.0015), f"estimate samples lost before the crossing: {gaps}"
+    assert 0.0 <= t_event - crossing <= 0.002 + 1e-6, (
+        f"stopped {1e3 * (t_event - crossing):.1f} ms after the estimate crossed 10 N"
+    )
+    w = event.wrench.force
+    assert np.linalg.norm([w.x, w.y, w.z]) == pytest.approx(event.value)
+    started = [e for e in probe.events if e.id == 22 and e.event == MotionEvent.STARTED]
+    assert len(started) == 1 and stamp_to_seconds(started[0].header.stamp) <= t_event
+    # x0 stood still from the break on, K_z (x0 - x) ~ 10 N below the surface instead of 30 mm
+    after = [position(st.x0) for st in probe.states if stamp_to_seconds(st.header.stamp) >= t_event]
+    assert after and max(np.linalg.norm(p - x0_end) for p in after) < 1e-9
+    assert surface - 0.02 < x0_end[2] < surface, f"x0 stopped at {x0_end[2]:.4f} m"
+    last = probe.states[-1]
+    assert 22 in last.broken_submovements and 22 not in last.active_submovements
+    held = np.linalg.norm(probe.wrenches[-1][1][:3])
+    assert held < 15.0, f"{held:.1f} N after the break"
+    # refused: REJECTED names the field
+    bad = Submovement(id=23, duration=1.0, frame="world",
+                      break_conditions=[BreakCondition(type=BreakCondition.FORCE, threshold=-1.0)])
+    probe.pub_sub.publish(bad)
+    assert probe.spin_until(lambda: any(e.event == MotionEvent.REJECTED for e in probe.events), 30.0)
+    rejected = next(e for e in probe.events if e.event == MotionEvent.REJECTED)
+    assert rejected.id == 23 and "break_conditions[0].threshold" in rejected.reason
+
+    rearm(probe, *press_loop.nodes)
+    probe.events.clear()
+    n_wrench = len(probe.wrenches)
+    t_start, x0_end = press([], 32)
+    assert not [e for e in probe.events if e.event == MotionEvent.BROKEN]
+    assert x0_end[2] == pytest.approx(surface - 0.030, abs=1e-3)
+    forces = [np.linalg.norm(w[:3]) for t, w in probe.wrenches[n_wrench:] if t >= t_start + 2.5]
+    k_z = DEFAULTS["stiffness"][2]
+    sys.stderr.write(f"break condition: stopped {1e3 * (t_event - crossing):.1f} ms after the estimate "
+                     f"crossed 10 N, {held:.1f} N held; without it {np.mean(forces):.1f} N\n")
+    assert np.mean(forces) == pytest.approx(k_z * 0.030, rel=0.15), f"{np.mean(forces):.1f} N"
     assert not probe.bad_cmds
 
 
