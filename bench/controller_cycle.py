@@ -4,7 +4,10 @@ Run: python bench/controller_cycle.py [--cycles N]
 The robot state follows a real closed loop (the law integrated on the Pinocchio model during a
 submovement with an oscillation), so the figures include the same branches as in a trial. Each cycle
 also times ``EdaController.step`` at the same state with the same primitives: x0, the law and the
-safety checks in one compiled call, as the nodes and the trial runner run them.
+safety checks in one compiled call, as the nodes and the trial runner run them; and the same step of a
+second controller whose submovement carries four break conditions (force magnitude, force along a tool
+axis, torque magnitude, joint torque; never reached), given the external wrench: the cost of evaluating
+them, as the difference of the two medians measured in the same run.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import argparse
 import gc
 import time
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -21,7 +25,7 @@ from eda_ros.core.control_law import ImpedanceLaw, LawConfig
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
 from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.robot_model import RobotModel
-from eda_ros.primitives import Oscillation, Submovement, VirtualTrajectory
+from eda_ros.primitives import BreakCondition, Oscillation, Submovement, VirtualTrajectory
 
 Q_HOME = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 1.2, 0.0])
 
@@ -44,11 +48,21 @@ def main() -> None:
     traj.add_submovement(sm, 0.0)
     traj.add_oscillation(osc)
     Z = CartesianImpedance(np.array([400.0, 400, 400, 5, 100, 100]), np.full(6, 0.7))
-    ctrl = EdaController(robot, Z, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
-    ctrl.activate(q, 0.0)
-    ctrl.add_submovement(sm, 0.0)
-    ctrl.add_oscillation(osc, 0.0)
+    conditions = (
+        BreakCondition("force", 1e6),
+        BreakCondition("force", 1e6, np.array([0.0, 0.0, 1.0]), "tool"),
+        BreakCondition("torque", 1e6),
+        BreakCondition("joint_torque", 1e6, joint=3),
+    )
+    wrench = np.array([1.0, -2.0, 3.0, 0.1, 0.2, -0.3])  # [N, Nm]
+    ctrl, ctrl4 = (EdaController(robot, Z, LawConfig(nullspace=JointImpedance(5.0, 0.7))) for _ in range(2))
+    for c, breaks in ((ctrl, ()), (ctrl4, conditions)):
+        c.warm_up()
+        c.activate(q, 0.0)
+        c.add_submovement(replace(sm, break_conditions=breaks), 0.0)
+        c.add_oscillation(osc, 0.0)
     step_ns = np.empty(args.cycles)
+    step4_ns = np.empty(args.cycles)
     data = robot.model.createData()
     law_ns = np.empty(args.cycles)
     traj_ns = np.empty(args.cycles)
@@ -61,12 +75,15 @@ def main() -> None:
         out, _ = law.compute(q, dq, x0.p, x0.R, x0.twist, Z)
         t2 = time.perf_counter_ns()
         ctrl.step(q, dq, k * 1e-3)
-        step_ns[k] = time.perf_counter_ns() - t2
+        t3 = time.perf_counter_ns()
+        ctrl4.step(q, dq, k * 1e-3, wrench)
+        step4_ns[k] = time.perf_counter_ns() - t3
+        step_ns[k] = t3 - t2
         traj_ns[k] = t1 - t0
         law_ns[k] = t2 - t1
         dq = dq + 1e-3 * pin.aba(robot.model, data, q, dq, out.tau)
         q = q + 1e-3 * dq
-    law_us, traj_us, step_us = law_ns / 1e3, traj_ns / 1e3, step_ns / 1e3
+    law_us, traj_us, step_us, step4_us = law_ns / 1e3, traj_ns / 1e3, step_ns / 1e3, step4_ns / 1e3
     print(f"cycles: {args.cycles}")
     print(f"{'':28} {'median':>8} {'p99':>8} {'max':>8}  [us]")
     for name, v in (
@@ -74,12 +91,16 @@ def main() -> None:
         ("x0(t) evaluation", traj_us),
         ("both", law_us + traj_us),
         ("EdaController.step", step_us),
+        ("step, 4 break conditions", step4_us),
     ):
         print(f"{name:28} {np.median(v):8.1f} {np.percentile(v, 99):8.1f} {v.max():8.1f}")
     fused = np.median(step_us) / np.median(law_us + traj_us)
     print(f"ratio controller step / (x0 + law), medians: {fused:.2f}")
     print(f"ratio p99/median (law): {np.percentile(law_us, 99) / np.median(law_us):.2f}")
-    print("goal: law median <= 30 us, p99 <= 100 us")
+    extra = np.median(step4_us) - np.median(step_us)
+    ratio = np.median(step4_us) / np.median(step_us)
+    print(f"4 break conditions: {extra:+.2f} us per step (medians), ratio {ratio:.3f}")
+    print("goal: law median <= 30 us, p99 <= 100 us; 4 break conditions <= 1 us more per step")
 
 
 if __name__ == "__main__":
