@@ -223,3 +223,34 @@ def test_a_press_into_a_table_stops_at_the_estimated_force_or_goes_on_to_the_imp
     free, _, forces_free = press(())
     assert not _events(free, BROKEN)
     assert forces_free[-1] == pytest.approx(800.0 * 0.02, rel=0.08)
+
+
+# ------------------------------------------------------------------------------------------- the sequences
+def _trial_breaks(sequence, overrides):
+    """An in-process trial; (result, [(t, state, ids the controller broke)] at each change of them)."""
+    from eda_ros.trial.runner import TrialSpec, run_trial
+
+    seen = [(0.0, "", ())]
+
+    def hook(t, world, ctrl, seq, wrench, out, cmds):
+        ids = tuple(ctrl.broken["submovement"])
+        if ids != seen[-1][2]:
+            seen.append((t, seq.state.value, ids))
+
+    result = run_trial(TrialSpec("square", sequence=sequence, overrides=overrides), on_step=hook)
+    return result, seen[1:]
+
+
+def test_algorithm1_s_search_ends_on_the_controller_s_break_of_its_linrel():
+    result, breaks = _trial_breaks("algorithm1", {})
+    assert result.success
+    align = next(t for t, s in result.timeline if s == "ALIGN")
+    (t_break, state, ids), = breaks
+    assert state == "ALIGN" and len(ids) == 1 and t_break == pytest.approx(align, abs=1.5e-3)
+
+
+def test_the_protocol_s_touch_ends_on_the_controller_s_break_of_its_move():
+    result, breaks = _trial_breaks("protocol", {"touch_force": 2.0})
+    wait = next(t for t, s in result.timeline if s == "WAIT")
+    assert breaks and breaks[0][1] == "WAIT" and breaks[0][0] == pytest.approx(wait, abs=1.5e-3)
+    assert result.sim_time_s > wait

@@ -671,7 +671,8 @@ def test_a_press_into_the_table_stops_at_its_break_condition(press_loop: Probe) 
     forces = [np.linalg.norm(w[:3]) for t, w in probe.wrenches[n_wrench:] if t >= t_start + 2.5]
     k_z = DEFAULTS["stiffness"][2]
     sys.stderr.write(f"break condition: stopped {1e3 * (t_event - crossing):.1f} ms after the estimate "
-                     f"crossed 10 N, {held:.1f} N held; without it {np.mean(forces):.1f} N\n")
+                     f"crossed 10 N, {held:.1f} N held; without it {np.mean(forces):.1f} N; event at "
+                     f"{t_event:.3f} s: value {event.value:.4f}, wrench {event.wrench}\n")
     assert np.mean(forces) == pytest.approx(k_z * 0.030, rel=0.15), f"{np.mean(forces):.1f} N"
     assert not probe.bad_cmds
 
