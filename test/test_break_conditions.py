@@ -8,9 +8,15 @@ import pytest
 from eda_ros.controller.eda_controller import BROKEN, CANCELLED, FINISHED, STARTED, EdaController
 from eda_ros.core.control_law import LawConfig
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
-from eda_ros.core.kernels.breaks import BRK_COLUMNS, BRK_FIRED, BRK_SINCE, BRK_START, BRK_VALUE, evaluate_breaks
+from eda_ros.core.kernels.breaks import (
+    BRK_COLUMNS,
+    BRK_FIRED,
+    BRK_SINCE,
+    BRK_START,
+    BRK_VALUE,
+    evaluate_breaks,
+)
 from eda_ros.core.robot_model import RobotModel
-from eda_ros.core.so3 import exp3
 from eda_ros.core.wrench_estimator import ExternalWrenchEstimator
 from eda_ros.primitives import MAX_BREAK_CONDITIONS, BreakCondition, Oscillation, Submovement
 
