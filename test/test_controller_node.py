@@ -653,6 +653,7 @@ def test_a_press_into_the_table_stops_at_its_break_condition(press_loop: Probe) 
     last = probe.states[-1]
     assert 22 in last.broken_submovements and 22 not in last.active_submovements
     held = np.linalg.norm(probe.wrenches[-1][1][:3])
+    x0_depth = surface - x0_end[2]
     assert held < 15.0, f"{held:.1f} N after the break"
     # refused: REJECTED names the field
     bad = Submovement(id=23, duration=1.0, frame="world",
@@ -671,8 +672,9 @@ def test_a_press_into_the_table_stops_at_its_break_condition(press_loop: Probe) 
     forces = [np.linalg.norm(w[:3]) for t, w in probe.wrenches[n_wrench:] if t >= t_start + 2.5]
     k_z = DEFAULTS["stiffness"][2]
     sys.stderr.write(f"break condition: stopped {1e3 * (t_event - crossing):.1f} ms after the estimate "
-                     f"crossed 10 N, {held:.1f} N held; without it {np.mean(forces):.1f} N; event at "
-                     f"{t_event:.3f} s: value {event.value:.4f}, wrench {event.wrench}\n")
+                     f"crossed 10 N, x0 {1e3 * x0_depth:.1f} mm below the surface, {held:.1f} N held; "
+                     f"without it {np.mean(forces):.1f} N; event at {t_event:.3f} s: value "
+                     f"{event.value:.4f}, wrench {event.wrench}\n")
     assert np.mean(forces) == pytest.approx(k_z * 0.030, rel=0.15), f"{np.mean(forces):.1f} N"
     assert not probe.bad_cmds
 
