@@ -252,3 +252,40 @@ def test_integer_parameters_refuse_inf_and_nan_naming_the_key():
         with pytest.raises(ValueError, match="seed: expected an integer"):
             p.validate(bad)
     assert p.validate(7.0) == 7
+
+
+def _obs_broken(t, broken, f=0.0):
+    o = _obs(t, f=f)
+    o.broken_submovements = frozenset(broken)
+    return o
+
+
+def test_search_steps_carry_the_force_condition_and_end_on_the_controller_s_break():
+    seq = _seq()
+    seq.start(_obs(0.0))
+    t, cmds = _run_until(seq, State.SEARCH, 0.0)
+    (step,) = [c for c in cmds if isinstance(c, SendSubmovement)]
+    (cond,) = step.break_conditions
+    assert (cond.type, cond.threshold, cond.axis) == ("force", 15.0, None)
+    # the controller reports breaks: a force observed here does not end the search, the reported break does
+    assert seq.update(_obs_broken(t, (), f=20.0)) == [] and seq.state is State.SEARCH
+    cmds = seq.update(_obs_broken(t + 0.01, (step.id,), f=20.0))
+    assert seq.state is State.ALIGN and Cancel((step.id,)) in cmds
+
+
+def test_an_id_reported_broken_before_its_motion_was_sent_does_not_end_it():
+    """Ids start at 1 in every trial: a controller that ran an earlier trial still lists its broken ids."""
+    seq = _seq()
+    seq.start(_obs(0.0))
+    t, cmds = _run_until(seq, State.SEARCH, 0.0)
+    (step,) = [c for c in cmds if isinstance(c, SendSubmovement)]
+    # the step's id was already listed before it was sent (at the last observation of APPROACH)
+    fresh = _seq()
+    fresh.start(_obs(0.0))
+    t = 0.0
+    while fresh.state is not State.SEARCH:
+        fresh.update(_obs_broken(t, (step.id,)))
+        t += 0.01
+    assert fresh.update(_obs_broken(t, (step.id,), f=5.0)) == [] and fresh.state is State.SEARCH
+    fresh.update(_obs_broken(t + 0.01, (step.id,), f=15.0))  # then the force observed here counts
+    assert fresh.state is State.ALIGN

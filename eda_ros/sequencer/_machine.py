@@ -155,6 +155,8 @@ class SequenceMachine:
         self._next_id = 1
         self._active_sub: int | None = None
         self._osc_id: int | None = None
+        self._broken_seen: frozenset[int] = frozenset()  # the controller's broken ids, last reported
+        self._stale_break = False  # the active submovement's id was reported broken before it was sent
 
     @property
     def done(self) -> bool:
@@ -216,6 +218,7 @@ class SequenceMachine:
     def _submovement(self, t: float, duration: float, **kw: Any) -> SendSubmovement:
         cmd = SendSubmovement(self._new_id(), duration, **kw)
         self._active_sub = cmd.id
+        self._stale_break = cmd.id in self._broken_seen  # an id of an earlier trial on the same controller
         self._busy_until = t + duration
         self._seen_active = False
         self._finished_at = None
@@ -247,9 +250,10 @@ class SequenceMachine:
     def _condition_met(self, obs: Observation, value: float, threshold: float) -> bool:
         """Whether the active submovement's force condition (``value`` >= ``threshold``, the break condition
         it carries) ended it: as the controller reports it (``obs.broken_submovements``), or, where the
-        controller does not report breaks, by the value observed here."""
+        controller does not report breaks or reported the motion's id broken before it was sent (an earlier
+        trial's motion on the same controller), by the value observed here."""
         broken = obs.broken_submovements
-        if broken is None:
+        if broken is None or self._stale_break:
             return value >= threshold
         return self._active_sub is not None and self._active_sub in broken
 
@@ -281,6 +285,8 @@ class SequenceMachine:
         self.max_force = max(self.max_force, force)
         self.depth = self.depth_of(obs.p)
         self._track(obs)
+        if obs.broken_submovements is not None:
+            self._broken_seen = obs.broken_submovements
         timeout = getattr(self.p, self._timeout_key, None)
         if timeout is not None and obs.t - self._t_state > timeout:
             return self._fail("timeout", f"timeout in {self.state.value} after {timeout:g} s", obs)
