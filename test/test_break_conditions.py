@@ -260,3 +260,15 @@ def test_the_protocol_s_touch_ends_on_the_controller_s_break_of_its_move():
     wait = next(t for t, s in result.timeline if s == "WAIT")
     assert breaks and breaks[0][1] == "WAIT" and breaks[0][0] == pytest.approx(wait, abs=1.5e-3)
     assert result.sim_time_s > wait
+
+
+def test_the_external_wrench_is_taken_as_an_array_of_six(robot):
+    ctrl = _controller(robot)
+    ctrl.add_submovement(Submovement(0.0, 1.0, [0.0, 0.0, -0.01], id=3,
+                                     break_conditions=(BreakCondition("force", 10.0),)), 0.0)
+    ro = _force(12.0)
+    ro.setflags(write=False)  # as read from a message: copied, not a second compiled specialization
+    ctrl.step(Q_HOME, np.zeros(7), 0.0, ro)
+    assert [e.id for e in _events(ctrl, BROKEN)] == [3]
+    with pytest.raises(ValueError, match="external_wrench: expected 6 values"):
+        ctrl.step(Q_HOME, np.zeros(7), 0.001, [1.0, 2.0, 3.0])

@@ -87,6 +87,16 @@ class MotionEvent:
     reason: str = ""
 
 
+def _wrench_array(w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``w`` as the writable float64 (6,) array the kernels take (NaN allowed: a wrench not known)."""
+    if type(w) is np.ndarray and w.dtype == np.float64 and w.shape == (6,) and w.flags.writeable:
+        return w
+    a = np.array(w, dtype=np.float64)
+    if a.shape != (6,):
+        raise ValueError(f"external_wrench: expected 6 values [N, Nm], got shape {a.shape}")
+    return a
+
+
 class _Watch:
     """The motions the controller follows for :class:`MotionEvent` s: not yet started, or running."""
 
@@ -397,12 +407,12 @@ class EdaController:
         external_wrench: NDArray[np.float64] | None = None,
     ) -> ControllerOutput:
         """One control step at measured (q [rad], dq [rad/s]) and time ``t`` [s]. ``external_wrench`` (6,)
-        [N, Nm]: the estimated external wrench at the TCP in world axes, a float64 array the break conditions
-        read (None: the last one given; before any, no condition holds)."""
+        [N, Nm]: the estimated external wrench at the TCP in world axes, which the break conditions read
+        (None: the last one given; before any, and where it is not finite, no condition holds)."""
         traj = self._require_active()
         self._t = t
-        if external_wrench is not None:
-            self._wrench = external_wrench
+        if external_wrench is not None and external_wrench is not self._wrench:
+            self._wrench = _wrench_array(external_wrench)
         if t >= self._watch.next_change:
             self._report_changes(t)
         Z = self.impedance_at(t)
