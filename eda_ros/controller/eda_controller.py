@@ -420,7 +420,7 @@ class EdaController:
         out, st, x0, checks = self.law.compute_along(
             q, dq, traj.kernel_inputs(t), Z, self._limit_values, t, traj.condition_rows(), self._wrench
         )
-        if checks.fired:
+        while checks.fired:
             # x0 stops where it is in this step: the broken motions frozen at t, the step computed again
             self._break(traj, t)
             self.law.tau_prev = tau_before

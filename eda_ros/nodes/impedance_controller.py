@@ -455,7 +455,7 @@ class ImpedanceControllerNode(LifecycleNode):
         assert self.ctrl is not None
         if not msg.all and not msg.ids:
             return  # Cancel.msg: empty ids with all = false cancel nothing
-        self.ctrl.cancel(None if msg.all else {int(i) for i in msg.ids}, t)
+        self.ctrl.cancel(None if msg.all else {int(i) for i in msg.ids}, t, "/eda/cancel")
 
     # ----- control
     def _refused(self) -> bool:
