@@ -30,6 +30,7 @@ _FRESH[0] = -1.0
 #: a row of :meth:`VirtualTrajectory.condition_rows`: the motion and the index of its condition
 ConditionOwner = tuple[Submovement | Oscillation, int]
 
+
 class VirtualTrajectory:
     """x0(t): a base pose, submovements that superpose, and oscillations overlaid on top.
 
