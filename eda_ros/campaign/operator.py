@@ -26,6 +26,7 @@ class Operator:
         self.interactive = interactive
         self.out = out
         self.paused = False
+        self.confirmed = False
         self._reason = ""
         self._service: Any = None
         self._node: Any = None
@@ -44,9 +45,17 @@ class Operator:
             self.say(f"campaign paused: {reason}; to resume, {how}run eda-ros campaign --resume")
 
     def resume(self) -> None:
+        """Resume; the operator has seen what paused the campaign, so the next trial starts without
+        checking the robot's pose again (it still waits for the robot to answer)."""
         if self.paused:
             self.paused = False
+            self.confirmed = True
             self.say("campaign resumed")
+
+    def take_confirmation(self) -> bool:
+        """True once after a resume: the operator vouches for the robot's pose."""
+        confirmed, self.confirmed = self.confirmed, False
+        return confirmed
 
     def attach(self, node: Any) -> None:
         """Serve ``/eda/campaign/pause`` on ``node``."""

@@ -26,7 +26,7 @@ from eda_ros.campaign.operator import Operator
 ANSWER_TIMEOUT = 10.0  # [s] wall clock: the robot must answer within this, at start and before a trial
 STATE_SILENCE = 2.0  # [s] wall clock without /eda/controller_state during a trial: a fault
 TRIAL_TIMEOUT = 180.0  # [s] wall clock for one trial's result
-PEG_CLEARANCE = 0.005  # [m] the peg's tip must be this far above the hole entry before a trial
+PEG_CLEARANCE = 0.001  # [m] the peg's tip must be this far above the hole entry before a trial
 HOLE_ENTRY_Z = 0.15  # [m] world z of the hole entry: the primitive_sequencer's hole_position default
 
 
@@ -56,6 +56,7 @@ class RosBackend:
     def __init__(
         self,
         operator: Operator,
+        sequence: str = "protocol",
         answer_timeout: float = ANSWER_TIMEOUT,
         trial_timeout: float = TRIAL_TIMEOUT,
         hole_entry_z: float = HOLE_ENTRY_Z,
@@ -93,9 +94,30 @@ class RosBackend:
                 raise RobotNotAnswering(
                     f"--backend ros: no robot answering within {answer_timeout:g} s: {missing}"
                 )
+            running = self._sequencer_parameter("sequence")
+            if running is not None and running != sequence:
+                raise ValueError(
+                    f"--backend ros: primitive_sequencer runs sequence {running!r}, the campaign "
+                    f"{sequence!r} (start it with -p sequence:={sequence})"
+                )
         except BaseException:
             self.close()
             raise
+
+    def _sequencer_parameter(self, name: str) -> Any:
+        """The running primitive_sequencer's parameter ``name`` (None if it does not answer in time)."""
+        from rclpy.parameter_client import AsyncParameterClient
+
+        client = AsyncParameterClient(self._node, "primitive_sequencer")
+        if not client.wait_for_services(timeout_sec=self.answer_timeout):
+            return None
+        future = client.get_parameters([name])
+        deadline = time.monotonic() + self.answer_timeout
+        while not future.done() and time.monotonic() < deadline:
+            self._spin(0.05)
+        if not future.done() or future.result() is None or not future.result().values:
+            return None
+        return future.result().values[0].string_value
 
     def _on_state(self, msg: Any) -> None:
         self._state = msg
@@ -131,7 +153,7 @@ class RosBackend:
             missing = self._wait_until_answering(self.answer_timeout)
             if not missing:
                 z = float(self._state.x.position.z)
-                if z >= self.hole_entry_z + PEG_CLEARANCE:
+                if z >= self.hole_entry_z + PEG_CLEARANCE or self.operator.take_confirmation():
                     return
                 low = 1e3 * (self.hole_entry_z + PEG_CLEARANCE - z)
                 missing = f"the TCP is at z {1e3 * z:.1f} mm, {low:.1f} mm too low: lift the peg out"

@@ -26,6 +26,7 @@ from eda_ros.learn.space import DEFAULT_CONFIG, STRATEGIES, CampaignConfig
 
 STORE_NAME = "campaign.sqlite"
 PRIOR_NAME = "prior.joblib"  # the prior's model, beside the store of a campaign run with --prior
+ROBOT_LIFT_DISTANCE = 0.175  # [m] the protocol's step 6 on a robot: the authors' application lifts this
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -247,6 +248,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--bags: a replayed trial records no bag")
     sequence = args.sequence or cfg.sequence
     overrides = parse_overrides(args.overrides, sequence, args.params_file)
+    if args.backend == "ros":
+        if sequence != "protocol":
+            raise ValueError(f"--sequence: a campaign on the robot runs the protocol, got {sequence}")
+        # the robot is not reset between trials: step 6 lifts the peg out of the hole for the next START
+        overrides = {"lift_distance": ROBOT_LIFT_DISTANCE, **overrides}
     cfg = effective_config(cfg, overrides, args.strategy, sequence)
     log = pool = None
     if args.log is not None:
@@ -324,7 +330,7 @@ def run(args: argparse.Namespace) -> int:
                 from eda_ros.campaign.ros_backend import RosBackend
 
                 interactive = sys.stdin is not None and sys.stdin.isatty()
-                backend = RosBackend(Operator(interactive, args.confirm_first))
+                backend = RosBackend(Operator(interactive, args.confirm_first), cfg.sequence)
             else:
                 backend = make_backend(
                     args.backend, min(workers, strategy.total - done), args.ray_address
