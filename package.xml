@@ -20,6 +20,10 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>eda_ros_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <!-- launch/*.launch.py (ros2 launch eda_ros sim.launch.py) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -54,6 +54,9 @@ def _data_files() -> list[tuple[str, list[str]]]:
     configs = sorted(glob.glob("config/*.yaml") + glob.glob("config/*.rviz") + glob.glob("config/*.json"))
     if configs:
         files.append(("share/" + PACKAGE + "/config", configs))
+    launch_files = sorted(glob.glob("launch/*.launch.py"))  # ros2 launch eda_ros <file>
+    if launch_files:
+        files.append(("share/" + PACKAGE + "/launch", launch_files))
     return files
 
 

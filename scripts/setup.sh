@@ -169,7 +169,7 @@ fingerprint() {
   cd "$ROOT"
   {
     echo "tf2_msgs from: ${SYSTEM_TF2_MSGS:-interfaces/tf2_msgs}"
-    find setup.py setup.cfg bin package.xml colcon_defaults.yaml resource config eda_ros_msgs interfaces eda_ros sim_bridge \
+    find setup.py setup.cfg bin package.xml colcon_defaults.yaml resource config launch eda_ros_msgs interfaces eda_ros sim_bridge \
       -path '*/__pycache__' -prune -o -type f -printf '%p %s %T@\n' 2>/dev/null || true
   } | LC_ALL=C sort | sha256sum | awk '{print $1}'
 }

@@ -28,6 +28,7 @@ STATE_SILENCE = 2.0  # [s] wall clock without /eda/controller_state during a tri
 TRIAL_TIMEOUT = 180.0  # [s] wall clock for one trial's result
 PEG_CLEARANCE = 0.001  # [m] the peg's tip must be this far above the hole entry before a trial
 HOLE_ENTRY_Z = 0.15  # [m] world z of the hole entry: the primitive_sequencer's hole_position default
+FINAL_STATES = ("", "IDLE", "SUCCEEDED", "FAILED")  # sequencer states in which no trial runs
 
 
 class RobotNotAnswering(ValueError):
@@ -68,7 +69,7 @@ class RosBackend:
         from rclpy.signals import SignalHandlerOptions
 
         from eda_ros_msgs.action import Assemble
-        from eda_ros_msgs.msg import ControllerState
+        from eda_ros_msgs.msg import ControllerState, SequencerState
 
         self.operator = operator
         self.answer_timeout = answer_timeout
@@ -85,6 +86,8 @@ class RosBackend:
         self._state: Any = None
         self._state_wall = -math.inf
         self._node.create_subscription(ControllerState, "/eda/controller_state", self._on_state, 10)
+        self._sequencer: tuple[str, float] = ("", -math.inf)  # newest /eda/sequencer/state, wall time
+        self._node.create_subscription(SequencerState, "/eda/sequencer/state", self._on_sequencer, 10)
         self._client = ActionClient(self._node, Assemble, "/eda/assemble")
         self._assemble = Assemble
         self.operator.attach(self._node)
@@ -119,6 +122,15 @@ class RosBackend:
             return None
         return future.result().values[0].string_value
 
+    def _on_sequencer(self, msg: Any) -> None:
+        self._sequencer = (str(msg.state), time.monotonic())
+
+    def _trial_in_progress(self) -> bool:
+        """primitive_sequencer is running a goal (one this campaign did not send: left by a campaign that
+        was killed): its state is neither final nor silent."""
+        state, wall = self._sequencer
+        return state not in FINAL_STATES and time.monotonic() - wall < STATE_SILENCE
+
     def _on_state(self, msg: Any) -> None:
         self._state = msg
         self._state_wall = time.monotonic()
@@ -148,6 +160,11 @@ class RosBackend:
 
     def _ready_for_a_trial(self) -> None:
         """Wait (pausing the campaign, saying why) until the robot answers and the peg is out of the hole."""
+        if self._trial_in_progress():
+            self.operator.say("waiting for the trial in progress on the robot to end")
+            deadline = time.monotonic() + self.trial_timeout
+            while self._trial_in_progress() and time.monotonic() < deadline:
+                self._spin(0.1)
         while True:
             self.operator.wait_while_paused(self._spin)
             missing = self._wait_until_answering(self.answer_timeout)

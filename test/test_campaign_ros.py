@@ -1,0 +1,202 @@
+"""eda-ros campaign --backend ros: the campaign protocol trial after trial over DDS, through the nodes that
+the real ``ros2 launch`` of launch/sim.launch.py starts (sim_bridge under the kuka_drivers profile).
+
+The launch tools (launch, launch_ros, ros2launch, ros2cli) are not on PyPI: the fixture installs the
+upstream sources of ../shared/tools/ros2-python into build/ros2_tools once (~4 min on a fresh checkout)
+and builds their composition_interfaces with colcon.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import REPO_ROOT, RosProcess
+
+from eda_ros.cli import main
+from eda_ros.learn import CampaignConfig
+
+TOOLS_SOURCE = REPO_ROOT.parent / "shared" / "tools" / "ros2-python"
+TOOLS = REPO_ROOT / "build" / "ros2_tools"
+DEFERRED_FIX = REPO_ROOT / "test" / "interfaces" / "drop_missing_include_dirs_deferred.cmake"
+LIMIT = 5
+
+
+def _tools_hash() -> str:
+    h = hashlib.sha256()
+    for path in sorted(TOOLS_SOURCE.rglob("*")):
+        if path.is_file():
+            h.update(str(path.relative_to(TOOLS_SOURCE)).encode() + b"\0" + str(path.stat().st_size).encode())
+    return h.hexdigest()
+
+
+@pytest.fixture(scope="session")
+def launch_env() -> dict[str, str]:
+    """The environment in which ``ros2 launch`` runs: the upstream tools and composition_interfaces."""
+    if not (TOOLS_SOURCE / "install.sh").is_file():
+        pytest.fail(f"{TOOLS_SOURCE}: the ROS 2 launch sources are missing (../shared/tools/ros2-python)")
+    python, install = TOOLS / "python", TOOLS / "install"
+    TOOLS.mkdir(parents=True, exist_ok=True)
+    stamp = TOOLS / "source.sha256"
+    with open(TOOLS / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not stamp.is_file() or stamp.read_text() != _tools_hash():
+            env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+            done = subprocess.run(["bash", str(TOOLS_SOURCE / "install.sh"), "--target", str(python)],
+                                  env=env, capture_output=True, text=True, timeout=1500)
+            assert done.returncode == 0, f"installing the launch tools failed:\n{done.stderr[-5000:]}"
+            cmd = [str(Path(sys.executable).parent / "colcon"), "--log-base", str(TOOLS / "log"), "build",
+                   "--base-paths", str(TOOLS_SOURCE / "composition_interfaces"), "--merge-install",
+                   "--install-base", str(install), "--build-base", str(TOOLS / "build"), "--cmake-args",
+                   f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF",
+                   f"-DCMAKE_PROJECT_INCLUDE={DEFERRED_FIX}"]
+            done = subprocess.run(cmd, env=dict(os.environ, CMAKE_PREFIX_PATH=sys.prefix),
+                                  capture_output=True, text=True, timeout=900)
+            assert done.returncode == 0, f"building composition_interfaces failed:\n{done.stdout[-5000:]}"
+            stamp.write_text(_tools_hash())
+
+    def prepend(var: str, *paths: Path) -> str:
+        return os.pathsep.join([*map(str, paths), *filter(None, [os.environ.get(var)])])
+
+    return {
+        "PYTHONPATH": prepend("PYTHONPATH", python, install / "lib" / "python3.11" / "site-packages"),
+        "PATH": prepend("PATH", python / "bin", Path(sys.executable).parent),
+        "AMENT_PREFIX_PATH": prepend("AMENT_PREFIX_PATH", install, Path(sys.prefix)),
+        "LD_LIBRARY_PATH": prepend("LD_LIBRARY_PATH", install / "lib"),
+    }
+
+
+def _campaign(out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "eda_ros.cli", "campaign", "--shape", "square", "--backend", "ros",
+            "--robot-profile", "kuka_drivers", "--out", str(out), "--limit", str(LIMIT), *extra]
+
+
+def _count(db: Path, table: str = "trials") -> int:
+    try:
+        con = sqlite3.connect(db)
+        try:
+            return int(con.execute(f"SELECT COUNT(*) FROM {table}").fetchone()[0])
+        finally:
+            con.close()
+    except sqlite3.OperationalError:  # not created yet
+        return 0
+
+
+def _wait(cond: object, proc: subprocess.Popen[bytes], what: str, timeout: float = 300.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():  # type: ignore[operator]
+        assert proc.poll() is None, f"the campaign exited ({proc.returncode}) before {what}"
+        assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
+        time.sleep(0.2)
+
+
+def _controller_pids(launch: RosProcess) -> list[int]:
+    ps = subprocess.run(["ps", "-ww", "-o", "pid=,args=", "-g", str(launch.pid)],
+                        capture_output=True, text=True)
+    return [int(line.split()[0]) for line in ps.stdout.splitlines()
+            if "impedance_controller" in line and "__node:=impedance_controller" in line]
+
+
+@pytest.mark.slow  # real nodes over DDS, started by ros2 launch
+@pytest.mark.timeout(1800)
+def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
+    tmp_path: Path, launch_env: dict[str, str]
+) -> None:
+    ros2 = Path(launch_env["PATH"].split(os.pathsep)[0]) / "ros2"
+    launch = RosProcess([sys.executable, str(ros2), "launch", "eda_ros", "sim.launch.py",
+                         "robot_profile:=kuka_drivers"], launch_env, REPO_ROOT, "sim_launch")
+    out = tmp_path / "robot"
+    db = out / "campaign.sqlite"
+    env = dict(os.environ, **launch_env)
+    try:
+        launch.wait_for_output(r"commanding: x0 set to the measured TCP pose", timeout=180.0)
+        # 1. SIGKILL the campaign during its third trial; re-running completes every key once
+        proc = subprocess.Popen(_campaign(out), cwd=REPO_ROOT, env=env, start_new_session=True,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        try:
+            _wait(lambda: _count(db) >= 2, proc, "two trials")
+            time.sleep(3.0)  # into the third trial
+        finally:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        assert _count(db) == 2
+        # 2. kill the controller during a trial: the launch file respawns it, the trial is a fault
+        proc = subprocess.Popen(_campaign(out), cwd=REPO_ROOT, env=env, start_new_session=True,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        try:
+            _wait(lambda: _count(db) >= 3, proc, "the third trial")  # run again after the kill
+            time.sleep(6.0)  # into the fourth trial
+            pids = _controller_pids(launch)
+            assert len(pids) == 1, pids
+            os.kill(pids[0], signal.SIGKILL)
+            stdout, _ = proc.communicate(timeout=900)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+        text = stdout.decode(errors="replace")
+        assert proc.returncode == 0, text
+        assert "faulted attempts stored as faults" in text, text
+    finally:
+        launch.stop()
+        output = launch.output()
+        launch.close()
+    assert output.count("[impedance_controller-2]: process started") >= 2, "the controller was not respawned"
+    cfg = CampaignConfig.from_yaml()
+    con = sqlite3.connect(db)
+    try:
+        keys = [(int(c), int(s)) for c, s in con.execute("SELECT cell, sample FROM trials")]
+        reasons = [str(r) for (r,) in con.execute("SELECT reason FROM trials")]
+        faults = con.execute("SELECT cell, sample, reason FROM faults").fetchall()
+    finally:
+        con.close()
+    assert sorted(keys) == sorted(cfg.keys(LIMIT)) and len(set(keys)) == LIMIT  # each key once
+    assert faults and all("controller_state" in r or "watchdog" in r for _, _, r in faults), faults
+    # a fault is never an outcome: the stored reasons are the task's own
+    assert not any("controller_state" in r or "watchdog" in r or "cancelled" in r for r in reasons), reasons
+    assert all((c, s) in keys for c, s, _ in faults)  # each faulted key ran again
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--backend", "ros", "--workers", "2"], "one trial at a time"),
+        (["--backend", "ros", "--robot-profile", "no_such_robot"], "no_such_robot"),
+        (["--backend", "ros", "--sequence", "algorithm1"], "runs the protocol"),
+        (["--robot-profile", "kuka_drivers"], "only with --backend ros"),
+        (["--backend", "ros", "--bags", "BAGS"], "trial_recorder"),
+    ],
+)
+def test_bad_robot_campaign_input_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], message: str
+) -> None:
+    argv = ["campaign", "--shape", "square", "--out", str(tmp_path / "c"),
+            *[str(tmp_path / "b") if a == "BAGS" else a for a in args]]
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "c" / "campaign.sqlite").exists()
+
+
+@pytest.mark.timeout(120)
+def test_no_robot_answering_and_no_campaign_to_pause(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    t0 = time.monotonic()
+    assert main(["campaign", "--shape", "square", "--backend", "ros", "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert "no robot answering within 10 s" in err and "/eda/assemble" in err, err
+    assert time.monotonic() - t0 < 60.0
+    con = sqlite3.connect(tmp_path / "c" / "campaign.sqlite")
+    try:
+        assert con.execute("SELECT COUNT(*) FROM trials").fetchone()[0] == 0  # nothing stored
+    finally:
+        con.close()
+    assert main(["campaign", "--pause"]) == 2
+    assert "no campaign is running" in capsys.readouterr().err
