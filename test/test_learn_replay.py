@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
+from eda_ros.campaign.replay_backend import ReplayBackend
 from eda_ros.cli import main
 from eda_ros.learn import CampaignConfig, CampaignStore
 from eda_ros.learn.pool import Pool
@@ -291,3 +292,46 @@ def test_fingerprint_ranks_a_real_log_with_the_stores_classifier(
     assert figures["right"]["trials"] == N_LOG and figures["right"]["top"] == 50
     assert main(["fingerprint", str(right), "--real-log", str(right)]) == 2
     assert "is not one" in capsys.readouterr().err
+
+
+class _FaultyReplay(ReplayBackend):
+    """The replay robot, whose trials of ``faulty`` keys fault ``times`` times before they run."""
+
+    def __init__(self, log: ReplayLog, faulty: dict[tuple[int, int], int]) -> None:
+        super().__init__(log)
+        self.faulty = dict(faulty)
+
+    def wait(self) -> list[tuple[int, int, dict[str, object]]]:
+        cell, sample, row = super().wait()[0]
+        if self.faulty.get((cell, sample), 0) > 0:
+            self.faulty[(cell, sample)] -= 1
+            return [(cell, sample, {"fault": "the controller's watchdog tripped"})]
+        return [(cell, sample, row)]
+
+
+def test_a_fault_is_stored_apart_run_again_and_never_learned(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from eda_ros.campaign.driver import run_campaign
+    from eda_ros.campaign.strategy import GridStrategy
+    from eda_ros.learn.data import load_dataset
+
+    cfg = CampaignConfig.from_yaml()
+    log = ReplayLog.load(_write_log(tmp_path / "real.tsv", n=40), cfg)
+    pool = log.pool(cfg.seed)
+    first, second = pool.keys[0], pool.keys[1]
+    (tmp_path / "camp").mkdir()
+    store = CampaignStore(tmp_path / "camp" / "campaign.sqlite", cfg, "square")
+    backend = _FaultyReplay(log, {first: 1, second: 5})
+    summary = run_campaign(cfg, "square", {"align_stiffness": [0.0] * 6, "align_damping": [0.0] * 6},
+                           store, GridStrategy(cfg, 10, pool), backend, progress=False, pool=pool, retries=2)
+    assert summary.faulted == 1 + 3 and summary.skipped == [second]
+    keys = store.done_keys()
+    assert first in keys and second not in keys and len(keys) == 9
+    assert [f[:2] for f in store.faults()] == [first, second, second, second]
+    store.close()
+    assert len(load_dataset(tmp_path / "camp")) == 9  # what learns reads outcomes only
+    from eda_ros.commands.campaign import status
+
+    text = status(tmp_path / "camp")
+    assert "4 faulted attempts (1 keys without an outcome yet)" in text, text
