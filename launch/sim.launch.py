@@ -1,20 +1,22 @@
 """The simulated robot and every eda_ros node: ``ros2 launch eda_ros sim.launch.py [ARG:=VALUE ...]``.
 
-Starts ``sim_bridge`` (PyBullet iiwa 14 under ``robot_profile``), ``impedance_controller``,
-``primitive_sequencer`` (running ``sequence``), ``trial_recorder`` (``record:=true``) and
-``trial_visualizer`` (``use_visualizer:=true``). The controller is respawned when it dies, as a driver
-would be restarted. With ``calibrated:=true`` the simulator runs the campaign's calibrated drive and
-peg friction (the ``simulator:`` of config/campaign.yaml), the physics of ``eda-ros campaign``.
+Starts ``sim_bridge`` (PyBullet iiwa 14 speaking the interfaces of ``robot_profile``) and includes
+``robot.launch.py`` for the nodes beside it (``impedance_controller``, respawned when it dies as a
+driver would be restarted; ``primitive_sequencer`` running ``sequence``; ``trial_recorder`` with
+``record:=true``; ``trial_visualizer`` with ``use_visualizer:=true``). With ``calibrated:=true`` the
+simulator runs the campaign's calibrated drive and peg friction (the ``simulator:`` of
+config/campaign.yaml), the physics of ``eda-ros campaign``.
 Arguments: ``ros2 launch eda_ros sim.launch.py --show-args``.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from launch import LaunchContext, LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.conditions import IfCondition
+from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription, OpaqueFunction
+from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -29,44 +31,33 @@ ARGUMENTS = {
     "record": ("false", "start trial_recorder (one rosbag2 bag per trial)"),
     "bag_dir": ("bags", "trial_recorder's output directory"),
 }
+# the nodes beside the robot, in the simulated robot's place
+ROBOT_LAUNCH = Path(__file__).resolve().parent / "robot.launch.py"
 
 
-def _nodes(context: LaunchContext, *_: Any) -> list[Node]:
-    from eda_ros.sequencer import SEQUENCES
-
-    arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
-    if arg["sequence"] not in SEQUENCES:
-        raise ValueError(f"sequence: must be one of {', '.join(SEQUENCES)}, got {arg['sequence']!r}")
-    if arg["calibrated"] not in ("true", "false"):
-        raise ValueError(f"calibrated: must be true or false, got {arg['calibrated']!r}")
+def _simulator(context: LaunchContext, *_: Any) -> list[Node]:
+    calibrated = LaunchConfiguration("calibrated").perform(context)
+    if calibrated not in ("true", "false"):
+        raise ValueError(f"calibrated: must be true or false, got {calibrated!r}")
     simulator: dict[str, Any] = {}
-    if arg["calibrated"] == "true":
+    if calibrated == "true":
         from eda_ros.learn.space import CampaignConfig
 
         simulator = dict(CampaignConfig.from_yaml().simulator)
-    controller = dict(SEQUENCES[arg["sequence"]][0].CONTROLLER_VALUES)
-    profile = arg["robot_profile"]
-    return [
-        Node(package="eda_ros", executable="sim_bridge", name="sim_bridge", output="screen",
-             parameters=[{"mode": arg["mode"], "workpiece": arg["shape"], "robot_profile": profile,
-                          **simulator}]),
-        Node(package="eda_ros", executable="impedance_controller", name="impedance_controller",
-             output="screen", respawn=True, respawn_delay=1.0,
-             parameters=[{"mode": arg["mode"], "robot_profile": profile, **controller}]),
-        Node(package="eda_ros", executable="primitive_sequencer", name="primitive_sequencer",
-             output="screen", parameters=[{"shape": arg["shape"], "sequence": arg["sequence"]}]),
-        Node(package="eda_ros", executable="trial_recorder", name="trial_recorder", output="screen",
-             condition=IfCondition(LaunchConfiguration("record")),
-             parameters=[{"output_dir": arg["bag_dir"], "robot_profile": profile}]),
-        Node(package="eda_ros", executable="trial_visualizer", name="trial_visualizer", output="screen",
-             condition=IfCondition(LaunchConfiguration("use_visualizer")),
-             parameters=[{"workpiece": arg["shape"]}]),
-    ]
+    arg = {name: LaunchConfiguration(name).perform(context) for name in ("mode", "shape", "robot_profile")}
+    return [Node(package="eda_ros", executable="sim_bridge", name="sim_bridge", output="screen",
+                 parameters=[{"mode": arg["mode"], "workpiece": arg["shape"],
+                              "robot_profile": arg["robot_profile"], **simulator}])]
 
 
 def generate_launch_description() -> LaunchDescription:
+    passed = ("robot_profile", "shape", "sequence", "mode", "use_visualizer", "record", "bag_dir")
     return LaunchDescription(
         [DeclareLaunchArgument(name, default_value=default, description=doc)
          for name, (default, doc) in ARGUMENTS.items()]
-        + [OpaqueFunction(function=_nodes)]
+        + [OpaqueFunction(function=_simulator),
+           IncludeLaunchDescription(
+               PythonLaunchDescriptionSource(str(ROBOT_LAUNCH)),
+               launch_arguments={**{n: LaunchConfiguration(n) for n in passed}, "respawn": "true"}.items(),
+           )]
     )
