@@ -90,12 +90,14 @@ def _count(db: Path, table: str = "trials") -> int:
         return 0
 
 
-def _wait(cond: object, proc: subprocess.Popen[bytes], what: str, timeout: float = 300.0) -> None:
+def _wait(
+    cond: object, proc: subprocess.Popen[bytes], what: str, timeout: float = 300.0, poll: float = 0.2
+) -> None:
     deadline = time.monotonic() + timeout
     while not cond():  # type: ignore[operator]
         assert proc.poll() is None, f"the campaign exited ({proc.returncode}) before {what}"
         assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
-        time.sleep(0.2)
+        time.sleep(poll)
 
 
 def _controller_pids(launch: RosProcess) -> list[int]:
@@ -132,12 +134,14 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
         proc = subprocess.Popen(_campaign(out), cwd=REPO_ROOT, env=env, start_new_session=True,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         try:
-            _wait(lambda: _count(db) >= 3, proc, "the third trial")  # run again after the kill
-            time.sleep(6.0)  # into the fourth trial
+            _wait(lambda: _count(db) >= 3, proc, "the third trial", poll=0.02)  # run again after the kill
+            # into the fourth trial's START, the peg above the workpiece: a fault later, with the peg in
+            # the hole, pauses the campaign for the operator, as it must on a robot
+            time.sleep(0.8)
             pids = _controller_pids(launch)
             assert len(pids) == 1, pids
             os.kill(pids[0], signal.SIGKILL)
-            stdout, _ = proc.communicate(timeout=900)
+            stdout, _ = proc.communicate(timeout=600)
         finally:
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)

@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 import rclpy
 from action_msgs.msg import GoalStatus
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -49,6 +49,7 @@ class FakeController:
                 (Oscillation, "/eda/oscillation"),
                 (CartesianImpedance, "/eda/impedance"),
                 (Cancel, "/eda/cancel"),
+                (PoseStamped, "/eda/virtual_trajectory"),
             )
         ]
         self.client = ActionClient(self.node, Assemble, "/eda/assemble")

@@ -82,7 +82,7 @@ class ActiveStrategy:
 
     def next_batch(self, store: CampaignStore, workers: int) -> list[Key]:
         stored = store.closed_keys()
-        room = self.total - len(stored)
+        room = self.total - len(store.done_keys())
         if room <= 0:
             return []
         if len(stored) < self.n_initial:
@@ -143,14 +143,14 @@ class RobotActiveStrategy:
         return fit(self.U[rows], np.asarray(y, dtype=np.float64), self._prior_at(rows))
 
     def next_batch(self, store: CampaignStore, workers: int) -> list[Key]:
-        stored = store.closed_keys()
-        if len(stored) >= self.total:
+        done, closed = store.done_keys(), store.closed_keys()
+        if len(done) >= self.total:
             return []
-        first = [k for k in self.initial if k not in stored]
-        if first and len(stored) < len(self.initial):
+        first = [k for k in self.initial if k not in closed]
+        if first and len(done) < len(self.initial):
             return first[:1]
         keys, _, y = store.labelled(in_run_order=True)
-        left = [i for i, k in enumerate(self.pool.keys) if k not in stored]
+        left = [i for i, k in enumerate(self.pool.keys) if k not in closed]
         if not left:
             return []
         model = self.model(keys, y)
