@@ -9,12 +9,22 @@ from the trials' mean wall time per worker (steady state), and from their mean C
 time a worker waited for a core). The first shape runs again with one
 worker for the scaling. The machine may be shared: the load average is printed with the figures, and
 ratios are only comparable within one run.
+
+``--vs DIR`` compares with another checkout (its ``.venv``, else the python on PATH): the same keys,
+shapes and workers, this checkout and DIR in turns (``--pairs`` times each, each run a process of its
+own: ``bench/campaign_throughput.py --no-scaling`` of either), and prints per shape the run times' min,
+median and max of both, and the ratio DIR / this per pair (min, median, max): above 1, this checkout is
+faster.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -73,6 +83,48 @@ def report(label: str, n: int, workers: int, m: dict[str, float], full: int) -> 
     return rate
 
 
+RUN_TIME = re.compile(r"^(\w+): (\d+) trials, \d+ workers: start-up ([\d.]+) s, run ([\d.]+) s", re.M)
+
+
+def python_of(checkout: Path) -> str:
+    """The interpreter of ``checkout``: its .venv's python, else this one."""
+    venv = checkout / ".venv" / "bin" / "python"
+    return str(venv) if venv.exists() else sys.executable
+
+
+def run_times(checkout: Path, args: list[str]) -> dict[str, float]:
+    """Start-up + run time [s] per shape of one process of ``checkout``'s bench/campaign_throughput.py."""
+    cmd = [python_of(checkout), str(checkout / "bench" / "campaign_throughput.py"), *args, "--no-scaling"]
+    proc = subprocess.run(cmd, cwd=checkout, capture_output=True, text=True, check=False)
+    found = {m[1]: float(m[3]) + float(m[4]) for m in RUN_TIME.finditer(proc.stdout)}
+    if proc.returncode != 0 or not found:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stdout}{proc.stderr}")
+    return found
+
+
+def compare(other: Path, pairs: int, args: list[str], shapes: list[str]) -> None:
+    """``pairs`` runs of this checkout and of ``other`` in turns; per shape min / median / max of both and
+    of the ratio other / this per pair."""
+    here = Path(__file__).resolve().parent.parent
+    ours: dict[str, list[float]] = {s: [] for s in shapes}
+    theirs: dict[str, list[float]] = {s: [] for s in shapes}
+    for k in range(pairs):
+        order = ((here, ours), (other, theirs)) if k % 2 == 0 else ((other, theirs), (here, ours))
+        for checkout, into in order:
+            for shape, v in run_times(checkout, args).items():
+                into[shape].append(v)
+        print(f"pair {k + 1}: " + ", ".join(f"{s} {ours[s][-1]:.1f} s vs {theirs[s][-1]:.1f} s" for s in shapes),
+              flush=True)
+
+    def mmm(v: list[float], fmt: str) -> str:
+        return f"min {min(v):{fmt}}, median {statistics.median(v):{fmt}}, max {max(v):{fmt}}"
+
+    for s in shapes:
+        ratios = [b / a for a, b in zip(ours[s], theirs[s], strict=True)]
+        print(f"{s}: this checkout {mmm(ours[s], '.1f')} s; {other}: {mmm(theirs[s], '.1f')} s; "
+              f"ratio {other.name} / this {mmm(ratios, '.2f')} ({pairs} pairs)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--trials", type=int, default=8, help="trials per measurement (default 8)")
@@ -81,7 +133,20 @@ def main() -> None:
     ap.add_argument("--backend", choices=SIMULATION_BACKENDS, default="local")
     ap.add_argument("--no-scaling", action="store_true", help="skip the one-worker run")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--vs", type=Path, metavar="DIR", help="another checkout to compare with, in turns")
+    ap.add_argument("--pairs", type=int, default=5, help="runs of each checkout with --vs (default 5)")
     args = ap.parse_args()
+    if args.vs is not None:
+        if args.pairs < 1:
+            ap.error(f"--pairs: at least 1, got {args.pairs}")
+        if not (args.vs / "bench" / "campaign_throughput.py").exists():
+            ap.error(f"--vs: {args.vs} has no bench/campaign_throughput.py")
+        passed = ["--trials", str(args.trials), "--workers", str(args.workers), "--backend", args.backend,
+                  "--shapes", *args.shapes, *(f"--set={o}" for o in args.overrides)]
+        print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores")
+        compare(args.vs.resolve(), args.pairs, passed, args.shapes)
+        print(f"load average {os.getloadavg()[0]:.2f} at the end")
+        return
     overrides = parse_overrides(args.overrides, CampaignConfig.from_yaml().sequence)
     full = CampaignConfig.from_yaml().n_trials
     print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores, backend {args.backend}")

@@ -1,14 +1,16 @@
 """Benchmark: real-time factor (sim time / wall time) of the in-process lockstep trial, per workpiece.
 
-Run: python bench/trial_speed.py [--shapes square hexagon ...] [--no-breakdown] [--sequence protocol]
-     [--set KEY=VALUE ...] [--calibrated] [--sim KEY=VALUE ...]
-Each shape runs ``run_trial(TrialSpec(shape))`` once (``--sequence``: Algorithm 1 by default; ``--set``:
+Run: python bench/trial_speed.py [--shapes square hexagon ...] [--no-breakdown]
+     [--sequence algorithm1 protocol] [--set KEY=VALUE ...] [--calibrated] [--sim KEY=VALUE ...]
+Each shape runs ``run_trial(TrialSpec(shape))`` once per sequence (``--sequence``: one or more, Algorithm 1
+by default; ``--set``:
 the sequence's parameters, defaults otherwise; ``--calibrated``: the campaign's drive and peg friction,
 to measure what it costs; ``--sim``: other simulator settings), on one SimWorld kept for all shapes (as a
 campaign worker does) after a 10 ms warm-up trial (compiled kernels loaded, URDF built). The per-step
 breakdown wraps the runner's calls (physics step, joint-state read, estimator, controller, sequencer)
 with perf_counter in this process only; the wrappers themselves cost well under 1 us per call, and
-``--no-breakdown`` runs without them. The machine may be shared: the
+``--no-breakdown`` runs without them. ``trial/physics`` is the trial's wall time per step over the
+physics step's: what the controller, estimator, sequencer and loop add to the simulator. The machine may be shared: the
 load average is printed with the figures, and the column ``stolen`` is the share of the run's CPU time
 the hypervisor gave to other guests (``steal`` of /proc/stat, on the cores this process may use); ratios
 are only comparable within one run.
@@ -89,19 +91,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shapes", nargs="+", default=list(SHAPES), choices=SHAPES)
     parser.add_argument("--no-breakdown", action="store_true", help="run without the per-call timers")
-    parser.add_argument("--sequence", choices=tuple(SEQUENCES), default="algorithm1")
+    parser.add_argument("--sequence", nargs="+", choices=tuple(SEQUENCES), default=["algorithm1"])
     add_overrides(parser)
     add_sim_settings(parser)
     args = parser.parse_args()
     print(f"load average before (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     rows = []
     config = sim_config(args.sim_settings, args.calibrated)
-    print(f"sequence {args.sequence}; drive friction {list(config.joint_coulomb_friction)} Nm")
+    print(f"sequences {' '.join(args.sequence)}; drive friction {list(config.joint_coulomb_friction)} Nm")
     world = SimWorld(config)  # one world for all trials, as a campaign worker keeps it
-    overrides = parse_overrides(args.overrides, args.sequence, args.params_file)
-    for shape in args.shapes:
-        spec = TrialSpec(shape, sequence=args.sequence, overrides=overrides)
-        warm = TrialSpec(shape, sequence=args.sequence, overrides=overrides, max_sim_time=0.01)
+    for sequence, shape in ((q, s) for q in args.sequence for s in args.shapes):
+        overrides = parse_overrides(args.overrides, sequence, args.params_file)
+        spec = TrialSpec(shape, sequence=sequence, overrides=overrides)
+        warm = TrialSpec(shape, sequence=sequence, overrides=overrides, max_sim_time=0.01)
         run_trial(warm, world=world)  # warm-up: load kernels, build URDF
         totals: dict[str, float] = {}
         cpu0 = cpu_jiffies()
@@ -114,27 +116,28 @@ def main() -> None:
         wall = time.perf_counter() - t0
         cpu1 = cpu_jiffies()
         stolen = (cpu1[0] - cpu0[0]) / max(1, cpu1[1] - cpu0[1])
-        rows.append((shape, res, wall, totals, stolen))
+        rows.append((f"{shape} {sequence[:5]}", res, wall, totals, stolen))
     print()
-    header = f"{'shape':10} {'sim_time_s':>10} {'wall_time_s':>11} {'ratio':>7} {'steps':>7} {'us/step':>8}"
+    header = f"{'trial':16} {'sim_time_s':>10} {'wall_time_s':>11} {'ratio':>7} {'steps':>7} {'us/step':>8}"
     print(header + f" {'stolen':>7}  outcome")
     for shape, res, wall, _, stolen in rows:
         steps = max(1, round(res.sim_time_s * 1000.0))
         outcome = f"{'success' if res.success else 'failure'}, depth {res.final_depth_mm:.3f} mm"
         print(
-            f"{shape:10} {res.sim_time_s:10.3f} {wall:11.3f} {res.sim_time_s / wall:7.2f} {steps:7d} "
+            f"{shape:16} {res.sim_time_s:10.3f} {wall:11.3f} {res.sim_time_s / wall:7.2f} {steps:7d} "
             f"{1e6 * wall / steps:8.1f} {100.0 * stolen:6.1f}%  {outcome}"
         )
     if not args.no_breakdown:
         labels = [label for label, _, _ in PARTS] + ["other"]
         print()
         print("per-step breakdown [us/step] ('other': the runner's own loop and the world reset):")
-        print(f"{'shape':10} " + " ".join(f"{label:>11}" for label in labels))
+        print(f"{'trial':16} " + " ".join(f"{label:>11}" for label in labels) + "  trial/physics")
         for shape, res, wall, totals, _ in rows:
             steps = max(1, round(res.sim_time_s * 1000.0))
             other = wall - sum(totals.values())
             vals = [totals[label] for label, _, _ in PARTS] + [other]
-            print(f"{shape:10} " + " ".join(f"{1e6 * v / steps:11.1f}" for v in vals))
+            ratio = wall / max(totals["physics"], 1e-12)
+            print(f"{shape:16} " + " ".join(f"{1e6 * v / steps:11.1f}" for v in vals) + f"  {ratio:13.2f}")
     print()
     print(f"load average after (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print("goal: ratio >= 10 for square and hexagon, >= 4 for circle")

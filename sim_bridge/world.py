@@ -6,12 +6,14 @@ z up). One ``step(tau)`` applies the joint torques for one physics step of ``Sim
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import math
 import os
 import struct
 import tempfile
 import zlib
+from dataclasses import dataclass
 from operator import itemgetter
 from pathlib import Path
 from typing import Any
@@ -58,6 +60,22 @@ _JOINT_POSITION, _JOINT_VELOCITY, _MOTOR_TORQUE = itemgetter(0), itemgetter(1), 
 # multibodies: as rigid bodies their chamfer edges were found 0.16 mm off (test_sim_world.py).
 _STATIC: dict[str, Any] = {"useMaximalCoordinates": True}
 _CONTACT_DISTANCE = itemgetter(8)  # field of pb.getContactPoints [m], negative = penetration
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """A snapshot of a :class:`SimWorld` between two steps (:meth:`SimWorld.save_state`): PyBullet's
+    in-memory state ``bullet_id`` of the world built by reset number ``generation``, and the world's own
+    per-step values (joint state, torques, step count, penetration, the sensor noise generator)."""
+
+    generation: int
+    bullet_id: int
+    values: dict[str, Any]
+
+
+# the attributes of SimWorld that change from step to step (the rest is set by reset)
+_STEP_ATTRIBUTES = ("_q", "_dq", "_friction", "_tau_measured", "_tau_applied", "_clamped", "_n_steps",
+                    "_max_pen")
 
 
 def _trial_draw(seed: int, stream: int, spread: float) -> float:
@@ -181,6 +199,7 @@ class SimWorld:
         self.friction_factor = 1.0
         self._hole_pos = np.zeros(3)
         self._hole_rot = np.eye(3)
+        self._generation = 0  # counts the resets: a WorldState restores only into its own build
 
     def close(self) -> None:
         """Disconnect the PyBullet client (idempotent)."""
@@ -225,6 +244,7 @@ class SimWorld:
         wp = self.workpieces[workpiece]
         cfg = self.config
         cid = self._cid
+        self._generation += 1
         pb.resetSimulation(physicsClientId=cid)
         pb.setPhysicsEngineParameter(fixedTimeStep=cfg.timestep, numSolverIterations=cfg.solver_iterations,
                                      numSubSteps=0, deterministicOverlappingPairs=1,
@@ -366,6 +386,41 @@ class SimWorld:
             pts = pb.getContactPoints(bodyA=self._robot, physicsClientId=self._cid)
             if pts:
                 self._max_pen = max(self._max_pen, -min(map(_CONTACT_DISTANCE, pts)))
+
+    def save_state(self) -> WorldState:
+        """The whole state between two steps (PyBullet's ``saveState`` in memory, bodies, contacts and
+        the solver's warm start included; the world's own values); :meth:`restore_state` goes back to it
+        until the next ``reset``. Free it with :meth:`remove_state`."""
+        self._require_reset()
+        values = {name: getattr(self, name) for name in _STEP_ATTRIBUTES}
+        values = {k: v.copy() if isinstance(v, np.ndarray) else v for k, v in values.items()}
+        values["_rng"] = copy.deepcopy(self._rng)
+        return WorldState(self._generation, pb.saveState(physicsClientId=self._cid), values)
+
+    def can_restore(self, state: WorldState) -> bool:
+        """True if ``state`` was saved from the world as it is built now (no ``reset`` since)."""
+        return self._wp is not None and state.generation == self._generation
+
+    def restore_state(self, state: WorldState) -> None:
+        """Go back to ``state`` (:meth:`save_state`); ValueError if a ``reset`` rebuilt the world since."""
+        if not self.can_restore(state):
+            raise ValueError(f"state: saved from build {state.generation} of the world, it is at build "
+                             f"{self._generation} (reset since)")
+        pb.restoreState(stateId=state.bullet_id, physicsClientId=self._cid)
+        for name, v in state.values.items():
+            setattr(self, name, v.copy() if isinstance(v, np.ndarray) else copy.deepcopy(v))
+
+    def remove_state(self, state: WorldState) -> None:
+        """Free PyBullet's memory of ``state`` (nothing to do once a ``reset`` rebuilt the world)."""
+        if self.can_restore(state):
+            pb.removeState(state.bullet_id, physicsClientId=self._cid)
+
+    @property
+    def seed_free(self) -> bool:
+        """True if ``reset``'s seed changes nothing: no torque sensor noise, no friction spreads."""
+        cfg = self.config
+        return (cfg.torque_noise_std == 0.0 and cfg.lateral_friction_spread == 0.0
+                and cfg.joint_friction_spread == 0.0)
 
     @property
     def torque_clamped(self) -> bool:

@@ -20,6 +20,7 @@ from eda_ros.processes import die_with_parent
 
 _WORLD: Any = None
 _WORLD_SETTINGS: dict[str, Any] | None = None  # the simulator settings _WORLD was built with
+_PREFIX: Any = None  # the shared start of the trials on _WORLD (eda_ros.trial.runner.TrialPrefix)
 
 
 @dataclass(frozen=True)
@@ -82,16 +83,21 @@ def _die_with_parent(driver_pid: int) -> None:
 
 def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
     """(cell, sample, store row) of one trial; a trial that raises is recorded with error=1. The row's
-    cpu_time_s [s] is this process's CPU time for the trial (wall_time_s minus waiting for a core)."""
-    global _WORLD, _WORLD_SETTINGS
+    cpu_time_s [s] is this process's CPU time for the trial (wall_time_s minus waiting for a core). An
+    unrecorded trial starts from the worker's shared prefix where it has the same start
+    (:class:`eda_ros.trial.runner.TrialPrefix`); wall and CPU time are then those of the rest, and the
+    trial that recorded the prefix carries its cost."""
+    global _WORLD, _WORLD_SETTINGS, _PREFIX
     from eda_ros.nodes.trial_bag import record_trial
     from eda_ros.recording import git_revision, package_version
     from eda_ros.trial import TrialSpec
+    from eda_ros.trial.runner import TrialPrefix, run_trial
     from sim_bridge.world import SimConfig, SimWorld
 
     if _WORLD is None or _WORLD_SETTINGS != job.simulator:
         _WORLD = SimWorld(SimConfig.from_yaml().replaced(job.simulator))
         _WORLD_SETTINGS = dict(job.simulator)
+        _PREFIX = TrialPrefix()
     res: dict[str, Any] = {
         "shape": job.shape,
         "hole_dx_mm": job.hole_dx_mm,
@@ -114,7 +120,7 @@ def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
     res["bag_path"] = None if bag is None else str(bag)
     cpu0 = time.process_time()
     try:
-        r = record_trial(spec, bag, world=_WORLD)
+        r = run_trial(spec, _WORLD, prefix=_PREFIX) if bag is None else record_trial(spec, bag, world=_WORLD)
         res.update(
             success=int(r.success),
             partial_success=int(r.partial_success),

@@ -202,6 +202,10 @@ class Algorithm1(SequenceMachine):
     State = State
     TRANSITIONS = TRANSITIONS
     p: Algorithm1Params
+    #: lines 6-13 are the first to read the trial's Z (align_stiffness, align_damping); APPROACH and
+    #: SEARCH run under approach_stiffness
+    PREFIX_END = State.ALIGN.value
+    Z_KEYS = ("align_stiffness", "align_damping")
 
     def __init__(self, params: Algorithm1Params, task: TaskFrame) -> None:
         super().__init__(params, task)

@@ -120,6 +120,11 @@ class SequenceMachine:
     _next: ClassVar[dict[tuple[StrEnum, str], StrEnum]]
     #: controller parameters the sequence needs, under the caller's (e.g. a looser path deviation)
     CONTROLLER_VALUES: ClassVar[dict[str, Any]] = {}
+    #: the state whose entry first reads a parameter of ``Z_KEYS`` (None: the sequence declares none);
+    #: what comes before it is the same for every Z (``eda_ros.trial.runner.TrialPrefix``)
+    PREFIX_END: ClassVar[str | None] = None
+    #: the parameters a campaign sets per trial (its Z), read from ``PREFIX_END`` on only
+    Z_KEYS: ClassVar[tuple[str, ...]] = ()
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         """Index ``TRANSITIONS`` by (from, event); an event with two next states is a table error."""

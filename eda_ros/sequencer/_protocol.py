@@ -268,6 +268,9 @@ class CampaignProtocol(SequenceMachine):
     #: insert_distance (131 mm) ahead of a peg that sticks at the entry, and Sunrise applies no path
     #: deviation limit unless the application sets one (the authors' does not)
     CONTROLLER_VALUES = {"max_path_deviation": [0.2, 0.2, 0.2, 0.5, 0.5, 0.5]}
+    #: step 3 is the first to read the trial's Z (align_stiffness, align_damping)
+    PREFIX_END = State.ALIGN.value
+    Z_KEYS = ("align_stiffness", "align_damping")
 
     def __init__(self, params: ProtocolParams, task: TaskFrame) -> None:
         super().__init__(params, task)

@@ -9,6 +9,7 @@ same result.
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -34,7 +35,7 @@ from eda_ros.sequencer import (
     SetImpedance,
     TaskFrame,
 )
-from sim_bridge.world import SimConfig, SimWorld
+from sim_bridge.world import SimConfig, SimWorld, WorldState
 
 SHAPES = ("square", "hexagon", "circle", "triangle")
 MAX_HOLE_OFFSET = 0.005  # [m] per axis; the fixture and the search are built for +-5 mm
@@ -174,21 +175,102 @@ def trial_parameters(
     return config, spec.validate(config.max_cartesian_velocity)
 
 
+@dataclass
+class _Loop:
+    """What the step loop carries from one step to the next: time [s], steps done, the wrench estimated
+    in the step before [N, Nm], the submovements broken so far, commands not yet reported to the hook,
+    and a step whose controller part is done and whose sequencer update is not (a restored prefix)."""
+
+    t: float
+    k: int
+    wrench: np.ndarray
+    broken: frozenset[int]
+    pending: list[Command]
+    out: ControllerOutput | None = None
+
+
+@dataclass
+class _Snapshot:
+    """The state of a trial at the end of its shared prefix: before the sequencer's update in the step
+    in which it enters its ``PREFIX_END`` state (nothing read the trial's Z before)."""
+
+    key: str
+    world: WorldState
+    ctrl: EdaController
+    estimator: ExternalWrenchEstimator
+    seq: SequenceMachine
+    loop: _Loop
+
+
+class TrialPrefix:
+    """The shared start of a campaign's trials, simulated once and restored for each trial.
+
+    Trials whose start does not depend on their Z (same shape, hole, controller and simulator settings,
+    the same sequence parameters but for the sequence's ``Z_KEYS``, and the same seed unless the world
+    is :attr:`~sim_bridge.world.SimWorld.seed_free`) run identically up to the sequencer's update that
+    enters ``PREFIX_END`` (ALIGN). The first such trial records the whole state there (PyBullet's
+    in-memory state, copies of the controller, estimator and sequencer, the loop's values); the next
+    ones restore it and run only the rest. A trial of another start replaces the recorded one; a trial
+    with a step hook runs in full. One instance per world (a campaign worker keeps one)."""
+
+    def __init__(self) -> None:
+        self._snapshot: _Snapshot | None = None
+        #: trials started from the recorded prefix, and prefixes recorded
+        self.restored = 0
+        self.recorded = 0
+
+    @staticmethod
+    def key(spec: TrialSpec, params: SequenceParams, config: ControllerConfig, world: SimWorld) -> str | None:
+        """What decides the prefix of ``spec`` on ``world`` (None: its sequence has no prefix)."""
+        machine = SEQUENCES[spec.sequence][0]
+        if machine.PREFIX_END is None:
+            return None
+        shared = {k: v for k, v in params.values.items() if k not in machine.Z_KEYS}
+        seed = None if world.seed_free else spec.seed
+        return repr((spec.shape, spec.hole_dx, spec.hole_dy, spec.hole_yaw, seed, spec.sequence,
+                     sorted(shared.items()), config, world.config, id(world)))
+
+    def clear(self, world: SimWorld | None = None) -> None:
+        """Forget the recorded prefix (its PyBullet state freed on ``world``, when given)."""
+        if self._snapshot is not None and world is not None:
+            world.remove_state(self._snapshot.world)
+        self._snapshot = None
+
+    def _usable(self, key: str | None, world: SimWorld, n_max: int) -> _Snapshot | None:
+        snap = self._snapshot
+        if key is None or snap is None or snap.key != key or not world.can_restore(snap.world):
+            return None
+        return snap if snap.loop.k < n_max else None
+
+    def _record(self, snap: _Snapshot, world: SimWorld) -> None:
+        self.clear(world)
+        self._snapshot = snap
+        self.recorded += 1
+
+
+def _copy(obj: Any, robot: Any) -> Any:
+    """A deep copy of ``obj`` sharing the robot model (constant, and Pinocchio's data is scratch)."""
+    return copy.deepcopy(obj, {id(robot): robot})
+
+
 def run_trial(
     spec: TrialSpec,
     world: SimWorld | None = None,
     controller_values: dict[str, Any] | None = None,
     on_step: StepHook | None = None,
+    prefix: TrialPrefix | None = None,
 ) -> TrialResult:
     """Run one trial to its end (or ``max_sim_time``); ``on_step`` sees every step
-    (:func:`eda_ros.nodes.trial_bag.record_trial` writes them into a bag)."""
+    (:func:`eda_ros.nodes.trial_bag.record_trial` writes them into a bag). With ``prefix`` (and a
+    ``world`` kept across trials, no ``on_step``) the trial starts from the recorded shared start where
+    it is the same (:class:`TrialPrefix`): the same result as without."""
     config, params = trial_parameters(spec, controller_values)
     single_threaded_blas()
     wall0 = time.perf_counter()
     own_world = world is None
     world = world or SimWorld(SimConfig.from_yaml())
     try:
-        return _run(spec, params, world, config, on_step, wall0)
+        return _run(spec, params, world, config, on_step, wall0, None if own_world else prefix)
     finally:
         if own_world:
             world.close()
@@ -201,49 +283,39 @@ def _run(
     config: ControllerConfig,
     on_step: StepHook | None,
     wall0: float,
+    prefix: TrialPrefix | None = None,
 ) -> TrialResult:
     """The trial of the validated ``spec`` / ``params`` with the controller's ``config``."""
     dt = world.config.timestep
-    ctrl = build_controller(config.replaced({"rate_hz": 1.0 / dt}))
-    world.reset(spec.shape, spec.hole_dx, spec.hole_dy, spec.hole_yaw, seed=spec.seed)
-    estimator = ExternalWrenchEstimator(ctrl.robot)
-    q, dq, _ = world.joint_state()
-    ctrl.activate(q, 0.0)
-    estimator.reset(q, dq)
-    seq = SEQUENCES[spec.sequence][0](params, task_frame(world, ctrl))
-    p, R = ctrl.robot.tcp_pose(q)
-    pending = seq.start(Observation(0.0, p, R, np.zeros(6)))
-    apply_commands(ctrl, pending, 0.0)
-    t = 0.0
     limit = spec.sim_time_limit(params)
     n_max = int(round(limit / dt))
-    wrench = np.zeros(6)  # the estimate of the step before: what the controller's break conditions read
-    broken: frozenset[int] = frozenset()
-    for _ in range(n_max):
-        q, dq, tau_meas = world.joint_state()
-        out = ctrl.step(q, dq, t, wrench)
-        if out.state is not None:  # the model terms at (q, dq) the controller already computed
-            wrench = estimator.update_from_state(out.state, tau_meas, dt)
-        else:
-            wrench = estimator.update(q, dq, tau_meas, dt)
-        if ctrl.motion_events:
-            events = ctrl.motion_events
-            broken = broken.union(e.id for e in events if e.event == BROKEN and e.kind == SUBMOVEMENT)
-            events.clear()
-        cmds = seq.update(Observation(t, out.p, out.R, wrench, broken_submovements=broken))
-        try:
-            apply_commands(ctrl, cmds, t)
-        except ValueError as exc:  # the controller refused a primitive: the trial fails, as on a robot
-            cmds = seq.abort(f"the controller refused a command in {seq.state.value}: {exc}", t)
-            apply_commands(ctrl, cmds, t)
-        if pending:
-            cmds, pending = pending + cmds, []
-        if on_step is not None:
-            on_step(t, world, ctrl, seq, wrench, out, cmds)
-        if seq.done:
-            break
-        world.step(out.law.tau)
-        t += dt
+    key = None if prefix is None or on_step is not None else TrialPrefix.key(spec, params, config, world)
+    snap = None if prefix is None else prefix._usable(key, world, n_max)
+    record: TrialPrefix | None = None
+    if snap is not None and prefix is not None:
+        world.restore_state(snap.world)
+        robot = snap.ctrl.robot
+        ctrl = _copy(snap.ctrl, robot)
+        estimator = _copy(snap.estimator, robot)
+        seq = copy.deepcopy(snap.seq, {id(snap.seq.p): params, id(snap.seq.task): snap.seq.task})
+        loop = _copy(snap.loop, robot)
+        prefix.restored += 1
+    else:
+        ctrl = build_controller(config.replaced({"rate_hz": 1.0 / dt}))
+        world.reset(spec.shape, spec.hole_dx, spec.hole_dy, spec.hole_yaw, seed=spec.seed)
+        estimator = ExternalWrenchEstimator(ctrl.robot)
+        q, dq, _ = world.joint_state()
+        ctrl.activate(q, 0.0)
+        estimator.reset(q, dq)
+        seq = SEQUENCES[spec.sequence][0](params, task_frame(world, ctrl))
+        p, R = ctrl.robot.tcp_pose(q)
+        pending = seq.start(Observation(0.0, p, R, np.zeros(6)))
+        apply_commands(ctrl, pending, 0.0)
+        # the estimate of the step before: what the controller's break conditions read
+        loop = _Loop(0.0, 0, np.zeros(6), frozenset(), pending)
+        record = prefix if key is not None else None
+    _steps(world, ctrl, estimator, seq, loop, n_max, on_step, record, key)
+    t = loop.t
     if not seq.done:
         apply_commands(ctrl, seq.abort(
             f"trial did not finish within {limit:g} s of sim time (state {seq.state.value})", t
@@ -266,3 +338,62 @@ def _run(
         timeline=[(round(tt, 4), s) for tt, s in seq.timeline],
         sequence=spec.sequence,
     )
+
+
+def _steps(
+    world: SimWorld,
+    ctrl: EdaController,
+    estimator: ExternalWrenchEstimator,
+    seq: SequenceMachine,
+    loop: _Loop,
+    n_max: int,
+    on_step: StepHook | None,
+    record: TrialPrefix | None,
+    key: str | None,
+) -> None:
+    """Steps until the sequence is done or ``n_max`` steps were run; ``loop`` advanced in place. With
+    ``record``, the state before the sequencer's update that enters ``PREFIX_END`` is recorded in it."""
+    dt = world.config.timestep
+    t, wrench, broken, pending = loop.t, loop.wrench, loop.broken, loop.pending
+    out = loop.out
+    end_state = type(seq).PREFIX_END
+    seq_before: SequenceMachine | None = None
+    while loop.k < n_max:
+        if out is None:
+            q, dq, tau_meas = world.joint_state()
+            out = ctrl.step(q, dq, t, wrench)
+            if out.state is not None:  # the model terms at (q, dq) the controller already computed
+                wrench = estimator.update_from_state(out.state, tau_meas, dt)
+            else:
+                wrench = estimator.update(q, dq, tau_meas, dt)
+            if ctrl.motion_events:
+                events = ctrl.motion_events
+                broken = broken.union(e.id for e in events if e.event == BROKEN and e.kind == SUBMOVEMENT)
+                events.clear()
+        if record is not None:
+            seq_before = copy.deepcopy(seq, {id(seq.p): seq.p, id(seq.task): seq.task})
+        cmds = seq.update(Observation(t, out.p, out.R, wrench, broken_submovements=broken))
+        if record is not None and seq.state.value == end_state and seq_before is not None and key is not None:
+            robot = ctrl.robot
+            state = _Loop(t, loop.k, wrench.copy(), broken, [], _copy(out, robot))
+            record._record(_Snapshot(key, world.save_state(), _copy(ctrl, robot), _copy(estimator, robot),
+                                     seq_before, state), world)
+            record = None
+        elif record is not None and seq.done:
+            record = None
+        try:
+            apply_commands(ctrl, cmds, t)
+        except ValueError as exc:  # the controller refused a primitive: the trial fails, as on a robot
+            cmds = seq.abort(f"the controller refused a command in {seq.state.value}: {exc}", t)
+            apply_commands(ctrl, cmds, t)
+        if pending:
+            cmds, pending = pending + cmds, []
+        if on_step is not None:
+            on_step(t, world, ctrl, seq, wrench, out, cmds)
+        if seq.done:
+            break
+        world.step(out.law.tau)
+        out = None
+        t += dt
+        loop.k += 1
+    loop.t, loop.wrench, loop.broken, loop.pending, loop.out = t, wrench, broken, pending, None
