@@ -113,8 +113,8 @@ def compare(other: Path, pairs: int, args: list[str], shapes: list[str]) -> None
         for checkout, into in order:
             for shape, v in run_times(checkout, args).items():
                 into[shape].append(v)
-        print(f"pair {k + 1}: " + ", ".join(f"{s} {ours[s][-1]:.1f} s vs {theirs[s][-1]:.1f} s" for s in shapes),
-              flush=True)
+        done = (f"{s} {ours[s][-1]:.1f} s vs {theirs[s][-1]:.1f} s" for s in shapes)
+        print(f"pair {k + 1}: " + ", ".join(done), flush=True)
 
     def mmm(v: list[float], fmt: str) -> str:
         return f"min {min(v):{fmt}}, median {statistics.median(v):{fmt}}, max {max(v):{fmt}}"
