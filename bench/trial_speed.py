@@ -11,8 +11,8 @@ breakdown wraps the runner's calls (physics step, joint-state read, estimator, c
 with perf_counter in this process only; the wrappers themselves cost well under 1 us per call, and
 ``--no-breakdown`` runs without them. ``trial/physics`` is the trial's wall time per step over the
 physics step's: what the controller, estimator, sequencer and loop add to the simulator. The machine
-may be shared: the load average is printed with the figures, and the column ``stolen`` is the share of the run's CPU time
-the hypervisor gave to other guests (``steal`` of /proc/stat, on the cores this process may use); ratios
+may be shared: the load average is printed with the figures, and the column ``stolen`` is the share of
+the run's CPU time the hypervisor gave to other guests (``steal`` of /proc/stat, on the cores this process may use); ratios
 are only comparable within one run.
 """
 
