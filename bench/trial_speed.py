@@ -12,8 +12,8 @@ with perf_counter in this process only; the wrappers themselves cost well under 
 ``--no-breakdown`` runs without them. ``trial/physics`` is the trial's wall time per step over the
 physics step's: what the controller, estimator, sequencer and loop add to the simulator. The machine
 may be shared: the load average is printed with the figures, and the column ``stolen`` is the share of
-the run's CPU time the hypervisor gave to other guests (``steal`` of /proc/stat, on the cores this process may use); ratios
-are only comparable within one run.
+the run's CPU time the hypervisor gave to other guests (``steal`` of /proc/stat, on the cores this
+process may use); ratios are only comparable within one run.
 """
 
 from __future__ import annotations
