@@ -98,6 +98,7 @@ def test_full_protocol_and_algorithm1_trials_from_the_prefix() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)
 def test_protocol_prefix_changes_nothing_on_100_whole_trials() -> None:
     """100 keys of the packaged campaign run to their judgement, in full and from the prefix."""
     cfg, specs = campaign_specs(100)
