@@ -124,3 +124,19 @@ def test_a_step_hook_or_another_hole_runs_in_full() -> None:
         moved = TrialSpec(**{**specs[1].__dict__, "hole_dx": 0.001})
         run_trial(moved, world, prefix=prefix)
         assert (prefix.recorded, prefix.restored) == (2, 0)
+
+
+def test_campaign_worker_starts_its_trials_from_the_prefix() -> None:
+    """run_job (what every backend runs) records the prefix with its first trial and restores it for
+    the next; the rows equal the trials run in full."""
+    from eda_ros.campaign import job as job_module
+
+    cfg, specs = campaign_specs(3)
+    rows = [job_module.run_job(make_job(cfg, "square", dict(cfg.overrides), cell, 0))[2] for cell in range(3)]
+    prefix = job_module._PREFIX
+    assert (prefix.recorded, prefix.restored) == (1, 2)
+    with SimWorld(SimConfig.from_yaml().replaced(cfg.simulator)) as world:
+        for row, spec in zip(rows, specs, strict=True):
+            full = run_trial(spec, world)
+            assert (row["success"], row["final_depth_mm"], row["max_force_n"], row["sim_time_s"]) == (
+                int(full.success), full.final_depth_mm, full.max_force_n, full.sim_time_s)
