@@ -83,18 +83,19 @@ def test_world_restore_continues_bit_identically() -> None:
 
 def test_protocol_prefix_changes_nothing_on_100_keys() -> None:
     """100 keys of the packaged campaign (protocol, the calibrated square), each to 0.6 s under its Z:
-    the same outcome, depths, forces and timeline from the prefix as in full, and 99 started from it."""
+    the same outcome, depths, forces and timeline from the prefix as in full; the second records the
+    prefix, the 98 after it start from it."""
     cfg, specs = campaign_specs(100, max_sim_time=4.0)
     prefix = compare(cfg, specs)
-    assert (prefix.recorded, prefix.restored) == (1, 99)
+    assert (prefix.recorded, prefix.restored) == (1, 98)
 
 
 def test_full_protocol_and_algorithm1_trials_from_the_prefix() -> None:
     """Whole trials (the protocol to its judgement, Algorithm 1 to its end) from the prefix."""
     cfg, specs = campaign_specs(4)
-    assert compare(cfg, specs).restored == 3
+    assert compare(cfg, specs).restored == 2
     cfg, specs = campaign_specs(4, "algorithm1")
-    assert compare(cfg, specs).restored == 3
+    assert compare(cfg, specs).restored == 2
 
 
 @pytest.mark.slow
@@ -102,37 +103,42 @@ def test_full_protocol_and_algorithm1_trials_from_the_prefix() -> None:
 def test_protocol_prefix_changes_nothing_on_100_whole_trials() -> None:
     """100 keys of the packaged campaign run to their judgement, in full and from the prefix."""
     cfg, specs = campaign_specs(100)
-    assert compare(cfg, specs).restored == 99
+    assert compare(cfg, specs).restored == 98
 
 
 def test_seeded_physics_runs_every_trial_in_full() -> None:
-    """With torque sensor noise the seed changes the start: trials of other seeds record their own."""
+    """With torque sensor noise the seed changes the start: trials of other seeds run in full, and
+    record nothing (none repeats the start of the trial before)."""
     cfg, specs = campaign_specs(3, max_sim_time=3.6)
     prefix = compare(cfg, specs, {"torque_noise_std": 0.05})
-    assert (prefix.recorded, prefix.restored) == (3, 0)
+    assert (prefix.recorded, prefix.restored) == (0, 0)
 
 
 def test_a_step_hook_or_another_hole_runs_in_full() -> None:
-    """A trial with a step hook never uses the prefix; one with another hole records its own."""
+    """A trial with a step hook never uses the prefix; one with another hole does not use the recorded
+    one and records its own."""
     cfg, specs = campaign_specs(2, max_sim_time=3.6)
     prefix = TrialPrefix()
     with SimWorld(SimConfig.from_yaml().replaced(cfg.simulator)) as world:
         run_trial(specs[0], world, prefix=prefix)
+        run_trial(specs[1], world, prefix=prefix)
+        assert (prefix.recorded, prefix.restored) == (1, 0)
         steps: list[float] = []
         run_trial(specs[1], world, on_step=lambda t, *_: steps.append(t), prefix=prefix)
         assert prefix.restored == 0 and steps[0] == 0.0
         moved = TrialSpec(**{**specs[1].__dict__, "hole_dx": 0.001})
-        run_trial(moved, world, prefix=prefix)
-        assert (prefix.recorded, prefix.restored) == (2, 0)
+        for _ in range(3):
+            run_trial(moved, world, prefix=prefix)
+        assert (prefix.recorded, prefix.restored) == (2, 1)
 
 
 def test_campaign_worker_starts_its_trials_from_the_prefix() -> None:
-    """run_job (what every backend runs) records the prefix with its first trial and restores it for
+    """run_job (what every backend runs) records the prefix with its second trial and restores it for
     the next; the rows equal the trials run in full."""
     from eda_ros.campaign import job as job_module
 
-    cfg, specs = campaign_specs(3)
-    rows = [job_module.run_job(make_job(cfg, "square", dict(cfg.overrides), cell, 0))[2] for cell in range(3)]
+    cfg, specs = campaign_specs(4)
+    rows = [job_module.run_job(make_job(cfg, "square", dict(cfg.overrides), cell, 0))[2] for cell in range(4)]
     prefix = job_module._PREFIX
     assert (prefix.recorded, prefix.restored) == (1, 2)
     with SimWorld(SimConfig.from_yaml().replaced(cfg.simulator)) as world:

@@ -208,13 +208,15 @@ class TrialPrefix:
     Trials whose start does not depend on their Z (same shape, hole, controller and simulator settings,
     the same sequence parameters but for the sequence's ``Z_KEYS``, and the same seed unless the world
     is :attr:`~sim_bridge.world.SimWorld.seed_free`) run identically up to the sequencer's update that
-    enters ``PREFIX_END`` (ALIGN). The first such trial records the whole state there (PyBullet's
-    in-memory state, copies of the controller, estimator and sequencer, the loop's values); the next
-    ones restore it and run only the rest. A trial of another start replaces the recorded one; a trial
-    with a step hook runs in full. One instance per world (a campaign worker keeps one)."""
+    enters ``PREFIX_END`` (ALIGN). A trial records the whole state there (PyBullet's in-memory state,
+    copies of the controller, estimator and sequencer, the loop's values); the next ones with that start
+    restore it and run only the rest. A prefix is recorded by the second trial in a row with that
+    start (the first runs in full), so trials that never share one (a hole drawn per trial) cost nothing
+    more; a trial with a step hook runs in full. One instance per world (a campaign worker keeps one)."""
 
     def __init__(self) -> None:
         self._snapshot: _Snapshot | None = None
+        self._last_key: str | None = None  # of the last trial run in full
         #: trials started from the recorded prefix, and prefixes recorded
         self.restored = 0
         self.recorded = 0
@@ -313,7 +315,9 @@ def _run(
         apply_commands(ctrl, pending, 0.0)
         # the estimate of the step before: what the controller's break conditions read
         loop = _Loop(0.0, 0, np.zeros(6), frozenset(), pending)
-        record = prefix if key is not None else None
+        if prefix is not None and key is not None:
+            record = prefix if key == prefix._last_key else None
+            prefix._last_key = key
     _steps(world, ctrl, estimator, seq, loop, n_max, on_step, record, key)
     t = loop.t
     if not seq.done:
@@ -356,7 +360,10 @@ def _steps(
     dt = world.config.timestep
     t, wrench, broken, pending = loop.t, loop.wrench, loop.broken, loop.pending
     out = loop.out
-    end_state = type(seq).PREFIX_END
+    machine = type(seq)
+    end_state = machine.PREFIX_END
+    # the states the table leads from into PREFIX_END: only their updates can end the prefix
+    before_end = {a.value for a, _, b, _ in machine.TRANSITIONS if b.value == end_state}
     seq_before: SequenceMachine | None = None
     while loop.k < n_max:
         if out is None:
@@ -370,7 +377,7 @@ def _steps(
                 events = ctrl.motion_events
                 broken = broken.union(e.id for e in events if e.event == BROKEN and e.kind == SUBMOVEMENT)
                 events.clear()
-        if record is not None:
+        if record is not None and seq.state.value in before_end:
             seq_before = copy.deepcopy(seq, {id(seq.p): seq.p, id(seq.task): seq.task})
         cmds = seq.update(Observation(t, out.p, out.R, wrench, broken_submovements=broken))
         if record is not None and seq.state.value == end_state and seq_before is not None and key is not None:
