@@ -101,6 +101,13 @@ class Algorithm1Params(SequenceParams):
     STIFFNESS_KEYS = ("approach_stiffness", "align_stiffness")
 
     force_threshold: float = param(15.0, "spatial force condition |F_TCP| < F (lines 2, 14)", "N", 1.0, 100.0)
+    # ours: the controller checks the condition in every 1 kHz cycle, on an estimate whose spikes (a
+    # corner catching during INSERT's oscillation) last a few ms; a sequencer that reads the force at the
+    # controller state's 100 Hz sees a force that held for about one of its periods
+    force_hold_time: float = param(
+        0.01, "the force condition must hold this long before a motion stops on it (lines 2, 14)", "s",
+        0.0, 1.0,
+    )
     incline_angle: float = param(0.2, "peg inclination at the approach (line 1)", "rad", 0.0, 0.6)
     approach_depth: float = param(
         0.003,
@@ -214,7 +221,9 @@ class Algorithm1(SequenceMachine):
         d = self.task.R_final @ np.array([-1.0, 1.0, 0.0])
         self._search_dir = d / np.linalg.norm(d)
         # lines 2 and 14: while |F_TCP| < F, the break condition of the linRel motions
-        self._force_condition = (BreakCondition("force", params.force_threshold),)
+        self._force_condition = (
+            BreakCondition("force", params.force_threshold, min_duration=params.force_hold_time),
+        )
 
     def incline_rotation(self) -> NDArray[np.float64]:
         """R of the inclined peg: the final orientation tilted by incline_angle about the tool axis
