@@ -161,7 +161,8 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
         faults = con.execute("SELECT cell, sample, reason FROM faults").fetchall()
     finally:
         con.close()
-    assert sorted(keys) == sorted(cfg.keys(LIMIT)) and len(set(keys)) == LIMIT  # each key once
+    each_key_once = sorted(keys) == sorted(cfg.keys(LIMIT)) and len(set(keys)) == LIMIT
+    assert each_key_once, (faults, text)
     assert faults and all("controller_state" in r or "watchdog" in r for _, _, r in faults), faults
     # a fault is never an outcome: the stored reasons are the task's own
     assert not any("controller_state" in r or "watchdog" in r or "cancelled" in r for r in reasons), reasons

@@ -26,6 +26,7 @@ from eda_ros.campaign.operator import Operator
 ANSWER_TIMEOUT = 10.0  # [s] wall clock: the robot must answer within this, at start and before a trial
 STATE_SILENCE = 2.0  # [s] wall clock without /eda/controller_state during a trial: a fault
 TRIAL_TIMEOUT = 180.0  # [s] wall clock for one trial's result
+RECOVERY_TIMEOUT = 60.0  # [s] wall clock after a fault for the robot to answer again (a respawn, a re-arm)
 PEG_CLEARANCE = 0.001  # [m] the peg's tip must be this far above the hole entry before a trial
 HOLE_ENTRY_Z = 0.15  # [m] world z of the hole entry: the primitive_sequencer's hole_position default
 FINAL_STATES = ("", "IDLE", "SUCCEEDED", "FAILED")  # sequencer states in which no trial runs
@@ -76,6 +77,7 @@ class RosBackend:
         self.trial_timeout = trial_timeout
         self.hole_entry_z = hole_entry_z
         self.resubmitted = 0
+        self._faulted = False  # the last trial faulted: the robot gets RECOVERY_TIMEOUT to answer again
         self._jobs: deque[Job] = deque()
         self._ctx = Context()
         # no rclpy signal handlers: Ctrl-C is a KeyboardInterrupt here, which ends the trial held
@@ -97,6 +99,11 @@ class RosBackend:
                 raise RobotNotAnswering(
                     f"--backend ros: no robot answering within {answer_timeout:g} s: {missing}"
                 )
+            # an idle sequencer is silent: listen long enough to hear one running a trial a killed
+            # campaign left on the robot (its state comes with every controller state)
+            deadline = time.monotonic() + STATE_SILENCE
+            while self._sequencer[1] == -math.inf and time.monotonic() < deadline:
+                self._spin(0.05)
             running = self._sequencer_parameter("sequence")
             if running is not None and running != sequence:
                 raise ValueError(
@@ -143,6 +150,8 @@ class RosBackend:
             return "no /eda/assemble action server (is primitive_sequencer running?)"
         if time.monotonic() - self._state_wall > STATE_SILENCE:
             return "no /eda/controller_state (is impedance_controller running and its robot answering?)"
+        if self._state.watchdog_tripped:
+            return "the controller's watchdog is tripped (joint states late or lost; it re-arms when steady)"
         return ""
 
     def _wait_until_answering(self, timeout: float) -> str:
@@ -158,20 +167,27 @@ class RosBackend:
     def pending(self) -> int:
         return len(self._jobs)
 
-    def _ready_for_a_trial(self) -> None:
-        """Wait (pausing the campaign, saying why) until the robot answers and the peg is out of the hole."""
+    def _wait_for_trial_in_progress(self) -> None:
+        """Wait (up to the trial timeout) for a trial this campaign did not send to end."""
         if self._trial_in_progress():
             self.operator.say("waiting for the trial in progress on the robot to end")
             deadline = time.monotonic() + self.trial_timeout
             while self._trial_in_progress() and time.monotonic() < deadline:
                 self._spin(0.1)
+
+    def _ready_for_a_trial(self) -> None:
+        """Wait (pausing the campaign, saying why) until the robot answers and the peg is out of the hole."""
         while True:
+            self._wait_for_trial_in_progress()
             self.operator.wait_while_paused(self._spin)
-            missing = self._wait_until_answering(self.answer_timeout)
+            missing = self._wait_until_answering(RECOVERY_TIMEOUT if self._faulted else self.answer_timeout)
+            self._faulted = False
             if not missing:
                 z = float(self._state.x.position.z)
                 if z >= self.hole_entry_z + PEG_CLEARANCE or self.operator.take_confirmation():
                     return
+                if self._trial_in_progress():
+                    continue  # its LIFT brings the peg out
                 low = 1e3 * (self.hole_entry_z + PEG_CLEARANCE - z)
                 missing = f"the TCP is at z {1e3 * z:.1f} mm, {low:.1f} mm too low: lift the peg out"
             self.operator.pause(f"before the next trial: {missing}")
@@ -193,6 +209,7 @@ class RosBackend:
         }
         if fault:
             row["fault"] = fault
+            self._faulted = True
             self.operator.say(f"trial cell {job.cell} sample {job.sample} faulted: {fault}")
         else:
             from eda_ros.recording import git_revision, package_version
