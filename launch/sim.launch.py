@@ -1,6 +1,7 @@
 """The simulated robot and every eda_ros node: ``ros2 launch eda_ros sim.launch.py [ARG:=VALUE ...]``.
 
-Starts ``sim_bridge`` (PyBullet iiwa 14 speaking the interfaces of ``robot_profile``) and includes
+Starts ``sim_bridge`` (PyBullet iiwa 14 speaking the interfaces of ``robot_profile``; respawned when it
+dies, a simulated restart of the robot stack) and includes
 ``robot.launch.py`` for the nodes beside it (``impedance_controller``, respawned when it dies as a
 driver would be restarted; ``primitive_sequencer`` running ``sequence``; ``trial_recorder`` with
 ``record:=true``; ``trial_visualizer`` with ``use_visualizer:=true``). With ``calibrated:=true`` the
@@ -45,7 +46,10 @@ def _simulator(context: LaunchContext, *_: Any) -> list[Node]:
 
         simulator = dict(CampaignConfig.from_yaml().simulator)
     arg = {name: LaunchConfiguration(name).perform(context) for name in ("mode", "shape", "robot_profile")}
+    # respawned when it dies, as a real robot stack is brought back: the world starts again at its home
+    # pose, and the controller follows the restarted clock (x0 re-armed at the measured pose)
     return [Node(package="eda_ros", executable="sim_bridge", name="sim_bridge", output="screen",
+                 respawn=True, respawn_delay=1.0,
                  parameters=[{"mode": arg["mode"], "workpiece": arg["shape"],
                               "robot_profile": arg["robot_profile"], **simulator}])]
 

@@ -27,7 +27,7 @@ from eda_ros.learn import CampaignConfig
 TOOLS_SOURCE = REPO_ROOT.parent / "shared" / "tools" / "ros2-python"
 TOOLS = REPO_ROOT / "build" / "ros2_tools"
 DEFERRED_FIX = REPO_ROOT / "test" / "interfaces" / "drop_missing_include_dirs_deferred.cmake"
-LIMIT = 5
+LIMIT = 6
 
 
 def _tools_hash() -> str:
@@ -100,11 +100,49 @@ def _wait(
         time.sleep(poll)
 
 
-def _controller_pids(launch: RosProcess) -> list[int]:
+def _node_pids(launch: RosProcess, node: str) -> list[int]:
+    """The pids of the launched processes of ``node`` (its ``__node:=`` remap)."""
     ps = subprocess.run(["ps", "-ww", "-o", "pid=,args=", "-g", str(launch.pid)],
                         capture_output=True, text=True)
-    return [int(line.split()[0]) for line in ps.stdout.splitlines()
-            if "impedance_controller" in line and "__node:=impedance_controller" in line]
+    return [int(line.split()[0]) for line in ps.stdout.splitlines() if f"__node:={node} " in line + " "]
+
+
+def _kill_node(launch: RosProcess, node: str) -> None:
+    pids = _node_pids(launch, node)
+    assert len(pids) == 1, (node, pids)
+    os.kill(pids[0], signal.SIGKILL)
+
+
+def _controller_states(seconds: float) -> list[object]:
+    """The /eda/controller_state messages of ``seconds`` [s] of wall time."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from eda_ros_msgs.msg import ControllerState
+
+    ctx = Context()
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("campaign_test_listener", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    states: list[object] = []
+    node.create_subscription(ControllerState, "/eda/controller_state", states.append, 10)
+    try:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        return states
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+def _run(out: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
+    return subprocess.Popen(_campaign(out), cwd=REPO_ROOT, env=env, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 
 
 @pytest.mark.slow  # real nodes over DDS, started by ros2 launch
@@ -118,11 +156,11 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
     out = tmp_path / "robot"
     db = out / "campaign.sqlite"
     env = dict(os.environ, **launch_env)
+    text = ""
     try:
         launch.wait_for_output(r"commanding: x0 set to the measured TCP pose", timeout=180.0)
         # 1. SIGKILL the campaign during its third trial; re-running completes every key once
-        proc = subprocess.Popen(_campaign(out), cwd=REPO_ROOT, env=env, start_new_session=True,
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        proc = _run(out, env)
         try:
             _wait(lambda: _count(db) >= 2, proc, "two trials")
             time.sleep(3.0)  # into the third trial
@@ -130,29 +168,42 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
         assert _count(db) == 2
-        # 2. kill the controller during a trial: the launch file respawns it, the trial is a fault
-        proc = subprocess.Popen(_campaign(out), cwd=REPO_ROOT, env=env, start_new_session=True,
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        # 2. the re-run: the controller killed in a trial (the launch file respawns it), then the robot
+        # stack (sim_bridge, respawned at its home pose): each trial a fault, run again; then Ctrl-C.
+        # Each kill comes in a trial's START, the peg above the workpiece: a fault later, with the peg in
+        # the hole, pauses the campaign for the operator, as it must on a robot
+        proc = _run(out, env)
         try:
             _wait(lambda: _count(db) >= 3, proc, "the third trial", poll=0.02)  # run again after the kill
-            # into the fourth trial's START, the peg above the workpiece: a fault later, with the peg in
-            # the hole, pauses the campaign for the operator, as it must on a robot
             time.sleep(0.8)
-            pids = _controller_pids(launch)
-            assert len(pids) == 1, pids
-            os.kill(pids[0], signal.SIGKILL)
-            stdout, _ = proc.communicate(timeout=600)
+            _kill_node(launch, "impedance_controller")
+            _wait(lambda: _count(db) >= 4, proc, "the fourth trial", poll=0.02)
+            time.sleep(0.8)
+            _kill_node(launch, "sim_bridge")
+            _wait(lambda: _count(db) >= 5, proc, "the fifth trial", poll=0.02)
+            time.sleep(0.8)
+            proc.send_signal(signal.SIGINT)
+            stdout, _ = proc.communicate(timeout=60)
         finally:
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
         text = stdout.decode(errors="replace")
-        assert proc.returncode == 0, text
-        assert "faulted attempts stored as faults" in text, text
+        assert proc.returncode == 130, text
+        assert "stopped by the operator (Ctrl-C), the trial in progress ended held" in text, text
+        assert _count(db) == 5 and _count(db, "faults") >= 3, text
+        # held: the sequencer cancelled its motions, x0 stays where it is
+        states = _controller_states(1.0)
+        assert states and not any(s.active_submovements for s in states), states[-1:]  # type: ignore[attr-defined]
+        # 3. the same command again completes the campaign
+        done = subprocess.run(_campaign(out), cwd=REPO_ROOT, env=env, capture_output=True, timeout=600)
+        text = done.stdout.decode(errors="replace") + done.stderr.decode(errors="replace")
+        assert done.returncode == 0, text
     finally:
         launch.stop()
         output = launch.output()
         launch.close()
     assert output.count("[impedance_controller-2]: process started") >= 2, "the controller was not respawned"
+    assert output.count("[sim_bridge-1]: process started") >= 2, "sim_bridge was not respawned"
     cfg = CampaignConfig.from_yaml()
     con = sqlite3.connect(db)
     try:
@@ -163,9 +214,12 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
         con.close()
     each_key_once = sorted(keys) == sorted(cfg.keys(LIMIT)) and len(set(keys)) == LIMIT
     assert each_key_once, (faults, text)
-    assert faults and all("controller_state" in r or "watchdog" in r for _, _, r in faults), faults
+    fault_reasons = [r for _, _, r in faults]
+    assert any("Ctrl-C" in r for r in fault_reasons), fault_reasons
+    assert sum("controller_state" in r or "watchdog" in r for r in fault_reasons) >= 2, fault_reasons
     # a fault is never an outcome: the stored reasons are the task's own
-    assert not any("controller_state" in r or "watchdog" in r or "cancelled" in r for r in reasons), reasons
+    assert not any("controller_state" in r or "watchdog" in r or "cancelled" in r or "Ctrl-C" in r
+                   for r in reasons), reasons
     assert all((c, s) in keys for c, s, _ in faults)  # each faulted key ran again
 
 

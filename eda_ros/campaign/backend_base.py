@@ -14,6 +14,15 @@ DEFAULT_RETRIES = 2  # runs of a key again after a faulted attempt (eda-ros camp
 Outcome = tuple[int, int, dict[str, Any]]
 
 
+class OperatorStop(KeyboardInterrupt):
+    """Ctrl-C during a trial: the backend ended it with the robot held; ``outcomes`` carry its fault, for
+    the store, before the campaign stops."""
+
+    def __init__(self, outcomes: list[Outcome]) -> None:
+        super().__init__("stopped by the operator")
+        self.outcomes = outcomes
+
+
 class Backend(Protocol):
     """Runs jobs on ``workers`` parallel workers."""
 

@@ -11,7 +11,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
-from eda_ros.campaign.backend_base import DEFAULT_RETRIES, Backend
+from eda_ros.campaign.backend_base import DEFAULT_RETRIES, Backend, OperatorStop
 from eda_ros.campaign.job import make_job
 from eda_ros.campaign.strategy import Strategy
 from eda_ros.learn.pool import Pool
@@ -64,7 +64,13 @@ def run_campaign(
                 while queue and backend.pending() < QUEUED_PER_WORKER * backend.workers:
                     key = queue.popleft()
                     backend.submit(make_job(cfg, shape, base, *key, bag_dir, pool.z(key)))
-                for cell, sample, row in backend.wait():
+                try:
+                    outcomes = backend.wait()
+                except OperatorStop as stop:  # the trial in progress is a fault, then the campaign ends
+                    for cell, sample, row in stop.outcomes:
+                        store.add_fault(cell, sample, str(row["fault"]))
+                    raise
+                for cell, sample, row in outcomes:
                     if (cell, sample) in stored:
                         duplicates += 1
                         continue

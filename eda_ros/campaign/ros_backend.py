@@ -19,7 +19,7 @@ import time
 from collections import deque
 from typing import Any
 
-from eda_ros.campaign.backend_base import Outcome
+from eda_ros.campaign.backend_base import OperatorStop, Outcome
 from eda_ros.campaign.job import Job
 from eda_ros.campaign.operator import Operator
 
@@ -30,6 +30,7 @@ RECOVERY_TIMEOUT = 60.0  # [s] wall clock after a fault for the robot to answer 
 PEG_CLEARANCE = 0.001  # [m] the peg's tip must be this far above the hole entry before a trial
 HOLE_ENTRY_Z = 0.15  # [m] world z of the hole entry: the primitive_sequencer's hole_position default
 FINAL_STATES = ("", "IDLE", "SUCCEEDED", "FAILED")  # sequencer states in which no trial runs
+OPERATOR_STOP = "stopped by the operator (Ctrl-C)"
 
 
 class RobotNotAnswering(ValueError):
@@ -196,7 +197,11 @@ class RosBackend:
         job = self._jobs.popleft()
         self._ready_for_a_trial()
         t0 = time.monotonic()
-        result, fault = self._run_goal(job)
+        interrupted = False
+        try:
+            result, fault = self._run_goal(job)
+        except KeyboardInterrupt:  # the goal is cancelled, the robot held: a fault, then the campaign ends
+            result, fault, interrupted = None, OPERATOR_STOP, True
         row: dict[str, Any] = {
             "shape": job.shape,
             "hole_dx_mm": job.hole_dx_mm,
@@ -211,6 +216,8 @@ class RosBackend:
             row["fault"] = fault
             self._faulted = True
             self.operator.say(f"trial cell {job.cell} sample {job.sample} faulted: {fault}")
+            if interrupted:
+                raise OperatorStop([(job.cell, job.sample, row)])
         else:
             from eda_ros.recording import git_revision, package_version
 

@@ -321,6 +321,7 @@ def run(args: argparse.Namespace) -> int:
             f"{strategy.total - done} of {strategy.total} ({done} already in {path})\n"
         )
         summary = None
+        stopped = False  # Ctrl-C: the trial in progress ended (held, a fault), the store consistent
         if done < strategy.total:
             backend: Backend
             if log is not None:
@@ -340,6 +341,8 @@ def run(args: argparse.Namespace) -> int:
                     cfg, args.shape, base, store, strategy, backend, bag_dir=bag_dir, pool=pool,
                     retries=args.retries,
                 )
+            except KeyboardInterrupt:
+                stopped = True
             finally:
                 backend.close()
         count, ok = store.count(), store.successes()
@@ -347,6 +350,10 @@ def run(args: argparse.Namespace) -> int:
         store.close()
     size = len(pool) if pool is not None else cfg.n_trials
     print(f"{path}: {count} trials stored, {ok} succeeded; {size - count} of the campaign left")
+    if stopped:
+        held = ", the trial in progress ended held and stored as a fault" if robot_profile is not None else ""
+        print(f"stopped by the operator (Ctrl-C){held}; re-run the same command to continue")
+        return 130
     if isinstance(strategy, RobotActiveStrategy) and strategy.stable:
         print(f"stopped: the top {strategy.top} recommendations no longer change (--until-stable)")
     if summary is not None:
