@@ -24,6 +24,8 @@ ARGUMENTS = {
     "shape": ("square", "workpiece name recorded in the results"),
     "sequence": ("protocol", "what primitive_sequencer runs per /eda/assemble goal: protocol or algorithm1"),
     "hole_position": ("[0.58, 0.0, 0.15]", "the taught hole entry centre in the robot's base frame [m]"),
+    "namespace": ("", "ROS namespace of the eda_ros nodes, e.g. /robot1 (eda-ros campaign --namespace); "
+                  "the driver's topics are the robot profile's"),
     "mode": ("realtime", "the controller's loop: realtime (1 kHz) or lockstep (with sim_bridge)"),
     "respawn": ("false", "restart impedance_controller when it dies (a simulated driver restart)"),
     "use_visualizer": ("false", "start trial_visualizer (/tf, markers for RViz or Foxglove)"),
@@ -54,18 +56,21 @@ def _nodes(context: LaunchContext, *_: Any) -> list[Node]:
     if not (isinstance(hole, list) and len(hole) == 3 and all(isinstance(v, int | float) for v in hole)):
         raise ValueError(f"hole_position: need [x, y, z] in m, got {arg['hole_position']!r}")
     respawn = _flag("respawn", arg["respawn"])
+    ns = arg["namespace"].strip("/") or None
     controller = dict(SEQUENCES[arg["sequence"]][0].CONTROLLER_VALUES)
     return [
         Node(package="eda_ros", executable="impedance_controller", name="impedance_controller",
-             output="screen", respawn=respawn, respawn_delay=1.0 if respawn else 0.0,
+             namespace=ns, output="screen", respawn=respawn, respawn_delay=1.0 if respawn else 0.0,
              parameters=[{"mode": arg["mode"], "robot_profile": arg["robot_profile"], **controller}]),
         Node(package="eda_ros", executable="primitive_sequencer", name="primitive_sequencer",
-             output="screen", parameters=[{"shape": arg["shape"], "sequence": arg["sequence"],
+             namespace=ns, output="screen", parameters=[{"shape": arg["shape"], "sequence": arg["sequence"],
                                            "hole_position": [float(v) for v in hole]}]),
-        Node(package="eda_ros", executable="trial_recorder", name="trial_recorder", output="screen",
+        Node(package="eda_ros", executable="trial_recorder", name="trial_recorder", namespace=ns,
+             output="screen",
              condition=IfCondition(LaunchConfiguration("record")),
              parameters=[{"output_dir": arg["bag_dir"], "robot_profile": arg["robot_profile"]}]),
-        Node(package="eda_ros", executable="trial_visualizer", name="trial_visualizer", output="screen",
+        Node(package="eda_ros", executable="trial_visualizer", name="trial_visualizer", namespace=ns,
+             output="screen",
              condition=IfCondition(LaunchConfiguration("use_visualizer")),
              parameters=[{"workpiece": arg["shape"]}]),
     ]

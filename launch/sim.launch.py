@@ -26,6 +26,7 @@ ARGUMENTS = {
                       "lbr_fri_ros2_stack or a profile path"),
     "shape": ("square", "workpiece: square, hexagon, circle or triangle"),
     "sequence": ("protocol", "what primitive_sequencer runs per /eda/assemble goal: protocol or algorithm1"),
+    "namespace": ("", "ROS namespace of sim_bridge and the eda_ros nodes, e.g. /robot1"),
     "mode": ("lockstep", "lockstep (the simulator steps on each command) or realtime (1 kHz wall clock)"),
     "calibrated": ("false", "the campaign's calibrated drive and peg friction in the simulator"),
     "use_visualizer": ("false", "start trial_visualizer (/tf, markers for RViz or Foxglove)"),
@@ -45,17 +46,19 @@ def _simulator(context: LaunchContext, *_: Any) -> list[Node]:
         from eda_ros.learn.space import CampaignConfig
 
         simulator = dict(CampaignConfig.from_yaml().simulator)
-    arg = {name: LaunchConfiguration(name).perform(context) for name in ("mode", "shape", "robot_profile")}
+    arg = {name: LaunchConfiguration(name).perform(context)
+           for name in ("mode", "shape", "robot_profile", "namespace")}
     # respawned when it dies, as a real robot stack is brought back: the world starts again at its home
     # pose, and the controller follows the restarted clock (x0 re-armed at the measured pose)
     return [Node(package="eda_ros", executable="sim_bridge", name="sim_bridge", output="screen",
-                 respawn=True, respawn_delay=1.0,
+                 namespace=arg["namespace"].strip("/") or None, respawn=True, respawn_delay=1.0,
                  parameters=[{"mode": arg["mode"], "workpiece": arg["shape"],
                               "robot_profile": arg["robot_profile"], **simulator}])]
 
 
 def generate_launch_description() -> LaunchDescription:
-    passed = ("robot_profile", "shape", "sequence", "mode", "use_visualizer", "record", "bag_dir")
+    passed = ("robot_profile", "shape", "sequence", "mode", "namespace", "use_visualizer", "record",
+              "bag_dir")
     return LaunchDescription(
         [DeclareLaunchArgument(name, default_value=default, description=doc)
          for name, (default, doc) in ARGUMENTS.items()]

@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import os
 import re
 import signal
@@ -23,6 +25,8 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 TEST_DIR = Path(__file__).resolve().parent
+IDL_SOURCE = REPO_ROOT / "test" / "interfaces" / "lbr_fri_idl"
+IDL_BUILD = REPO_ROOT / "build" / "test_lbr_fri_idl"
 
 # Fast DDS maps domain ids to UDP ports; 0..232 is the valid range.
 _MAX_DOMAIN_ID = 232
@@ -181,3 +185,41 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) ->
     outcome = yield
     report = outcome.get_result()
     setattr(item, "rep_" + report.when, report)
+
+
+def _lbr_fri_idl_hash() -> str:
+    h = hashlib.sha256()
+    for path in sorted(IDL_SOURCE.rglob("*")):
+        if path.is_file():
+            h.update(str(path.relative_to(IDL_SOURCE)).encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()
+
+
+@pytest.fixture(scope="session")
+def lbr_fri_idl_env() -> dict[str, str]:
+    """Build the test-only lbr_fri_idl into build/test_lbr_fri_idl (once per source version; ~30 s) and
+    return the environment that makes it importable in a node process."""
+    install = IDL_BUILD / "install"
+    IDL_BUILD.mkdir(parents=True, exist_ok=True)
+    stamp = IDL_BUILD / "source.sha256"
+    with open(IDL_BUILD / ".lock", "w") as lock:  # xdist workers build it once
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not stamp.is_file() or stamp.read_text() != _lbr_fri_idl_hash():
+            env = dict(os.environ, CMAKE_PREFIX_PATH=sys.prefix)
+            bin_dir = Path(sys.executable).parent
+            cmd = [str(bin_dir / "colcon"), "--log-base", str(IDL_BUILD / "log"), "build", "--base-paths",
+                   str(IDL_SOURCE), "--merge-install", "--install-base", str(install), "--build-base",
+                   str(IDL_BUILD / "build"), "--cmake-args", f"-DPython3_EXECUTABLE={sys.executable}",
+                   "-DBUILD_TESTING=OFF"]
+            done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+            assert done.returncode == 0, f"building the test lbr_fri_idl failed:\n{done.stdout[-5000:]}"
+            stamp.write_text(_lbr_fri_idl_hash())
+
+    def prepend(var: str, path: Path) -> str:
+        return os.pathsep.join([str(path), *filter(None, [os.environ.get(var)])])
+
+    return {
+        "AMENT_PREFIX_PATH": prepend("AMENT_PREFIX_PATH", install),
+        "PYTHONPATH": prepend("PYTHONPATH", install / "lib" / "python3.11" / "site-packages"),
+        "LD_LIBRARY_PATH": prepend("LD_LIBRARY_PATH", install / "lib"),
+    }

@@ -223,6 +223,64 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
     assert all((c, s) in keys for c, s, _ in faults)  # each faulted key ran again
 
 
+@pytest.mark.slow  # real nodes over DDS, started by ros2 launch, and a real browser
+@pytest.mark.timeout(900)
+def test_a_namespaced_campaign_on_lbr_fri_ros2_stack_shows_its_live_page(
+    tmp_path: Path, launch_env: dict[str, str], lbr_fri_idl_env: dict[str, str]
+) -> None:
+    from browser import Browser
+    from PIL import Image
+    from test_viewer import free_port, robot_pixels
+
+    env = dict(launch_env)  # the launch tools and the test's lbr_fri_idl
+    for key, value in lbr_fri_idl_env.items():
+        env[key] = os.pathsep.join([value.split(os.pathsep)[0], *filter(None, [env.get(key)])])
+    ros2 = Path(launch_env["PATH"].split(os.pathsep)[0]) / "ros2"
+    launch = RosProcess([sys.executable, str(ros2), "launch", "eda_ros", "sim.launch.py",
+                         "robot_profile:=lbr_fri_ros2_stack", "namespace:=/robot1"], env, REPO_ROOT,
+                        "sim_launch_lbr")
+    out = tmp_path / "lbr"
+    port = free_port()
+    campaign = None
+    browser = None
+    try:
+        launch.wait_for_output(r"commanding: x0 set to the measured TCP pose", timeout=180.0)
+        # the nodes are in /robot1: a campaign in the root namespace finds no robot
+        argv = _campaign(out, "--view", "--view-port", str(port))
+        argv[argv.index("kuka_drivers")] = "lbr_fri_ros2_stack"
+        argv[argv.index("--limit") + 1] = "2"
+        root = subprocess.run(argv, cwd=REPO_ROOT, env=dict(os.environ, **env), capture_output=True,
+                              text=True, timeout=120)
+        assert root.returncode == 2 and "no robot answering within" in root.stderr, root.stderr
+        campaign = RosProcess([*argv, "--namespace", "robot1"], env, REPO_ROOT, "campaign_lbr")
+        url = campaign.wait_for_output(r"campaign page: (http://\S+)", timeout=120.0).group(1)
+        assert url == f"http://127.0.0.1:{port}"
+        browser = Browser()
+        browser.open(url)
+
+        def page_text() -> str:
+            reply = browser.call("Runtime.evaluate", expression="document.body.innerText")  # type: ignore[union-attr]
+            return str(reply["result"]["value"])
+
+        # the trial in progress in 3-D, then the campaign panel with the first stored trial in its bars
+        img = browser.screenshot_until(lambda im: robot_pixels(im) > 3000 and "cell" in page_text(),
+                                       attempts=60)
+        Image.fromarray(img).save(tmp_path / "live_page.png")
+        assert robot_pixels(img) > 3000, f"robot not visible (screenshot {tmp_path / 'live_page.png'})"
+        browser.screenshot_until(lambda _im: "1 stored" in page_text(), attempts=120)
+        text = page_text()
+        assert "k_x" in text and "damp_r" in text and "ref" in text, text  # the square's reference
+        assert campaign.popen.wait(timeout=300) == 0, campaign.output()
+    finally:
+        if browser is not None:
+            browser.close()
+        if campaign is not None:
+            campaign.close()
+        launch.stop()
+        launch.close()
+    assert _count(out / "campaign.sqlite") == 2
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

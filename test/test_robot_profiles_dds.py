@@ -9,11 +9,8 @@ puts on the nodes' paths; nothing of it is installed for users.
 
 from __future__ import annotations
 
-import fcntl
-import hashlib
 import os
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -41,51 +38,11 @@ from sim_bridge.world import SimConfig
 
 pytestmark = pytest.mark.slow
 
-IDL_SOURCE = REPO_ROOT / "test" / "interfaces" / "lbr_fri_idl"
-IDL_BUILD = REPO_ROOT / "build" / "test_lbr_fri_idl"
 KUKA_JOINTS = [f"joint_{i}" for i in range(1, 8)]
 CTRL = [sys.executable, "-m", "eda_ros.nodes.impedance_controller", "--ros-args", "-p"]
 
 
 # ---------------------------------------------------------------------------------------------- fixtures
-def _source_hash() -> str:
-    h = hashlib.sha256()
-    for path in sorted(IDL_SOURCE.rglob("*")):
-        if path.is_file():
-            h.update(str(path.relative_to(IDL_SOURCE)).encode() + b"\0" + path.read_bytes())
-    return h.hexdigest()
-
-
-@pytest.fixture(scope="session")
-def lbr_fri_idl_env() -> dict[str, str]:
-    """Build the test-only lbr_fri_idl into build/test_lbr_fri_idl (once per source version; ~30 s) and
-    return the environment that makes it importable in a node process."""
-    install = IDL_BUILD / "install"
-    IDL_BUILD.mkdir(parents=True, exist_ok=True)
-    stamp = IDL_BUILD / "source.sha256"
-    with open(IDL_BUILD / ".lock", "w") as lock:  # xdist workers build it once
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if not stamp.is_file() or stamp.read_text() != _source_hash():
-            env = dict(os.environ, CMAKE_PREFIX_PATH=sys.prefix)
-            bin_dir = Path(sys.executable).parent
-            cmd = [str(bin_dir / "colcon"), "--log-base", str(IDL_BUILD / "log"), "build", "--base-paths",
-                   str(IDL_SOURCE), "--merge-install", "--install-base", str(install), "--build-base",
-                   str(IDL_BUILD / "build"), "--cmake-args", f"-DPython3_EXECUTABLE={sys.executable}",
-                   "-DBUILD_TESTING=OFF"]
-            done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
-            assert done.returncode == 0, f"building the test lbr_fri_idl failed:\n{done.stdout[-5000:]}"
-            stamp.write_text(_source_hash())
-
-    def prepend(var: str, path: Path) -> str:
-        return os.pathsep.join([str(path), *filter(None, [os.environ.get(var)])])
-
-    return {
-        "AMENT_PREFIX_PATH": prepend("AMENT_PREFIX_PATH", install),
-        "PYTHONPATH": prepend("PYTHONPATH", install / "lib" / "python3.11" / "site-packages"),
-        "LD_LIBRARY_PATH": prepend("LD_LIBRARY_PATH", install / "lib"),
-    }
-
-
 @pytest.fixture(scope="module")
 def default_timeline() -> list[str]:
     """The states of the square-peg trial in-process (the simulator's own profile)."""

@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable
 from typing import Any, TextIO
 
-PAUSE_SERVICE = "/eda/campaign/pause"
+PAUSE_SERVICE = "eda/campaign/pause"  # in the campaign's namespace (--namespace); /eda/campaign/pause
 
 
 class Operator:
@@ -71,7 +71,7 @@ class Operator:
 
     def _on_pause(self, request: Any, response: Any) -> Any:
         if request.data:
-            self.pause("requested on " + PAUSE_SERVICE)
+            self.pause("requested on " + self._node.resolve_service_name(PAUSE_SERVICE))
             response.message = "paused: the campaign stops before its next trial"
         else:
             self.resume()
@@ -102,8 +102,9 @@ class Operator:
             self.poll_terminal()
 
 
-def request_pause(pause: bool, timeout: float = 5.0) -> str:
-    """Call ``/eda/campaign/pause`` of the running campaign; its answer, or ValueError when none runs."""
+def request_pause(pause: bool, timeout: float = 5.0, namespace: str = "") -> str:
+    """Call ``eda/campaign/pause`` of the campaign running in ``namespace``; its answer, or ValueError when
+    none runs."""
     import time
 
     import rclpy
@@ -114,23 +115,24 @@ def request_pause(pause: bool, timeout: float = 5.0) -> str:
 
     ctx = Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("eda_ros_campaign_operator", context=ctx)
+    node = rclpy.create_node("eda_ros_campaign_operator", namespace=namespace or None, context=ctx)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     try:
         client = node.create_client(SetBool, PAUSE_SERVICE)
+        name = node.resolve_service_name(PAUSE_SERVICE)
         deadline = time.monotonic() + timeout
         while not client.service_is_ready():
             if time.monotonic() > deadline:
                 raise ValueError(
-                    f"--{'pause' if pause else 'resume'}: no campaign is running ({PAUSE_SERVICE} did not "
+                    f"--{'pause' if pause else 'resume'}: no campaign is running ({name} did not "
                     f"answer within {timeout:g} s)"
                 )
             executor.spin_once(timeout_sec=0.05)
         future = client.call_async(SetBool.Request(data=pause))
         while not future.done():
             if time.monotonic() > deadline + timeout:
-                raise ValueError(f"{PAUSE_SERVICE}: no answer within {timeout:g} s")
+                raise ValueError(f"{name}: no answer within {timeout:g} s")
             executor.spin_once(timeout_sec=0.05)
         return str(future.result().message)
     finally:

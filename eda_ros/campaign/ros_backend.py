@@ -17,11 +17,14 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from eda_ros.campaign.backend_base import OperatorStop, Outcome
 from eda_ros.campaign.job import Job
 from eda_ros.campaign.operator import Operator
+
+if TYPE_CHECKING:
+    from eda_ros.campaign.live_page import CampaignPage
 
 ANSWER_TIMEOUT = 10.0  # [s] wall clock: the robot must answer within this, at start and before a trial
 STATE_SILENCE = 2.0  # [s] wall clock without /eda/controller_state during a trial: a fault
@@ -63,6 +66,8 @@ class RosBackend:
         answer_timeout: float = ANSWER_TIMEOUT,
         trial_timeout: float = TRIAL_TIMEOUT,
         hole_entry_z: float = HOLE_ENTRY_Z,
+        page: CampaignPage | None = None,
+        namespace: str = "",
     ) -> None:
         import rclpy
         from rclpy.action import ActionClient
@@ -74,6 +79,7 @@ class RosBackend:
         from eda_ros_msgs.msg import ControllerState, SequencerState
 
         self.operator = operator
+        self.page = page
         self.answer_timeout = answer_timeout
         self.trial_timeout = trial_timeout
         self.hole_entry_z = hole_entry_z
@@ -83,22 +89,25 @@ class RosBackend:
         self._ctx = Context()
         # no rclpy signal handlers: Ctrl-C is a KeyboardInterrupt here, which ends the trial held
         rclpy.init(context=self._ctx, signal_handler_options=SignalHandlerOptions.NO)
-        self._node = rclpy.create_node("eda_ros_campaign", context=self._ctx)
+        # the nodes' topics, action and parameters are in ``namespace`` (robot.launch.py namespace:=NS)
+        self.namespace = namespace
+        self._node = rclpy.create_node("eda_ros_campaign", namespace=namespace or None, context=self._ctx)
         self._executor = SingleThreadedExecutor(context=self._ctx)
         self._executor.add_node(self._node)
         self._state: Any = None
         self._state_wall = -math.inf
-        self._node.create_subscription(ControllerState, "/eda/controller_state", self._on_state, 10)
+        self._node.create_subscription(ControllerState, "eda/controller_state", self._on_state, 10)
         self._sequencer: tuple[str, float] = ("", -math.inf)  # newest /eda/sequencer/state, wall time
-        self._node.create_subscription(SequencerState, "/eda/sequencer/state", self._on_sequencer, 10)
-        self._client = ActionClient(self._node, Assemble, "/eda/assemble")
+        self._node.create_subscription(SequencerState, "eda/sequencer/state", self._on_sequencer, 10)
+        self._client = ActionClient(self._node, Assemble, "eda/assemble")
         self._assemble = Assemble
         self.operator.attach(self._node)
         try:
             missing = self._wait_until_answering(self.answer_timeout)
             if missing:
+                where = f" in namespace {namespace}" if namespace else ""
                 raise RobotNotAnswering(
-                    f"--backend ros: no robot answering within {answer_timeout:g} s: {missing}"
+                    f"--backend ros: no robot answering{where} within {answer_timeout:g} s: {missing}"
                 )
             # an idle sequencer is silent: listen long enough to hear one running a trial a killed
             # campaign left on the robot (its state comes with every controller state)
@@ -106,20 +115,28 @@ class RosBackend:
             while self._sequencer[1] == -math.inf and time.monotonic() < deadline:
                 self._spin(0.05)
             running = self._sequencer_parameter("sequence")
+            running = None if running is None else running.string_value
             if running is not None and running != sequence:
                 raise ValueError(
                     f"--backend ros: primitive_sequencer runs sequence {running!r}, the campaign "
                     f"{sequence!r} (start it with -p sequence:={sequence})"
                 )
+            if page is not None:
+                hole = self._sequencer_parameter("hole_position")
+                hole_p = list(hole.double_array_value) if hole is not None else []
+                page.attach(self._node, hole_p if len(hole_p) == 3 else None)
+                self.operator.say(f"campaign page: {page.url}")
         except BaseException:
             self.close()
             raise
 
     def _sequencer_parameter(self, name: str) -> Any:
-        """The running primitive_sequencer's parameter ``name`` (None if it does not answer in time)."""
+        """The running primitive_sequencer's parameter ``name``, a ParameterValue (None if it does not
+        answer in time)."""
         from rclpy.parameter_client import AsyncParameterClient
 
-        client = AsyncParameterClient(self._node, "primitive_sequencer")
+        client = AsyncParameterClient(self._node, f"{self.namespace}/primitive_sequencer" if self.namespace
+                                      else "primitive_sequencer")
         if not client.wait_for_services(timeout_sec=self.answer_timeout):
             return None
         future = client.get_parameters([name])
@@ -128,7 +145,7 @@ class RosBackend:
             self._spin(0.05)
         if not future.done() or future.result() is None or not future.result().values:
             return None
-        return future.result().values[0].string_value
+        return future.result().values[0]
 
     def _on_sequencer(self, msg: Any) -> None:
         self._sequencer = (str(msg.state), time.monotonic())
@@ -196,6 +213,8 @@ class RosBackend:
     def wait(self) -> list[Outcome]:
         job = self._jobs.popleft()
         self._ready_for_a_trial()
+        if self.page is not None:
+            self.page.start_trial(f"cell {job.cell} sample {job.sample}")
         t0 = time.monotonic()
         interrupted = False
         try:
@@ -283,6 +302,9 @@ class RosBackend:
 
     def close(self) -> None:
         self._jobs.clear()
+        if self.page is not None:
+            self.page.close()
+            self.page = None
         self.operator.detach()
         try:
             self._executor.shutdown()

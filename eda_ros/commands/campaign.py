@@ -31,6 +31,7 @@ ROBOT_LIFT_DISTANCE = 0.175  # [m] the protocol's step 6 on a robot: the authors
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from eda_ros.commands._trial_args import add_shape_and_overrides
+    from eda_ros.commands.view import add_view_port
 
     add_shape_and_overrides(parser, sequence_default=None, shape_required=False)
     parser.add_argument(
@@ -103,6 +104,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--confirm-first", action="store_true",
         help="--backend ros: wait for the operator (Enter, or --resume) before the first trial",
     )
+    parser.add_argument(
+        "--view", action="store_true",
+        help="--backend ros: a live page with the trial in progress in 3-D and the campaign's success "
+        "per bin filling in (open the printed URL)",
+    )
+    add_view_port(parser, "--view-port")
+    parser.add_argument(
+        "--namespace", default="", metavar="NS",
+        help="--backend ros, --pause, --resume: the ROS namespace of the eda_ros nodes (robot.launch.py "
+        "namespace:=NS), e.g. /robot1; default the root",
+    )
     operator = parser.add_mutually_exclusive_group()
     operator.add_argument(
         "--pause", action="store_true", help="pause the campaign running on the robot after its trial"
@@ -156,6 +168,31 @@ def effective_config(
     return dataclasses.replace(
         cfg, strategy=strategy or cfg.strategy, overrides=dict(values), inputs=trial_inputs(), sequence=seq
     )
+
+
+def _namespace(text: str) -> str:
+    """``--namespace`` as an absolute ROS namespace ('' for the root); ValueError naming the flag."""
+    if not text or text == "/":
+        return ""
+    ns = "/" + text.strip("/")
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+
+    try:
+        validate_namespace(ns)
+    except InvalidNamespaceException as exc:
+        why = str(exc).splitlines()[0]
+        raise ValueError(f"--namespace: {text!r} is not a ROS namespace ({why})") from None
+    return ns
+
+
+def _packaged_reference(shape: str) -> Any:
+    """The real robot's fingerprint of ``shape`` shipped with the package (the square's), else None."""
+    from eda_ros.commands.fingerprint import PACKAGED_REFERENCE
+    from eda_ros.config_paths import config_file
+    from eda_ros.learn.fingerprint import load_reference
+
+    return load_reference(config_file(PACKAGED_REFERENCE)) if shape == "square" else None
 
 
 def status(directory: Path) -> str:
@@ -212,10 +249,11 @@ def run(args: argparse.Namespace) -> int:
     if args.status is not None:
         print(status(args.status))
         return 0
+    namespace = _namespace(args.namespace)
     if args.pause or args.resume:
         from eda_ros.campaign.operator import request_pause
 
-        print(request_pause(args.pause))
+        print(request_pause(args.pause, namespace=namespace))
         return 0
     for flag, value in (("--shape", args.shape), ("--out", args.out)):
         if value is None:
@@ -232,7 +270,8 @@ def run(args: argparse.Namespace) -> int:
     if args.backend in ("replay", "ros") and args.workers not in (None, 1):
         raise ValueError(f"--workers: a robot runs one trial at a time, got {args.workers}")
     if args.backend != "ros":
-        for flag, given in (("--robot-profile", args.robot_profile), ("--confirm-first", args.confirm_first)):
+        for flag, given in (("--robot-profile", args.robot_profile), ("--confirm-first", args.confirm_first),
+                            ("--view", args.view), ("--namespace", namespace)):
             if given:
                 raise ValueError(f"{flag}: only with --backend ros")
     workers = args.workers or os.cpu_count() or 1
@@ -331,7 +370,14 @@ def run(args: argparse.Namespace) -> int:
                 from eda_ros.campaign.ros_backend import RosBackend
 
                 interactive = sys.stdin is not None and sys.stdin.isatty()
-                backend = RosBackend(Operator(interactive, args.confirm_first), cfg.sequence)
+                page = None
+                if args.view:
+                    from eda_ros.campaign.live_page import CampaignPage
+
+                    page = CampaignPage(args.shape, path, strategy.total, robot_profile,
+                                        _packaged_reference(args.shape), args.view_port)
+                backend = RosBackend(Operator(interactive, args.confirm_first), cfg.sequence, page=page,
+                                     namespace=namespace)
             else:
                 backend = make_backend(
                     args.backend, min(workers, strategy.total - done), args.ray_address

@@ -159,8 +159,8 @@ class ImpedanceControllerNode(LifecycleNode):
         self._cmd_order = np.array([robot.joint_names.index(n) for n in self.config.joint_names])
         self._velocity = (FilteredDifference(robot.n, profile.velocity_cutoff_hz)
                           if profile.derive_velocity else None)
-        self._pub_state = self.create_publisher(ControllerState, "/eda/controller_state", 10)
-        self._pub_events = self.create_publisher(MotionEvent, "/eda/motion_event", MOTION_EVENT_QOS)
+        self._pub_state = self.create_publisher(ControllerState, "eda/controller_state", 10)
+        self._pub_events = self.create_publisher(MotionEvent, "eda/motion_event", MOTION_EVENT_QOS)
         realtime = self.config.mode == "realtime"
         self._gate = ActivationGate(profile, check_period=realtime)
         self._subs = [
@@ -172,18 +172,18 @@ class ImpedanceControllerNode(LifecycleNode):
                 raw=True,
             ),
             self.create_subscription(
-                Submovement, "/eda/submovement", self._guard(self._on_submovement), COMMAND_QOS
+                Submovement, "eda/submovement", self._guard(self._on_submovement), COMMAND_QOS
             ),
             self.create_subscription(
-                Oscillation, "/eda/oscillation", self._guard(self._on_oscillation), COMMAND_QOS
+                Oscillation, "eda/oscillation", self._guard(self._on_oscillation), COMMAND_QOS
             ),
             self.create_subscription(
-                ImpedanceMsg, "/eda/impedance", self._guard(self._on_impedance), COMMAND_QOS
+                ImpedanceMsg, "eda/impedance", self._guard(self._on_impedance), COMMAND_QOS
             ),
             self.create_subscription(
-                PoseStamped, "/eda/virtual_trajectory", self._guard(self._on_pose), COMMAND_QOS
+                PoseStamped, "eda/virtual_trajectory", self._guard(self._on_pose), COMMAND_QOS
             ),
-            self.create_subscription(Cancel, "/eda/cancel", self._guard(self._on_cancel), COMMAND_QOS),
+            self.create_subscription(Cancel, "eda/cancel", self._guard(self._on_cancel), COMMAND_QOS),
             *(x.subscription for x in (self._external, self._fri) if x is not None),
         ]
         self._go(CommandState.INACTIVE)

@@ -169,24 +169,24 @@ class PrimitiveSequencerNode(Node):
         self._ready: Future | None = None  # set when the inputs a goal needs have arrived
         self._state_wall = -math.inf  # monotonic [s] of the newest /eda/controller_state
         self._pubs = {
-            "/eda/submovement": self.create_publisher(SubmovementMsg, "/eda/submovement", RELIABLE),
-            "/eda/oscillation": self.create_publisher(OscillationMsg, "/eda/oscillation", RELIABLE),
-            "/eda/impedance": self.create_publisher(ImpedanceMsg, "/eda/impedance", RELIABLE),
-            "/eda/cancel": self.create_publisher(CancelMsg, "/eda/cancel", RELIABLE),
+            "/eda/submovement": self.create_publisher(SubmovementMsg, "eda/submovement", RELIABLE),
+            "/eda/oscillation": self.create_publisher(OscillationMsg, "eda/oscillation", RELIABLE),
+            "/eda/impedance": self.create_publisher(ImpedanceMsg, "eda/impedance", RELIABLE),
+            "/eda/cancel": self.create_publisher(CancelMsg, "eda/cancel", RELIABLE),
             "/eda/virtual_trajectory": self.create_publisher(
-                PoseStamped, "/eda/virtual_trajectory", RELIABLE
+                PoseStamped, "eda/virtual_trajectory", RELIABLE
             ),
         }
-        self.pub_state = self.create_publisher(SequencerState, "/eda/sequencer/state", 10)
-        self.pub_result = self.create_publisher(TrialResult, "/eda/trial_result", RELIABLE)
+        self.pub_state = self.create_publisher(SequencerState, "eda/sequencer/state", 10)
+        self.pub_result = self.create_publisher(TrialResult, "eda/trial_result", RELIABLE)
         warm_up()  # before the action server exists: a client sees it only once goals start at once
         # only the newest estimate matters: a deeper queue lags behind the state when this node falls behind
-        self.create_subscription(WrenchStamped, "/eda/external_wrench", self._on_wrench, LATEST_ONLY)
-        self.create_subscription(ControllerState, "/eda/controller_state", self._on_state, 10)
+        self.create_subscription(WrenchStamped, "eda/external_wrench", self._on_wrench, LATEST_ONLY)
+        self.create_subscription(ControllerState, "eda/controller_state", self._on_state, 10)
         self._server = ActionServer(
             self,
             Assemble,
-            "/eda/assemble",
+            "eda/assemble",
             execute_callback=self._execute,
             goal_callback=self._on_goal,
             cancel_callback=self._on_cancel,

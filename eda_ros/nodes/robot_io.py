@@ -30,7 +30,7 @@ from eda_ros.nodes import convert, wire
 from eda_ros.robot_profile import RobotProfile, state_index
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-ESTIMATE_TOPIC = "/eda/external_wrench"  # what primitive_sequencer reads
+ESTIMATE_TOPIC = "eda/external_wrench"  # what primitive_sequencer reads (in the node's namespace)
 FLUSH_TIMEOUT = 0.2  # [s] longest wait for the last command (the hold torque) to be acknowledged
 
 

@@ -165,7 +165,7 @@ def _run(
         depth[0] = msg.data
 
     node.create_subscription(Float64, "/sim/insertion_depth", on_depth, 10)
-    client = ActionClient(node, Assemble, "/eda/assemble")
+    client = ActionClient(node, Assemble, "eda/assemble")
     try:
         deadline = time.monotonic() + timeout
 
