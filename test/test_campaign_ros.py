@@ -289,6 +289,10 @@ def test_a_namespaced_campaign_on_lbr_fri_ros2_stack_shows_its_live_page(
         (["--backend", "ros", "--sequence", "algorithm1"], "runs the protocol"),
         (["--robot-profile", "kuka_drivers"], "only with --backend ros"),
         (["--backend", "ros", "--bags", "BAGS"], "trial_recorder"),
+        (["--backend", "ros", "--set", "insert_start=commanded"], "--set insert_start: 'commanded' cannot"),
+        (["--backend", "ros", "--namespace", "9robot"], "--namespace: '9robot' is not a ROS namespace"),
+        (["--namespace", "/robot1"], "--namespace: only with --backend ros"),
+        (["--view"], "--view: only with --backend ros"),
     ],
 )
 def test_bad_robot_campaign_input_is_refused(
@@ -317,3 +321,25 @@ def test_no_robot_answering_and_no_campaign_to_pause(
         con.close()
     assert main(["campaign", "--pause"]) == 2
     assert "no campaign is running" in capsys.readouterr().err
+
+
+def test_a_key_gives_the_same_z_on_the_robot_as_in_simulation() -> None:
+    """The robot's goal carries the job every backend runs: the sequencer rebuilds its overrides exactly."""
+    from eda_ros.campaign.job import make_job
+    from eda_ros.campaign.ros_backend import goal_overrides
+    from eda_ros.commands.campaign import ROBOT_LIFT_DISTANCE, effective_config
+    from eda_ros.learn.pool import Pool
+    from eda_ros.nodes.primitive_sequencer import overrides_from_goal
+
+    # what eda-ros campaign --backend ros builds
+    lift = {"lift_distance": ROBOT_LIFT_DISTANCE}
+    cfg = effective_config(CampaignConfig.from_yaml(), lift, None, "protocol")
+    pool = Pool.of_grid(cfg)
+    base = dict(cfg.overrides)
+    for key in cfg.keys(50):
+        job = make_job(cfg, "square", base, *key, None, pool.z(key))
+        z = cfg.sample(*key)[0]
+        assert job.overrides["align_stiffness"] == [z[n] for n in ("k_x", "k_y", "k_z", "k_A", "k_B", "k_C")]
+        rebuilt = overrides_from_goal(*goal_overrides(job.overrides, "protocol"), sequence="protocol")
+        # the text values (insert_start) are the sequencer's configured ones, which the goal leaves out
+        assert rebuilt == {k: v for k, v in job.overrides.items() if not isinstance(v, str)}, key

@@ -40,15 +40,28 @@ class RobotNotAnswering(ValueError):
     """No ``/eda/assemble`` action server or no ``/eda/controller_state`` within the answer timeout."""
 
 
-def goal_overrides(overrides: dict[str, Any]) -> tuple[list[str], list[float]]:
-    """The Assemble goal's parallel arrays of a sequence's overrides (``key[i]`` per list entry)."""
+def goal_overrides(overrides: dict[str, Any], sequence: str = "protocol") -> tuple[list[str], list[float]]:
+    """The Assemble goal's parallel arrays of ``sequence``'s overrides (``key[i]`` per list entry). The
+    goal carries numbers only: a text value equal to the sequence's configured one (which the sequencer
+    has) is left out; another is refused, ValueError naming its key."""
+    from eda_ros.sequencer import SEQUENCES
+
+    defaults = SEQUENCES[sequence][1].configured_defaults()
     keys: list[str] = []
     values: list[float] = []
     for key, value in overrides.items():
+        items = list(value) if isinstance(value, list | tuple) else [value]
+        if any(isinstance(v, str) for v in items):
+            if value == defaults.get(key):
+                continue
+            raise ValueError(
+                f"{key}: {value!r} cannot travel in an /eda/assemble goal (numbers only); set it in the "
+                f"sequence's config file that primitive_sequencer reads"
+            )
         if isinstance(value, list | tuple):
             keys += [f"{key}[{i}]" for i in range(len(value))]
             values += [float(v) for v in value]
-        elif not isinstance(value, str):
+        else:
             keys.append(key)
             values.append(float(value))
     return keys, values
@@ -254,7 +267,7 @@ class RosBackend:
 
     def _run_goal(self, job: Job) -> tuple[Any, str]:
         """(the Assemble result, '') or (None, the fault's reason)."""
-        keys, values = goal_overrides(job.overrides)
+        keys, values = goal_overrides(job.overrides, job.sequence)
         goal = self._assemble.Goal(override_keys=keys, override_values=values)
         future = self._client.send_goal_async(goal)
         deadline = time.monotonic() + self.answer_timeout

@@ -324,6 +324,13 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("--prior: only with --strategy active")
         prior = load_prior(args.prior, cfg, cfg.seed)
     base = dict(cfg.overrides)
+    if args.backend == "ros":
+        from eda_ros.campaign.ros_backend import goal_overrides
+
+        try:  # what an /eda/assemble goal cannot carry is refused before anything runs
+            goal_overrides(base, cfg.sequence)
+        except ValueError as exc:
+            raise ValueError(f"--set {exc}") from None
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out: {out} is a file, not a campaign directory")
