@@ -237,6 +237,48 @@ def status(directory: Path) -> str:
     return text + (f"; {errors} trials raised in the simulator" if errors else "")
 
 
+def _check_flags(args: argparse.Namespace, namespace: str) -> None:
+    """The flags of a campaign run that need no configuration; ValueError naming the flag."""
+    for flag, value in (("--shape", args.shape), ("--out", args.out)):
+        if value is None:
+            raise ValueError(f"{flag}: required (or --status DIR)")
+    for flag, number, least in (("--retries", args.retries, 0), ("--seed", args.seed, 0),
+                                ("--workers", args.workers, 1), ("--limit", args.limit, 1)):
+        if number is not None and number < least:
+            raise ValueError(f"{flag}: must be >= {least}, got {number}")
+    if args.backend in ("replay", "ros") and args.workers not in (None, 1):
+        raise ValueError(f"--workers: a robot runs one trial at a time, got {args.workers}")
+    if args.backend != "ros":
+        for flag, given in (("--robot-profile", args.robot_profile), ("--confirm-first", args.confirm_first),
+                            ("--view", args.view), ("--namespace", namespace)):
+            if given:
+                raise ValueError(f"{flag}: only with --backend ros")
+    if args.ray_address and args.backend != "ray":
+        raise ValueError("--ray-address: only with --backend ray")
+    if args.log is not None and args.backend != "replay":
+        raise ValueError("--log: only with --backend replay")
+    if args.backend == "replay" and args.log is None:
+        raise ValueError("--backend replay: needs --log FILE (the recorded campaign that answers)")
+    if args.backend == "replay" and args.bags is not None:
+        raise ValueError("--bags: a replayed trial records no bag")
+
+
+def _robot_backend(
+    args: argparse.Namespace, path: Path, total: int, profile: Any, sequence: str, namespace: str
+) -> Any:
+    """The ROS backend with its operator (the terminal when there is one) and, with ``--view``, its page."""
+    from eda_ros.campaign.operator import Operator
+    from eda_ros.campaign.ros_backend import RosBackend
+
+    interactive = sys.stdin is not None and sys.stdin.isatty()
+    page = None
+    if args.view:
+        from eda_ros.campaign.live_page import CampaignPage
+
+        page = CampaignPage(args.shape, path, total, profile, _packaged_reference(args.shape), args.view_port)
+    return RosBackend(Operator(interactive, args.confirm_first), sequence, page=page, namespace=namespace)
+
+
 def run(args: argparse.Namespace) -> int:
     from eda_ros.campaign.backend_base import Backend
     from eda_ros.campaign.backends import make_backend
@@ -255,36 +297,11 @@ def run(args: argparse.Namespace) -> int:
 
         print(request_pause(args.pause, namespace=namespace))
         return 0
-    for flag, value in (("--shape", args.shape), ("--out", args.out)):
-        if value is None:
-            raise ValueError(f"{flag}: required (or --status DIR)")
-    if args.retries < 0:
-        raise ValueError(f"--retries: must be >= 0, got {args.retries}")
+    _check_flags(args, namespace)
     cfg = CampaignConfig.from_yaml(args.config)
     if args.seed is not None:
-        if args.seed < 0:
-            raise ValueError(f"--seed: must be >= 0, got {args.seed}")
         cfg = dataclasses.replace(cfg, seed=args.seed)
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers: must be >= 1, got {args.workers}")
-    if args.backend in ("replay", "ros") and args.workers not in (None, 1):
-        raise ValueError(f"--workers: a robot runs one trial at a time, got {args.workers}")
-    if args.backend != "ros":
-        for flag, given in (("--robot-profile", args.robot_profile), ("--confirm-first", args.confirm_first),
-                            ("--view", args.view), ("--namespace", namespace)):
-            if given:
-                raise ValueError(f"{flag}: only with --backend ros")
     workers = args.workers or os.cpu_count() or 1
-    if args.limit is not None and args.limit < 1:
-        raise ValueError(f"--limit: must be >= 1, got {args.limit}")
-    if args.ray_address and args.backend != "ray":
-        raise ValueError("--ray-address: only with --backend ray")
-    if args.log is not None and args.backend != "replay":
-        raise ValueError("--log: only with --backend replay")
-    if args.backend == "replay" and args.log is None:
-        raise ValueError("--backend replay: needs --log FILE (the recorded campaign that answers)")
-    if args.backend == "replay" and args.bags is not None:
-        raise ValueError("--bags: a replayed trial records no bag")
     sequence = args.sequence or cfg.sequence
     overrides = parse_overrides(args.overrides, sequence, args.params_file)
     if args.backend == "ros":
@@ -373,18 +390,7 @@ def run(args: argparse.Namespace) -> int:
             if log is not None:
                 backend = ReplayBackend(log)
             elif robot_profile is not None:
-                from eda_ros.campaign.operator import Operator
-                from eda_ros.campaign.ros_backend import RosBackend
-
-                interactive = sys.stdin is not None and sys.stdin.isatty()
-                page = None
-                if args.view:
-                    from eda_ros.campaign.live_page import CampaignPage
-
-                    page = CampaignPage(args.shape, path, strategy.total, robot_profile,
-                                        _packaged_reference(args.shape), args.view_port)
-                backend = RosBackend(Operator(interactive, args.confirm_first), cfg.sequence, page=page,
-                                     namespace=namespace)
+                backend = _robot_backend(args, path, strategy.total, robot_profile, cfg.sequence, namespace)
             else:
                 backend = make_backend(
                     args.backend, min(workers, strategy.total - done), args.ray_address
