@@ -6,7 +6,9 @@ from __future__ import annotations
 import base64
 import io
 import json
+import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -38,7 +40,7 @@ class Browser:
         self.proc = subprocess.Popen(
             [exe, *FLAGS, f"--user-data-dir={self._profile.name}", f"--window-size={size[0]},{size[1]}",
              "--remote-debugging-port=0", "--remote-debugging-address=127.0.0.1", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         port_file = Path(self._profile.name) / "DevToolsActivePort"
         for _ in range(300):
             if port_file.is_file() and port_file.read_text().strip():
@@ -104,7 +106,7 @@ class Browser:
         return img
 
     def close(self) -> None:
-        """Quit chromium and remove its profile."""
+        """Quit chromium and its helper processes (its own process group), then remove its profile."""
         if self._ws is not None:
             self._ws.close()
         self.proc.terminate()
@@ -113,4 +115,16 @@ class Browser:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
+        try:  # helpers (renderer, crashpad) that outlive the browser still write into the profile
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        for _ in range(50):
+            try:
+                shutil.rmtree(self._profile.name)
+                break
+            except FileNotFoundError:
+                break
+            except OSError:  # a file written while the tree was removed: once more
+                time.sleep(0.1)
         self._profile.cleanup()
