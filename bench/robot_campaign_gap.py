@@ -1,6 +1,6 @@
 """Benchmark: the time a campaign on the robot spends beyond the motions of its trials.
 
-Run: python bench/robot_campaign_gap.py [--trials 4] [--profile kuka_drivers]
+Run: python bench/robot_campaign_gap.py [--trials 4] [--profile kuka_drivers] [--mode realtime|lockstep]
 
 Starts sim_bridge and impedance_controller in ``mode:=realtime`` (the simulated robot paced by the wall
 clock at 1 kHz, as a real one is) under ``--profile`` and primitive_sequencer running the protocol, on a
@@ -12,7 +12,10 @@ free ROS_DOMAIN_ID, then ``eda-ros campaign --backend ros --limit N`` against th
 - between trials: the result of one to the goal of the next (the store's write, the pre-trial checks);
 
 and their sum per trial, the time beyond the motions themselves (issue target: <= 2 s). Medians over the
-trials; the first trial's in-trial figure includes the nodes' warm-up and is printed apart.
+trials; the first trial's in-trial figure includes the nodes' warm-up and is printed apart. Also the
+controller's safety stops over the campaign (path deviation, Cartesian velocity; the robot profile's
+caps), from its log. ``--mode lockstep`` (the simulator steps on each command: wall time is not the
+robot's) gives the between-trials time and the stops only.
 """
 
 from __future__ import annotations
@@ -53,10 +56,19 @@ def stop(procs: list[subprocess.Popen[bytes]]) -> None:
             p.wait()
 
 
+def stops_line(work: Path) -> str:
+    """The controller's safety stops in its log (path deviation, Cartesian velocity), counted."""
+    log = (work / "controller.log").read_text(errors="replace")
+    stops = {what: log.count(what) for what in ("path deviation stop", "Cartesian velocity limit")}
+    return "controller safety stops: " + ", ".join(f"{n} {what}" for what, n in stops.items())
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=4, help="trials of the campaign (default 4)")
     ap.add_argument("--profile", default="kuka_drivers", help="robot profile (default kuka_drivers)")
+    ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",
+                    help="the nodes' mode (default realtime)")
     args = ap.parse_args()
     if args.trials < 2:
         ap.error("--trials: at least 2 (a gap needs two trials)")
@@ -66,10 +78,10 @@ def main() -> int:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")
     work = Path(tempfile.mkdtemp(prefix="eda_ros_gap_"))
-    controller = {"mode": "realtime", "robot_profile": args.profile,
+    controller = {"mode": args.mode, "robot_profile": args.profile,
                   **SEQUENCES["protocol"][0].CONTROLLER_VALUES}
     procs = [
-        start("sim_bridge.node", {"mode": "realtime", "workpiece": "square", "robot_profile": args.profile},
+        start("sim_bridge.node", {"mode": args.mode, "workpiece": "square", "robot_profile": args.profile},
               env, work / "sim_bridge.log"),
         start("eda_ros.nodes.impedance_controller",
               {k: str(v).replace(" ", "") for k, v in controller.items()}, env, work / "controller.log"),
@@ -84,13 +96,21 @@ def main() -> int:
                 return 1
             time.sleep(0.2)
         out = work / "campaign"
-        done = subprocess.run(
+        text = work / "campaign.log"
+        campaign = subprocess.Popen(
             [sys.executable, "-m", "eda_ros.cli", "campaign", "--shape", "square", "--backend", "ros",
              "--robot-profile", args.profile, "--out", str(out), "--limit", str(args.trials)],
-            env=env, cwd=REPO, capture_output=True, text=True, timeout=600 * args.trials,
+            env=env, cwd=REPO, stdin=subprocess.DEVNULL, stdout=open(text, "wb"),  # noqa: SIM115
+            stderr=subprocess.STDOUT, start_new_session=True,
         )
-        if done.returncode != 0:
-            print(done.stdout + done.stderr, file=sys.stderr)
+        procs.append(campaign)
+        while campaign.poll() is None:  # a pause waits for an operator this benchmark does not have
+            if "campaign paused" in text.read_text(errors="replace"):
+                print(text.read_text(errors="replace") + stops_line(work), file=sys.stderr)
+                return 1
+            time.sleep(0.5)
+        if campaign.returncode != 0:
+            print(text.read_text(errors="replace"), file=sys.stderr)
             return 1
     finally:
         stop(procs)
@@ -104,11 +124,14 @@ def main() -> int:
     between = (finished[1:] - wall[1:]) - finished[:-1]
     beyond = in_trial[1:] + between
     load = os.getloadavg()[0]
-    print(f"{len(rows)} trials, {args.profile}, realtime; load average {load:.1f}")
+    print(f"{len(rows)} trials, {args.profile}, {args.mode}; load average {load:.1f}")
+    print(stops_line(work))
+    print(f"between trials (result to the next goal): median {np.median(between):.3f} s")
+    if args.mode == "lockstep":
+        return 0
     print(f"first trial: {in_trial[0]:.2f} s beyond its motions (with the nodes' warm-up)")
     print(f"in a trial (goal to result, less its duration on the robot's clock): median "
           f"{np.median(in_trial[1:]):.2f} s")
-    print(f"between trials (result to the next goal): median {np.median(between):.3f} s")
     print(f"beyond the motions per trial: median {np.median(beyond):.2f} s, max {np.max(beyond):.2f} s "
           f"(target <= 2 s)")
     return 0
