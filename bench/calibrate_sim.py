@@ -2,7 +2,8 @@
 
 Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--friction 1 2 3]
      [--wrist 1 2] [--drive-spread 0 0.3] [--mu 0.3 0.5] [--mu-spread 0 0.1] [--hole-offset=0.3,0.4 ...]
-     [--shape square] [--set key=value ...] [--reference config/fingerprint_square_real.yaml]
+     [--residual 1 0.3] [--variant "KEY=VALUE;KEY=VALUE" ...] [--shape square] [--set key=value ...]
+     [--reference config/fingerprint_square_real.yaml]
 
 Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
 their rated torque (iiwa 14: 320 320 176 176 110 40 40 Nm, the URDF's effort limits: a larger gear has
@@ -10,14 +11,19 @@ more friction), joints 5-7 times ``wrist``, all of it times a factor each trial 
 ``drive-spread`` (``joint_friction_spread``); the peg's Coulomb coefficient ``mu`` against the fixture and
 table (SimConfig ``lateral_friction``) and its spread from trial to trial (``lateral_friction_spread``:
 each trial draws mu +- spread, seeded by the trial); and the teaching error of the hole pose, the hole
-displaced by ``dx,dy`` mm from the pose the protocol was taught (the campaign's ``hole_offset_mm``).
+displaced by ``dx,dy`` mm from the pose the protocol was taught (the campaign's ``hole_offset_mm``);
+the share of the drive friction the robot's torque loop leaves (``residual``, SimConfig
+``drive_friction_residual``); and any other simulator settings, one candidate per ``--variant`` (flat
+SimConfig keys with YAML values separated by ``;``, e.g. ``tool_mass_error=0.1;tool_com_error=[0.02,0,0]``
+or ``hole_tilt=[0.003,0]``).
 What a candidate leaves out keeps the campaign's setting; ``--set`` overrides the sequence's
 parameters in every candidate (as ``eda-ros campaign --set``). Per candidate, the first ``--trials`` keys of
 the default campaign (config/campaign.yaml: the campaign protocol, the 3^8 grid in its seeded order)
 run through the real campaign code into DIR/<candidate>/campaign.sqlite (re-running resumes), and the
 store's fingerprint is compared with the reference (eda_ros.learn.fingerprint): the mean absolute
 difference of the 24 bin rates, the overall rate, and the low/high bins of k_z, k_B and k_C. The
-candidates are printed best first. The figures are reduced campaigns: with N trials a bin holds about
+candidates are printed best first, then every candidate's low / mid / high bins of all eight
+parameters. The figures are reduced campaigns: with N trials a bin holds about
 N/3 of them, so a bin rate carries a binomial error of about sqrt(p (1 - p) 3 / N). Every candidate
 runs the same keys, so the same Z samples.
 """
@@ -44,6 +50,7 @@ from eda_ros.learn.space import CampaignConfig, HoleDistribution
 from eda_ros.learn.store import CampaignStore
 from sim_bridge.config import SimConfig
 
+PARAMETERS = ("k_x", "k_y", "k_z", "k_A", "k_B", "k_C", "damp_t", "damp_r")  # the campaign's Z
 RATED_TORQUE = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])  # [Nm] iiwa 14 datasheet / URDF
 
 
@@ -62,6 +69,23 @@ def parse_offset(text: str) -> HoleDistribution:
         return HoleDistribution.from_config([dx, dy], 0.0)
     except ValueError as e:
         raise SystemExit(f"--hole-offset {text!r}: need dx,dy in mm ({e})") from None
+
+
+def parse_variant(text: str) -> dict[str, Any]:
+    """``KEY=VALUE;KEY=VALUE`` as checked simulator settings (SimConfig's schema; SystemExit naming it)."""
+    items = [item.strip() for item in text.split(";") if item.strip()]
+    try:
+        return dict(SimConfig.schema().parse_overrides(items))
+    except ValueError as e:
+        raise SystemExit(f"--variant {text!r}: {e}") from None
+
+
+def variant_label(settings: dict[str, Any]) -> str:
+    """A short file-name-safe label of a variant's settings (its keys and values)."""
+    def fmt(v: Any) -> str:
+        return ",".join(f"{x:g}" for x in v) if isinstance(v, (list, tuple)) else f"{v:g}" \
+            if isinstance(v, float) else str(v)
+    return "_".join(f"{k}{fmt(v)}" for k, v in settings.items())
 
 
 def run_candidate(campaign: CampaignConfig, out: Path, shape: str, simulator: dict[str, object], trials: int,
@@ -104,6 +128,12 @@ def main() -> int:
     ap.add_argument("--hole-offset", action="append", metavar="DX,DY",
                     help="teaching error: hole displaced from the taught pose [mm], one candidate per use "
                     "(--hole-offset=-0.3,-0.4 for a negative dx; default: the campaign's)")
+    ap.add_argument("--residual", type=float, nargs="+", default=[None],
+                    help="share of the drive friction left by the robot's torque loop, 0-1 (SimConfig "
+                    "drive_friction_residual; default: the campaign's)")
+    ap.add_argument("--variant", action="append", metavar="KEY=VALUE;...",
+                    help="further simulator settings of one candidate (flat SimConfig keys, YAML values, "
+                    "';' between them), one candidate per use; default: none")
     ap.add_argument("--shape", default="square")
     add_overrides(ap)  # the campaign's sequence, in every candidate
     ap.add_argument("--reference", type=Path, default=None,
@@ -121,9 +151,10 @@ def main() -> int:
         raise SystemExit(str(e) if str(e).startswith("--set") else f"--set: {e}") from None
     sim_defaults = SimConfig.from_yaml().replaced(campaign.simulator)
     candidates = []
+    variants = [parse_variant(v) for v in args.variant] if args.variant else [{}]
     grid = itertools.product(args.friction, args.wrist, args.drive_spread, args.mu, args.mu_spread,
-                             args.hole_offset or [None])
-    for f, w, drive_spread, mu, spread, offset in grid:
+                             args.hole_offset or [None], args.residual, variants)
+    for f, w, drive_spread, mu, spread, offset, residual, variant in grid:
         vec = friction_vector(f, w)
         sim: dict[str, object] = {"joint_coulomb_friction": vec}
         name, w_label = f"friction{f:g}_wrist{w:g}", f"{w:g}"
@@ -140,6 +171,13 @@ def main() -> int:
             sim["lateral_friction_spread"] = spread
             name += f"_muspread{spread:g}"
             mu_label += f"+-{spread:g}"
+        if residual is not None:
+            sim["drive_friction_residual"] = residual
+            name += f"_residual{residual:g}"
+            w_label += f"x{residual:g}"
+        if variant:
+            sim.update(variant)
+            name += "_" + variant_label(variant)
         hole = None if offset is None else parse_offset(offset)
         hole_label = "campaign" if hole is None else f"{hole.dx_mm[0]:g},{hole.dy_mm[0]:g}"
         if hole is not None:
@@ -151,6 +189,7 @@ def main() -> int:
         candidates.append((f, w_label, mu_label, hole_label, sim, hole, name, vec))
     ref = load_reference(args.reference or config_file("fingerprint_square_real.yaml"))
     rows = []
+    bins: list[tuple[str, dict[str, Any]]] = []
     for f, w_label, mu_label, hole_label, sim, hole, name, vec in candidates:
         store = run_candidate(campaign, args.out / name, args.shape, sim, args.trials, args.workers, hole,
                               overrides)
@@ -159,6 +198,7 @@ def main() -> int:
         key = {n: fp[n].success_pct for n in ("k_z", "k_B", "k_C")}
         rows.append((cmp.mean_abs_diff, f, w_label, mu_label, hole_label, fp.success_pct, fp.trials, key,
                      vec))
+        bins.append((name, {n: fp[n].success_pct for n in PARAMETERS}))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
     print("friction     wrist           mu  hole [mm]  trials  success   MAD  | k_z low/high  k_B low/high  "
           "k_C low/high | friction [Nm]")
@@ -166,6 +206,12 @@ def main() -> int:
         lohi = "  ".join(f"{key[k][0]:5.1f}/{key[k][-1]:5.1f}" for k in ("k_z", "k_B", "k_C"))
         print(f"{f:8g} {w:>9} {mu_label:>12} {hole_label:>10} {n:7d} {rate:7.1f} % {mad:5.1f} | {lohi} "
               f"| {vec}")
+    print("\nlow / mid / high bins [%] of every parameter, per candidate (reference first):")
+    print(f"{'reference':>10}  " + "  ".join(f"{n} {'/'.join(f'{v:.1f}' for v in ref[n].success_pct)}"
+                                        for n in PARAMETERS))
+    for name, per in bins:
+        print(f"{name}\n{'':>10}  " + "  ".join(f"{n} {'/'.join(f'{v:.1f}' for v in per[n])}"
+                                             for n in PARAMETERS))
     return 0
 
 

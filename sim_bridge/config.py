@@ -104,6 +104,59 @@ class SimConfig(Config):
         0.0,
         1.0,
     )
+    # An iiwa in joint-torque-controlled impedance mode closes a torque loop on its output-side sensors,
+    # which compensates most of the motor-side friction: torque feedback of gain K_T scales the motor
+    # friction felt at the link, like the motor inertia, by 1/(1 + K_T) (Albu-Schaeffer, Ott, Hirzinger,
+    # "A unified passivity-based control framework for position, torque and impedance control of flexible
+    # joint robots", IJRR 26(1), 2007, Sec. 3). KUKA publishes no K_T for the iiwa: a fitted value.
+    drive_friction_residual: float = param(
+        1.0,
+        "share of the drive friction (Coulomb and viscous) the robot's joint torque loop leaves at the "
+        "output, 1/(1 + K_T); 1 = the friction as given",
+        "",
+        0.0,
+        1.0,
+    )
+    # The controller compensates the tool's gravity with its load data (here the URDF's peg: 0.2 kg, its
+    # centre of mass 35 mm out along the flange axis). A real tool differs from its load data by what the
+    # data left out or got wrong (cables, screws, an adapter; KUKA's load data determination has its own
+    # error); the difference is an unmodelled gravity wrench on the flange, which a soft rotational spring
+    # turns into a tilt of about (moment / K). 0 = the load data are the tool.
+    tool_mass_error: float = param(
+        0.0, "real tool mass minus the mass of the controller's load data", "kg", -0.2, 2.0
+    )
+    tool_com_error: tuple[float, ...] = param(
+        [0.0] * 3,
+        "real tool centre of mass minus the load data's, in the flange (peg link) frame, z along the peg",
+        "m",
+        -0.1,
+        0.1,
+        3,
+    )
+    # Each joint torque sensor reads the link-side torque plus its offset; the torque loop drives the
+    # reading to the command, so the joint delivers the command minus the offset. KUKA's LBR iiwa
+    # specification quotes an axis-specific torque accuracy of +-2 % (of the maximum torque: up to 0.8 Nm
+    # at joints 6-7 of the iiwa 14); an upper bound of the offsets, not a measured value.
+    joint_torque_offset: tuple[float, ...] = param(
+        [0.0] * 7,
+        "per joint: torque sensor offset; the joint delivers the command minus it, the sensor reads the "
+        "command",
+        "Nm",
+        -10.0,
+        10.0,
+        7,
+    )
+    # The hole's axis as built differs from the tool axis the final pose was taught with: the fixture
+    # (and the hole in it) is turned about the hole entry centre, first about world x, then about world y,
+    # while the taught pose stays where it was. 0 = the hole exactly as taught.
+    hole_tilt: tuple[float, ...] = param(
+        [0.0, 0.0],
+        "teaching error of the hole axis: fixture turned about the entry centre's world x, then y",
+        "rad",
+        -0.05,
+        0.05,
+        2,
+    )
     track_penetration: bool = param(
         True, "record the max penetration at every step (one getContactPoints call per step)"
     )

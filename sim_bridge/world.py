@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from eda_ros.core.kernels import NON_FINITE, clamped_copy
 from eda_ros.core.validation import finite_array, finite_scalar
 from sim_bridge.config import MAX_HOLE_OFFSET, SimConfig
+from sim_bridge.load_error import LoadError, urdf_tool_load
 from sim_bridge.urdf_merge import MergedFrame, merge_fixed_links
 from sim_bridge.workpieces import Workpiece, load_workpieces, rotation_to_quat_xyzw
 
@@ -112,6 +113,14 @@ def _link_place(infos: list[tuple[Any, ...]], frames: dict[str, MergedFrame],
     return index, (fr.position.tolist(), rotation_to_quat_xyzw(fr.rotation).tolist())
 
 
+def _tilted(R: NDArray[np.float64], tilt: tuple[float, ...]) -> NDArray[np.float64]:
+    """``R`` turned about world x by ``tilt[0]``, then about world y by ``tilt[1]`` [rad]."""
+    cx, sx, cy, sy = math.cos(tilt[0]), math.sin(tilt[0]), math.cos(tilt[1]), math.sin(tilt[1])
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
+    Ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
+    return Ry @ Rx @ R
+
+
 def _write_atomic(path: Path, text: str) -> None:
     tmp = path.with_suffix(path.suffix + f".{os.getpid()}.tmp")
     tmp.write_text(text, encoding="utf-8")
@@ -186,6 +195,10 @@ class SimWorld:
         self._wp: Workpiece | None = None
         self._joint_ids: list[int] = []
         self._peg_link = self._tip_link = -1
+        self._peg_offset: tuple[list[float], list[float]] = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
+        self._load_error: LoadError | None = None
+        self._offset = np.zeros(7)
+        self._has_offset = False
         self._tip_offset: tuple[list[float], list[float]] = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
         self._effort = np.zeros(7)
         self._tau_applied = np.zeros(7)
@@ -254,7 +267,7 @@ class SimWorld:
 
         self._hole_pos = np.array(cfg.hole_position) + np.array([dx, dy, 0.0])
         c, s = math.cos(yaw), math.sin(yaw)
-        self._hole_rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        self._hole_rot = _tilted(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), cfg.hole_tilt)
         hole_q = rotation_to_quat_xyzw(self._hole_rot)
 
         th = np.array(cfg.table_half_extents)
@@ -298,7 +311,10 @@ class SimWorld:
                  for j in range(pb.getNumJoints(self._robot, physicsClientId=cid))]
         names = {info[1].decode(): j for j, info in enumerate(infos)}
         self._joint_ids = [names[n] for n in JOINT_NAMES]
-        self._peg_link, _ = _link_place(infos, frames, "peg")
+        self._peg_link, self._peg_offset = _link_place(infos, frames, "peg")
+        load = LoadError(urdf_tool_load(self._urdf_src.read_text(encoding="utf-8")), cfg.tool_mass_error,
+                         np.array(cfg.tool_com_error), cfg.gravity)
+        self._load_error = load if load.active else None
         self._tip_link, self._tip_offset = _link_place(infos, frames, "peg_tip")
         self._effort = np.array([infos[j][10] for j in self._joint_ids])
         for link in range(-1, pb.getNumJoints(self._robot, physicsClientId=cid)):
@@ -318,11 +334,14 @@ class SimWorld:
         # Coulomb friction, is a stiction constraint that Bullet solves with the contacts (it holds the
         # joint still below the cap and brakes it with the cap above). The torques are then added on top.
         self.friction_factor = 1.0 + _trial_draw(int(seed), 2, cfg.joint_friction_spread)
-        coulomb = self.friction_factor * np.array(cfg.joint_coulomb_friction)
+        scale = self.friction_factor * cfg.drive_friction_residual
+        coulomb = scale * np.array(cfg.joint_coulomb_friction)
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.VELOCITY_CONTROL,
                                      targetVelocities=[0.0] * 7, forces=coulomb.tolist(),
                                      physicsClientId=cid)
-        self._viscous = self.friction_factor * np.array(cfg.joint_viscous_friction)
+        self._viscous = scale * np.array(cfg.joint_viscous_friction)
+        self._offset = np.array(cfg.joint_torque_offset)
+        self._has_offset = bool(np.any(self._offset != 0.0))
         self._has_viscous = bool(np.any(self._viscous > 0.0))
 
         self._wp = wp
@@ -371,14 +390,20 @@ class SimWorld:
             finite_array("tau", tau, (7,))  # raises, naming the field
         self._clamped = bool(flags)
         drive = applied - self._viscous * self._dq if self._has_viscous else applied
+        if self._has_offset:  # the torque loop holds the offset sensor at the command
+            drive = drive - self._offset
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.TORQUE_CONTROL, forces=drive.tolist(),
                                      physicsClientId=self._cid)
+        if self._load_error is not None:
+            self._apply_load_error(self._load_error)
         pb.stepSimulation(physicsClientId=self._cid)
         self._n_steps += 1
         self._tau_applied = applied
         self._read_joints()
         # the iiwa's torque sensors sit on each drive's output: they see the torque minus drive friction
         sensed = drive + self._friction
+        if self._has_offset:
+            sensed = sensed + self._offset
         if self.config.torque_noise_std > 0.0:
             sensed = sensed + self._rng.normal(0.0, self.config.torque_noise_std, 7)
         self._tau_measured = sensed  # never changed in place
@@ -386,6 +411,17 @@ class SimWorld:
             pts = pb.getContactPoints(bodyA=self._robot, physicsClientId=self._cid)
             if pts:
                 self._max_pen = max(self._max_pen, -min(map(_CONTACT_DISTANCE, pts)))
+
+    def _apply_load_error(self, load: LoadError) -> None:
+        """Apply the tool's uncompensated gravity (``sim_bridge.load_error``) to the peg link for the next
+        step, at the link's pose after the last one (Bullet clears external forces after each step)."""
+        ls = pb.getLinkState(self._robot, self._peg_link, computeForwardKinematics=True,
+                             physicsClientId=self._cid)
+        p, quat = pb.multiplyTransforms(ls[4], ls[5], *self._peg_offset, physicsClientId=self._cid)
+        R = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        for point, force in load.forces(np.array(p), R):
+            pb.applyExternalForce(self._robot, self._peg_link, force.tolist(), point.tolist(), pb.WORLD_FRAME,
+                                  physicsClientId=self._cid)
 
     def save_state(self) -> WorldState:
         """The whole state between two steps (PyBullet's ``saveState`` in memory, bodies, contacts and
@@ -448,7 +484,9 @@ class SimWorld:
     def joint_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """(q [rad], dq [rad/s], tau_measured [Nm]) of the 7 joints after the last step; tau_measured is
         what an output-side joint torque sensor reads: the commanded torque after clamping, less the
-        drive friction (Coulomb and viscous), plus the configured sensor noise."""
+        drive friction (Coulomb and viscous), plus the configured sensor noise (a sensor offset,
+        ``joint_torque_offset``, is not in it: the torque loop holds the reading at the command and the
+        joint delivers the command minus the offset)."""
         self._require_reset()
         return self._q.copy(), self._dq.copy(), self._tau_measured.copy()
 

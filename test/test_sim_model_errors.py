@@ -1,0 +1,149 @@
+"""What the real robot has that an ideal model leaves out, in SimWorld: the tool's load-data error, torque
+sensor offsets, the share of drive friction a joint torque loop leaves, and the hole axis's teaching error.
+
+Each is off by default; each test checks its physical effect in PyBullet under the in-process controller.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pinocchio as pin
+import pybullet as pb
+import pytest
+
+from eda_ros.controller.eda_controller import EdaController
+from eda_ros.core import so3
+from eda_ros.core.control_law import LawConfig
+from eda_ros.core.impedance import CartesianImpedance, JointImpedance
+from eda_ros.core.realtime import single_threaded_blas
+from eda_ros.core.robot_model import RobotModel
+from sim_bridge import SimConfig, SimWorld
+from sim_bridge.load_error import LoadError, ToolLoad, urdf_tool_load
+
+DT = 0.001
+K_TRANSLATION = 2000.0  # [N/m] stiff: the TCP stays put, the tool turns about it
+G = 9.81  # [m/s^2], SimConfig's default gravity
+
+
+def _hold(config: SimConfig, k_rot: float, seconds: float = 3.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The peg held at home, in free space, by the controller with rotational stiffness ``k_rot``
+    [Nm/rad] about every world axis; returns (rotation of the peg from its start, the last measured
+    joint torques [Nm], the last commanded ones [Nm])."""
+    single_threaded_blas()
+    with SimWorld(config) as world:
+        world.reset("square", hole_dy=0.05)  # the hole out of the way: no contact
+        robot = RobotModel.from_urdf(world.config.urdf_path())
+        z = CartesianImpedance(np.array([K_TRANSLATION] * 3 + [k_rot] * 3), np.full(6, 0.7), frame="world")
+        ctrl = EdaController(robot, z, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
+        q, dq, _ = world.joint_state()
+        ctrl.activate(q, 0.0)
+        R0 = so3.quat_to_matrix(np.asarray(world.peg_pose()[1]))
+        tau = np.zeros(7)
+        for k in range(int(round(seconds / DT))):
+            q, dq, _ = world.joint_state()
+            tau = ctrl.step(q, dq, k * DT).law.tau
+            world.step(tau)
+        R = so3.quat_to_matrix(np.asarray(world.peg_pose()[1]))
+        return R @ R0.T, world.joint_state()[2], tau
+
+
+def test_urdf_load_data_are_the_peg_link() -> None:
+    load = urdf_tool_load(SimConfig.from_yaml().urdf_path().read_text(encoding="utf-8"))
+    assert load.mass == pytest.approx(0.2)
+    assert np.allclose(load.com, [0.0, 0.0, 0.035])
+    with pytest.raises(ValueError, match="no link 'tool'"):
+        urdf_tool_load("<robot name='r'><link name='peg'/></robot>", "tool")
+
+
+def test_load_error_forces_sum_to_the_missing_weight_and_its_moment() -> None:
+    """Net force -dm g z; moment about the flange ((m + dm)(c + dc) - m c) x (-g z)."""
+    err = LoadError(ToolLoad(0.2, np.array([0.0, 0.0, 0.035])), 0.1, np.array([0.02, 0.0, 0.0]), G)
+    R = np.eye(3)
+    forces = err.forces(np.zeros(3), R)
+    assert np.allclose(sum(f for _, f in forces), [0.0, 0.0, -0.1 * G])
+    lever = 0.3 * np.array([0.02, 0.0, 0.035]) - 0.2 * np.array([0.0, 0.0, 0.035])
+    assert np.allclose(err.moment(R), np.cross(lever, [0.0, 0.0, -G]))
+    assert not LoadError(err.model, 0.0, np.zeros(3), G).active
+    with pytest.raises(ValueError, match="tool_mass_error"):
+        LoadError(err.model, -0.3, np.zeros(3), G)
+
+
+@pytest.mark.parametrize("mass_error, com_error", [(0.0, (0.01, 0.0, 0.0)), (0.1, (0.0, 0.02, 0.0))])
+def test_load_error_tilts_a_soft_rotational_spring_by_moment_over_k(
+        mass_error: float, com_error: tuple[float, ...]) -> None:
+    """The peg hangs straight down, so its load data's moment about the TCP is zero; the error's moment M
+    [Nm] turns it by M / K against K = 5 Nm/rad and by 20 times less against 100 Nm/rad."""
+    cfg = dataclasses.replace(SimConfig.from_yaml(), tool_mass_error=mass_error, tool_com_error=com_error)
+    R_home = np.diag([-1.0, 1.0, -1.0])  # the peg at home: its z along world -z (test_sim_world.py)
+    moment = LoadError(ToolLoad(0.2, np.array([0.0, 0.0, 0.035])), mass_error, np.array(com_error),
+                       G).moment(R_home)
+    for k in (5.0, 100.0):
+        turn, _, _ = _hold(cfg, k)
+        rotvec = pin.log3(turn)
+        assert np.allclose(rotvec, moment / k, rtol=0.05, atol=2e-5), (k, rotvec, moment / k)
+    assert np.linalg.norm(moment) / 5.0 > math.radians(0.2)  # well above the square's 0.27 deg scale
+
+
+def test_no_load_error_no_tilt() -> None:
+    turn, _, _ = _hold(SimConfig.from_yaml(), 5.0, seconds=1.0)
+    assert np.linalg.norm(pin.log3(turn)) < 1e-5
+
+
+def test_torque_sensor_offset_turns_the_joint_and_the_sensor_reads_the_command() -> None:
+    """An offset of 0.05 Nm at joint 7 (on the peg's axis): the joint delivers the command minus the
+    offset, so a rotational spring K about the peg axis gives way by 0.05 / K rad; the sensor reads the
+    command."""
+    offset = (0.0,) * 6 + (0.05,)
+    cfg = dataclasses.replace(SimConfig.from_yaml(), joint_torque_offset=offset)
+    for k in (5.0, 20.0):
+        turn, measured, commanded = _hold(cfg, k)
+        yaw = pin.log3(turn)[2]
+        assert abs(yaw) == pytest.approx(0.05 / k, rel=0.05)
+        assert measured[6] == pytest.approx(commanded[6], abs=1e-6)
+
+
+def test_friction_residual_scales_the_brakes() -> None:
+    """drive_friction_residual r: a joint driven above its friction is braked by r times it."""
+    friction = (2.0, 2.0, 1.1, 1.1, 0.7, 0.25, 0.25)
+    w = SimWorld(dataclasses.replace(SimConfig.from_yaml(), joint_coulomb_friction=friction,
+                                     drive_friction_residual=0.25))
+    try:
+        w.reset("square")
+        q0, _, _ = w.joint_state()
+        model = pin.buildModelFromUrdf(str(w.config.urdf_path()))
+        g = np.asarray(pin.computeGeneralizedGravity(model, model.createData(), q0))
+        extra = np.zeros(7)
+        extra[3] = 0.5  # above 0.25 x 1.1 Nm, below 1.1 Nm
+        for _ in range(200):
+            w.step(g + extra)
+        q, _, _ = w.joint_state()
+        assert q[3] - q0[3] > 1e-3
+        assert w.drive_friction[3] == pytest.approx(-0.25 * friction[3], abs=1e-6)
+    finally:
+        w.close()
+
+
+def test_hole_tilt_turns_the_fixture_and_the_depth_axis() -> None:
+    tilt = (0.01, -0.02)
+    w = SimWorld(dataclasses.replace(SimConfig.from_yaml(), hole_tilt=tilt))
+    try:
+        w.reset("square", hole_yaw=0.3)
+        cx, sx, cy, sy = math.cos(0.01), math.sin(0.01), math.cos(-0.02), math.sin(-0.02)
+        Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+        Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+        Rz = np.array([[math.cos(0.3), -math.sin(0.3), 0], [math.sin(0.3), math.cos(0.3), 0], [0, 0, 1]])
+        R = w.hole_rotation()
+        assert np.allclose(R, Ry @ Rx @ Rz, atol=1e-12)
+        for body in w.body_ids["fixtures"]:
+            _, quat = pb.getBasePositionAndOrientation(body, physicsClientId=w.client_id)
+            assert np.allclose(np.reshape(pb.getMatrixFromQuaternion(quat), (3, 3)), R, atol=1e-6)
+        hole, _ = w.hole_frame()
+        tip, _ = w.peg_pose()
+        assert w.insertion_depth() == pytest.approx(float(np.dot(hole - tip, R[:, 2])))
+    finally:
+        w.close()
+    with pytest.raises(ValueError, match="hole_tilt"):
+        dataclasses.replace(SimConfig.from_yaml(), hole_tilt=(0.1, 0.0))
