@@ -146,6 +146,18 @@ class SimConfig(Config):
         10.0,
         7,
     )
+    # A drive's motor inertia J_m reaches the link as N^2 J_m (gear ratio N), most of the wrist's inertia
+    # about A; the URDF's link 7 carries 0.03 kg m^2 for drive 7 (PyBullet has no armature). KUKA
+    # publishes neither N nor J_m: the simulated robot's value may differ from the controller's model by
+    # this much (added about joint 7's axis in the simulator only).
+    drive7_inertia_error: float = param(
+        0.0,
+        "drive 7's reflected rotor inertia in the simulated robot minus the controller's model's (the "
+        "URDF's link 7: 0.03)",
+        "kg m^2",
+        -0.03,
+        0.5,
+    )
     # The hole's axis as built differs from the tool axis the final pose was taught with: the fixture
     # (and the hole in it) is turned about the hole entry centre, first about world x, then about world y,
     # while the taught pose stays where it was. 0 = the hole exactly as taught.

@@ -324,6 +324,8 @@ class SimWorld:
         self.lateral_friction = cfg.lateral_friction + _trial_draw(int(seed), 1, cfg.lateral_friction_spread)
         pb.changeDynamics(self._robot, self._peg_link, lateralFriction=self.lateral_friction,
                           spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=cid)
+        if cfg.drive7_inertia_error != 0.0:
+            self._add_drive7_inertia(cfg.drive7_inertia_error)
         margin = pb.getDynamicsInfo(self._robot, self._peg_link, physicsClientId=cid)[-1]
         if not wp.uses_box_peg and abs(margin - wp.peg_edge_radius) > 1e-9:
             raise ValueError(f"{wp.name}.peg_edge_radius: must equal PyBullet's URDF collision margin "
@@ -352,6 +354,23 @@ class SimWorld:
         self._n_steps = 0
         self._max_pen = 0.0
         self._rng = np.random.default_rng(int(seed))
+
+    def _add_drive7_inertia(self, extra: float) -> None:
+        """Add ``extra`` [kg m^2] to the inertia of link 7 (the peg's link) about joint 7's axis, raising
+        the two others to half of it if they are smaller (a physical tensor, as the URDF's link 7 does);
+        its inertial frame must lie on that axis, aligned with it (true of the shipped URDF)."""
+        cid = self._cid
+        info = pb.getDynamicsInfo(self._robot, self._peg_link, physicsClientId=cid)
+        diag, com, orn = list(info[2]), info[3], info[4]
+        axis = pb.getJointInfo(self._robot, self._joint_ids[6], physicsClientId=cid)[13]
+        if (abs(com[0]) > 1e-9 or abs(com[1]) > 1e-9 or any(abs(a - b) > 1e-9 for a, b in
+                                                              zip(orn, (0.0, 0.0, 0.0, 1.0), strict=True))
+                or any(abs(a - b) > 1e-9 for a, b in zip(axis, (0.0, 0.0, 1.0), strict=True))):
+            raise ValueError("drive7_inertia_error: link 7's inertial frame is not on joint 7's axis "
+                             f"(centre {com}, orientation {orn}, axis {axis})")
+        diag[2] += extra
+        diag[0] = diag[1] = max(diag[0], diag[1], 0.5 * diag[2])  # a physical tensor, as in the URDF
+        pb.changeDynamics(self._robot, self._peg_link, localInertiaDiagonal=diag, physicsClientId=cid)
 
     def _build_prism_fixture(self, wp: Workpiece, hole_q: NDArray[np.float64]) -> None:
         """Fixture as one static convex-hull body per side (wall, chamfer and top in one) plus the floor box;

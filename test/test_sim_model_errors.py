@@ -147,3 +147,41 @@ def test_hole_tilt_turns_the_fixture_and_the_depth_axis() -> None:
         w.close()
     with pytest.raises(ValueError, match="hole_tilt"):
         dataclasses.replace(SimConfig.from_yaml(), hole_tilt=(0.1, 0.0))
+
+
+def _with_drive7_inertia(model: pin.Model, extra: float) -> pin.Model:
+    """``model`` with ``extra`` [kg m^2] about joint 7's axis at link 7's centre of mass and the other two
+    raised to half of it if smaller, as SimWorld does."""
+    out = model.copy()
+    Y = out.inertias[7]
+    inertia = Y.inertia.copy()
+    inertia[2, 2] += extra
+    inertia[0, 0] = inertia[1, 1] = max(inertia[0, 0], inertia[1, 1], 0.5 * inertia[2, 2])
+    out.inertias[7] = pin.Inertia(Y.mass, Y.lever, inertia)
+    return out
+
+
+@pytest.mark.parametrize("extra", [0.0, 0.06])
+def test_drive7_inertia_error_slows_joint_7_by_the_added_inertia(extra: float) -> None:
+    """A torque step of 0.1 Nm at joint 7 from rest (gravity compensated): after 10 ms the joints move
+    as M^-1 tau t of the model with ``extra`` kg m^2 more about joint 7's axis (the URDF's link 7 carries
+    0.031, 0.03 of it drive 7's rotor): joint 7 about 1 / (1 + extra / 0.031) as fast as without it."""
+    w = SimWorld(dataclasses.replace(SimConfig.from_yaml(), drive7_inertia_error=extra))
+    try:
+        w.reset("square")
+        model = pin.buildModelFromUrdf(str(w.config.urdf_path()))
+        data = model.createData()
+        step = np.zeros(7)
+        step[6] = 0.1
+        for _ in range(10):
+            q, _, _ = w.joint_state()
+            w.step(np.asarray(pin.computeGeneralizedGravity(model, data, q)) + step)
+        q, dq, _ = w.joint_state()
+        heavier = _with_drive7_inertia(model, extra)
+        expected = np.linalg.solve(pin.crba(heavier, heavier.createData(), q), step) * 0.01
+        assert np.allclose(dq, expected, rtol=0.02, atol=1e-5), (dq, expected)
+        if extra:
+            unchanged = np.linalg.solve(pin.crba(model, data, q), step) * 0.01
+            assert dq[6] < 0.6 * unchanged[6]
+    finally:
+        w.close()
