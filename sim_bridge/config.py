@@ -134,9 +134,9 @@ class SimConfig(Config):
         3,
     )
     # Each joint torque sensor reads the link-side torque plus its offset; the torque loop drives the
-    # reading to the command, so the joint delivers the command minus the offset. KUKA's LBR iiwa
-    # specification quotes an axis-specific torque accuracy of +-2 % (of the maximum torque: up to 0.8 Nm
-    # at joints 6-7 of the iiwa 14); an upper bound of the offsets, not a measured value.
+    # reading to the command, so the joint delivers the command minus the offset. No source for the
+    # iiwa's offsets is checked here: the values tried (0.3 Nm, docs/benchmarks.md) are assumptions, to
+    # be replaced by the datasheet's torque accuracy or a measurement with the robot at rest.
     joint_torque_offset: tuple[float, ...] = param(
         [0.0] * 7,
         "per joint: torque sensor offset; the joint delivers the command minus it, the sensor reads the "
