@@ -113,8 +113,9 @@ def _kill_node(launch: RosProcess, node: str) -> None:
     os.kill(pids[0], signal.SIGKILL)
 
 
-def _controller_states(seconds: float) -> list[object]:
-    """The /eda/controller_state messages of ``seconds`` [s] of wall time."""
+def _controller_states(count: int, timeout: float = 20.0) -> list[object]:
+    """The first ``count`` /eda/controller_state messages a new listener gets (fewer after ``timeout``
+    [s] of wall time: DDS discovery takes a while)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -130,8 +131,8 @@ def _controller_states(seconds: float) -> list[object]:
     states: list[object] = []
     node.create_subscription(ControllerState, "/eda/controller_state", states.append, 10)
     try:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
+        deadline = time.monotonic() + timeout
+        while len(states) < count and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         return states
     finally:
@@ -192,7 +193,7 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
         assert "stopped by the operator (Ctrl-C), the trial in progress ended held" in text, text
         assert _count(db) == 5 and _count(db, "faults") >= 3, text
         # held: the sequencer cancelled its motions, x0 stays where it is
-        states = _controller_states(1.0)
+        states = _controller_states(20)
         assert states and not any(s.active_submovements for s in states), states[-1:]  # type: ignore[attr-defined]
         # 3. the same command again completes the campaign
         done = subprocess.run(_campaign(out), cwd=REPO_ROOT, env=env, capture_output=True, timeout=600)
