@@ -132,7 +132,9 @@ class RobotSampler:
         state = str(msg.state)
         if state != self._state and self._t0 is not None:
             self._state = state
-            t = float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec) - self._t0
+            from eda_ros.nodes.convert import stamp_to_seconds
+
+            t = stamp_to_seconds(msg.header.stamp) - self._t0
             self.timeline.append((max(t, 0.0), state))
 
     def _on_controller(self, msg: Any) -> None:
@@ -145,8 +147,7 @@ class RobotSampler:
             p, R = convert.pose_from_msg("x", msg.x)
             p0, R0 = convert.pose_from_msg("x0", msg.x0)
             impedance = convert.impedance_from_msg(msg.impedance)[0]
-            wrench = np.concatenate([convert.vector3("force", msg.wrench.force),
-                                     convert.vector3("torque", msg.wrench.torque)])
+            wrench = convert.wrench_from_msg("wrench", msg.wrench)
         except ValueError:
             return
         self._last = now
@@ -180,6 +181,8 @@ class CampaignPage:
         self._panel: Any = None
         self._stop = threading.Event()
         self._shown = ""
+        self._fp: Fingerprint | None = None
+        self._fp_stored = -1  # trials in the store when ``_fp`` was read
         self._thread: threading.Thread | None = None
 
     def attach(self, node: Any, hole_p: list[float] | None = None) -> None:
@@ -210,9 +213,12 @@ class CampaignPage:
             return
         try:
             stored, ok, faulted = store_counts(self.path)
-            fp = fingerprint(self.path) if stored else None
+            if stored != self._fp_stored:  # the whole store is read only when a trial was added
+                self._fp = fingerprint(self.path) if stored else None
+                self._fp_stored = stored
         except (ValueError, sqlite3.Error):  # being written: the next poll reads it
             return
+        fp = self._fp
         counts = {"stored": stored, "succeeded": ok, "faulted": faulted, "left": max(self.total - stored, 0)}
         text = campaign_markdown(counts, fp, self.reference, self.current)
         if text != self._shown:
