@@ -3,8 +3,9 @@
 Run: python bench/robot_campaign_gap.py [--trials 4] [--profile kuka_drivers] [--mode realtime|lockstep]
 
 Starts sim_bridge and impedance_controller in ``mode:=realtime`` (the simulated robot paced by the wall
-clock at 1 kHz, as a real one is) under ``--profile`` and primitive_sequencer running the protocol, on a
-free ROS_DOMAIN_ID, then ``eda-ros campaign --backend ros --limit N`` against them. From the store:
+clock at 1 kHz, as a real one is) under ``--profile`` with the protocol's stopping limits (what
+``eda-ros campaign --write-profile`` writes) and primitive_sequencer running the protocol, on a free
+ROS_DOMAIN_ID, then ``eda-ros campaign --backend ros --limit N`` against them. From the store:
 
 - in a trial: its wall time (goal sent to result received) less its duration on the robot's clock
   (START to the end of LIFT): the goal's acceptance, the sequencer's wait for its inputs, the result's
@@ -13,14 +14,15 @@ free ROS_DOMAIN_ID, then ``eda-ros campaign --backend ros --limit N`` against th
 
 and their sum per trial, the time beyond the motions themselves (issue target: <= 2 s). Medians over the
 trials; the first trial's in-trial figure includes the nodes' warm-up and is printed apart. Also the
-controller's safety stops over the campaign (path deviation, Cartesian velocity; the robot profile's
-caps), from its log. ``--mode lockstep`` (the simulator steps on each command: wall time is not the
-robot's) gives the between-trials time and the stops only.
+controller's safety stops over the campaign (path deviation, Cartesian velocity), from its log.
+``--mode lockstep`` (the simulator steps on each command: wall time is not the robot's) gives the
+between-trials time and the stops only.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import random
 import signal
@@ -72,16 +74,19 @@ def main() -> int:
     args = ap.parse_args()
     if args.trials < 2:
         ap.error("--trials: at least 2 (a gap needs two trials)")
-    from eda_ros.sequencer import SEQUENCES
+    from eda_ros.robot_profile import raised_profile_text
+    from eda_ros.sequencer import SEQUENCES, controller_config
 
     domain = random.Random(os.getpid() ^ time.time_ns()).randrange(1, 230)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")
     work = Path(tempfile.mkdtemp(prefix="eda_ros_gap_"))
-    controller = {"mode": args.mode, "robot_profile": args.profile,
+    profile = work / "robot_profile.yaml"
+    profile.write_text(raised_profile_text(args.profile, dataclasses.asdict(controller_config("protocol"))))
+    controller = {"mode": args.mode, "robot_profile": str(profile),
                   **SEQUENCES["protocol"][0].CONTROLLER_VALUES}
     procs = [
-        start("sim_bridge.node", {"mode": args.mode, "workpiece": "square", "robot_profile": args.profile},
+        start("sim_bridge.node", {"mode": args.mode, "workpiece": "square", "robot_profile": str(profile)},
               env, work / "sim_bridge.log"),
         start("eda_ros.nodes.impedance_controller",
               {k: str(v).replace(" ", "") for k, v in controller.items()}, env, work / "controller.log"),
@@ -99,7 +104,7 @@ def main() -> int:
         text = work / "campaign.log"
         campaign = subprocess.Popen(
             [sys.executable, "-m", "eda_ros.cli", "campaign", "--shape", "square", "--backend", "ros",
-             "--robot-profile", args.profile, "--out", str(out), "--limit", str(args.trials)],
+             "--robot-profile", str(profile), "--out", str(out), "--limit", str(args.trials)],
             env=env, cwd=REPO, stdin=subprocess.DEVNULL, stdout=open(text, "wb"),  # noqa: SIM115
             stderr=subprocess.STDOUT, start_new_session=True,
         )

@@ -15,6 +15,7 @@ ROS-free: the nodes, ``sim_bridge`` and the trial runner read the same object.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -281,6 +282,52 @@ def controller_values(values: dict[str, Any], profile: RobotProfile) -> dict[str
     for key, cap in profile.limits.items():
         out[key] = cap_limit(key, values[key], cap)
     return out
+
+
+#: the limits whose reach stops the motion (the controller freezes x0 at the measured pose), where the
+#: others bound the command
+STOPPING_LIMITS = ("max_path_deviation", "max_cartesian_velocity", "max_cartesian_angular_velocity")
+
+
+def caps_below(
+    profile: RobotProfile, values: dict[str, Any], keys: tuple[str, ...] = STOPPING_LIMITS
+) -> list[str]:
+    """The caps of ``profile`` among ``keys`` that lower the limits ``values`` holds (a controller
+    config's, 0 = no limit), each as "limits.KEY caps VALUE at CAP"."""
+    out = []
+    for key in keys:
+        if key not in profile.limits:
+            continue
+        value = list(values[key]) if isinstance(values[key], list | tuple) else values[key]
+        capped = cap_limit(key, value, profile.limits[key])
+        if capped != (value if not isinstance(value, list) else [float(v) for v in value]):
+            out.append(f"limits.{key} caps {value} at {capped}")
+    return out
+
+
+def raised_profile_text(name_or_path: str, values: dict[str, Any],
+                        keys: tuple[str, ...] = STOPPING_LIMITS) -> str:
+    """The text of the profile's file with its caps among ``keys`` that lower ``values`` (a controller
+    config's) raised to them, every other line (and comment) kept; each raised line says what it was."""
+    profile = load_profile(name_or_path)
+    raise_to = {}
+    for key in keys:
+        if key in profile.limits and caps_below(profile, values, (key,)):
+            value = values[key]
+            raise_to[key] = [float(v) for v in value] if isinstance(value, list | tuple) else float(value)
+    out, in_limits = [], False
+    for line in profile_path(name_or_path).read_text().splitlines():
+        if re.match(r"^\S", line):
+            in_limits = line.startswith("limits:")
+        m = re.match(r"^(\s+)([a-z_]+):\s*([^#]*?)\s*(#.*)?$", line) if in_limits else None
+        if m is not None and m.group(2) in raise_to:
+            new = raise_to.pop(m.group(2))
+            note = f"; {m.group(4)[1:].strip()}" if m.group(4) else ""
+            line = f"{m.group(1)}{m.group(2)}: {new}  # raised for a campaign from {m.group(3)}{note}"
+        out.append(line)
+    if raise_to:
+        raise ValueError(f"{name_or_path}: limits: could not find the line of {', '.join(raise_to)}")
+    return "\n".join(out) + "\n"
 
 
 def cap_limit(key: str, value: Any, cap: Any) -> Any:

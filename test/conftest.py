@@ -223,3 +223,17 @@ def lbr_fri_idl_env() -> dict[str, str]:
         "PYTHONPATH": prepend("PYTHONPATH", install / "lib" / "python3.11" / "site-packages"),
         "LD_LIBRARY_PATH": prepend("LD_LIBRARY_PATH", install / "lib"),
     }
+
+
+
+def campaign_profile(directory: Path, name: str) -> Path:
+    """What ``eda-ros campaign --robot-profile NAME --write-profile PATH`` writes: the shipped robot
+    profile ``name`` with the protocol's stopping limits (docs/robot_campaign.md), in ``directory``."""
+    import dataclasses
+
+    from eda_ros.robot_profile import raised_profile_text
+    from eda_ros.sequencer import controller_config
+
+    path = directory / f"robot_profile_{name}_campaign.yaml"
+    path.write_text(raised_profile_text(name, dataclasses.asdict(controller_config("protocol"))))
+    return path

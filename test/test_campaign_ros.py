@@ -1,5 +1,6 @@
 """eda-ros campaign --backend ros: the campaign protocol trial after trial over DDS, through the nodes that
-the real ``ros2 launch`` of launch/sim.launch.py starts (sim_bridge under the kuka_drivers profile).
+the real ``ros2 launch`` of launch/sim.launch.py starts (sim_bridge under the kuka_drivers profile, its
+stopping limits raised to the protocol's as docs/robot_campaign.md asks of a campaign's profile).
 
 The launch tools (launch, launch_ros, ros2launch, ros2cli) are not on PyPI: the fixture installs the
 upstream sources of ../shared/tools/ros2-python into build/ros2_tools once (~4 min on a fresh checkout)
@@ -19,7 +20,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import REPO_ROOT, RosProcess
+from conftest import REPO_ROOT, RosProcess, campaign_profile
 
 from eda_ros.cli import main
 from eda_ros.learn import CampaignConfig
@@ -74,9 +75,9 @@ def launch_env() -> dict[str, str]:
     }
 
 
-def _campaign(out: Path, *extra: str) -> list[str]:
+def _campaign(out: Path, profile: Path, *extra: str) -> list[str]:
     return [sys.executable, "-m", "eda_ros.cli", "campaign", "--shape", "square", "--backend", "ros",
-            "--robot-profile", "kuka_drivers", "--out", str(out), "--limit", str(LIMIT), *extra]
+            "--robot-profile", str(profile), "--out", str(out), "--limit", str(LIMIT), *extra]
 
 
 def _count(db: Path, table: str = "trials") -> int:
@@ -141,8 +142,8 @@ def _controller_states(count: int, timeout: float = 20.0) -> list[object]:
         ctx.try_shutdown()
 
 
-def _run(out: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
-    return subprocess.Popen(_campaign(out), cwd=REPO_ROOT, env=env, start_new_session=True,
+def _run(out: Path, profile: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
+    return subprocess.Popen(_campaign(out, profile), cwd=REPO_ROOT, env=env, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 
 
@@ -152,8 +153,9 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
     tmp_path: Path, launch_env: dict[str, str]
 ) -> None:
     ros2 = Path(launch_env["PATH"].split(os.pathsep)[0]) / "ros2"
+    profile = campaign_profile(tmp_path, "kuka_drivers")
     launch = RosProcess([sys.executable, str(ros2), "launch", "eda_ros", "sim.launch.py",
-                         "robot_profile:=kuka_drivers"], launch_env, REPO_ROOT, "sim_launch")
+                         f"robot_profile:={profile}"], launch_env, REPO_ROOT, "sim_launch")
     out = tmp_path / "robot"
     db = out / "campaign.sqlite"
     env = dict(os.environ, **launch_env)
@@ -161,7 +163,7 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
     try:
         launch.wait_for_output(r"commanding: x0 set to the measured TCP pose", timeout=180.0)
         # 1. SIGKILL the campaign during its third trial; re-running completes every key once
-        proc = _run(out, env)
+        proc = _run(out, profile, env)
         try:
             _wait(lambda: _count(db) >= 2, proc, "two trials")
             time.sleep(3.0)  # into the third trial
@@ -173,7 +175,7 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
         # stack (sim_bridge, respawned at its home pose): each trial a fault, run again; then Ctrl-C.
         # Each kill comes in a trial's START, the peg above the workpiece: a fault later, with the peg in
         # the hole, pauses the campaign for the operator, as it must on a robot
-        proc = _run(out, env)
+        proc = _run(out, profile, env)
         try:
             _wait(lambda: _count(db) >= 3, proc, "the third trial", poll=0.02)  # run again after the kill
             time.sleep(0.8)
@@ -196,7 +198,8 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
         states = _controller_states(20)
         assert states and not any(s.active_submovements for s in states), states[-1:]  # type: ignore[attr-defined]
         # 3. the same command again completes the campaign
-        done = subprocess.run(_campaign(out), cwd=REPO_ROOT, env=env, capture_output=True, timeout=600)
+        done = subprocess.run(_campaign(out, profile), cwd=REPO_ROOT, env=env, capture_output=True,
+                              timeout=600)
         text = done.stdout.decode(errors="replace") + done.stderr.decode(errors="replace")
         assert done.returncode == 0, text
     finally:
@@ -237,8 +240,9 @@ def test_a_namespaced_campaign_on_lbr_fri_ros2_stack_shows_its_live_page(
     for key, value in lbr_fri_idl_env.items():
         env[key] = os.pathsep.join([value.split(os.pathsep)[0], *filter(None, [env.get(key)])])
     ros2 = Path(launch_env["PATH"].split(os.pathsep)[0]) / "ros2"
+    profile = campaign_profile(tmp_path, "lbr_fri_ros2_stack")
     launch = RosProcess([sys.executable, str(ros2), "launch", "eda_ros", "sim.launch.py",
-                         "robot_profile:=lbr_fri_ros2_stack", "namespace:=/robot1"], env, REPO_ROOT,
+                         f"robot_profile:={profile}", "namespace:=/robot1"], env, REPO_ROOT,
                         "sim_launch_lbr")
     out = tmp_path / "lbr"
     port = free_port()
@@ -247,8 +251,7 @@ def test_a_namespaced_campaign_on_lbr_fri_ros2_stack_shows_its_live_page(
     try:
         launch.wait_for_output(r"commanding: x0 set to the measured TCP pose", timeout=180.0)
         # the nodes are in /robot1: a campaign in the root namespace finds no robot
-        argv = _campaign(out, "--view", "--view-port", str(port))
-        argv[argv.index("kuka_drivers")] = "lbr_fri_ros2_stack"
+        argv = _campaign(out, profile, "--view", "--view-port", str(port))
         argv[argv.index("--limit") + 1] = "2"
         root = subprocess.run(argv, cwd=REPO_ROOT, env=dict(os.environ, **env), capture_output=True,
                               text=True, timeout=120)
@@ -289,6 +292,10 @@ def test_a_namespaced_campaign_on_lbr_fri_ros2_stack_shows_its_live_page(
         (["--backend", "ros", "--robot-profile", "no_such_robot"], "no_such_robot"),
         (["--backend", "ros", "--sequence", "algorithm1"], "runs the protocol"),
         (["--robot-profile", "kuka_drivers"], "only with --backend ros"),
+        (["--backend", "ros", "--robot-profile", "kuka_drivers"],
+         "its limits would stop the protocol sequence's motions (a stopped trial is stored as a fault, not "
+         "as an outcome): limits.max_path_deviation caps [0.2, 0.2, 0.2, 0.5, 0.5, 0.5] at [0.03, 0.03, "
+         "0.03, 0.3, 0.3, 0.3]; limits.max_cartesian_velocity caps 0.5 at 0.1"),
         (["--backend", "ros", "--bags", "BAGS"], "trial_recorder"),
         (["--backend", "ros", "--set", "insert_start=commanded"], "--set insert_start: 'commanded' cannot"),
         (["--backend", "ros", "--namespace", "9robot"], "--namespace: '9robot' is not a ROS namespace"),

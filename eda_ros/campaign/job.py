@@ -132,6 +132,8 @@ def run_job(job: Job) -> tuple[int, int, dict[str, Any]]:
             final_depth_mm=r.final_depth_mm,
             max_force_n=r.max_force_n,
         )
+        if r.fault:  # stored as a fault and run again, never as an outcome
+            res["fault"] = r.fault
     except Exception as exc:  # noqa: BLE001 - a trial that raises is recorded, not retried forever
         res.update(success=0, partial_success=0, reason=f"exception: {type(exc).__name__}: {exc}", error=1)
         _WORLD = None

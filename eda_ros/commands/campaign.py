@@ -101,6 +101,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="--backend ros: the robot stack the running nodes drive (a robot profile; default sim)",
     )
     parser.add_argument(
+        "--write-profile", type=Path, default=None, metavar="PATH",
+        help="write a copy of --robot-profile whose limits that would stop the sequence's motions are "
+        "raised to its values (to review, then pass to the launch file and --robot-profile), and exit",
+    )
+    parser.add_argument(
         "--confirm-first", action="store_true",
         help="--backend ros: wait for the operator (Enter, or --resume) before the first trial",
     )
@@ -263,6 +268,39 @@ def _check_flags(args: argparse.Namespace, namespace: str) -> None:
         raise ValueError("--bags: a replayed trial records no bag")
 
 
+def _check_profile_limits(profile: Any, sequence: str) -> None:
+    """Refuse a robot profile whose caps would stop the sequence's motions: such a trial is a fault
+    (:attr:`eda_ros.sequencer.SequenceMachine.fault`), so no trial that jams would ever be labelled."""
+    from eda_ros.robot_profile import caps_below
+    from eda_ros.sequencer import controller_config
+
+    cut = caps_below(profile, dataclasses.asdict(controller_config(sequence)))
+    if cut:
+        raise ValueError(
+            f"--robot-profile {profile.name}: its limits would stop the {sequence} sequence's motions "
+            f"(a stopped trial is stored as a fault, not as an outcome): {'; '.join(cut)}. Write a copy "
+            f"with the sequence's values (--write-profile PATH), check it against the robot's safety "
+            f"configuration, and pass PATH to the launch file and to --robot-profile (docs/robot_campaign.md)"
+        )
+
+
+def _write_profile(args: argparse.Namespace) -> int:
+    """--write-profile PATH: the robot profile with the sequence's stopping limits, for a campaign."""
+    from eda_ros.robot_profile import raised_profile_text
+    from eda_ros.sequencer import controller_config
+
+    if args.robot_profile is None:
+        raise ValueError("--write-profile: needs --robot-profile NAME_OR_PATH (the profile to copy)")
+    if args.write_profile.exists():
+        raise ValueError(f"--write-profile: {args.write_profile} exists (not overwritten)")
+    sequence = args.sequence or CampaignConfig.from_yaml(args.config).sequence
+    values = dataclasses.asdict(controller_config(sequence))
+    args.write_profile.write_text(raised_profile_text(args.robot_profile, values))
+    print(f"{args.write_profile}: {args.robot_profile} with the {sequence} sequence's stopping limits; "
+          f"check them against the robot's safety configuration before a campaign")
+    return 0
+
+
 def _robot_backend(
     args: argparse.Namespace, path: Path, total: int, profile: Any, sequence: str, namespace: str
 ) -> Any:
@@ -297,6 +335,8 @@ def run(args: argparse.Namespace) -> int:
 
         print(request_pause(args.pause, namespace=namespace))
         return 0
+    if args.write_profile is not None:
+        return _write_profile(args)
     _check_flags(args, namespace)
     cfg = CampaignConfig.from_yaml(args.config)
     if args.seed is not None:
@@ -325,6 +365,7 @@ def run(args: argparse.Namespace) -> int:
         if args.bags is not None:
             raise ValueError("--bags: with --backend ros, record with the trial_recorder node")
         robot_profile = load_profile(args.robot_profile or "sim")  # ValueError names the field
+        _check_profile_limits(robot_profile, sequence)
         # a robot's store is identified by the robot stack, not by the simulator's files
         cfg = dataclasses.replace(cfg, inputs={"robot_profile": robot_profile.name})
     if args.limit is not None and pool is not None and args.limit > len(pool):

@@ -92,6 +92,8 @@ def print_summary(r: TrialResult) -> None:
     dx, dy = r.hole_offset_mm
     ratio = r.sim_time_s / max(r.wall_time_s, 1e-9)
     print(f"{r.shape}: {verdict} - {r.reason}")
+    if r.fault:
+        print(f"  FAULT, no outcome to learn from: {r.fault}")
     print(f"  hole offset ({dx:+.1f}, {dy:+.1f}) mm, yaw {r.hole_yaw_deg:+.1f} deg")
     print(f"  depth {r.final_depth_mm:.1f} mm (ground truth {r.true_depth_mm:.1f} mm)")
     print(f"  max |F| {r.max_force_n:.1f} N (estimated from joint torques)")

@@ -192,6 +192,10 @@ class EdaController:
         self._t = 0.0  # [s] of the last step
         self.path_deviation_stop = False
         self.velocity_limited = False
+        #: steps in which a limit stopped the motion (path deviation, Cartesian velocity) since
+        #: construction, never reset: a caller sees a new stop as an increase; the last one's text
+        self.safety_stops = 0
+        self.safety_stop = ""
 
     @property
     def active(self) -> bool:
@@ -449,7 +453,7 @@ class EdaController:
             return False
         self.path_deviation_stop = True
         lim = self.limits.max_path_deviation
-        self.events.append(f"path deviation stop: DOF {i} deviates {checks.deviation:.4g} > {lim[i]:.4g}")
+        self._limit_stop(f"path deviation stop: DOF {i} deviates {checks.deviation:.4g} > {lim[i]:.4g}")
         return True
 
     def _velocity_limited(self, checks: MotionChecks) -> bool:
@@ -459,8 +463,14 @@ class EdaController:
         lin, ang = checks.twist[:3], checks.twist[3:]
         v, w = math.sqrt(lin.dot(lin)), math.sqrt(ang.dot(ang))
         self.velocity_limited = True
-        self.events.append(f"Cartesian velocity limit: {v:.3f} m/s, {w:.3f} rad/s")
+        self._limit_stop(f"Cartesian velocity limit: {v:.3f} m/s, {w:.3f} rad/s")
         return True
+
+    def _limit_stop(self, what: str) -> None:
+        """A limit stopped the motion this step: counted, kept as the last stop, and an event."""
+        self.safety_stops += 1
+        self.safety_stop = what
+        self.events.append(what)
 
     def _require_active(self) -> VirtualTrajectory:
         if self.trajectory is None:

@@ -50,7 +50,7 @@ _EVENTS = {"started": MotionEventMsg.STARTED, "finished": MotionEventMsg.FINISHE
            "broken": MotionEventMsg.BROKEN, "cancelled": MotionEventMsg.CANCELLED}
 _KINDS = {SUBMOVEMENT: MotionEventMsg.SUBMOVEMENT, OSCILLATION: MotionEventMsg.OSCILLATION}
 
-# The limits the sequencer sends with every impedance: the controller's defaults
+# The limits sent with an impedance when no sequence is named: the controller's defaults
 SEQUENCER_LIMITS = ControllerConfig()
 
 
@@ -371,6 +371,8 @@ def controller_state_msg(
     msg.velocity_limited = out.velocity_limited
     msg.joint_limit_active = out.law.joint_limit_active
     msg.watchdog_tripped = watchdog_tripped
+    msg.safety_stops = ctrl.safety_stops
+    msg.safety_stop = ctrl.safety_stop
     msg.rejected_inputs = rejected
     msg.last_error = last_error
     tau = out.law.tau if cmd_order is None else out.law.tau[cmd_order]
@@ -378,19 +380,21 @@ def controller_state_msg(
     return msg
 
 
-def command_messages(cmds: list[Command], t: float) -> list[tuple[str, object]]:
+def command_messages(
+    cmds: list[Command], t: float, limits: ControllerConfig = SEQUENCER_LIMITS
+) -> list[tuple[str, object]]:
     """(topic, message) for each sequencer command, primitives stamped to start at ``t`` [s] (0 = on
-    receipt, what primitive_sequencer publishes)."""
+    receipt, what primitive_sequencer publishes); an impedance carries ``limits``' safety limits."""
     stamp = seconds_to_stamp(t)
     out: list[tuple[str, object]] = []
     for cmd in cmds:
         if isinstance(cmd, SetImpedance):
             m = impedance_to_msg(cmd.impedance)
             m.transition_time = cmd.transition
-            m.max_path_deviation = list(SEQUENCER_LIMITS.max_path_deviation)
-            m.max_cartesian_velocity = SEQUENCER_LIMITS.max_cartesian_velocity
-            m.max_cartesian_angular_velocity = SEQUENCER_LIMITS.max_cartesian_angular_velocity
-            m.max_control_force = list(SEQUENCER_LIMITS.max_control_force)
+            m.max_path_deviation = list(limits.max_path_deviation)
+            m.max_cartesian_velocity = limits.max_cartesian_velocity
+            m.max_cartesian_angular_velocity = limits.max_cartesian_angular_velocity
+            m.max_control_force = list(limits.max_control_force)
             out.append(("/eda/impedance", m))
         elif isinstance(cmd, SendSubmovement):
             s = SubmovementMsg(id=cmd.id, duration=cmd.duration, frame=cmd.frame, start_time=stamp,

@@ -41,6 +41,7 @@ from eda_ros.sequencer import (
     Observation,
     SequenceMachine,
     TaskFrame,
+    controller_config,
 )
 from eda_ros_msgs.action import Assemble
 from eda_ros_msgs.msg import Cancel as CancelMsg
@@ -158,6 +159,7 @@ class PrimitiveSequencerNode(Node):
         self._lock = threading.Lock()
         self._seq: SequenceMachine | None = None
         self._fault = ""  # why the node itself ended the running trial (lost inputs, a cancel), if it did
+        self._limits = controller_config(self.config.sequence)  # sent with every impedance
         self._R_final: np.ndarray | None = None  # the aligned orientation, latched at the first goal
         self._goal_handle: ServerGoalHandle | None = None
         self._done: Future | None = None
@@ -252,7 +254,7 @@ class PrimitiveSequencerNode(Node):
         with self._lock:
             self._state_wall = time.monotonic()
             obs = Observation(t, p, R, self._wrench.copy(), frozenset(msg.active_submovements),
-                              frozenset(msg.broken_submovements))
+                              frozenset(msg.broken_submovements), int(msg.safety_stops), msg.safety_stop)
             self._last_obs = obs
             if self._ready is not None and not self._ready.done() and not self._missing_inputs():
                 self._ready.set_result(True)
@@ -316,7 +318,7 @@ class PrimitiveSequencerNode(Node):
     def _send(self, cmds: list[Command]) -> None:
         # start time 0 = on receipt: this node may lag the controller's clock (a lockstep simulation runs
         # as fast as it can), and Algorithm 1 follows the motions through the ids the controller reports
-        for topic, msg in convert.command_messages(cmds, 0.0):
+        for topic, msg in convert.command_messages(cmds, 0.0, self._limits):
             self._pubs[topic].publish(msg)
 
     def _publish_state(self, seq: SequenceMachine, t: float) -> None:
@@ -364,7 +366,8 @@ class PrimitiveSequencerNode(Node):
             machine, params_cls = SEQUENCES[self.config.sequence]
             seq = machine(params_cls.from_values(overrides), task)
             try:
-                cmds = seq.start(Observation(obs.t, obs.p, obs.R, self._wrench.copy()))
+                cmds = seq.start(Observation(obs.t, obs.p, obs.R, self._wrench.copy(),
+                                             safety_stops=obs.safety_stops))
             except ValueError as exc:  # nothing sent, no trial left running
                 self.get_logger().error(f"assemble: could not start: {exc}")
                 goal_handle.abort()
@@ -379,16 +382,18 @@ class PrimitiveSequencerNode(Node):
         await done
         with self._lock:
             self._goal_handle = None
+        # a fault of the node (lost inputs, a cancel) is in seq.reason; one of the sequence in seq.fault
+        fault = self._fault or seq.fault
         result = Assemble.Result(
             success=seq.success,
-            reason=seq.reason,
+            reason=seq.fault if fault and not self._fault else seq.reason,
             duration=seq.timeline[-1][0] - t_start,
             final_depth=seq.final_depth,
             max_force=seq.max_force,
             partial_success=seq.partial_success,
             timeline_states=[state for _, state in seq.timeline],
             timeline_times=[t - t_start for t, _ in seq.timeline],
-            faulted=bool(self._fault),
+            faulted=bool(fault),
         )
         if goal_handle.is_cancel_requested:
             goal_handle.canceled()
@@ -396,7 +401,8 @@ class PrimitiveSequencerNode(Node):
             goal_handle.succeed()
         else:
             goal_handle.abort()
-        self.get_logger().info(f"assemble: {'success' if seq.success else 'failure'} - {seq.reason}")
+        outcome = "fault" if fault else "success" if seq.success else "failure"
+        self.get_logger().info(f"assemble: {outcome} - {result.reason}")
         return result
 
 

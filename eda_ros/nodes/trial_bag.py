@@ -19,6 +19,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
+from eda_ros.controller.config import ControllerConfig
 from eda_ros.controller.eda_controller import ControllerOutput, EdaController
 from eda_ros.nodes import convert
 from eda_ros.recording import TrialBagWriter
@@ -35,9 +36,10 @@ STATE_RATE = 100.0  # [Hz] of /eda/controller_state and /eda/sequencer/state, as
 class InProcessRecorder:
     """A step hook for :func:`eda_ros.trial.run_trial` that writes every step into ``writer``."""
 
-    def __init__(self, writer: TrialBagWriter, joint_names: list[str]) -> None:
+    def __init__(self, writer: TrialBagWriter, joint_names: list[str], limits: ControllerConfig) -> None:
         self.writer = writer
         self.joint_names = joint_names
+        self.limits = limits  # the trial's controller limits, carried by the impedance messages
         self._last_state = -1e9
         self.visual = VisualTopics()  # /tf, markers, robot_description at 50 Hz: the bag shows in 3-D
 
@@ -77,7 +79,7 @@ class InProcessRecorder:
         )
         self._w("/sim/peg_pose", ps, t_ns)
         self._w("/sim/insertion_depth", Float64(data=world.insertion_depth()), t_ns)
-        for topic, msg in convert.command_messages(cmds, t):
+        for topic, msg in convert.command_messages(cmds, t, self.limits):
             self._w(topic, msg, t_ns)
         for topic, msg in self.visual.messages(t, stamp, world, out, wrench, seq.state.value):
             self._w(topic, msg, t_ns)
@@ -130,7 +132,7 @@ def record_trial(
     raises; it then has no result."""
     if bag is None:
         return run_trial(spec, world, controller_values, on_step)
-    _, params = trial_parameters(spec, controller_values)
+    config, params = trial_parameters(spec, controller_values)
     meta = {
         "trial_id": bag.name,
         "shape": spec.shape,
@@ -141,7 +143,8 @@ def record_trial(
         "sequence": spec.sequence,
         "runner": IN_PROCESS,
     }
-    recorder = InProcessRecorder(TrialBagWriter(bag, meta), [f"lbr_iiwa_joint_{i}" for i in range(1, 8)])
+    recorder = InProcessRecorder(TrialBagWriter(bag, meta), [f"lbr_iiwa_joint_{i}" for i in range(1, 8)],
+                                 config)
 
     def both(*a: Any) -> None:
         recorder(*a)

@@ -1,6 +1,11 @@
 """Peg-in-hole sequences as explicit, ROS-free state machines: Algorithm 1 of the paper and the authors'
 real-robot campaign protocol. :data:`SEQUENCES` names each with its machine and parameter class."""
 
+from collections.abc import Mapping
+from typing import Any
+
+from eda_ros.controller.config import ControllerConfig
+
 from ._algorithm1 import (
     ALGORITHM1_SCHEMA,
     TRANSITIONS,
@@ -29,6 +34,15 @@ SEQUENCES: dict[str, tuple[type[SequenceMachine], type[SequenceParams]]] = {
     "protocol": (CampaignProtocol, ProtocolParams),
 }
 
+
+def controller_config(sequence: str, values: Mapping[str, Any] | None = None) -> ControllerConfig:
+    """The controller config a trial of ``sequence`` runs with: the sequence's ``CONTROLLER_VALUES``
+    (e.g. the protocol's looser path deviation) over the controller's defaults, then ``values``;
+    ValueError naming a bad field. The in-process trial builds its controller from it, and
+    primitive_sequencer sends its limits with every impedance."""
+    machine = SEQUENCES[sequence][0] if sequence in SEQUENCES else SequenceMachine
+    return ControllerConfig.from_values({**machine.CONTROLLER_VALUES, **(values or {})})
+
 __all__ = [
     "ALGORITHM1_SCHEMA",
     "PROTOCOL_SCHEMA",
@@ -51,4 +65,5 @@ __all__ = [
     "SetImpedance",
     "State",
     "TaskFrame",
+    "controller_config",
 ]

@@ -35,7 +35,8 @@ class Observation:
     [N, Nm] (world axes), the ids of the submovements the controller reports running (None: not
     reported; motions are then timed from the command times, exact when commands act at once) and of
     those it reports stopped by a break condition (None: not reported; the sequence then checks its
-    force conditions on ``wrench`` itself and cancels)."""
+    force conditions on ``wrench`` itself and cancels), and the controller's count of limit stops with
+    the last one's text (None: not reported; see :attr:`SequenceMachine.fault`)."""
 
     t: float
     p: NDArray[np.float64]
@@ -43,6 +44,8 @@ class Observation:
     wrench: NDArray[np.float64]
     active_submovements: frozenset[int] | None = None
     broken_submovements: frozenset[int] | None = None
+    safety_stops: int | None = None
+    safety_stop: str = ""
 
 
 @dataclass(frozen=True)

@@ -112,7 +112,12 @@ class SequenceParams(Config):
 class SequenceMachine:
     """The state bookkeeping of a sequence. Call :meth:`start` once, then :meth:`update` with every
     observation; both return the commands to send. ``state``, ``reason`` and ``timeline`` describe the
-    trial; ``success`` / ``partial_success`` are judged on the measured depth (``depth_of``)."""
+    trial; ``success`` / ``partial_success`` are judged on the measured depth (``depth_of``).
+
+    ``fault`` says why the trial's outcome is no label: a controller limit (path deviation, Cartesian
+    velocity) stopped the motion before the judgement with the peg short of ``success_depth``, so the
+    sequence did not run as specified. The trial still runs to its end (its retreat brings the peg out);
+    a stop after the judgement (the retreat) or with the peg at full depth leaves the outcome as judged."""
 
     State: ClassVar[type[StrEnum]]
     #: (from, event, to, source) rows: what the machine runs (:meth:`_fire`)
@@ -145,6 +150,8 @@ class SequenceMachine:
         self._surface_depth = float(task.axis_in @ task.p)
         self.state: StrEnum = self.State("IDLE")
         self.reason = ""
+        self.fault = ""
+        self.judged = False
         self.success = False
         self.partial_success = False
         self.timeline: list[tuple[float, str]] = []
@@ -162,6 +169,7 @@ class SequenceMachine:
         self._osc_id: int | None = None
         self._broken_seen: frozenset[int] = frozenset()  # the controller's broken ids, last reported
         self._stale_break = False  # the active submovement's id was reported broken before it was sent
+        self._stops_seen: int | None = None  # the controller's limit-stop count, last reported
 
     @property
     def done(self) -> bool:
@@ -191,6 +199,7 @@ class SequenceMachine:
         """Begin the sequence at ``obs`` (the table's ``start`` event); returns the first commands."""
         if self.state.value != "IDLE":
             raise RuntimeError(f"{type(self).__name__}.start: already started")
+        self._stops_seen = obs.safety_stops
         return self._fire("start", obs)
 
     def _fail(self, event: str, reason: str, obs: Observation) -> list[Command]:
@@ -262,6 +271,15 @@ class SequenceMachine:
             return value >= threshold
         return self._active_sub is not None and self._active_sub in broken
 
+    def _safety_stop(self, obs: Observation) -> None:
+        """A controller limit stopped the motion since the last observation: a fault (``fault``) while
+        the outcome is open, i.e. before the judgement with the peg short of ``success_depth``."""
+        if self.fault or self.judged or self.depth >= self.p["success_depth"]:
+            return
+        what = obs.safety_stop or "limit stop"
+        self.fault = (f"the controller stopped the motion in {self.state.value} at {1e3 * self.depth:.1f} mm "
+                      f"depth, before the judgement ({what}): the trial did not run as specified")
+
     def depth_of(self, p: NDArray[np.float64]) -> float:
         """TCP depth below the nominal surface along the hole axis [m] (negative above)."""
         x, y, z = p.tolist()
@@ -271,6 +289,7 @@ class SequenceMachine:
     def judge(self, p: NDArray[np.float64]) -> None:
         """Success and partial success of the TCP at ``p`` (``success_depth``, ``partial_depth``)."""
         self.final_depth = self.depth_of(p)
+        self.judged = True
         self.success = self.final_depth >= self.p["success_depth"]
         self.partial_success = self.final_depth >= self.p["partial_depth"]
         if self.success:
@@ -289,6 +308,10 @@ class SequenceMachine:
         force = math.sqrt(fx * fx + fy * fy + fz * fz)
         self.max_force = max(self.max_force, force)
         self.depth = self.depth_of(obs.p)
+        if obs.safety_stops is not None:
+            if self._stops_seen is not None and obs.safety_stops > self._stops_seen:
+                self._safety_stop(obs)
+            self._stops_seen = obs.safety_stops
         self._track(obs)
         if obs.broken_submovements is not None:
             self._broken_seen = obs.broken_submovements

@@ -206,6 +206,7 @@ def _run(
         node.destroy_node()
         ctx.try_shutdown()
     return TrialResult(
+        fault=res.reason if res.faulted else "",
         success=bool(res.success),
         partial_success=bool(res.partial_success),
         reason=res.reason,

@@ -34,6 +34,7 @@ from eda_ros.sequencer import (
     SequenceParams,
     SetImpedance,
     TaskFrame,
+    controller_config,
 )
 from sim_bridge.world import SimConfig, SimWorld, WorldState
 
@@ -120,6 +121,9 @@ class TrialResult:
     robot_profile: str = "sim"
     ros_domain_id: int | None = None
     logs: str | None = None
+    #: why the outcome is no label ("" = it is one): a controller limit stopped the motion before the
+    #: judgement (:attr:`eda_ros.sequencer.SequenceMachine.fault`), or a fault of the ROS nodes
+    fault: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (``eda-ros trial --json``) without the fields this runner does not have (None)."""
@@ -170,8 +174,7 @@ def trial_parameters(
     """The validated controller config (the sequence's own values over the defaults, then
     ``controller_values``) and the validated sequence parameters of ``spec``; ValueError naming the bad
     field."""
-    machine = SEQUENCES[spec.sequence][0] if spec.sequence in SEQUENCES else SequenceMachine
-    config = ControllerConfig.from_values({**machine.CONTROLLER_VALUES, **(controller_values or {})})
+    config = controller_config(spec.sequence, controller_values)
     return config, spec.validate(config.max_cartesian_velocity)
 
 
@@ -311,7 +314,7 @@ def _run(
         estimator.reset(q, dq)
         seq = SEQUENCES[spec.sequence][0](params, task_frame(world, ctrl))
         p, R = ctrl.robot.tcp_pose(q)
-        pending = seq.start(Observation(0.0, p, R, np.zeros(6)))
+        pending = seq.start(Observation(0.0, p, R, np.zeros(6), safety_stops=ctrl.safety_stops))
         apply_commands(ctrl, pending, 0.0)
         # the estimate of the step before: what the controller's break conditions read
         loop = _Loop(0.0, 0, np.zeros(6), frozenset(), pending)
@@ -325,6 +328,7 @@ def _run(
             f"trial did not finish within {limit:g} s of sim time (state {seq.state.value})", t
         ), t)
     return TrialResult(
+        fault=seq.fault,
         success=bool(seq.success and seq.done),
         partial_success=bool(seq.partial_success),
         reason=seq.reason,
@@ -379,7 +383,8 @@ def _steps(
                 events.clear()
         if record is not None and seq.state.value in before_end:
             seq_before = copy.deepcopy(seq, {id(seq.p): seq.p, id(seq.task): seq.task})
-        cmds = seq.update(Observation(t, out.p, out.R, wrench, broken_submovements=broken))
+        cmds = seq.update(Observation(t, out.p, out.R, wrench, broken_submovements=broken,
+                                      safety_stops=ctrl.safety_stops, safety_stop=ctrl.safety_stop))
         if record is not None and seq.state.value == end_state and seq_before is not None and key is not None:
             robot = ctrl.robot
             state = _Loop(t, loop.k, wrench.copy(), broken, [], _copy(out, robot))

@@ -28,6 +28,11 @@ bool path_deviation_stop
 bool velocity_limited
 bool joint_limit_active
 bool watchdog_tripped
+# Steps in which a limit stopped the motion (path deviation stop, Cartesian velocity limit) since the
+# controller started [-]: a new stop shows as an increase. safety_stop: the last one, with its numbers
+# (empty = none yet).
+uint64 safety_stops
+string safety_stop
 # Number of input messages rejected since start [-].
 uint64 rejected_inputs
 # Last rejection / error text; empty = none.
