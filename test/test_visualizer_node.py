@@ -203,8 +203,11 @@ def test_trial_recorder_records_the_visual_topics_into_every_bag(
         bag = read_bag(tmp_path / name)
         for topic in ("/robot_description", "/tf_static", "/eda/visual/fixture"):
             assert bag.counts.get(topic) == 1, (name, topic, bag.counts)
-        # 50 Hz for about 2 s of trial: well below the probe's own 100 Hz streams
-        assert 40 <= bag.counts["/tf"] <= 0.8 * bag.counts["/joint_states"], bag.counts
+        # the visualizer's 50 Hz for about 2 s of trial, not the probe's 100 Hz joint states (whose rate
+        # falls on a loaded host): the rate over the bag's own receive times
+        times = [t for t, _ in bag.raw["/tf"]]
+        rate = (len(times) - 1) / max(1e-9 * (times[-1] - times[0]), 1e-9)
+        assert bag.counts["/tf"] >= 40 and rate <= 60.0, (rate, bag.counts)
         assert bag.counts["/eda/visual/markers"] >= 40
 
 
