@@ -240,3 +240,33 @@ def test_bad_stores_and_files_are_refused(tmp_path: Path, capsys: pytest.Capture
     ref = _ref(tmp_path, {"k_z": {"bins": BINS_KX, "success_pct": [1, 2, 3]}})
     assert main(["fingerprint", str(store), "--reference", str(ref)]) == 2
     assert "share no parameter" in capsys.readouterr().err
+
+
+def test_success_per_pair_of_bins_by_hand_and_on_the_cli(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from eda_ros.learn.fingerprint import pair_rates
+
+    store = _store(tmp_path / "camp")
+    pair = pair_rates(store, "k_x", "k_B")  # by _outcome: k_B high always, mid 1 of 4, low only with k_x low
+    assert pair.trials == ((4, 4, 4), (4, 4, 4), (4, 4, 4))  # the trial that raised is left out
+    assert pair.success_pct == ((100.0, 25.0, 100.0), (0.0, 25.0, 100.0), (0.0, 25.0, 100.0))
+    assert main(["fingerprint", str(store), "--pair", "k_B", "k_x", "--json"]) == 0
+    blob = json.loads(capsys.readouterr().out)["pair"][0]
+    assert blob["rows"]["name"] == "k_B" and blob["success_pct"][0] == [100.0, 0.0, 0.0]
+    assert main(["fingerprint", str(store), "--pair", "k_x", "k_B"]) == 0
+    out = capsys.readouterr().out
+    assert "success % (trials) by k_x bin (rows) and k_B bin (columns)" in out
+    assert re.search(r"50-300\s+100\.0 \(4\)\s+25\.0 \(4\)\s+100\.0 \(4\)", out), out
+    assert main(["fingerprint", str(store), "--pair", "k_x", "k_q"]) == 2
+    assert "--pair: columns: 'k_q' is not a parameter of" in capsys.readouterr().err
+
+
+def test_the_real_square_campaigns_lateral_corner() -> None:
+    """The real robot's falling k_x and k_y bins come from one corner: both lateral springs soft."""
+    from eda_ros.learn.fingerprint import pair_rates
+
+    real = Path(__file__).resolve().parents[2] / "shared" / "data" / "real_square_campaign.tsv"
+    pair = pair_rates(real, "k_x", "k_y")
+    assert pair.trials[0][0] == 729
+    assert [round(x, 1) for x in pair.success_pct[0]] == [21.1, 13.6, 4.9]

@@ -15,8 +15,10 @@ from eda_ros.learn.fingerprint import (
     DEFAULT_TREND_THRESHOLD,
     Comparison,
     Fingerprint,
+    PairRates,
     fingerprint,
     load_reference,
+    pair_rates,
     trend_label,
 )
 from eda_ros.learn.space import KNOWN_PARAMETERS
@@ -50,6 +52,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "ROC AUC and the real success of the --top it ranks highest",
     )
     parser.add_argument("--top", type=int, default=100, help="with --real-log: how many (default 100)")
+    parser.add_argument(
+        "--pair", nargs=2, metavar=("ROWS", "COLUMNS"), default=None,
+        help="also the success per pair of bins of two parameters (e.g. k_x k_y), of the store and of "
+        "--real-log when given: where one trend comes from in the other's bins",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON instead of the table")
     parser.add_argument("--force", action="store_true", help="overwrite files in --out")
 
@@ -150,6 +157,26 @@ def table(
     return "\n".join(lines)
 
 
+def pair_table(pairs: list[PairRates]) -> str:
+    """Each source's success per pair of bins: a row per bin of the first parameter, a column per bin of
+    the second, ``rate (trials)``, the sources side by side."""
+    first = pairs[0]
+    a, b = first.rows, first.columns
+    cell = 15
+    lines = [f"success % (trials) by {a.name} bin (rows) and {b.name} bin (columns)"]
+    lines.append((f"{'':<12}" + "".join(f"{p.source[-(cell * len(b.bins)):]:<{cell * len(b.bins) + 2}}"
+                                        for p in pairs)).rstrip())
+    lines.append((f"{a.name:<12}" + "".join(
+        "".join(f"{f'{lo:g}-{hi:g}':<{cell}}" for lo, hi in b.bins) + "  " for _ in pairs)).rstrip())
+    for i, (lo, hi) in enumerate(a.bins):
+        row = f"{f'{lo:g}-{hi:g}':<12}"
+        for p in pairs:
+            row += "".join(f"{f'{_rate(p.success_pct[i][j])} ({p.trials[i][j]})':<{cell}}"
+                           for j in range(len(b.bins))) + "  "
+        lines.append(row.rstrip())
+    return "\n".join(lines)
+
+
 def plot(fp: Fingerprint, ref: Fingerprint | None, path: Path) -> None:
     """Success per bin, one panel per parameter, the store beside the reference."""
     import matplotlib
@@ -222,10 +249,22 @@ def run(args: argparse.Namespace) -> int:
     s2r = None if args.real_log is None else _sim_to_real(args.store, args.real_log, args.top)
     if s2r is not None:
         blob["sim_to_real"] = s2r.to_dict()
+    pairs = []
+    if args.pair is not None:
+        rows, columns = args.pair
+        for source in (args.store, args.real_log):
+            if source is not None:
+                try:
+                    pairs.append(pair_rates(source, rows, columns))
+                except ValueError as exc:
+                    raise ValueError(f"--pair: {exc}") from None
+        blob["pair"] = [p.to_dict() for p in pairs]
     if args.json:
         print(json.dumps(blob, indent=1))
     else:
         print(table(fp, ref, cmp, args.trend_threshold))
+        if pairs:
+            print("\n" + pair_table(pairs))
         if s2r is not None:
             print(
                 f"\nsim-to-real: the store's classifier on the {s2r.trials} trials of {s2r.log} "

@@ -276,13 +276,11 @@ def from_dataset(
     )
 
 
-def fingerprint(
-    source: str | Path | Dataset, bins: Mapping[str, Sequence[Sequence[float]]] | None = None
-) -> Fingerprint:
-    """The fingerprint of a campaign store (``campaign.sqlite`` or its directory), a real-robot TSV or a
-    :class:`Dataset`. Bins: ``bins`` if given, else a store's own, else the packaged campaign's
-    (``config/campaign.yaml``). Trials that raised are left out. ValueError names what is wrong (no such
-    path, no trials, a value outside its bins)."""
+def _data_and_bins(
+    source: str | Path | Dataset, bins: Mapping[str, Sequence[Sequence[float]]] | None
+) -> tuple[Dataset, Mapping[str, Sequence[Sequence[float]]], str | None]:
+    """The trials of ``source``, the bins (``bins``, else a store's own, else the packaged campaign's)
+    and the store's shape (None if not a store)."""
     data = source if isinstance(source, Dataset) else load_dataset(Path(source))
     shape = None
     if not isinstance(source, Dataset):
@@ -295,7 +293,63 @@ def fingerprint(
                 bins = {n: spec["bins"] for n, spec in stored["parameters"].items()}
     if bins is None:
         bins = {p.name: p.bins for p in CampaignConfig.from_yaml().parameters}
-    return from_dataset(data, bins, shape)
+    return data, bins, shape
+
+
+def fingerprint(
+    source: str | Path | Dataset, bins: Mapping[str, Sequence[Sequence[float]]] | None = None
+) -> Fingerprint:
+    """The fingerprint of a campaign store (``campaign.sqlite`` or its directory), a real-robot TSV or a
+    :class:`Dataset`. Bins: ``bins`` if given, else a store's own, else the packaged campaign's
+    (``config/campaign.yaml``). Trials that raised are left out. ValueError names what is wrong (no such
+    path, no trials, a value outside its bins)."""
+    return from_dataset(*_data_and_bins(source, bins))
+
+
+@dataclass(frozen=True)
+class PairRates:
+    """Success [%] per pair of bins of two parameters: ``success_pct[i][j]`` over ``trials[i][j]``
+    trials, bin i of ``rows`` and bin j of ``columns`` (nan: no trial)."""
+
+    source: str
+    rows: ParameterRates
+    columns: ParameterRates
+    success_pct: tuple[tuple[float, ...], ...]
+    trials: tuple[tuple[int, ...], ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "source": self.source,
+            "rows": {"name": self.rows.name, "bins": [list(b) for b in self.rows.bins]},
+            "columns": {"name": self.columns.name, "bins": [list(b) for b in self.columns.bins]},
+            "success_pct": [[_num(x) for x in row] for row in self.success_pct],
+            "trials": [list(row) for row in self.trials],
+        }
+
+
+def pair_rates(
+    source: str | Path | Dataset, rows: str, columns: str,
+    bins: Mapping[str, Sequence[Sequence[float]]] | None = None,
+) -> PairRates:
+    """Success per pair of bins of the parameters ``rows`` and ``columns`` of ``source`` (as
+    :func:`fingerprint` reads it): where one parameter's trend comes from in the other's bins.
+    ValueError naming a parameter the source does not have."""
+    data, bins, _ = _data_and_bins(source, bins)
+    fp = from_dataset(data, bins)
+    for flag, name in (("rows", rows), ("columns", columns)):
+        if name not in data.names:
+            known = ", ".join(data.names)
+            raise ValueError(f"{flag}: {name!r} is not a parameter of {data.source} ({known})")
+    if rows == columns:
+        raise ValueError(f"columns: {columns!r} is the rows' parameter too; name two parameters")
+    y = np.asarray(data.y, dtype=bool)
+    a, b = fp[rows], fp[columns]
+    ia = bin_index(rows, a.bins, data.X[:, data.names.index(rows)])
+    ib = bin_index(columns, b.bins, data.X[:, data.names.index(columns)])
+    counts = [[int(((ia == i) & (ib == j)).sum()) for j in range(len(b.bins))] for i in range(len(a.bins))]
+    rates = [[_pct(int(y[(ia == i) & (ib == j)].sum()), counts[i][j]) for j in range(len(b.bins))]
+             for i in range(len(a.bins))]
+    return PairRates(data.source, a, b, tuple(map(tuple, rates)), tuple(map(tuple, counts)))
 
 
 # ---------------------------------------------------------------- reference files
