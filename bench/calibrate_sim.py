@@ -3,7 +3,7 @@
 Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--friction 1 2 3]
      [--wrist 1 2] [--drive-spread 0 0.3] [--mu 0.3 0.5] [--mu-spread 0 0.1] [--hole-offset=0.3,0.4 ...]
      [--residual 1 0.3] [--variant "KEY=VALUE;KEY=VALUE" ...] [--shape square] [--set key=value ...]
-     [--reference config/fingerprint_square_real.yaml]
+     [--reference config/fingerprint_square_real.yaml] [--real-log REAL.tsv] [--paper-facts]
 
 Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
 their rated torque (iiwa 14: 320 320 176 176 110 40 40 Nm, the URDF's effort limits: a larger gear has
@@ -21,7 +21,14 @@ parameters in every candidate (as ``eda-ros campaign --set``). Per candidate, th
 the default campaign (config/campaign.yaml: the campaign protocol, the 3^8 grid in its seeded order)
 run through the real campaign code into DIR/<candidate>/campaign.sqlite (re-running resumes), and the
 store's fingerprint is compared with the reference (eda_ros.learn.fingerprint): the mean absolute
-difference of the 24 bin rates, the overall rate, and the low/high bins of k_z, k_B and k_C. The
+difference of the 24 bin rates, the overall rate, and the low/high bins of k_z, k_B and k_C. With
+``--real-log`` (a real campaign, e.g. ../shared/data/real_square_campaign.tsv) also how the store's
+classifier ranks the real trials (ROC AUC, the real success of its top 100) and the mean absolute
+difference of the k_x x k_y pair table (``eda-ros fingerprint --pair``: on the robot both lateral
+springs soft insert best). With ``--paper-facts`` also the paper's facts under the candidate's
+simulator: Algorithm 1 with the paper's numbers (0.6 Nm at 4.5 Hz) on the +-3 mm grid of 1 mm (49
+points) for the square, hexagon and circle, and section III-B on the square's +-1 mm grid (9 points):
+TRANSL 900 instead of 400 (feasible on the robot) and K_A 20 instead of 5 (not). The
 candidates are printed best first, then every candidate's low / mid / high bins of all eight
 parameters. The figures are reduced campaigns: with N trials a bin holds about
 N/3 of them, so a bin rate carries a binomial error of about sqrt(p (1 - p) 3 / N). Every candidate
@@ -45,7 +52,7 @@ from eda_ros.campaign.strategy import make_strategy
 from eda_ros.commands import add_overrides, parse_overrides
 from eda_ros.commands.campaign import STORE_NAME, effective_config
 from eda_ros.config_paths import config_file
-from eda_ros.learn.fingerprint import fingerprint, load_reference
+from eda_ros.learn.fingerprint import fingerprint, load_reference, pair_rates
 from eda_ros.learn.space import CampaignConfig, HoleDistribution
 from eda_ros.learn.store import CampaignStore
 from sim_bridge.config import SimConfig
@@ -86,6 +93,58 @@ def variant_label(settings: dict[str, Any]) -> str:
         return ",".join(f"{x:g}" for x in v) if isinstance(v, (list, tuple)) else f"{v:g}" \
             if isinstance(v, float) else str(v)
     return "_".join(f"{k}{fmt(v)}" for k, v in settings.items())
+
+
+#: the paper's facts (issue targets in brackets): Algorithm 1 with 0.6 Nm at 4.5 Hz over +-3 mm (>= 45 of
+#: 49 per shape); section III-B over +-1 mm, square: TRANSL 900 (>= 8 of 9), K_A 20 (<= 2 of 9)
+PAPER_AMPLITUDE = {"oscillation_amplitude": 0.6}
+PAPER_FACTS = (
+    ("Alg. 1 square", "square", 3.0, {}),
+    ("hexagon", "hexagon", 3.0, {}),
+    ("circle", "circle", 3.0, {}),
+    ("TRANSL 900", "square", 1.0, {"align_stiffness": [900.0, 900.0, 900.0, 5.0, 100.0, 100.0]}),
+    ("K_A 20", "square", 1.0, {"align_stiffness": [400.0, 400.0, 400.0, 20.0, 100.0, 100.0]}),
+)
+
+
+def paper_facts(simulator: SimConfig, workers: int) -> list[tuple[str, int, int]]:
+    """(fact, inserted, points) of each of ``PAPER_FACTS`` under ``simulator``: Algorithm 1 through the
+    sweep's own trial (``eda-ros sweep``) on 1 mm grids."""
+    import multiprocessing as mp
+
+    from eda_ros.commands.sweep import grid
+
+    jobs, facts = [], []
+    for label, shape, range_mm, overrides in PAPER_FACTS:
+        points = grid(range_mm, 1.0)
+        facts.append((label, len(points)))
+        jobs += [(label, (shape, dx, dy, {**PAPER_AMPLITUDE, **overrides}, "algorithm1", simulator))
+                 for dx, dy in points]
+    with mp.get_context("spawn").Pool(min(workers, len(jobs))) as pool:
+        results = pool.map(_fact_point, jobs)
+    return [(label, sum(ok for lab, ok in results if lab == label), n) for label, n in facts]
+
+
+def _fact_point(job: tuple[str, tuple[Any, ...]]) -> tuple[str, int]:
+    from eda_ros.commands.sweep import sweep_point
+
+    label, point = job
+    return label, int(sweep_point(point)["success"])  # type: ignore[arg-type]
+
+
+def real_scores(store: Path, log: Path) -> str:
+    """How the candidate's store ranks the real trials of ``log``, and its k_x x k_y table against the
+    log's."""
+    from eda_ros.commands.fingerprint import store_sim_to_real
+
+    s2r = store_sim_to_real(store, log, 100)
+    sim, real = pair_rates(store, "k_x", "k_y"), pair_rates(log, "k_x", "k_y")
+    diffs = [abs(a - b) for ra, rb in zip(sim.success_pct, real.success_pct, strict=True)
+             for a, b in zip(ra, rb, strict=True) if np.isfinite(a) and np.isfinite(b)]
+    row = "/".join(f"{v:.1f}" for v in sim.success_pct[0])
+    robot = "/".join(f"{v:.1f}" for v in real.success_pct[0])
+    return (f"real trials: ROC AUC {s2r.roc_auc:.3f}, top 100 {100 * s2r.top_success:.0f} %; k_x x k_y "
+            f"mean |diff| {np.mean(diffs):.1f} points (soft k_x row {row}, robot {robot})")
 
 
 def run_candidate(campaign: CampaignConfig, out: Path, shape: str, simulator: dict[str, object], trials: int,
@@ -136,6 +195,10 @@ def main() -> int:
                     "';' between them), one candidate per use; default: none")
     ap.add_argument("--shape", default="square")
     add_overrides(ap)  # the campaign's sequence, in every candidate
+    ap.add_argument("--real-log", type=Path, default=None, metavar="TSV",
+                    help="a real campaign of the shape: ROC AUC, top-100 real success, k_x x k_y table")
+    ap.add_argument("--paper-facts", action="store_true",
+                    help="also Algorithm 1 with the paper's numbers and section III-B (165 trials each)")
     ap.add_argument("--reference", type=Path, default=None,
                     help="reference fingerprint (default config/fingerprint_square_real.yaml)")
     args = ap.parse_args()
@@ -190,6 +253,7 @@ def main() -> int:
     ref = load_reference(args.reference or config_file("fingerprint_square_real.yaml"))
     rows = []
     bins: list[tuple[str, dict[str, Any]]] = []
+    scores: list[tuple[str, list[str]]] = []
     for f, w_label, mu_label, hole_label, sim, hole, name, vec in candidates:
         store = run_candidate(campaign, args.out / name, args.shape, sim, args.trials, args.workers, hole,
                               overrides)
@@ -199,6 +263,13 @@ def main() -> int:
         rows.append((cmp.mean_abs_diff, f, w_label, mu_label, hole_label, fp.success_pct, fp.trials, key,
                      vec))
         bins.append((name, {n: fp[n].success_pct for n in PARAMETERS}))
+        facts = []
+        if args.real_log is not None:
+            facts.append(real_scores(store, args.real_log))
+        if args.paper_facts:
+            done = paper_facts(sim_defaults.replaced(sim), args.workers)
+            facts.append("paper: " + ", ".join(f"{label} {ok}/{n}" for label, ok, n in done))
+        scores.append((name, facts))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
     print("friction     wrist           mu  hole [mm]  trials  success   MAD  | k_z low/high  k_B low/high  "
           "k_C low/high | friction [Nm]")
@@ -212,6 +283,10 @@ def main() -> int:
     for name, per in bins:
         print(f"{name}\n{'':>10}  " + "  ".join(f"{n} {'/'.join(f'{v:.1f}' for v in per[n])}"
                                              for n in PARAMETERS))
+    if any(facts for _, facts in scores):
+        print("\nthe real trials and the paper's facts, per candidate:")
+        for name, facts in scores:
+            print(f"{name}\n" + "\n".join(f"{'':>10}  {line}" for line in facts))
     return 0
 
 

@@ -81,6 +81,7 @@ def test_a_stop_after_the_judgement_is_no_fault() -> None:
     before.update(Observation(0.001, p, R, np.zeros(6), safety_stops=5,
                               safety_stop="Cartesian velocity limit"))
     assert "in START" in before.fault and "Cartesian velocity limit" in before.fault, before.fault
+    assert before.done and before.reason == before.fault  # above the hole: ended at once, held
 
 
 @pytest.mark.timeout(300)

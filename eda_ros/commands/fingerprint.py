@@ -212,7 +212,7 @@ def plot(fp: Fingerprint, ref: Fingerprint | None, path: Path) -> None:
     plt.close(fig)
 
 
-def _sim_to_real(store: Path, log: Path, top: int) -> Any:
+def store_sim_to_real(store: Path, log: Path, top: int) -> Any:
     """The store's classifier, trained as eda-ros train trains it, ranking the real log's trials."""
     from eda_ros.learn.prior import load_prior, sim_to_real
     from eda_ros.learn.space import CampaignConfig
@@ -246,7 +246,7 @@ def run(args: argparse.Namespace) -> int:
     if ref is not None and cmp is not None:
         blob["reference"] = ref.to_dict()["fingerprint"]
         blob["comparison"] = cmp.to_dict()
-    s2r = None if args.real_log is None else _sim_to_real(args.store, args.real_log, args.top)
+    s2r = None if args.real_log is None else store_sim_to_real(args.store, args.real_log, args.top)
     if s2r is not None:
         blob["sim_to_real"] = s2r.to_dict()
     pairs = []

@@ -50,7 +50,9 @@ def grid(range_mm: float, step_mm: float) -> list[tuple[float, float]]:
 _WORLD: Any = None  # one world per worker process, built with the sweep's simulator settings
 
 
-def _one(job: tuple[str, float, float, dict[str, Any], str, Any]) -> dict[str, Any]:
+def sweep_point(job: tuple[str, float, float, dict[str, Any], str, Any]) -> dict[str, Any]:
+    """One trial of a sweep: (shape, dx [mm], dy [mm], overrides, sequence, SimConfig) on the worker's
+    world, built with that SimConfig on the first call; its result as a JSON-ready dict."""
     global _WORLD
     shape, dx, dy, overrides, sequence, sim = job
     if _WORLD is None:
@@ -121,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     workers = min(args.workers, len(jobs))
     bar = ProgressBar(len(jobs), workers)
     with mp.get_context("spawn").Pool(workers) as pool:
-        for res in pool.imap_unordered(_one, jobs):
+        for res in pool.imap_unordered(sweep_point, jobs):
             results.append(res)
             bar.update(len(results), sum(r["success"] for r in results))
     bar.close()

@@ -116,8 +116,10 @@ class SequenceMachine:
 
     ``fault`` says why the trial's outcome is no label: a controller limit (path deviation, Cartesian
     velocity) stopped the motion before the judgement with the peg short of ``success_depth``, so the
-    sequence did not run as specified. The trial still runs to its end (its retreat brings the peg out);
-    a stop after the judgement (the retreat) or with the peg at full depth leaves the outcome as judged."""
+    sequence did not run as specified. With the peg in the hole the trial still runs to its end (its
+    retreat brings the peg out); with the peg above the hole entry it ends at once, the robot held where
+    it was stopped. A stop after the judgement (the retreat) or with the peg at full depth leaves the
+    outcome as judged."""
 
     State: ClassVar[type[StrEnum]]
     #: (from, event, to, source) rows: what the machine runs (:meth:`_fire`)
@@ -271,14 +273,16 @@ class SequenceMachine:
             return value >= threshold
         return self._active_sub is not None and self._active_sub in broken
 
-    def _safety_stop(self, obs: Observation) -> None:
+    def _safety_stop(self, obs: Observation) -> bool:
         """A controller limit stopped the motion since the last observation: a fault (``fault``) while
-        the outcome is open, i.e. before the judgement with the peg short of ``success_depth``."""
+        the outcome is open, i.e. before the judgement with the peg short of ``success_depth``. True if
+        it made the trial a fault."""
         if self.fault or self.judged or self.depth >= self.p["success_depth"]:
-            return
+            return False
         what = obs.safety_stop or "limit stop"
         self.fault = (f"the controller stopped the motion in {self.state.value} at {1e3 * self.depth:.1f} mm "
                       f"depth, before the judgement ({what}): the trial did not run as specified")
+        return True
 
     def depth_of(self, p: NDArray[np.float64]) -> float:
         """TCP depth below the nominal surface along the hole axis [m] (negative above)."""
@@ -309,9 +313,12 @@ class SequenceMachine:
         self.max_force = max(self.max_force, force)
         self.depth = self.depth_of(obs.p)
         if obs.safety_stops is not None:
-            if self._stops_seen is not None and obs.safety_stops > self._stops_seen:
-                self._safety_stop(obs)
+            stopped = self._stops_seen is not None and obs.safety_stops > self._stops_seen
             self._stops_seen = obs.safety_stops
+            if stopped and self._safety_stop(obs) and self.depth <= 0.0:
+                # the peg is not in the hole: nothing to lift out, and the rest would start from the wrong
+                # pose; the trial ends here, the robot held where the controller stopped it
+                return self.abort(self.fault, obs.t)
         self._track(obs)
         if obs.broken_submovements is not None:
             self._broken_seen = obs.broken_submovements
