@@ -3,7 +3,7 @@
 Run: python bench/robot_campaign_gap.py [--trials 4] [--profile kuka_drivers] [--mode realtime|lockstep]
 
 Starts sim_bridge and impedance_controller in ``mode:=realtime`` (the simulated robot paced by the wall
-clock at 1 kHz, as a real one is) under ``--profile`` with the protocol's stopping limits (what
+clock at 1 kHz, as a real one is) under ``--profile`` with the protocol's limits (what
 ``eda-ros campaign --write-profile`` writes) and primitive_sequencer running the protocol, on a free
 ROS_DOMAIN_ID, then ``eda-ros campaign --backend ros --limit N`` against them. From the store:
 

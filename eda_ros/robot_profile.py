@@ -284,13 +284,15 @@ def controller_values(values: dict[str, Any], profile: RobotProfile) -> dict[str
     return out
 
 
-#: the limits whose reach stops the motion (the controller freezes x0 at the measured pose), where the
-#: others bound the command
-STOPPING_LIMITS = ("max_path_deviation", "max_cartesian_velocity", "max_cartesian_angular_velocity")
+#: the limits a campaign's profile must not lower below the sequence's: those whose reach stops the
+#: motion (the controller freezes x0 at the measured pose), and the control force, which bounds the push
+#: and how fast a position-controlled move follows x0 (a lagging START meets the path deviation)
+CAMPAIGN_LIMITS = ("max_path_deviation", "max_cartesian_velocity", "max_cartesian_angular_velocity",
+                   "max_control_force")
 
 
 def caps_below(
-    profile: RobotProfile, values: dict[str, Any], keys: tuple[str, ...] = STOPPING_LIMITS
+    profile: RobotProfile, values: dict[str, Any], keys: tuple[str, ...] = CAMPAIGN_LIMITS
 ) -> list[str]:
     """The caps of ``profile`` among ``keys`` that lower the limits ``values`` holds (a controller
     config's, 0 = no limit), each as "limits.KEY caps VALUE at CAP"."""
@@ -306,7 +308,7 @@ def caps_below(
 
 
 def raised_profile_text(name_or_path: str, values: dict[str, Any],
-                        keys: tuple[str, ...] = STOPPING_LIMITS) -> str:
+                        keys: tuple[str, ...] = CAMPAIGN_LIMITS) -> str:
     """The text of the profile's file with its caps among ``keys`` that lower ``values`` (a controller
     config's) raised to them, every other line (and comment) kept; each raised line says what it was."""
     profile = load_profile(name_or_path)

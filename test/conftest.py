@@ -228,7 +228,7 @@ def lbr_fri_idl_env() -> dict[str, str]:
 
 def campaign_profile(directory: Path, name: str) -> Path:
     """What ``eda-ros campaign --robot-profile NAME --write-profile PATH`` writes: the shipped robot
-    profile ``name`` with the protocol's stopping limits (docs/robot_campaign.md), in ``directory``."""
+    profile ``name`` with the protocol's limits (docs/robot_campaign.md), in ``directory``."""
     import dataclasses
 
     from eda_ros.robot_profile import raised_profile_text

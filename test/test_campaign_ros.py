@@ -1,6 +1,6 @@
 """eda-ros campaign --backend ros: the campaign protocol trial after trial over DDS, through the nodes that
 the real ``ros2 launch`` of launch/sim.launch.py starts (sim_bridge under the kuka_drivers profile, its
-stopping limits raised to the protocol's as docs/robot_campaign.md asks of a campaign's profile).
+limits raised to the protocol's as docs/robot_campaign.md asks of a campaign's profile).
 
 The launch tools (launch, launch_ros, ros2launch, ros2cli) are not on PyPI: the fixture installs the
 upstream sources of ../shared/tools/ros2-python into build/ros2_tools once (~4 min on a fresh checkout)
@@ -293,9 +293,9 @@ def test_a_namespaced_campaign_on_lbr_fri_ros2_stack_shows_its_live_page(
         (["--backend", "ros", "--sequence", "algorithm1"], "runs the protocol"),
         (["--robot-profile", "kuka_drivers"], "only with --backend ros"),
         (["--backend", "ros", "--robot-profile", "kuka_drivers"],
-         "its limits would stop the protocol sequence's motions (a stopped trial is stored as a fault, not "
-         "as an outcome): limits.max_path_deviation caps [0.2, 0.2, 0.2, 0.5, 0.5, 0.5] at [0.03, 0.03, "
-         "0.03, 0.3, 0.3, 0.3]; limits.max_cartesian_velocity caps 0.5 at 0.1"),
+         "its limits would stop the protocol sequence's motions or hold them back (a stopped trial is stored "
+         "as a fault, not as an outcome): limits.max_path_deviation caps [0.2, 0.2, 0.2, 0.5, 0.5, 0.5] at "
+         "[0.03, 0.03, 0.03, 0.3, 0.3, 0.3]; limits.max_cartesian_velocity caps 0.5 at 0.1"),
         (["--backend", "ros", "--bags", "BAGS"], "trial_recorder"),
         (["--backend", "ros", "--set", "insert_start=commanded"], "--set insert_start: 'commanded' cannot"),
         (["--backend", "ros", "--namespace", "9robot"], "--namespace: '9robot' is not a ROS namespace"),

@@ -16,7 +16,7 @@ from eda_ros.campaign.job import make_job
 from eda_ros.cli import main
 from eda_ros.commands.campaign import effective_config
 from eda_ros.learn.space import CampaignConfig
-from eda_ros.robot_profile import STOPPING_LIMITS, caps_below, load_profile
+from eda_ros.robot_profile import CAMPAIGN_LIMITS, caps_below, load_profile
 from eda_ros.sequencer import SEQUENCES, Observation, TaskFrame, controller_config
 from eda_ros.trial import TrialSpec
 from eda_ros.trial import runner as runner_module
@@ -112,7 +112,7 @@ def test_the_shipped_robot_profiles_would_stop_the_protocol_and_their_written_co
         raised = load_profile(str(copy))
         assert caps_below(raised, needs) == []
         shipped = load_profile(name)
-        for key in set(shipped.limits) - set(STOPPING_LIMITS):  # the others stay as shipped
+        for key in set(shipped.limits) - set(CAMPAIGN_LIMITS):  # the others stay as shipped
             assert raised.limits[key] == shipped.limits[key], key
         text = copy.read_text()
         raised_line = ("max_path_deviation: [0.2, 0.2, 0.2, 0.5, 0.5, 0.5]  # raised for a campaign from "

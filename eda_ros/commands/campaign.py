@@ -102,8 +102,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--write-profile", type=Path, default=None, metavar="PATH",
-        help="write a copy of --robot-profile whose limits that would stop the sequence's motions are "
-        "raised to its values (to review, then pass to the launch file and --robot-profile), and exit",
+        help="write a copy of --robot-profile whose limits below the sequence's (path deviation, Cartesian "
+        "speeds, control force) are raised to its values (to review, then pass to the launch file and "
+        "--robot-profile), and exit",
     )
     parser.add_argument(
         "--confirm-first", action="store_true",
@@ -269,7 +270,8 @@ def _check_flags(args: argparse.Namespace, namespace: str) -> None:
 
 
 def _check_profile_limits(profile: Any, sequence: str) -> None:
-    """Refuse a robot profile whose caps would stop the sequence's motions: such a trial is a fault
+    """Refuse a robot profile whose caps lower the sequence's limits (``CAMPAIGN_LIMITS``), which would
+    stop or hold back its motions: a stopped trial is a fault
     (:attr:`eda_ros.sequencer.SequenceMachine.fault`), so no trial that jams would ever be labelled."""
     from eda_ros.robot_profile import caps_below
     from eda_ros.sequencer import controller_config
@@ -278,14 +280,15 @@ def _check_profile_limits(profile: Any, sequence: str) -> None:
     if cut:
         raise ValueError(
             f"--robot-profile {profile.name}: its limits would stop the {sequence} sequence's motions "
-            f"(a stopped trial is stored as a fault, not as an outcome): {'; '.join(cut)}. Write a copy "
-            f"with the sequence's values (--write-profile PATH), check it against the robot's safety "
-            f"configuration, and pass PATH to the launch file and to --robot-profile (docs/robot_campaign.md)"
+            f"or hold them back (a stopped trial is stored as a fault, not as an outcome): "
+            f"{'; '.join(cut)}. Write a copy with the sequence's values (--write-profile PATH), check it "
+            f"against the robot's safety configuration, and pass PATH to the launch file and to "
+            f"--robot-profile (docs/robot_campaign.md)"
         )
 
 
 def _write_profile(args: argparse.Namespace) -> int:
-    """--write-profile PATH: the robot profile with the sequence's stopping limits, for a campaign."""
+    """--write-profile PATH: the robot profile with the sequence's limits (``CAMPAIGN_LIMITS``)."""
     from eda_ros.robot_profile import raised_profile_text
     from eda_ros.sequencer import controller_config
 
@@ -296,7 +299,7 @@ def _write_profile(args: argparse.Namespace) -> int:
     sequence = args.sequence or CampaignConfig.from_yaml(args.config).sequence
     values = dataclasses.asdict(controller_config(sequence))
     args.write_profile.write_text(raised_profile_text(args.robot_profile, values))
-    print(f"{args.write_profile}: {args.robot_profile} with the {sequence} sequence's stopping limits; "
+    print(f"{args.write_profile}: {args.robot_profile} with the {sequence} sequence's limits; "
           f"check them against the robot's safety configuration before a campaign")
     return 0
 
