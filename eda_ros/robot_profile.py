@@ -291,32 +291,36 @@ CAMPAIGN_LIMITS = ("max_path_deviation", "max_cartesian_velocity", "max_cartesia
                    "max_control_force")
 
 
+def _lowered(
+    profile: RobotProfile, values: dict[str, Any], keys: tuple[str, ...]
+) -> dict[str, tuple[Any, Any]]:
+    """key -> (the value of ``values`` as floats, the profile's cap of it) for the caps among ``keys``
+    that lower it (0 = no limit)."""
+    out = {}
+    for key in keys:
+        if key in profile.limits:
+            raw = values[key]
+            value = [float(v) for v in raw] if isinstance(raw, list | tuple) else float(raw)
+            capped = cap_limit(key, value, profile.limits[key])
+            if capped != value:
+                out[key] = (value, capped)
+    return out
+
+
 def caps_below(
     profile: RobotProfile, values: dict[str, Any], keys: tuple[str, ...] = CAMPAIGN_LIMITS
 ) -> list[str]:
     """The caps of ``profile`` among ``keys`` that lower the limits ``values`` holds (a controller
     config's, 0 = no limit), each as "limits.KEY caps VALUE at CAP"."""
-    out = []
-    for key in keys:
-        if key not in profile.limits:
-            continue
-        value = list(values[key]) if isinstance(values[key], list | tuple) else values[key]
-        capped = cap_limit(key, value, profile.limits[key])
-        if capped != (value if not isinstance(value, list) else [float(v) for v in value]):
-            out.append(f"limits.{key} caps {value} at {capped}")
-    return out
+    return [f"limits.{key} caps {value} at {capped}"
+            for key, (value, capped) in _lowered(profile, values, keys).items()]
 
 
 def raised_profile_text(name_or_path: str, values: dict[str, Any],
                         keys: tuple[str, ...] = CAMPAIGN_LIMITS) -> str:
     """The text of the profile's file with its caps among ``keys`` that lower ``values`` (a controller
     config's) raised to them, every other line (and comment) kept; each raised line says what it was."""
-    profile = load_profile(name_or_path)
-    raise_to = {}
-    for key in keys:
-        if key in profile.limits and caps_below(profile, values, (key,)):
-            value = values[key]
-            raise_to[key] = [float(v) for v in value] if isinstance(value, list | tuple) else float(value)
+    raise_to = {key: value for key, (value, _) in _lowered(load_profile(name_or_path), values, keys).items()}
     out, in_limits = [], False
     for line in profile_path(name_or_path).read_text().splitlines():
         if re.match(r"^\S", line):
