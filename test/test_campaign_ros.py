@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from conftest import REPO_ROOT, RosProcess, campaign_profile
 
 from eda_ros.cli import main
@@ -225,6 +226,35 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
     assert not any("controller_state" in r or "watchdog" in r or "cancelled" in r or "Ctrl-C" in r
                    for r in reasons), reasons
     assert all((c, s) in keys for c, s, _ in faults)  # each faulted key ran again
+    # no trial mislabeled: each outcome is the one the same key has in-process under the physics of the
+    # launched sim_bridge (its own config: the trials after its respawn included)
+    outcomes = _outcomes(db)
+    assert outcomes == _in_process_outcomes(tmp_path), (outcomes, faults)
+
+
+def _in_process_outcomes(tmp_path: Path) -> dict[tuple[int, int], int]:
+    """Success per key of the campaign's first LIMIT keys run in-process with sim_bridge's own config
+    (the packaged campaign with no simulator settings over it)."""
+    data = yaml.safe_load((REPO_ROOT / "config" / "campaign.yaml").read_text())
+    data["campaign"]["simulator"] = {}
+    config = tmp_path / "campaign_sim_bridge_physics.yaml"
+    config.write_text(yaml.safe_dump(data))
+    out = tmp_path / "in_process"
+    run = subprocess.run([sys.executable, "-m", "eda_ros.cli", "campaign", "--shape", "square", "--config",
+                          str(config), "--out", str(out), "--limit", str(LIMIT), "--workers", "1"],
+                         cwd=REPO_ROOT, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    return _outcomes(out / "campaign.sqlite")
+
+
+def _outcomes(db: Path) -> dict[tuple[int, int], int]:
+    """Success (0/1) per key (cell, sample) of a campaign store."""
+    con = sqlite3.connect(db)
+    try:
+        rows = con.execute("SELECT cell, sample, success FROM trials").fetchall()
+        return {(int(c), int(s)): int(ok) for c, s, ok in rows}
+    finally:
+        con.close()
 
 
 @pytest.mark.slow  # real nodes over DDS, started by ros2 launch, and a real browser

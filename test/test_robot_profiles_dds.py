@@ -95,6 +95,8 @@ class FakeRobot:
             JointState, "/external_torque_broadcaster/joint_states", qos_profile_sensor_data)
         self._running = True
         self.silent = False  # True: the robot stops publishing (a driver or network that stalls)
+        self.velocity = np.zeros(len(names))  # [rad/s] the joints move at this speed
+        self._restart = False
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
 
@@ -104,7 +106,10 @@ class FakeRobot:
     def _run(self) -> None:
         k, deadline = 0, time.monotonic()
         while self._running:
+            if self._restart:
+                k, self._restart = 0, False
             k += 1
+            self.q += self.velocity * self.period
             stamp = seconds_to_stamp(k * self.period)  # the robot's clock: exactly one period per state
             js = JointState(name=self.names, position=self.q.tolist(), effort=[0.0] * len(self.names))
             js.header.stamp = stamp
@@ -116,6 +121,11 @@ class FakeRobot:
                 self._pub_ext.publish(ext)
             deadline += self.period
             time.sleep(max(0.0, deadline - time.monotonic()))
+
+    def restart(self) -> None:
+        """The driver restarts with the robot standing: its clock starts again from one period."""
+        self.velocity = np.zeros(len(self.names))
+        self._restart = True
 
     def spin_until(self, cond: Any, timeout: float) -> bool:
         return spin_until(self.executor, cond, timeout)
@@ -247,3 +257,30 @@ def test_a_watchdog_trip_sends_the_hold_torque_last(ros: None) -> None:
         assert len(robot.commands) == n, "commanding went on after the watchdog's hold torque"
         _hold_came_last(robot)
         assert ctrl.running()
+
+
+def test_a_driver_restart_rearms_without_the_velocity_of_before(ros: None) -> None:
+    """kuka_drivers sends no velocity: the controller derives it from positions and stamps. A driver that
+    restarts (its clock goes back) with the robot standing, after a motion, is followed with x0 re-armed
+    at the measured pose and velocity derived afresh: the command at rest is the hold torque (zero), with
+    no damping of the motion before the restart."""
+    robot = FakeRobot(KUKA_JOINTS, 0.001, _q_home(), np.zeros(7))
+    with _against(robot, "controller_restart") as (robot, ctrl):
+        ctrl.wait_for_output("commanding: x0 set", timeout=90.0)
+        robot.velocity[0] = 0.02  # [rad/s] about 12 mm/s at the peg tip, below the profile's 0.1 m/s
+        robot.spin_until(lambda: False, 3.0)
+        moving = len(robot.commands)
+        assert moving > 1000 and abs(robot.commands[-1][0]) > 0.5, (
+            f"the impedance does not resist the motion: last command {robot.commands[-1]}")
+        robot.restart()
+        ctrl.wait_for_output(r"clock went back by \d+\.\d+ s for 3 messages", timeout=10.0)
+        robot.spin_until(lambda: ctrl.output().count("commanding: x0 set") == 2, 10.0)
+        assert ctrl.output().count("commanding: x0 set") == 2, "the controller did not re-arm"
+        robot.spin_until(lambda: False, 0.5)
+        n = len(robot.commands)
+        robot.spin_until(lambda: len(robot.commands) > n + 200, 10.0)
+        at_rest = np.array(robot.commands[n:])
+        # the new clock stays below the old one here: a velocity kept from before would act all along
+        assert np.max(np.abs(at_rest)) < 0.05, (
+            f"standing after the restart, the command is not the hold torque: max |tau| "
+            f"{np.max(np.abs(at_rest), axis=0)} Nm")

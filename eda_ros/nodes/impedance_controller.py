@@ -347,8 +347,6 @@ class ImpedanceControllerNode(LifecycleNode):
         try:
             js = wire.parse_joint_state(raw, self._index_key)
             q, dq = self._order_state(js)
-            if self._velocity is not None:
-                dq = self._velocity.update(q, js.stamp)
         except ValueError as exc:
             with self._lock:
                 self._reject("JointState", exc)
@@ -360,7 +358,8 @@ class ImpedanceControllerNode(LifecycleNode):
         count: int | None = None,
     ) -> None:
         """Make a valid state (q [rad], dq [rad/s], stamp t [s]) the sample; activation and, in lockstep,
-        the answer follow from it."""
+        the answer follow from it. Where the profile derives velocity, dq is derived here from the states
+        taken (a state rejected for its stamp is not one)."""
         with self._lock:
             if self._sample is not None and t < self._sample.t:
                 self._backwards += 1
@@ -377,9 +376,13 @@ class ImpedanceControllerNode(LifecycleNode):
                     "messages: following it, x0 re-armed at the measured pose"
                 )
                 self._sample = None
+                if self._velocity is not None:
+                    self._velocity.reset()  # its last stamp is on the old clock: it would hold its velocity
                 if self._state in (CommandState.ARMED, CommandState.COMMANDING):
                     self._go(CommandState.REARMING)  # tripped: re-arms on steady states all the same
             self._backwards = 0
+            if self._velocity is not None:
+                dq = self._velocity.update(q, t)
             self._seq += 1
             arrival = time.monotonic() if received is None else received
             if arrival - self._last_arrival > self.config.watchdog_timeout:
