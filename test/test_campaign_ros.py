@@ -12,6 +12,7 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import os
+import re
 import signal
 import sqlite3
 import subprocess
@@ -143,6 +144,22 @@ def _controller_states(count: int, timeout: float = 20.0) -> list[object]:
         ctx.try_shutdown()
 
 
+def _into_the_trial_after(launch: RosProcess, db: Path, stored: int, proc: subprocess.Popen[bytes]) -> None:
+    """Return 0.8 s into the START of the trial after the ``stored``-th: the store holds that many
+    trials and the sequencer's last goal line in the launch output is a start (a result line follows each
+    goal's start)."""
+    _wait(lambda: _count(db) >= stored, proc, f"trial {stored}", poll=0.02)
+    _wait(lambda: _goal_lines(launch)[-1:] == ["started"], proc, f"the start of trial {stored + 1}",
+          poll=0.02)
+    time.sleep(0.8)
+
+
+def _goal_lines(launch: RosProcess) -> list[str]:
+    """The first word of each of primitive_sequencer's goal lines (``assemble: started ...``, then
+    ``assemble: success ...`` or another result) in the launch output, in order."""
+    return re.findall(r"\[primitive_sequencer\]: assemble: (\w+)", launch.output())
+
+
 def _run(out: Path, profile: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
     return subprocess.Popen(_campaign(out, profile), cwd=REPO_ROOT, env=env, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
@@ -178,14 +195,11 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
         # the hole, pauses the campaign for the operator, as it must on a robot
         proc = _run(out, profile, env)
         try:
-            _wait(lambda: _count(db) >= 3, proc, "the third trial", poll=0.02)  # run again after the kill
-            time.sleep(0.8)
+            _into_the_trial_after(launch, db, 3, proc)  # the third ran again after the kill
             _kill_node(launch, "impedance_controller")
-            _wait(lambda: _count(db) >= 4, proc, "the fourth trial", poll=0.02)
-            time.sleep(0.8)
+            _into_the_trial_after(launch, db, 4, proc)
             _kill_node(launch, "sim_bridge")
-            _wait(lambda: _count(db) >= 5, proc, "the fifth trial", poll=0.02)
-            time.sleep(0.8)
+            _into_the_trial_after(launch, db, 5, proc)
             proc.send_signal(signal.SIGINT)
             stdout, _ = proc.communicate(timeout=60)
         finally:

@@ -395,14 +395,14 @@ class PrimitiveSequencerNode(Node):
             timeline_times=[t - t_start for t, _ in seq.timeline],
             faulted=bool(fault),
         )
+        outcome = "fault" if fault else "success" if seq.success else "failure"
+        self.get_logger().info(f"assemble: {outcome} - {result.reason}")  # logged before the client has it
         if goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif seq.success:
             goal_handle.succeed()
         else:
             goal_handle.abort()
-        outcome = "fault" if fault else "success" if seq.success else "failure"
-        self.get_logger().info(f"assemble: {outcome} - {result.reason}")
         return result
 
 
