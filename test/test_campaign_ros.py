@@ -12,6 +12,7 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import os
+import pty
 import re
 import signal
 import sqlite3
@@ -269,6 +270,79 @@ def _outcomes(db: Path) -> dict[tuple[int, int], int]:
         return {(int(c), int(s)): int(ok) for c, s, ok in rows}
     finally:
         con.close()
+
+
+@pytest.mark.slow  # real nodes over DDS, started by ros2 launch
+@pytest.mark.timeout(900)
+def test_the_operator_confirms_pauses_and_resumes_a_campaign(
+    tmp_path: Path, launch_env: dict[str, str]
+) -> None:
+    """--confirm-first, a pause from the service (eda-ros campaign --pause) and one typed in the
+    campaign's terminal (a pty): each takes effect before the next trial, none ends or spoils one. First,
+    a campaign given another robot profile than the controller runs is refused."""
+    ros2 = Path(launch_env["PATH"].split(os.pathsep)[0]) / "ros2"
+    profile = campaign_profile(tmp_path, "kuka_drivers")
+    launch = RosProcess([sys.executable, str(ros2), "launch", "eda_ros", "sim.launch.py",
+                         f"robot_profile:={profile}"], launch_env, REPO_ROOT, "sim_launch_operator")
+    out = tmp_path / "operator"
+    db = out / "campaign.sqlite"
+    log = tmp_path / "campaign.log"
+    env = dict(os.environ, **launch_env)
+    terminal, tty = pty.openpty()
+    proc = None
+
+    def said(text: str) -> int:
+        return log.read_text(errors="replace").count(text)
+
+    def operator(flag: str) -> None:
+        done = subprocess.run([sys.executable, "-m", "eda_ros.cli", "campaign", flag], cwd=REPO_ROOT, env=env,
+                              capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, done.stdout + done.stderr
+
+    try:
+        launch.wait_for_output(r"commanding: x0 set to the measured TCP pose", timeout=180.0)
+        argv = [sys.executable, "-m", "eda_ros.cli", "campaign", "--shape", "square", "--backend", "ros",
+                "--out", str(out), "--limit", "3"]
+        other = subprocess.run(argv, cwd=REPO_ROOT, env=env, capture_output=True, text=True, timeout=120)
+        assert other.returncode == 2, other.stdout + other.stderr
+        assert (f"--robot-profile: impedance_controller runs the robot profile {profile} ({profile}), the "
+                "campaign was given") in other.stderr, other.stderr
+        assert _count(db) == 0  # the store it made holds nothing: the next run takes it over
+        argv += ["--robot-profile", str(profile), "--confirm-first"]
+        proc = subprocess.Popen(argv, cwd=REPO_ROOT, env=env, stdin=tty, stdout=log.open("wb"),
+                                stderr=subprocess.STDOUT, start_new_session=True)
+        _wait(lambda: said("campaign paused: confirm the first trial") == 1, proc, "the confirmation")
+        assert "type r and Enter here" in log.read_text(), log.read_text()
+        time.sleep(2.0)
+        assert _count(db) == 0 and "started" not in _goal_lines(launch), "a trial before the confirmation"
+        os.write(terminal, b"\n")  # Enter confirms
+        _wait(lambda: _goal_lines(launch).count("started") == 1, proc, "the first trial")
+        operator("--pause")  # in trial 1: it runs to its end, then the campaign waits
+        _wait(lambda: said("campaign paused") == 2, proc, "the pause from the service")
+        _wait(lambda: _count(db) == 1, proc, "the end of the first trial")
+        time.sleep(3.0)
+        assert _count(db) == 1 and _goal_lines(launch).count("started") == 1, _goal_lines(launch)
+        operator("--resume")
+        _wait(lambda: _goal_lines(launch).count("started") == 2, proc, "the second trial")
+        os.write(terminal, b"p\n")  # in trial 2, typed in the terminal
+        _wait(lambda: said("campaign paused: requested in the terminal") == 1, proc, "the typed pause")
+        _wait(lambda: _count(db) == 2, proc, "the end of the second trial")
+        time.sleep(3.0)
+        assert _count(db) == 2 and _goal_lines(launch).count("started") == 2, _goal_lines(launch)
+        os.write(terminal, b"r\n")
+        assert proc.wait(timeout=300) == 0, log.read_text()
+    except BaseException:
+        sys.stderr.write(f"\n----- the campaign -----\n{log.read_text(errors='replace')}\n")
+        raise
+    finally:
+        if proc is not None and proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        os.close(terminal)
+        os.close(tty)
+        launch.stop()
+        launch.close()
+    assert _count(db) == 3 and _count(db, "faults") == 0
+    assert said("campaign resumed") == 3
 
 
 @pytest.mark.slow  # real nodes over DDS, started by ros2 launch, and a real browser

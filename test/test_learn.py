@@ -136,6 +136,20 @@ def test_store_refuses_another_configuration_and_duplicates(tmp_path: Path) -> N
         CampaignStore(path, other, "square")
 
 
+def test_an_empty_store_takes_the_configuration_that_opens_it(tmp_path: Path) -> None:
+    """A store that holds no trial and no fault (its first run stopped before a trial: no robot
+    answering, another robot profile) is taken over by another configuration; one with a fault is not."""
+    cfg = CampaignConfig.from_yaml()
+    path = tmp_path / "campaign.sqlite"
+    CampaignStore(path, cfg, "square").close()
+    store = CampaignStore(path, cfg, "circle")
+    store.add_fault(0, 0, "the controller's watchdog tripped")
+    store.close()
+    assert len(CampaignStore(path, cfg, "circle").faults()) == 1
+    with pytest.raises(StoreMismatch, match="another campaign configuration"):
+        CampaignStore(path, cfg, "square")
+
+
 def test_store_mismatch_names_what_differs(tmp_path: Path) -> None:
     """The refusal dumped the whole stored configuration (~2 KB of JSON); now the values that differ."""
     import dataclasses
@@ -144,7 +158,9 @@ def test_store_mismatch_names_what_differs(tmp_path: Path) -> None:
 
     cfg = effective_config(CampaignConfig.from_yaml(), {}, None)
     path = tmp_path / "campaign.sqlite"
-    CampaignStore(path, cfg, "square").close()
+    store = CampaignStore(path, cfg, "square")
+    store.add(0, 0, cfg.sample(0, 0)[0], {"success": 0, "partial_success": 0, "reason": "stuck", "error": 0})
+    store.close()
 
     def refusal(config: CampaignConfig, shape: str = "square") -> str:
         with pytest.raises(StoreMismatch) as err:

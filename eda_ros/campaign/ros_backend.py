@@ -4,7 +4,8 @@ The trials go to ``primitive_sequencer``'s ``/eda/assemble`` action, which comma
 ``impedance_controller``, which drives whatever robot stack answers (a real iiwa through kuka_drivers or
 lbr_fri_ros2_stack, or ``sim_bridge`` under a robot profile). The robot is not reset between trials: the
 protocol's LIFT and START bring it back. Before each trial the backend checks that the robot answers and
-that the peg is above the hole entry; otherwise the campaign pauses and says what it found.
+that the peg is out of the hole and the robot near the start pose (``start_check``); otherwise the
+campaign pauses and says what it found.
 
 A trial spoiled by a fault is returned with ``fault`` (its reason) instead of an outcome, so the driver
 stores it as a fault and runs the key again: a goal the sequencer refuses or ends on lost inputs
@@ -17,11 +18,13 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from eda_ros.campaign.backend_base import OperatorStop, Outcome
 from eda_ros.campaign.job import Job
 from eda_ros.campaign.operator import Operator
+from eda_ros.campaign.start_check import start_problem
 
 if TYPE_CHECKING:
     from eda_ros.campaign.live_page import CampaignPage
@@ -30,8 +33,6 @@ ANSWER_TIMEOUT = 10.0  # [s] wall clock: the robot must answer within this, at s
 STATE_SILENCE = 2.0  # [s] wall clock without /eda/controller_state during a trial: a fault
 TRIAL_TIMEOUT = 180.0  # [s] wall clock for one trial's result
 RECOVERY_TIMEOUT = 60.0  # [s] wall clock after a fault for the robot to answer again (a respawn, a re-arm)
-PEG_CLEARANCE = 0.001  # [m] the peg's tip must be this far above the hole entry before a trial
-HOLE_ENTRY_Z = 0.15  # [m] world z of the hole entry: the primitive_sequencer's hole_position default
 FINAL_STATES = ("", "IDLE", "SUCCEEDED", "FAILED")  # sequencer states in which no trial runs
 OPERATOR_STOP = "stopped by the operator (Ctrl-C)"
 
@@ -78,9 +79,9 @@ class RosBackend:
         sequence: str = "protocol",
         answer_timeout: float = ANSWER_TIMEOUT,
         trial_timeout: float = TRIAL_TIMEOUT,
-        hole_entry_z: float = HOLE_ENTRY_Z,
         page: CampaignPage | None = None,
         namespace: str = "",
+        robot_profile: Path | None = None,
     ) -> None:
         import rclpy
         from rclpy.action import ActionClient
@@ -95,7 +96,8 @@ class RosBackend:
         self.page = page
         self.answer_timeout = answer_timeout
         self.trial_timeout = trial_timeout
-        self.hole_entry_z = hole_entry_z
+        self.sequence = sequence
+        self.hole_entry: list[float] = []  # [m] world, primitive_sequencer's hole_position
         self.resubmitted = 0
         self._faulted = False  # the last trial faulted: the robot gets RECOVERY_TIMEOUT to answer again
         self._jobs: deque[Job] = deque()
@@ -127,6 +129,7 @@ class RosBackend:
             deadline = time.monotonic() + STATE_SILENCE
             while self._sequencer[1] == -math.inf and time.monotonic() < deadline:
                 self._spin(0.05)
+            self._check_controller_profile(robot_profile)
             running = self._sequencer_parameter("sequence")
             running = None if running is None else running.string_value
             if running is not None and running != sequence:
@@ -134,22 +137,50 @@ class RosBackend:
                     f"--backend ros: primitive_sequencer runs sequence {running!r}, the campaign "
                     f"{sequence!r} (start it with -p sequence:={sequence})"
                 )
+            hole = self._sequencer_parameter("hole_position")
+            self.hole_entry = list(hole.double_array_value) if hole is not None else []
+            if len(self.hole_entry) != 3:
+                raise RobotNotAnswering(
+                    "--backend ros: primitive_sequencer's parameter hole_position did not answer within "
+                    f"{answer_timeout:g} s: the campaign cannot check the peg's pose before a trial"
+                )
             if page is not None:
-                hole = self._sequencer_parameter("hole_position")
-                hole_p = list(hole.double_array_value) if hole is not None else []
-                page.attach(self._node, hole_p if len(hole_p) == 3 else None)
+                page.attach(self._node, self.hole_entry)
                 self.operator.say(f"campaign page: {page.url}")
         except BaseException:
             self.close()
             raise
 
+    def _check_controller_profile(self, campaign_profile: Path | None) -> None:
+        """ValueError if impedance_controller runs another robot profile than the campaign's file
+        ``campaign_profile`` (whose limits the campaign checked); nothing if either is unknown here."""
+        from eda_ros.robot_profile import profile_path
+
+        value = self._parameter("impedance_controller", "robot_profile")
+        if campaign_profile is None or value is None or not value.string_value:
+            return
+        try:
+            running = profile_path(value.string_value)
+        except ValueError:  # a path on the controller's machine: not readable from here
+            return
+        if running.read_text(encoding="utf-8") != campaign_profile.read_text(encoding="utf-8"):
+            raise ValueError(
+                f"--robot-profile: impedance_controller runs the robot profile {value.string_value} "
+                f"({running}), the campaign was given {campaign_profile}: give the campaign the profile "
+                "the controller runs (the campaign checks its limits against the protocol's)"
+            )
+
     def _sequencer_parameter(self, name: str) -> Any:
         """The running primitive_sequencer's parameter ``name``, a ParameterValue (None if it does not
         answer in time)."""
+        return self._parameter("primitive_sequencer", name)
+
+    def _parameter(self, node: str, name: str) -> Any:
+        """The parameter ``name`` of the running ``node`` in the campaign's namespace, a ParameterValue
+        (None if it does not answer in time)."""
         from rclpy.parameter_client import AsyncParameterClient
 
-        client = AsyncParameterClient(self._node, f"{self.namespace}/primitive_sequencer" if self.namespace
-                                      else "primitive_sequencer")
+        client = AsyncParameterClient(self._node, f"{self.namespace}/{node}" if self.namespace else node)
         if not client.wait_for_services(timeout_sec=self.answer_timeout):
             return None
         future = client.get_parameters([name])
@@ -206,26 +237,30 @@ class RosBackend:
             while self._trial_in_progress() and time.monotonic() < deadline:
                 self._spin(0.1)
 
-    def _ready_for_a_trial(self) -> None:
-        """Wait (pausing the campaign, saying why) until the robot answers and the peg is out of the hole."""
+    def _ready_for_a_trial(self, job: Job) -> None:
+        """Wait (pausing the campaign, saying why) until the robot answers, the peg is out of the hole and
+        the robot near the start pose of ``job``."""
+        from eda_ros.sequencer import SEQUENCES
+
+        start_offset = job.overrides.get(
+            "start_offset", SEQUENCES[self.sequence][1].configured_defaults()["start_offset"])
         while True:
             self._wait_for_trial_in_progress()
             self.operator.wait_while_paused(self._spin)
             missing = self._wait_until_answering(RECOVERY_TIMEOUT if self._faulted else self.answer_timeout)
             self._faulted = False
             if not missing:
-                z = float(self._state.x.position.z)
-                if z >= self.hole_entry_z + PEG_CLEARANCE or self.operator.take_confirmation():
+                x = self._state.x.position
+                missing = start_problem([x.x, x.y, x.z], self.hole_entry, start_offset)
+                if not missing or self.operator.take_confirmation():
                     return
                 if self._trial_in_progress():
                     continue  # its LIFT brings the peg out
-                low = 1e3 * (self.hole_entry_z + PEG_CLEARANCE - z)
-                missing = f"the TCP is at z {1e3 * z:.1f} mm, {low:.1f} mm too low: lift the peg out"
             self.operator.pause(f"before the next trial: {missing}")
 
     def wait(self) -> list[Outcome]:
         job = self._jobs.popleft()
-        self._ready_for_a_trial()
+        self._ready_for_a_trial(job)
         if self.page is not None:
             self.page.start_trial(f"cell {job.cell} sample {job.sample}")
         t0 = time.monotonic()

@@ -317,7 +317,10 @@ def _robot_backend(
         from eda_ros.campaign.live_page import CampaignPage
 
         page = CampaignPage(args.shape, path, total, profile, _packaged_reference(args.shape), args.view_port)
-    return RosBackend(Operator(interactive, args.confirm_first), sequence, page=page, namespace=namespace)
+    from eda_ros.robot_profile import profile_path
+
+    return RosBackend(Operator(interactive, args.confirm_first), sequence, page=page, namespace=namespace,
+                      robot_profile=profile_path(args.robot_profile or "sim"))
 
 
 def run(args: argparse.Namespace) -> int:

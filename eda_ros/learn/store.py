@@ -119,6 +119,10 @@ class CampaignStore:
                 self._create(shape)
             elif row[0] == self.config_hash:
                 self._add_missing_columns()
+            elif self._holds_nothing():  # e.g. made by a run whose robot did not answer: nothing to keep
+                self.db.execute("DROP TABLE trials")
+                self.db.execute("DELETE FROM meta")
+                self._create(shape)
             else:
                 other = self.db.execute("SELECT value FROM meta WHERE key='config'").fetchone()
                 raise StoreMismatch(
@@ -132,6 +136,13 @@ class CampaignStore:
             self.db.execute("ROLLBACK")
             self.db.close()
             raise
+
+    def _holds_nothing(self) -> bool:
+        """No trial and no fault stored: another configuration may take the store over."""
+        faults = self.db.execute(
+            "SELECT COUNT(*) FROM sqlite_master WHERE type='table' AND name='faults'").fetchone()[0]
+        return (self.db.execute("SELECT COUNT(*) FROM trials").fetchone()[0] == 0
+                and (not faults or self.db.execute("SELECT COUNT(*) FROM faults").fetchone()[0] == 0))
 
     def _config_json(self, shape: str) -> str:
         """The configuration as the store keeps it (meta ``config``): the shape and the design, JSON."""
