@@ -29,7 +29,7 @@ BRK_COLUMNS = 13
 DURATION_TOLERANCE = 1e-9  # [s]: a held time this close to min_duration counts as reached
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def evaluate_breaks(rows: np.ndarray, t: float, wrench: np.ndarray, R: np.ndarray, J: np.ndarray) -> int:
     """Every condition row (k, BRK_COLUMNS) at time ``t`` [s] whose motion has started and that has not
     fired: its value into BRK_VALUE; while it is >= the threshold, BRK_SINCE holds the time it began to;

@@ -10,7 +10,7 @@ from numba import njit
 from .so3 import jlog3_transposed, log3
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def diagonal_matrices(
     k: np.ndarray,
     xi: np.ndarray,
@@ -54,7 +54,7 @@ def diagonal_matrices(
                 D[o + a, o + a] = d
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def impedance_wrench(
     K: np.ndarray, D: np.ndarray, e: np.ndarray, G: np.ndarray, twist_error: np.ndarray, F: np.ndarray
 ) -> float:
@@ -82,7 +82,7 @@ def impedance_wrench(
     return energy
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pose_error(
     p0: np.ndarray, R0: np.ndarray, p: np.ndarray, R: np.ndarray, e: np.ndarray, G: np.ndarray
 ) -> None:

@@ -66,7 +66,7 @@ class ImpedanceArgs(NamedTuple):
     D: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def law_torque(
     st: tuple[Any, ...],
     q: np.ndarray,
@@ -175,7 +175,7 @@ def law_torque(
     return flags | limit_torque(tau, tau_prev, has_prev, rate_step, torque_limit)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def limit_torque(
     tau: np.ndarray, tau_prev: np.ndarray, has_prev: bool, rate_step: np.ndarray, torque_limit: np.ndarray
 ) -> int:
@@ -207,7 +207,7 @@ def clamped_copy(tau: np.ndarray, torque_limit: np.ndarray, out: np.ndarray) -> 
     return limit_torque(out, out, False, torque_limit, torque_limit)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def law_step(
     st: tuple[Any, ...],
     q: np.ndarray,

@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def finite(a: np.ndarray) -> bool:
     for x in a.flat:
         if not math.isfinite(x):
@@ -22,7 +22,7 @@ def all_finite(q: np.ndarray, dq: np.ndarray, p0: np.ndarray, R0: np.ndarray, tw
     return finite(q) and finite(dq) and finite(p0) and finite(R0) and finite(twist0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cholesky(S: np.ndarray, L: np.ndarray) -> bool:
     """L L^T = S (lower triangle of S used) into ``L``; False if S is not positive definite."""
     m = S.shape[0]
@@ -41,7 +41,7 @@ def cholesky(S: np.ndarray, L: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def spd_inverse(S: np.ndarray, out: np.ndarray) -> bool:
     """S^-1 of a symmetric positive-definite S (lower triangle used) into ``out``, by Cholesky
     (S = L L^T, S^-1 = L^-T L^-1); False if S is not positive definite."""
@@ -67,14 +67,14 @@ def spd_inverse(S: np.ndarray, out: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mv_into(A: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
     """out = A v (3,); ``out`` must not be ``v``."""
     for i in range(3):
         out[i] = A[i, 0] * v[0] + A[i, 1] * v[1] + A[i, 2] * v[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mm_into(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
     """out = A B (3, 3); ``out`` must be neither ``A`` nor ``B``."""
     for i in range(3):
@@ -82,7 +82,7 @@ def mm_into(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cross3(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float) -> tuple[float, float, float]:
     """a x b of two 3-vectors given by their components."""
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0

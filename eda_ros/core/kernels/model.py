@@ -12,7 +12,7 @@ from .codes import MASS_MATRIX_NOT_PD, MODEL_OK, TASK_INERTIA_NOT_PD
 from .linalg import spd_inverse
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def task_inertia(J: np.ndarray, Minv: np.ndarray, reg: float, Lambda: np.ndarray) -> bool:
     """Lambda = (J M^-1 J^T + reg I)^-1 (6, 6) into ``Lambda``; False if that is not positive definite."""
     n = J.shape[1]
@@ -51,7 +51,7 @@ class ModelBuffers(NamedTuple):
     Lambda: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def model_terms(
     q: np.ndarray, dq: np.ndarray, body: np.ndarray, reg: float, st: tuple[Any, ...]
 ) -> int:

@@ -11,7 +11,7 @@ from .codes import ESTIMATE_OK, PSEUDO_INVERSE_SINGULAR, TORQUE_NOT_FINITE
 from .linalg import cholesky, finite
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def damped_wrench(J: np.ndarray, tau_ext: np.ndarray, damping2: float, F: np.ndarray) -> bool:
     """F = (J J^T + damping2 I)^-1 J tau_ext (6,) into ``F`` (damped pseudo-inverse of J^T); False if the
     matrix is not positive definite (``damping2`` = 0 at a singularity)."""
@@ -63,7 +63,7 @@ class ObserverMemory(NamedTuple):
     tau_ext_prev: np.ndarray  # (n,) the last residual [Nm]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def momentum_observer(
     M: np.ndarray,
     ctdq: np.ndarray,
@@ -89,7 +89,7 @@ def momentum_observer(
         tau_ext[i] = gain * (mom - integral[i] - p0[i])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def low_pass(raw: np.ndarray, alpha: float, y: np.ndarray) -> None:
     """First-order low-pass in place: y += alpha (raw - y); alpha >= 1 passes ``raw`` through."""
     if alpha >= 1.0:

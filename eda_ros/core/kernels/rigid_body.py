@@ -69,7 +69,7 @@ def rigid_body_record(body: RigidBody) -> np.ndarray:
     return record
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _motion_cross(v: np.ndarray, s: np.ndarray, out: np.ndarray) -> None:
     """out = v x s for spatial motion vectors [linear, angular] (6,)."""
     out[0] = v[4] * s[2] - v[5] * s[1] + v[1] * s[5] - v[2] * s[4]
@@ -80,7 +80,7 @@ def _motion_cross(v: np.ndarray, s: np.ndarray, out: np.ndarray) -> None:
     out[5] = v[3] * s[4] - v[4] * s[3]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _force_cross(v: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
     """out += v x* f for a motion vector v and a force vector f [force, moment] (6,)."""
     out[0] += v[4] * f[2] - v[5] * f[1]
@@ -91,7 +91,7 @@ def _force_cross(v: np.ndarray, f: np.ndarray, out: np.ndarray) -> None:
     out[5] += v[3] * f[4] - v[4] * f[3] + v[0] * f[1] - v[1] * f[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _inertia_apply(m: float, h: np.ndarray, Ib: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     """out = I x for the spatial inertia I at the world origin given by mass ``m`` [kg], first moment
     ``h`` = m c (3,) [kg m] and rotational inertia about the origin ``Ib`` (3, 3) [kg m^2], world axes:
@@ -106,7 +106,7 @@ def _inertia_apply(m: float, h: np.ndarray, Ib: np.ndarray, x: np.ndarray, out: 
     out[5] += h[0] * x[1] - h[1] * x[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _place(R_par: np.ndarray, p_par: np.ndarray, frame: np.ndarray, R: np.ndarray, p: np.ndarray) -> None:
     """(R, p) = (R_par, p_par) * frame, with ``frame`` = [R_f | p_f] (3, 4)."""
     for r in range(3):
@@ -117,7 +117,7 @@ def _place(R_par: np.ndarray, p_par: np.ndarray, frame: np.ndarray, R: np.ndarra
         p[r] = s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rigid_body_terms(
     q: np.ndarray,
     dq: np.ndarray,

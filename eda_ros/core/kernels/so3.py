@@ -18,7 +18,7 @@ def exp3(w: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def exp3_into(w0: float, w1: float, w2: float, out: np.ndarray) -> None:
     """:func:`exp3` of (w0, w1, w2) into ``out`` (3, 3)."""
     theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
@@ -37,7 +37,7 @@ def left_jacobian(w: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def left_jacobian_into(w: np.ndarray, out: np.ndarray) -> None:
     """:func:`left_jacobian` into ``out`` (3, 3)."""
     w0, w1, w2 = w[0], w[1], w[2]
@@ -60,7 +60,7 @@ def left_jacobian_rate(w: np.ndarray, w_dot: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def left_jacobian_rate_into(w: np.ndarray, w_dot: np.ndarray, out: np.ndarray) -> None:
     """:func:`left_jacobian_rate` into ``out`` (3,)."""
     theta = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
@@ -82,7 +82,7 @@ def left_jacobian_rate_into(w: np.ndarray, w_dot: np.ndarray, out: np.ndarray) -
         out[i] = da * c * u[i] + db * c * wu[i] + b * wdu[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rodrigues_into(w0: float, w1: float, w2: float, a: float, b: float, out: np.ndarray) -> None:
     """I + a [w]x + b [w]x^2 into ``out`` (3, 3)."""
     out[0, 0] = 1.0 - b * (w1 * w1 + w2 * w2)
@@ -96,7 +96,7 @@ def rodrigues_into(w0: float, w1: float, w2: float, a: float, b: float, out: np.
     out[2, 1] = a * w0 + b * w1 * w2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def log3(R: np.ndarray) -> np.ndarray:
     """Rotation vector [rad] of the rotation matrix ``R``; angle in [0, pi]."""
     cos_t = max(-1.0, min(1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
@@ -123,7 +123,7 @@ def log3(R: np.ndarray) -> np.ndarray:
     return (theta / (2.0 * math.sin(theta))) * v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def jlog3_transposed(w: np.ndarray) -> np.ndarray:
     """Jlog3(exp(w))^T (3, 3) = alpha I + beta w w^T - 1/2 [w]x, the map from the rotational spring
     moment to the exact negative gradient of V (alpha = theta/2 cot(theta/2), series below 1e-4 rad)."""

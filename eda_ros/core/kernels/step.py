@@ -17,7 +17,7 @@ from .model import model_terms
 from .trajectory import TrajectoryRows, compose_trajectory
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def path_deviation(e: np.ndarray, R0: np.ndarray, limit: np.ndarray) -> tuple[int, float]:
     """The first DOF whose deviation |[R0^T e_lin, R0^T e_rot]| (x0 axes) exceeds its ``limit`` > 0, and that
     deviation; (-1, 0.0) if none (a limit of 0 is off)."""
@@ -31,7 +31,7 @@ def path_deviation(e: np.ndarray, R0: np.ndarray, limit: np.ndarray) -> tuple[in
     return -1, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def motion_checks(
     J: np.ndarray, dq: np.ndarray, e: np.ndarray, R0: np.ndarray, limits: np.ndarray, twist: np.ndarray
 ) -> tuple[int, float, bool]:

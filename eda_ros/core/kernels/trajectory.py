@@ -49,7 +49,7 @@ OSC_PHASE = 17  # 6 columns [rad]
 OSC_COLUMNS = 23
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sinusoid(
     row: np.ndarray, i: int, w: float, tau: float, p: np.ndarray, dp: np.ndarray, ddp: np.ndarray
 ) -> None:
@@ -63,7 +63,7 @@ def _sinusoid(
     ddp[i] = -A * w * w * sn
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def oscillation_offset(row: np.ndarray, o: np.ndarray, do: np.ndarray, ddo: np.ndarray) -> None:
     """Offset o(t) = E(t) P(tau) of one oscillation (6,) [m, rad] and its first and second time derivatives
     into ``o``, ``do``, ``ddo``, from a row of (OSC_COLUMNS,): E, dE/dt, d2E/dt2 (columns 0-2), tau [s],
@@ -105,7 +105,7 @@ def oscillation_offset(row: np.ndarray, o: np.ndarray, do: np.ndarray, ddo: np.n
         o[i] = e * p[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def compose_trajectory(
     p_base: np.ndarray,
     R_base: np.ndarray,
