@@ -434,16 +434,19 @@ class EdaController:
         if st is None:
             z = np.zeros(3)
             return ControllerOutput(out, z, np.eye(3), np.zeros(6), x0.p, x0.R, Z)
-        res = ControllerOutput(out, st.p, st.R, checks.twist, x0.p, x0.R, Z, state=st)
-        if self._path_deviation_stop(checks) or self._velocity_limited(checks):
+        res = ControllerOutput(out, st.p, st.R, checks.twist, x0.p, x0.R, Z, self.path_deviation_stop,
+                               self.velocity_limited, st)  # fmt: skip
+        if (checks.path_dof >= 0 or checks.too_fast) and (
+            self._path_deviation_stop(checks) or self._velocity_limited(checks)
+        ):
             # Freeze x0 at the measured pose, drop primitives, and command from there this very step.
             traj.reset(st.p, st.R)
             self._drop_all(t, self.events[-1])
             self.law.tau_prev = tau_before
             out, _ = self.law.compute(q, dq, st.p, st.R, np.zeros(6), Z)
             res.law, res.p0, res.R0 = out, st.p, st.R
-        res.path_deviation_stop = self.path_deviation_stop
-        res.velocity_limited = self.velocity_limited
+            res.path_deviation_stop = self.path_deviation_stop
+            res.velocity_limited = self.velocity_limited
         return res
 
     def _path_deviation_stop(self, checks: MotionChecks) -> bool:

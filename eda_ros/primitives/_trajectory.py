@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -63,6 +65,7 @@ class VirtualTrajectory:
         self._cond_table: NDArray[np.float64] | None = None
         self._cond_rows_kept = _NO_CONDITION  # the last rows built, whose state carries over
         self.condition_owners: list[ConditionOwner] = []
+        self._next_drop = -math.inf  # [s] kernel_inputs folds or drops nothing before it
 
     def add_submovement(self, sm: Submovement, t_now: float) -> Submovement:
         """Add ``sm`` (a tool-frame one in x0 axes at max(t_now, start)); returns it in world axes."""
@@ -71,6 +74,7 @@ class VirtualTrajectory:
         self.submovements.append(sm)
         self.submovements.sort(key=lambda m: m.start_time)
         self._sub_table = None
+        self._next_drop = -math.inf
         if sm.break_conditions:
             self._cond_table = None
         return sm
@@ -79,6 +83,7 @@ class VirtualTrajectory:
         """Overlay ``osc``."""
         self.oscillations.append(osc)
         self._osc_table = None
+        self._next_drop = -math.inf
         if osc.break_conditions:
             self._cond_table = None
 
@@ -92,12 +97,14 @@ class VirtualTrajectory:
                 stopped.append(prim.id)
                 if prim.break_conditions:
                     self._cond_table = None
+        self._next_drop = -math.inf
         return stopped
 
     def stop(self, prim: Submovement | Oscillation, t: float) -> None:
         """Stop the one primitive ``prim`` at ``t`` [s] (as :meth:`cancel` does)."""
         prim.cancel(t)
         self._cond_table = None
+        self._next_drop = -math.inf
 
     def condition_rows(self) -> NDArray[np.float64]:
         """The rows of ``kernels.breaks.evaluate_breaks`` (k, BRK_COLUMNS), one per condition of the
@@ -153,6 +160,13 @@ class VirtualTrajectory:
         """What ``compose_trajectory`` needs for x0 at ``t`` [s] (finished primitives folded into the
         base or dropped first; the same non-decreasing times as :meth:`evaluate`). The row arrays are this
         trajectory's own: the next call overwrites them."""
+        if t >= self._next_drop:
+            self._drop_finished(t)
+        return self.p_base, self.R_base, self._sub_rows(t), self._osc_rows(t)
+
+    def _drop_finished(self, t: float) -> None:
+        """Fold the submovements finished by ``t`` [s], drop the finished oscillations, and note when the
+        next one finishes (a change of the lists notes it anew)."""
         if self.submovements:
             self._fold(t)
         for osc in self.oscillations:
@@ -161,7 +175,13 @@ class VirtualTrajectory:
                 self._osc_table = None
                 self._cond_table = None
                 break
-        return self.p_base, self.R_base, self._sub_rows(t), self._osc_rows(t)
+        # _fold waits for the first submovement (start order), then folds every finished one after it
+        ends = [o.end_time for o in self.oscillations]
+        if self.submovements:
+            first = self.submovements[0]
+            cancel = first.cancel_time
+            ends.append(first.end_time if cancel is None else min(first.end_time, cancel))
+        self._next_drop = min(ends, default=math.inf)
 
     def _sub_rows(self, t: float) -> NDArray[np.float64]:
         """The submovement rows of ``compose_trajectory`` at ``t`` [s]."""
