@@ -155,7 +155,8 @@ def test_cancel_freezes_a_submovement():
 def test_rows_kept_between_steps_follow_every_change_of_the_primitives():
     """x0 evaluated at every step (rows kept and updated in place) equals a trajectory built afresh for
     each sample from the same primitives: through adds, folds, a cancel, and an oscillation before its
-    start (its envelope is zero, so its row is left out)."""
+    start (its envelope is zero, so its row is left out); at every step the stepped one has folded and
+    dropped exactly the primitives the fresh one has."""
     ops = [
         (0.0, lambda tr: tr.add_submovement(Submovement(0.0, 0.5, [0.02, 0, 0], [0, 0, 0.1], id=1), 0.0)),
         (0.2, lambda tr: tr.add_oscillation(
@@ -174,11 +175,13 @@ def test_rows_kept_between_steps_follow_every_change_of_the_primitives():
             ops[done][1](stepped)
             done += 1
         x0 = stepped.evaluate(t)
+        fresh = VirtualTrajectory(np.zeros(3), np.eye(3))
+        for _, op in ops[:done]:
+            op(fresh)
+        ref = fresh.evaluate(t)
+        kept = [[m.id for m in tr.submovements] + [o.id for o in tr.oscillations] for tr in (stepped, fresh)]
+        assert kept[0] == kept[1], f"t = {t}"
         if k % 97 == 0:
-            fresh = VirtualTrajectory(np.zeros(3), np.eye(3))
-            for _, op in ops[:done]:
-                op(fresh)
-            ref = fresh.evaluate(t)
             for a, b in ((x0.p, ref.p), (x0.R, ref.R), (x0.twist, ref.twist), (x0.accel, ref.accel)):
                 np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12, err_msg=f"t = {t}")
 

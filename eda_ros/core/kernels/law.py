@@ -207,7 +207,7 @@ def clamped_copy(tau: np.ndarray, torque_limit: np.ndarray, out: np.ndarray) -> 
     return limit_torque(out, out, False, torque_limit, torque_limit)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # called, not inlined, by step.trajectory_law_step (docs/developing.md)
 def law_step(
     st: tuple[Any, ...],
     q: np.ndarray,

@@ -51,7 +51,7 @@ class ModelBuffers(NamedTuple):
     Lambda: np.ndarray
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # called, not inlined, by step.trajectory_law_step (docs/developing.md)
 def model_terms(
     q: np.ndarray, dq: np.ndarray, body: np.ndarray, reg: float, st: tuple[Any, ...]
 ) -> int:
