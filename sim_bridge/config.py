@@ -169,6 +169,20 @@ class SimConfig(Config):
         0.05,
         2,
     )
+    # The hole's orientation about its axis as built differs from the orientation the final pose was
+    # taught with: the fixture (and the hole in it) turned about the hole axis by this much more than a
+    # reset's hole_yaw, the taught pose unchanged. A square hole with the square peg's 0.07 mm gap per side
+    # admits +-0.27 deg; a fixture placed on the table by hand (the +-3 mm grid of Algorithm 1's
+    # experiment moves it to 49 points) easily carries a degree or two. No measurement of the authors'
+    # setup is known: the values tried are assumptions. 0 = the hole turned as taught.
+    hole_yaw_error: float = param(
+        0.0,
+        "teaching error of the hole's orientation: fixture turned about the hole axis by this beyond the "
+        "reset's hole_yaw",
+        "rad",
+        -0.1,
+        0.1,
+    )
     track_penetration: bool = param(
         True, "record the max penetration at every step (one getContactPoints call per step)"
     )

@@ -239,9 +239,10 @@ class SimWorld:
     def reset(self, workpiece: str = "square", hole_dx: float = 0.0, hole_dy: float = 0.0,
               hole_yaw: float = 0.0, q0: ArrayLike | None = None, seed: int = 0) -> None:
         """Rebuild the world: ``workpiece`` fixture with its entry centre at the configured hole position
-        shifted by (``hole_dx``, ``hole_dy``) [m] and turned by ``hole_yaw`` [rad] about z; robot at ``q0``
-        [rad] (default ``q_home``) at rest; time 0; ``seed`` seeds the torque sensor noise and the
-        trial's contact and drive friction (``lateral_friction_spread``, ``joint_friction_spread``).
+        shifted by (``hole_dx``, ``hole_dy``) [m] and turned by ``hole_yaw`` [rad] plus the configured
+        ``hole_yaw_error`` about z; robot at ``q0`` [rad] (default ``q_home``) at rest; time 0; ``seed``
+        seeds the torque sensor noise and the trial's contact and drive friction
+        (``lateral_friction_spread``, ``joint_friction_spread``).
         """
         if workpiece not in self.workpieces:
             raise ValueError(f"workpiece: unknown {workpiece!r}, expected one of {sorted(self.workpieces)}")
@@ -266,7 +267,7 @@ class SimWorld:
         pb.setGravity(0.0, 0.0, -cfg.gravity, physicsClientId=cid)
 
         self._hole_pos = np.array(cfg.hole_position) + np.array([dx, dy, 0.0])
-        c, s = math.cos(yaw), math.sin(yaw)
+        c, s = math.cos(yaw + cfg.hole_yaw_error), math.sin(yaw + cfg.hole_yaw_error)
         self._hole_rot = _tilted(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), cfg.hole_tilt)
         hole_q = rotation_to_quat_xyzw(self._hole_rot)
 

@@ -1,5 +1,6 @@
 """What the real robot has that an ideal model leaves out, in SimWorld: the tool's load-data error, torque
-sensor offsets, the share of drive friction a joint torque loop leaves, and the hole axis's teaching error.
+sensor offsets, the share of drive friction a joint torque loop leaves, and the teaching errors of the hole's
+axis and of its orientation about it.
 
 Each is off by default; each test checks its physical effect in PyBullet under the in-process controller.
 """
@@ -147,6 +148,27 @@ def test_hole_tilt_turns_the_fixture_and_the_depth_axis() -> None:
         w.close()
     with pytest.raises(ValueError, match="hole_tilt"):
         dataclasses.replace(SimConfig.from_yaml(), hole_tilt=(0.1, 0.0))
+
+
+def test_hole_yaw_error_turns_the_fixture_about_its_axis_beyond_the_reset_yaw() -> None:
+    """The fixture's bodies turn about the hole axis by the reset's yaw plus ``hole_yaw_error``; the entry
+    centre and the depth axis stay where they were."""
+    error = 0.035
+    w = SimWorld(dataclasses.replace(SimConfig.from_yaml(), hole_yaw_error=error))
+    try:
+        w.reset("square", hole_dx=0.001, hole_yaw=0.1)
+        c, s = math.cos(0.1 + error), math.sin(0.1 + error)
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        assert np.allclose(w.hole_rotation(), R, atol=1e-12)
+        for body in w.body_ids["fixtures"]:
+            _, quat = pb.getBasePositionAndOrientation(body, physicsClientId=w.client_id)
+            assert np.allclose(np.reshape(pb.getMatrixFromQuaternion(quat), (3, 3)), R, atol=1e-6)
+        hole, _ = w.hole_frame()
+        assert np.allclose(hole, np.array(w.config.hole_position) + [0.001, 0.0, 0.0], atol=1e-12)
+    finally:
+        w.close()
+    with pytest.raises(ValueError, match="hole_yaw_error"):
+        dataclasses.replace(SimConfig.from_yaml(), hole_yaw_error=0.2)
 
 
 def _with_drive7_inertia(model: pin.Model, extra: float) -> pin.Model:
