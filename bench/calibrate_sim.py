@@ -28,7 +28,10 @@ difference of the k_x x k_y pair table (``eda-ros fingerprint --pair``: on the r
 springs soft insert best). With ``--paper-facts`` also the paper's facts under the candidate's
 simulator: Algorithm 1 with the paper's numbers (0.6 Nm at 4.5 Hz) on the +-3 mm grid of 1 mm (49
 points) for the square, hexagon and circle, and section III-B on the square's +-1 mm grid (9 points):
-TRANSL 900 instead of 400 (feasible on the robot) and K_A 20 instead of 5 (not). The
+TRANSL 900 instead of 400 (feasible on the robot) and K_A 20 instead of 5 (not); ``--paper-yaw DEG``
+turns the hole of those experiments about its axis (SimConfig ``hole_yaw_error``) while the campaign keeps
+the candidate's: a fixture placed by hand at each point of the grid carries its own orientation error,
+the campaign's one workpiece at its taught pose none (its k_A bins are flat on the robot). The
 candidates are printed best first, then every candidate's low / mid / high bins of all eight
 parameters. The figures are reduced campaigns: with N trials a bin holds about
 N/3 of them, so a bin rate carries a binomial error of about sqrt(p (1 - p) 3 / N). Every candidate
@@ -40,6 +43,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import itertools
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -199,6 +203,10 @@ def main() -> int:
                     help="a real campaign of the shape: ROC AUC, top-100 real success, k_x x k_y table")
     ap.add_argument("--paper-facts", action="store_true",
                     help="also Algorithm 1 with the paper's numbers and section III-B (165 trials each)")
+    ap.add_argument("--paper-yaw", type=float, default=None, metavar="DEG",
+                    help="with --paper-facts: the hole of Algorithm 1's and section III-B's experiments "
+                    "turned about its axis by this [deg] (SimConfig hole_yaw_error; default: the "
+                    "candidate's)")
     ap.add_argument("--reference", type=Path, default=None,
                     help="reference fingerprint (default config/fingerprint_square_real.yaml)")
     args = ap.parse_args()
@@ -267,7 +275,9 @@ def main() -> int:
         if args.real_log is not None:
             facts.append(real_scores(store, args.real_log))
         if args.paper_facts:
-            done = paper_facts(sim_defaults.replaced(sim), args.workers)
+            facts_sim = sim if args.paper_yaw is None else {**sim,
+                                                            "hole_yaw_error": math.radians(args.paper_yaw)}
+            done = paper_facts(sim_defaults.replaced(facts_sim), args.workers)
             facts.append("paper: " + ", ".join(f"{label} {ok}/{n}" for label, ok, n in done))
         scores.append((name, facts))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
