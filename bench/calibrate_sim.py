@@ -3,7 +3,7 @@
 Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--friction 1 2 3]
      [--wrist 1 2] [--drive-spread 0 0.3] [--mu 0.3 0.5] [--mu-spread 0 0.1] [--hole-offset=0.3,0.4 ...]
      [--residual 1 0.3] [--variant "KEY=VALUE;KEY=VALUE" ...] [--shape square] [--set key=value ...]
-     [--reference config/fingerprint_square_real.yaml] [--real-log REAL.tsv] [--paper-facts]
+     [--reference config/fingerprint_square_real.yaml] [--real-log REAL.tsv] [--paper-facts [--paper-yaw 2]]
 
 Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
 their rated torque (iiwa 14: 320 320 176 176 110 40 40 Nm, the URDF's effort limits: a larger gear has
