@@ -3,7 +3,7 @@
 Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--friction 1 2 3]
      [--wrist 1 2] [--drive-spread 0 0.3] [--mu 0.3 0.5] [--mu-spread 0 0.1] [--hole-offset=0.3,0.4 ...]
      [--residual 1 0.3] [--variant "KEY=VALUE;KEY=VALUE" ...] [--shape square] [--set key=value ...]
-     [--reference config/fingerprint_square_real.yaml] [--real-log REAL.tsv] [--paper-facts]
+     [--reference config/fingerprint_square_real.yaml] [--real-log REAL.tsv] [--paper-facts [--paper-yaw 2]]
 
 Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
 their rated torque (iiwa 14: 320 320 176 176 110 40 40 Nm, the URDF's effort limits: a larger gear has
@@ -28,7 +28,10 @@ difference of the k_x x k_y pair table (``eda-ros fingerprint --pair``: on the r
 springs soft insert best). With ``--paper-facts`` also the paper's facts under the candidate's
 simulator: Algorithm 1 with the paper's numbers (0.6 Nm at 4.5 Hz) on the +-3 mm grid of 1 mm (49
 points) for the square, hexagon and circle, and section III-B on the square's +-1 mm grid (9 points):
-TRANSL 900 instead of 400 (feasible on the robot) and K_A 20 instead of 5 (not). The
+TRANSL 900 instead of 400 (feasible on the robot) and K_A 20 instead of 5 (not); ``--paper-yaw DEG``
+turns the hole of those experiments about its axis (SimConfig ``hole_yaw_error``) while the campaign keeps
+the candidate's: a fixture placed by hand at each point of the grid carries its own orientation error,
+the campaign's one workpiece at its taught pose none (its k_A bins are flat on the robot). The
 candidates are printed best first, then every candidate's low / mid / high bins of all eight
 parameters. The figures are reduced campaigns: with N trials a bin holds about
 N/3 of them, so a bin rate carries a binomial error of about sqrt(p (1 - p) 3 / N). Every candidate
@@ -40,6 +43,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import itertools
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -199,6 +203,10 @@ def main() -> int:
                     help="a real campaign of the shape: ROC AUC, top-100 real success, k_x x k_y table")
     ap.add_argument("--paper-facts", action="store_true",
                     help="also Algorithm 1 with the paper's numbers and section III-B (165 trials each)")
+    ap.add_argument("--paper-yaw", type=float, default=None, metavar="DEG",
+                    help="with --paper-facts: the hole of Algorithm 1's and section III-B's experiments "
+                    "turned about its axis by this [deg] (SimConfig hole_yaw_error; default: the "
+                    "candidate's)")
     ap.add_argument("--reference", type=Path, default=None,
                     help="reference fingerprint (default config/fingerprint_square_real.yaml)")
     args = ap.parse_args()
@@ -267,7 +275,9 @@ def main() -> int:
         if args.real_log is not None:
             facts.append(real_scores(store, args.real_log))
         if args.paper_facts:
-            done = paper_facts(sim_defaults.replaced(sim), args.workers)
+            facts_sim = sim if args.paper_yaw is None else {**sim,
+                                                            "hole_yaw_error": math.radians(args.paper_yaw)}
+            done = paper_facts(sim_defaults.replaced(facts_sim), args.workers)
             facts.append("paper: " + ", ".join(f"{label} {ok}/{n}" for label, ok, n in done))
         scores.append((name, facts))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
