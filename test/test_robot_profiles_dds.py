@@ -217,9 +217,11 @@ def _pulling(robot: FakeRobot, ctrl: RosProcess) -> None:
     its own (not the hold torque)."""
     ctrl.wait_for_output("commanding: x0 set", timeout=90.0)
     assert robot.spin_until(lambda: len(robot.commands) > 200, 30.0)
-    for _ in range(100):
-        robot.q[0] += 0.0001
-        robot.spin_until(lambda: False, 0.005)
+    # moved by the robot's own clock (0.02 rad/s per state's period): a stalled publisher thread of this
+    # test process cannot turn the push into a jump
+    robot.velocity[0] = 0.02
+    robot.spin_until(lambda: robot.q[0] >= _q_home()[0] + 0.01, 30.0)
+    robot.velocity[0] = 0.0
     pulled = robot.spin_until(lambda: abs(robot.commands[-1][0]) > 1.0, 30.0)
     assert pulled, f"no restoring torque: last command {robot.commands[-1]}"
 
