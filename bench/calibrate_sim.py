@@ -2,7 +2,8 @@
 
 Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--friction 1 2 3]
      [--wrist 1 2] [--drive-spread 0 0.3] [--mu 0.3 0.5] [--mu-spread 0 0.1] [--hole-offset=0.3,0.4 ...]
-     [--residual 1 0.3] [--variant "KEY=VALUE;KEY=VALUE" ...] [--shape square] [--set key=value ...]
+     [--residual 1 0.3] [--load 0 0.05] [--variant "KEY=VALUE;KEY=VALUE" ...] [--shape square]
+     [--set key=value ...]
      [--reference config/fingerprint_square_real.yaml] [--real-log REAL.tsv] [--paper-facts [--paper-yaw 2]]
 
 Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
@@ -13,9 +14,10 @@ table (SimConfig ``lateral_friction``) and its spread from trial to trial (``lat
 each trial draws mu +- spread, seeded by the trial); and the teaching error of the hole pose, the hole
 displaced by ``dx,dy`` mm from the pose the protocol was taught (the campaign's ``hole_offset_mm``);
 the share of the drive friction the robot's torque loop leaves (``residual``, SimConfig
-``drive_friction_residual``); and any other simulator settings, one candidate per ``--variant`` (flat
-SimConfig keys with YAML values separated by ``;``, e.g. ``tool_mass_error=0.1;tool_com_error=[0.02,0,0]``
-or ``hole_tilt=[0.003,0]``).
+``drive_friction_residual``); the growth of every drive's Coulomb friction with the torque it applies
+(``load``, SimConfig ``joint_friction_load_coefficient`` on all seven joints: F_c + load |tau|); and any
+other simulator settings, one candidate per ``--variant`` (flat SimConfig keys with YAML values
+separated by ``;``, e.g. ``tool_mass_error=0.1;tool_com_error=[0.02,0,0]`` or ``hole_tilt=[0.003,0]``).
 What a candidate leaves out keeps the campaign's setting; ``--set`` overrides the sequence's
 parameters in every candidate (as ``eda-ros campaign --set``). Per candidate, the first ``--trials`` keys of
 the default campaign (config/campaign.yaml: the campaign protocol, the 3^8 grid in its seeded order)
@@ -194,6 +196,9 @@ def main() -> int:
     ap.add_argument("--residual", type=float, nargs="+", default=[None],
                     help="share of the drive friction left by the robot's torque loop, 0-1 (SimConfig "
                     "drive_friction_residual; default: the campaign's)")
+    ap.add_argument("--load", type=float, nargs="+", default=[None],
+                    help="every drive's friction grows by this times |its torque| (SimConfig "
+                    "joint_friction_load_coefficient on all joints; default: the campaign's)")
     ap.add_argument("--variant", action="append", metavar="KEY=VALUE;...",
                     help="further simulator settings of one candidate (flat SimConfig keys, YAML values, "
                     "';' between them), one candidate per use; default: none")
@@ -224,8 +229,8 @@ def main() -> int:
     candidates = []
     variants = [parse_variant(v) for v in args.variant] if args.variant else [{}]
     grid = itertools.product(args.friction, args.wrist, args.drive_spread, args.mu, args.mu_spread,
-                             args.hole_offset or [None], args.residual, variants)
-    for f, w, drive_spread, mu, spread, offset, residual, variant in grid:
+                             args.hole_offset or [None], args.residual, args.load, variants)
+    for f, w, drive_spread, mu, spread, offset, residual, load, variant in grid:
         vec = friction_vector(f, w)
         sim: dict[str, object] = {"joint_coulomb_friction": vec}
         name, w_label = f"friction{f:g}_wrist{w:g}", f"{w:g}"
@@ -246,6 +251,10 @@ def main() -> int:
             sim["drive_friction_residual"] = residual
             name += f"_residual{residual:g}"
             w_label += f"x{residual:g}"
+        if load is not None:
+            sim["joint_friction_load_coefficient"] = [load] * 7
+            name += f"_load{load:g}"
+            w_label += f"+{load:g}|tau|"
         if variant:
             sim.update(variant)
             name += "_" + variant_label(variant)

@@ -104,6 +104,27 @@ class SimConfig(Config):
         0.0,
         1.0,
     )
+    # A harmonic drive's Coulomb friction grows with the torque it transmits (the tooth and bearing
+    # loads grow with it): tau_f = (F_c + mu_L |tau_L|) sign(dq) (M. Hamon, M. Gautier, P. Garrec, "New dry
+    # friction model with load- and velocity-dependence and dynamic identification of multi-DOF robots",
+    # ICRA 2011; A. C. Bittencourt, S. Gunnarsson, "Static friction in a robot joint - modeling and
+    # identification of load and temperature effects", J. Dyn. Sys. Meas. Control 134(5), 2012). Here
+    # tau_L is the torque the drive puts through its gear in the step: the command after clamping, less
+    # the viscous loss and the sensor offset, its gravity compensation and the impedance's push against a
+    # contact included. It is known before the step, so the brake of the step follows it without a loop;
+    # the output-side torque differs from it by the friction itself. joint_coulomb_friction is F_c;
+    # joint_friction_spread's factor and drive_friction_residual scale the sum. No figure for the iiwa's
+    # drives is known: the values tried are assumptions (below 1, so a drive can always break free).
+    # 0 = friction independent of the load.
+    joint_friction_load_coefficient: tuple[float, ...] = param(
+        [0.0] * 7,
+        "per joint drive: the stiction brake grows by this times |the torque the drive applies| in each "
+        "step, mu_L",
+        "",
+        0.0,
+        0.5,
+        7,
+    )
     # An iiwa in joint-torque-controlled impedance mode closes a torque loop on its output-side sensors,
     # which compensates most of the motor-side friction: torque feedback of gain K_T scales the motor
     # friction felt at the link, like the motor inertia, by 1/(1 + K_T) (Albu-Schaeffer, Ott, Hirzinger,

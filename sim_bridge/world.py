@@ -61,6 +61,7 @@ _JOINT_POSITION, _JOINT_VELOCITY, _MOTOR_TORQUE = itemgetter(0), itemgetter(1), 
 # multibodies: as rigid bodies their chamfer edges were found 0.16 mm off (test_sim_world.py).
 _STATIC: dict[str, Any] = {"useMaximalCoordinates": True}
 _CONTACT_DISTANCE = itemgetter(8)  # field of pb.getContactPoints [m], negative = penetration
+_AT_REST = [0.0] * 7  # the drive friction motors' target velocities [rad/s]
 
 
 @dataclass(frozen=True)
@@ -201,6 +202,9 @@ class SimWorld:
         self._has_offset = False
         self._tip_offset: tuple[list[float], list[float]] = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
         self._effort = np.zeros(7)
+        self._coulomb = np.zeros(7)
+        self._load_friction = np.zeros(7)
+        self._has_load_friction = False
         self._tau_applied = np.zeros(7)
         self._clamped = False
         self._n_steps = 0
@@ -336,11 +340,15 @@ class SimWorld:
         # Drive friction: each joint's velocity motor at zero target speed, its force capped at the
         # Coulomb friction, is a stiction constraint that Bullet solves with the contacts (it holds the
         # joint still below the cap and brakes it with the cap above). The torques are then added on top.
+        # With joint_friction_load_coefficient mu_L each step sets the caps to F_c + mu_L |tau| of the
+        # torque tau the drives apply in that step.
         self.friction_factor = 1.0 + _trial_draw(int(seed), 2, cfg.joint_friction_spread)
         scale = self.friction_factor * cfg.drive_friction_residual
-        coulomb = scale * np.array(cfg.joint_coulomb_friction)
+        self._coulomb = scale * np.array(cfg.joint_coulomb_friction)
+        self._load_friction = scale * np.array(cfg.joint_friction_load_coefficient)
+        self._has_load_friction = bool(np.any(self._load_friction > 0.0))
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.VELOCITY_CONTROL,
-                                     targetVelocities=[0.0] * 7, forces=coulomb.tolist(),
+                                     targetVelocities=_AT_REST, forces=self._coulomb.tolist(),
                                      physicsClientId=cid)
         self._viscous = scale * np.array(cfg.joint_viscous_friction)
         self._offset = np.array(cfg.joint_torque_offset)
@@ -412,6 +420,11 @@ class SimWorld:
         drive = applied - self._viscous * self._dq if self._has_viscous else applied
         if self._has_offset:  # the torque loop holds the offset sensor at the command
             drive = drive - self._offset
+        if self._has_load_friction:  # the brakes of this step grow with the torque the drives apply in it
+            cap = self._coulomb + self._load_friction * np.abs(drive)
+            pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.VELOCITY_CONTROL,
+                                         targetVelocities=_AT_REST, forces=cap.tolist(),
+                                         physicsClientId=self._cid)
         pb.setJointMotorControlArray(self._robot, self._joint_ids, pb.TORQUE_CONTROL, forces=drive.tolist(),
                                      physicsClientId=self._cid)
         if self._load_error is not None:
@@ -513,7 +526,7 @@ class SimWorld:
     @property
     def drive_friction(self) -> NDArray[np.float64]:
         """Coulomb drive friction torque (7,) [Nm] the joints' brakes applied in the last step (opposing
-        the motion; 0 without ``joint_coulomb_friction``)."""
+        the motion; 0 without ``joint_coulomb_friction`` and ``joint_friction_load_coefficient``)."""
         return self._friction.copy()
 
     def _read_joints(self) -> None:

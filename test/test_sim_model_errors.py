@@ -1,6 +1,6 @@
 """What the real robot has that an ideal model leaves out, in SimWorld: the tool's load-data error, torque
-sensor offsets, the share of drive friction a joint torque loop leaves, and the teaching errors of the hole's
-axis and of its orientation about it.
+sensor offsets, the share of drive friction a joint torque loop leaves, the teaching errors of the hole's
+axis and of its orientation about it, drive 7's rotor inertia and drive friction that grows with the load.
 
 Each is off by default; each test checks its physical effect in PyBullet under the in-process controller.
 """
@@ -207,3 +207,72 @@ def test_drive7_inertia_error_slows_joint_7_by_the_added_inertia(extra: float) -
             assert dq[6] < 0.6 * unchanged[6]
     finally:
         w.close()
+
+
+LOAD_FRICTION = (2.0, 2.0, 1.1, 1.1, 0.7, 0.25, 0.25)  # [Nm] F_c per joint
+
+
+def _joint4_after(config: SimConfig, q0: np.ndarray, extra: float, steps: int = 200) -> tuple[float, float]:
+    """Joint 4 from rest at ``q0`` under its gravity torque (Pinocchio's, the other joints' too) plus
+    ``extra`` [Nm] for ``steps`` steps: (how far it turned [rad], its brake's torque in the last step
+    [Nm])."""
+    with SimWorld(config) as w:
+        w.reset("square", hole_dy=0.05, q0=q0)
+        model = pin.buildModelFromUrdf(str(w.config.urdf_path()))
+        tau = np.asarray(pin.computeGeneralizedGravity(model, model.createData(), q0)).copy()
+        tau[3] += extra
+        for _ in range(steps):
+            w.step(tau)
+        q, _, _ = w.joint_state()
+        return float(q[3] - q0[3]), float(w.drive_friction[3])
+
+
+def test_load_dependent_friction_grows_with_the_torque_the_drive_applies() -> None:
+    """mu_L 0.2 at joint 4 (Hamon et al. 2011: F_c + mu_L |tau|). A torque e beyond gravity g in its
+    direction moves the joint once e > F_c + mu_L |g + e|, at e* = (F_c + mu_L |g|) / (1 - mu_L): the
+    brake holds at 0.9 e* and slides at 1.1 e*, braking by F_c + mu_L |g + e|. Joint 4 turned to -0.8 rad
+    carries 15.6 Nm of gravity instead of 10.9 at home: the 1.1 e* that moves it at home is held there."""
+    coefficient = (0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0)
+    base = dataclasses.replace(SimConfig.from_yaml(), joint_coulomb_friction=LOAD_FRICTION)
+    cfg = dataclasses.replace(base, joint_friction_load_coefficient=coefficient)
+    model = pin.buildModelFromUrdf(str(cfg.urdf_path()))
+    home = np.array(cfg.q_home)
+    stretched = home.copy()
+    stretched[3] = -0.8
+    thresholds = []
+    for q0 in (home, stretched):
+        g = float(pin.computeGeneralizedGravity(model, model.createData(), q0)[3])
+        threshold = (LOAD_FRICTION[3] + 0.2 * abs(g)) / 0.8
+        thresholds.append(threshold)
+        held, _ = _joint4_after(cfg, q0, 0.9 * threshold)
+        assert abs(held) < 1e-4, (q0[3], held)
+        moved, brake = _joint4_after(cfg, q0, 1.1 * threshold)
+        assert moved > 1e-3, (q0[3], moved)
+        assert brake == pytest.approx(-(LOAD_FRICTION[3] + 0.2 * abs(g + 1.1 * threshold)), abs=1e-6)
+        moved_without, brake_without = _joint4_after(base, q0, 0.9 * threshold)
+        assert moved_without > 1e-3 and brake_without == pytest.approx(-LOAD_FRICTION[3], abs=1e-6)
+    assert 0.9 * thresholds[1] > 1.1 * thresholds[0]
+    held, _ = _joint4_after(cfg, stretched, 1.1 * thresholds[0])
+    assert abs(held) < 1e-4
+
+
+@pytest.mark.parametrize("coefficient, calls", [(0.0, 1), (0.05, 2)])
+def test_load_dependent_friction_costs_one_motor_call_per_step_only_when_on(
+        monkeypatch: pytest.MonkeyPatch, coefficient: float, calls: int) -> None:
+    cfg = dataclasses.replace(SimConfig.from_yaml(), joint_coulomb_friction=LOAD_FRICTION,
+                              joint_friction_load_coefficient=(coefficient,) * 7)
+    with SimWorld(cfg) as w:
+        w.reset("square")
+        counted = []
+        original = pb.setJointMotorControlArray
+
+        def counting(*args: object, **kwargs: object) -> object:
+            counted.append(args[2])
+            return original(*args, **kwargs)
+
+        monkeypatch.setattr(pb, "setJointMotorControlArray", counting)
+        for _ in range(10):
+            w.step(np.zeros(7))
+        assert len(counted) == 10 * calls
+    with pytest.raises(ValueError, match="joint_friction_load_coefficient"):
+        dataclasses.replace(SimConfig.from_yaml(), joint_friction_load_coefficient=(0.6,) * 7)
