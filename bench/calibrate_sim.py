@@ -4,7 +4,8 @@ Run: python bench/calibrate_sim.py --out DIR [--trials 150] [--workers 2] [--fri
      [--wrist 1 2] [--drive-spread 0 0.3] [--mu 0.3 0.5] [--mu-spread 0 0.1] [--hole-offset=0.3,0.4 ...]
      [--residual 1 0.3] [--load 0 0.05] [--variant "KEY=VALUE;KEY=VALUE" ...] [--shape square]
      [--set key=value ...]
-     [--reference config/fingerprint_square_real.yaml] [--real-log REAL.tsv] [--paper-facts [--paper-yaw 2]]
+     [--reference config/fingerprint_square_real.yaml] [--real-log REAL.tsv]
+     [--paper-facts [--paper-yaw 2] [--paper-set key=value ...]]
 
 Each candidate is a Coulomb drive friction of ``friction`` Nm at joint 1, the other joints scaled by
 their rated torque (iiwa 14: 320 320 176 176 110 40 40 Nm, the URDF's effort limits: a larger gear has
@@ -61,6 +62,7 @@ from eda_ros.config_paths import config_file
 from eda_ros.learn.fingerprint import fingerprint, load_reference, pair_rates
 from eda_ros.learn.space import CampaignConfig, HoleDistribution
 from eda_ros.learn.store import CampaignStore
+from eda_ros.sequencer import Algorithm1Params
 from sim_bridge.config import SimConfig
 
 PARAMETERS = ("k_x", "k_y", "k_z", "k_A", "k_B", "k_C", "damp_t", "damp_r")  # the campaign's Z
@@ -113,9 +115,11 @@ PAPER_FACTS = (
 )
 
 
-def paper_facts(simulator: SimConfig, workers: int) -> list[tuple[str, int, int]]:
+def paper_facts(simulator: SimConfig, workers: int, extra: dict[str, Any] | None = None
+                ) -> list[tuple[str, int, int]]:
     """(fact, inserted, points) of each of ``PAPER_FACTS`` under ``simulator``: Algorithm 1 through the
-    sweep's own trial (``eda-ros sweep``) on 1 mm grids."""
+    sweep's own trial (``eda-ros sweep``) on 1 mm grids, with Algorithm 1's parameters ``extra`` under
+    each fact's own."""
     import multiprocessing as mp
 
     from eda_ros.commands.sweep import grid
@@ -124,7 +128,8 @@ def paper_facts(simulator: SimConfig, workers: int) -> list[tuple[str, int, int]
     for label, shape, range_mm, overrides in PAPER_FACTS:
         points = grid(range_mm, 1.0)
         facts.append((label, len(points)))
-        jobs += [(label, (shape, dx, dy, {**PAPER_AMPLITUDE, **overrides}, "algorithm1", simulator))
+        values = {**PAPER_AMPLITUDE, **(extra or {}), **overrides}
+        jobs += [(label, (shape, dx, dy, values, "algorithm1", simulator))
                  for dx, dy in points]
     with mp.get_context("spawn").Pool(min(workers, len(jobs))) as pool:
         results = pool.map(_fact_point, jobs)
@@ -143,7 +148,10 @@ def real_scores(store: Path, log: Path) -> str:
     log's."""
     from eda_ros.commands.fingerprint import store_sim_to_real
 
-    s2r = store_sim_to_real(store, log, 100)
+    try:
+        s2r = store_sim_to_real(store, log, 100)
+    except ValueError as e:
+        return f"real trials: not ranked ({e})"
     sim, real = pair_rates(store, "k_x", "k_y"), pair_rates(log, "k_x", "k_y")
     diffs = [abs(a - b) for ra, rb in zip(sim.success_pct, real.success_pct, strict=True)
              for a, b in zip(ra, rb, strict=True) if np.isfinite(a) and np.isfinite(b)]
@@ -212,6 +220,9 @@ def main() -> int:
                     help="with --paper-facts: the hole of Algorithm 1's and section III-B's experiments "
                     "turned about its axis by this [deg] (SimConfig hole_yaw_error; default: the "
                     "candidate's)")
+    ap.add_argument("--paper-set", action="append", default=[], metavar="KEY=VALUE",
+                    help="with --paper-facts: an Algorithm 1 parameter for those experiments (as `eda-ros "
+                    "sweep --set`), e.g. insert_distance=0.07")
     ap.add_argument("--reference", type=Path, default=None,
                     help="reference fingerprint (default config/fingerprint_square_real.yaml)")
     args = ap.parse_args()
@@ -225,6 +236,10 @@ def main() -> int:
         effective_config(campaign, overrides, "grid")
     except ValueError as e:
         raise SystemExit(str(e) if str(e).startswith("--set") else f"--set: {e}") from None
+    try:
+        paper_set = Algorithm1Params.schema().parse_overrides(args.paper_set)
+    except ValueError as e:
+        raise SystemExit(f"--paper-set: {e}") from None
     sim_defaults = SimConfig.from_yaml().replaced(campaign.simulator)
     candidates = []
     variants = [parse_variant(v) for v in args.variant] if args.variant else [{}]
@@ -286,7 +301,7 @@ def main() -> int:
         if args.paper_facts:
             facts_sim = sim if args.paper_yaw is None else {**sim,
                                                             "hole_yaw_error": math.radians(args.paper_yaw)}
-            done = paper_facts(sim_defaults.replaced(facts_sim), args.workers)
+            done = paper_facts(sim_defaults.replaced(facts_sim), args.workers, paper_set)
             facts.append("paper: " + ", ".join(f"{label} {ok}/{n}" for label, ok, n in done))
         scores.append((name, facts))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
