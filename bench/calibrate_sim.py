@@ -24,7 +24,9 @@ parameters in every candidate (as ``eda-ros campaign --set``). Per candidate, th
 the default campaign (config/campaign.yaml: the campaign protocol, the 3^8 grid in its seeded order)
 run through the real campaign code into DIR/<candidate>/campaign.sqlite (re-running resumes), and the
 store's fingerprint is compared with the reference (eda_ros.learn.fingerprint): the mean absolute
-difference of the 24 bin rates, the overall rate, and the low/high bins of k_z, k_B and k_C. With
+difference of the 24 bin rates, the overall rate, the low/high bins of k_z, k_B and k_C, and the
+partial-only rate with its mean absolute difference over the 24 bins (where the failures end: short
+of the partial depth, or past it; the real square's partial-only rate is 24.6 %). With
 ``--real-log`` (a real campaign, e.g. ../shared/data/real_square_campaign.tsv) also how the store's
 classifier ranks the real trials (ROC AUC, the real success of its top 100) and the mean absolute
 difference of the k_x x k_y pair table (``eda-ros fingerprint --pair``: on the robot both lateral
@@ -293,8 +295,9 @@ def main() -> int:
         cmp = fp.distance(ref)
         key = {n: fp[n].success_pct for n in ("k_z", "k_B", "k_C")}
         rows.append((cmp.mean_abs_diff, f, w_label, mu_label, hole_label, fp.success_pct, fp.trials, key,
-                     vec))
-        bins.append((name, {n: fp[n].success_pct for n in PARAMETERS}))
+                     vec, fp.partial_pct, cmp.partial_mean_abs_diff))
+        bins.append((name, {n: fp[n].success_pct for n in PARAMETERS},
+                     {n: fp[n].partial_pct for n in PARAMETERS}))
         facts = []
         if args.real_log is not None:
             facts.append(real_scores(store, args.real_log))
@@ -305,18 +308,23 @@ def main() -> int:
             facts.append("paper: " + ", ".join(f"{label} {ok}/{n}" for label, ok, n in done))
         scores.append((name, facts))
     print(f"reference: {ref.source} ({ref.success_pct:.1f} % of {ref.trials})")
-    print("friction     wrist           mu  hole [mm]  trials  success   MAD  | k_z low/high  k_B low/high  "
-          "k_C low/high | friction [Nm]")
-    for mad, f, w, mu_label, hole_label, rate, n, key, vec in sorted(rows, key=lambda r: r[0]):
+    print("friction     wrist           mu  hole [mm]  trials  success   MAD  partial  MAD | k_z low/high  "
+          "k_B low/high  k_C low/high | friction [Nm]")
+    for mad, f, w, mu_label, hole_label, rate, n, key, vec, part, part_mad in sorted(rows,
+                                                                                  key=lambda r: r[0]):
         lohi = "  ".join(f"{key[k][0]:5.1f}/{key[k][-1]:5.1f}" for k in ("k_z", "k_B", "k_C"))
-        print(f"{f:8g} {w:>9} {mu_label:>12} {hole_label:>10} {n:7d} {rate:7.1f} % {mad:5.1f} | {lohi} "
-              f"| {vec}")
-    print("\nlow / mid / high bins [%] of every parameter, per candidate (reference first):")
-    print(f"{'reference':>10}  " + "  ".join(f"{n} {'/'.join(f'{v:.1f}' for v in ref[n].success_pct)}"
-                                        for n in PARAMETERS))
-    for name, per in bins:
-        print(f"{name}\n{'':>10}  " + "  ".join(f"{n} {'/'.join(f'{v:.1f}' for v in per[n])}"
-                                             for n in PARAMETERS))
+        print(f"{f:8g} {w:>9} {mu_label:>12} {hole_label:>10} {n:7d} {rate:7.1f} % {mad:5.1f} {part:6.1f} % "
+              f"{part_mad:4.1f} | {lohi} | {vec}")
+    print("\nlow / mid / high bins [%] of every parameter, per candidate (reference first), success and "
+          "partial only:")
+    reference = ("reference", {n: ref[n].success_pct for n in PARAMETERS},
+                 {n: ref[n].partial_pct for n in PARAMETERS})
+    for name, per, partial in [reference, *bins]:
+        print(f"{name}")
+        for label, rates in (("success", per), ("partial", partial)):
+            print(f"{label:>10}  " + "  ".join(
+                f"{n} {'/'.join(f'{v:.1f}' for v in rates[n]) if rates[n] is not None else '-'}"
+                for n in PARAMETERS))
     if any(facts for _, facts in scores):
         print("\nthe real trials and the paper's facts, per candidate:")
         for name, facts in scores:

@@ -77,11 +77,14 @@ def test_distance_to_a_reference_by_hand(tmp_path: Path) -> None:
             {
                 "k_x": {"bins": BINS_KX, "success_pct": [45, 40, 40]},
                 "k_A": {"bins": BINS_KB, "success_pct": [10, 10, 10]},
-                "k_B": {"bins": BINS_KB, "success_pct": [0, 20, 100]},
+                "k_B": {"bins": BINS_KB, "success_pct": [0, 20, 100], "partial_pct": [10, 0, 5]},
             },
         )
     )
     cmp = fp.distance(ref)
+    # partial only, where both give it (k_B): |16.67-10| + |0-0| + |0-5| over 3 bins
+    assert list(cmp.partial_differences) == ["k_B"] and cmp.partial_bins_compared == 3
+    assert cmp.partial_mean_abs_diff == pytest.approx((100 / 6 - 10 + 5) / 3)
     # |75-45| + |41.67-40| * 2 + |33.33-0| + |25-20| + |100-100|, over 6 bins
     assert cmp.mean_abs_diff == pytest.approx((30 + 2 * (500 / 12 - 40) + 100 / 3 + 5) / 6)
     assert cmp.bins_compared == 6 and cmp.only_reference == ["k_A"] and cmp.only_here == []
@@ -102,8 +105,10 @@ def test_the_square_reference_loads_and_is_at_distance_zero_from_itself() -> Non
     # the bins are the packaged campaign's
     cfg = CampaignConfig.from_yaml()
     assert [ref[p.name].bins for p in cfg.parameters] == [p.bins for p in cfg.parameters]
+    assert ref.partial_pct == 24.6 and ref["k_B"].partial_pct == (0.0, 30.4, 43.3)
     cmp = ref.distance(ref)
     assert cmp.mean_abs_diff == 0.0 and cmp.bins_compared == 24 and len(cmp.agreeing) == 8
+    assert cmp.partial_mean_abs_diff == 0.0 and cmp.partial_bins_compared == 24
     # strong trends at the default 10 points: k_z, k_B, k_C rising, the rest flat
     assert {t.name for t in cmp.trends if t.label == "rising"} == {"k_z", "k_B", "k_C"}
     assert {t.label for t in cmp.trends if t.name not in {"k_z", "k_B", "k_C"}} == {"flat"}
@@ -122,6 +127,7 @@ def test_cli_table_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert "trends agree on 1 of 1 parameters" in text and "not in the reference: k_x" in text
     # (33.33 + 5 + 0) / 3
     assert "mean |store - reference| = 12.8 points over 3 of 3 bins" in text
+    assert "partial only: mean" not in text  # the reference gives no partial-only rates
     assert (out / "fingerprint.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     saved = json.loads((out / "fingerprint.json").read_text())
     assert saved["comparison"]["mean_abs_diff_points"] == pytest.approx((100 / 3 + 5) / 3, abs=1e-3)
@@ -137,7 +143,11 @@ def test_cli_table_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert "k_B +66.7 (flat)" in capsys.readouterr().out
     # the packaged square reference by its short name: k_x and k_B have the campaign's bins
     assert main(["fingerprint", str(store), "--reference", "square"]) == 0
-    assert "over 6 of 6 bins" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "over 6 of 6 bins" in text
+    # partial only against the real log's: k_x 0 / 8.3 / 8.3 and k_B 16.7 / 0 / 0 % here
+    assert ("partial only: mean |store - reference| = 24.6 points over 6 bins (reference partial only "
+            "24.6 %)") in text
 
 
 def test_a_real_robot_log_is_binned_by_value(tmp_path: Path) -> None:
@@ -182,6 +192,12 @@ def test_a_real_robot_log_is_binned_by_value(tmp_path: Path) -> None:
             {"k_B": {"bins": BINS_KB, "success_pct": [1, 2, 3], "trials": [10, 10, 10]}},
             {"success_pct": 9.0},
             "trial-weighted mean 2.00 % contradicts fingerprint.success_pct 9 %",
+        ),
+        (
+            {"k_B": {"bins": BINS_KB, "success_pct": [1, 2, 3], "trials": [10, 10, 10],
+                     "partial_pct": [20, 30, 40]}},
+            {"success_pct": 2.0, "partial_pct": 10.0},
+            "k_B.partial_pct: its trial-weighted mean 30.00 % contradicts fingerprint.partial_pct 10 %",
         ),
         (
             {"k_B": {"bins": BINS_KB, "success_pct": [1, 2, 3], "trials": [10, 10, 0]}},
@@ -270,3 +286,14 @@ def test_the_real_square_campaigns_lateral_corner() -> None:
     pair = pair_rates(real, "k_x", "k_y")
     assert pair.trials[0][0] == 729
     assert [round(x, 1) for x in pair.success_pct[0]] == [21.1, 13.6, 4.9]
+
+
+def test_the_packaged_square_reference_is_the_real_log_rounded() -> None:
+    """Every rate of config/fingerprint_square_real.yaml, success and partial only, is the real log's to
+    0.1 %; the calibrated simulator is compared on both."""
+    real = Path(__file__).resolve().parents[2] / "shared" / "data" / "real_square_campaign.tsv"
+    fp, ref = fingerprint(real), load_reference(config_file("fingerprint_square_real.yaml"))
+    assert fp.trials == ref.trials and round(fp.partial_pct, 1) == ref.partial_pct
+    for p in ref.parameters:
+        assert tuple(round(r, 1) for r in fp[p.name].success_pct) == p.success_pct, p.name
+        assert tuple(round(r, 1) for r in fp[p.name].partial_pct) == p.partial_pct, p.name

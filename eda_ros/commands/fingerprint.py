@@ -113,6 +113,9 @@ def table(
         head += f"{'partial %':>11}"
     if ref is not None:
         head += f"{'reference %':>13}{'diff':>8}"
+    ref_partial = ref is not None and any(p.partial_pct is not None for p in ref.parameters)
+    if ref_partial:
+        head += f"{'ref. partial %':>16}"
     lines += ["", head]
     for p in fp.parameters:
         for i, (lo, hi) in enumerate(p.bins):
@@ -122,6 +125,9 @@ def table(
                 row += f"{_rate(p.partial_pct[i]) if p.partial_pct is not None else '-':>11}"
             if ref is not None and cmp is not None and p.name in cmp.differences:
                 row += f"{_rate(ref[p.name].success_pct[i]):>13}{_signed(cmp.differences[p.name][i]):>8}"
+                ref_part = ref[p.name].partial_pct
+                if ref_partial:
+                    row += f"{_rate(ref_part[i]) if ref_part is not None else '-':>16}"
             lines.append(row)
     if ref is None or cmp is None:
         trends = ", ".join(
@@ -150,6 +156,12 @@ def table(
             else ""
         ),
     ]
+    if cmp.partial_bins_compared:
+        lines.append(
+            f"partial only: mean |store - reference| = {_rate(cmp.partial_mean_abs_diff)} points over "
+            f"{cmp.partial_bins_compared} bins (reference partial only "
+            f"{_rate(ref.partial_pct) if ref.partial_pct is not None else '-'} %)"
+        )
     if cmp.only_here:
         lines.append(f"not in the reference: {', '.join(cmp.only_here)}")
     if cmp.only_reference:

@@ -9,7 +9,9 @@ Partial successes are counted as "partial only": partial success without full su
 Distance to a reference: the mean absolute difference of the bin rates both define (3 bins x 8 parameters
 = 24 for the paper's campaign), in percentage points; and per parameter its trend, the high bin's rate
 minus the low bin's: a *strong trend* when ``|high - low| >= trend_threshold`` points (rising or
-falling), else flat. A parameter's trends agree when both are rising, both falling or both flat.
+falling), else flat. A parameter's trends agree when both are rising, both falling or both flat. Where
+both give partial-only rates per bin, their mean absolute difference is reported beside it: where the
+failures end (short of the partial depth, or past it) tells mechanisms apart that fail as often.
 ROS-free and simulator-free.
 """
 
@@ -17,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -87,6 +89,10 @@ class Comparison:
     trend_threshold: float
     only_here: list[str]
     only_reference: list[str]
+    #: partial-only rates, this - reference [points], of the parameters both give them for
+    partial_differences: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    partial_mean_abs_diff: float = math.nan  # points, over the bins both define (nan: none)
+    partial_bins_compared: int = 0
 
     @property
     def agreeing(self) -> list[str]:
@@ -112,6 +118,11 @@ class Comparison:
             "trends_agree": f"{len(self.agreeing)} of {len(self.trends)}",
             "only_in_store": self.only_here,
             "only_in_reference": self.only_reference,
+            "partial_mean_abs_diff_points": _num(self.partial_mean_abs_diff),
+            "partial_bins_compared": self.partial_bins_compared,
+            "partial_differences_points": {
+                n: [_num(d) for d in v] for n, v in self.partial_differences.items()
+            },
         }
 
 
@@ -157,6 +168,7 @@ class Fingerprint:
                 f"({', '.join(reference.names)}) share no parameter"
             )
         diffs: dict[str, tuple[float, ...]] = {}
+        partial: dict[str, tuple[float, ...]] = {}
         trends: list[TrendCheck] = []
         for n in common:
             mine, ref = self[n], reference[n]
@@ -166,6 +178,8 @@ class Fingerprint:
                     f"{_bins_text(ref.bins)} in the reference {reference.source})"
                 )
             diffs[n] = tuple(a - b for a, b in zip(mine.success_pct, ref.success_pct, strict=True))
+            if mine.partial_pct is not None and ref.partial_pct is not None:
+                partial[n] = tuple(a - b for a, b in zip(mine.partial_pct, ref.partial_pct, strict=True))
             trends.append(
                 TrendCheck(
                     n,
@@ -176,6 +190,7 @@ class Fingerprint:
                 )
             )
         flat = [d for v in diffs.values() for d in v if not math.isnan(d)]
+        flat_partial = [d for v in partial.values() for d in v if not math.isnan(d)]
         return Comparison(
             diffs,
             float(np.mean(np.abs(flat))) if flat else math.nan,
@@ -184,6 +199,9 @@ class Fingerprint:
             trend_threshold,
             [n for n in self.names if n not in reference.names],
             [n for n in reference.names if n not in self.names],
+            partial,
+            float(np.mean(np.abs(flat_partial))) if flat_partial else math.nan,
+            len(flat_partial),
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -449,6 +467,13 @@ def reference_from_dict(data: Any, source: str) -> Fingerprint:
         part = None
         if spec.get("partial_pct") is not None:
             part = _rates(f"{where}.partial_pct", spec["partial_pct"], len(bins))
+            if counts is not None and partial is not None:
+                mean = sum(r * c for r, c in zip(part, counts, strict=True)) / sum(counts)
+                if abs(mean - partial) > OVERALL_TOLERANCE:
+                    raise ValueError(
+                        f"{where}.partial_pct: its trial-weighted mean {mean:.2f} % contradicts "
+                        f"fingerprint.partial_pct {partial:g} % (tolerance {OVERALL_TOLERANCE:g} points)"
+                    )
         params.append(ParameterRates(name, bins, rates, counts, part))
     return Fingerprint(source, tuple(params), overall, trials, partial, fp.get("shape"), fp["source"].strip())
 
