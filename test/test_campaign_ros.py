@@ -161,6 +161,13 @@ def _goal_lines(launch: RosProcess) -> list[str]:
     return re.findall(r"\[primitive_sequencer\]: assemble: (\w+)", launch.output())
 
 
+def _sim_launch(profile: Path, env: dict[str, str], name: str, *args: str) -> RosProcess:
+    """The real ``ros2 launch eda_ros sim.launch.py robot_profile:=PROFILE ARGS...`` in ``env``."""
+    ros2 = Path(env["PATH"].split(os.pathsep)[0]) / "ros2"
+    return RosProcess([sys.executable, str(ros2), "launch", "eda_ros", "sim.launch.py",
+                       f"robot_profile:={profile}", *args], env, REPO_ROOT, name)
+
+
 def _run(out: Path, profile: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
     return subprocess.Popen(_campaign(out, profile), cwd=REPO_ROOT, env=env, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
@@ -171,10 +178,8 @@ def _run(out: Path, profile: Path, env: dict[str, str]) -> subprocess.Popen[byte
 def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
     tmp_path: Path, launch_env: dict[str, str]
 ) -> None:
-    ros2 = Path(launch_env["PATH"].split(os.pathsep)[0]) / "ros2"
     profile = campaign_profile(tmp_path, "kuka_drivers")
-    launch = RosProcess([sys.executable, str(ros2), "launch", "eda_ros", "sim.launch.py",
-                         f"robot_profile:={profile}"], launch_env, REPO_ROOT, "sim_launch")
+    launch = _sim_launch(profile, launch_env, "sim_launch")
     out = tmp_path / "robot"
     db = out / "campaign.sqlite"
     env = dict(os.environ, **launch_env)
@@ -280,10 +285,8 @@ def test_the_operator_confirms_pauses_and_resumes_a_campaign(
     """--confirm-first, a pause from the service (eda-ros campaign --pause) and one typed in the
     campaign's terminal (a pty): each takes effect before the next trial, none ends or spoils one. First,
     a campaign given another robot profile than the controller runs is refused."""
-    ros2 = Path(launch_env["PATH"].split(os.pathsep)[0]) / "ros2"
     profile = campaign_profile(tmp_path, "kuka_drivers")
-    launch = RosProcess([sys.executable, str(ros2), "launch", "eda_ros", "sim.launch.py",
-                         f"robot_profile:={profile}"], launch_env, REPO_ROOT, "sim_launch_operator")
+    launch = _sim_launch(profile, launch_env, "sim_launch_operator")
     out = tmp_path / "operator"
     db = out / "campaign.sqlite"
     log = tmp_path / "campaign.log"
@@ -357,11 +360,8 @@ def test_a_namespaced_campaign_on_lbr_fri_ros2_stack_shows_its_live_page(
     env = dict(launch_env)  # the launch tools and the test's lbr_fri_idl
     for key, value in lbr_fri_idl_env.items():
         env[key] = os.pathsep.join([value.split(os.pathsep)[0], *filter(None, [env.get(key)])])
-    ros2 = Path(launch_env["PATH"].split(os.pathsep)[0]) / "ros2"
     profile = campaign_profile(tmp_path, "lbr_fri_ros2_stack")
-    launch = RosProcess([sys.executable, str(ros2), "launch", "eda_ros", "sim.launch.py",
-                         f"robot_profile:={profile}", "namespace:=/robot1"], env, REPO_ROOT,
-                        "sim_launch_lbr")
+    launch = _sim_launch(profile, env, "sim_launch_lbr", "namespace:=/robot1")
     out = tmp_path / "lbr"
     port = free_port()
     campaign = None
