@@ -109,6 +109,30 @@ def test_every_state_in_the_table_and_no_transition_outside_it() -> None:
         seq._fire("held", _obs(0.0))
 
 
+@pytest.mark.parametrize("state, fault", [("START", True), ("DESCEND", True), ("INSERT", False)])
+def test_a_timeout_before_align_is_a_fault_and_after_it_an_outcome(state: str, fault: bool) -> None:
+    """A motion the controller never reports running ends in its state's timeout. Before ALIGN (under
+    the protocol's fixed impedance, e.g. a controller that had just restarted) the trial's Z never
+    acted: a fault, not a failure to learn from. From ALIGN on the timeout is an outcome of Z."""
+    seq = CampaignProtocol(ProtocolParams.from_values({}), TaskFrame(HOLE, R_DOWN))
+    seq.start(_obs(0.0))
+    t = 0.0
+    if state != "START":
+        t, _ = _advance(seq, State(state), t)
+    t_state = t
+    while not seq.done:
+        o = _obs(t)
+        seq.update(Observation(o.t, o.p, o.R, o.wrench, frozenset()))  # nothing reported running
+        t += 0.01
+    timeout = seq.p[f"timeout_{state.lower()}"]
+    assert seq.state is State.FAILED and f"timeout in {state} after {timeout:g} s" in seq.reason
+    assert t - t_state == pytest.approx(timeout, abs=0.02)
+    if fault:
+        assert seq.fault.startswith(f"timeout in {state}") and "before ALIGN" in seq.fault
+    else:
+        assert seq.fault == ""
+
+
 def test_a_shallow_peg_is_judged_a_failure_with_partial_success() -> None:
     seq = CampaignProtocol(ProtocolParams.from_values({"lift_distance": 0.0}), TaskFrame(HOLE, R_DOWN))
     seq.start(_obs(0.0, depth=0.015))

@@ -139,6 +139,11 @@ def test_every_state_has_a_timeout(state):
         t, _ = _run_until(seq, State.INSERT, t)
     _run_until(seq, State.FAILED, t)
     assert f"timeout in {state}" in seq.reason
+    # before ALIGN the trial's Z never acted: a fault, no outcome; from ALIGN on an outcome of Z
+    if state in ("APPROACH", "SEARCH"):
+        assert f"timeout in {state}" in seq.fault and "before ALIGN" in seq.fault
+    else:
+        assert seq.fault == ""
 
 
 def test_parameters_are_validated_with_the_key_named():
@@ -201,6 +206,7 @@ def test_a_motion_never_reported_running_ends_in_the_state_timeout():
         seq.update(_obs_ids(t, []))
         t += 0.01
     assert seq.state is State.FAILED and "timeout in APPROACH" in seq.reason
+    assert "the trial did not run as specified" in seq.fault
 
 
 def test_depth_is_measured_along_the_hole_axis_from_the_surface():

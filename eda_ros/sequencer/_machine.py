@@ -114,12 +114,17 @@ class SequenceMachine:
     observation; both return the commands to send. ``state``, ``reason`` and ``timeline`` describe the
     trial; ``success`` / ``partial_success`` are judged on the measured depth (``depth_of``).
 
-    ``fault`` says why the trial's outcome is no label: a controller limit (path deviation, Cartesian
-    velocity) stopped the motion before the judgement with the peg short of ``success_depth``, so the
-    sequence did not run as specified. With the peg in the hole the trial still runs to its end (its
-    retreat brings the peg out); with the peg above the hole entry it ends at once, the robot held where
-    it was stopped. A stop after the judgement (the retreat) or with the peg at full depth leaves the
-    outcome as judged."""
+    ``fault`` says why the trial's outcome is no label, for one of two reasons:
+
+    - a controller limit (path deviation, Cartesian velocity) stopped the motion before the judgement
+      with the peg short of ``success_depth``, so the sequence did not run as specified. With the peg in
+      the hole the trial still runs to its end (its retreat brings the peg out); with the peg above the
+      hole entry it ends at once, the robot held where it was stopped. A stop after the judgement (the
+      retreat) or with the peg at full depth leaves the outcome as judged;
+    - a state before ``PREFIX_END`` timed out: its motion, under the sequence's own fixed impedance,
+      did not finish in time (the robot did not follow, e.g. a controller that had just restarted), so
+      the trial's Z never acted. The sequence's own failure branches there (contact before the search,
+      no contact found) stay outcomes."""
 
     State: ClassVar[type[StrEnum]]
     #: (from, event, to, source) rows: what the machine runs (:meth:`_fire`)
@@ -161,6 +166,7 @@ class SequenceMachine:
         self.depth = 0.0
         self.final_depth = 0.0
         self._t_state = 0.0
+        self._z_acting = False  # PREFIX_END entered: the trial's Z has taken over
         self._timeout_key = ""
         self._handler: Handler = _no_handler
         self._busy_until = 0.0
@@ -182,6 +188,7 @@ class SequenceMachine:
         self.state = state
         self._t_state = t
         self.timeline.append((t, state.value))
+        self._z_acting = self._z_acting or state.value == self.PREFIX_END
         name = state.value.lower()
         self._timeout_key = f"timeout_{name}"
         self._handler = getattr(self, f"_on_{name}", _no_handler)
@@ -324,7 +331,11 @@ class SequenceMachine:
             self._broken_seen = obs.broken_submovements
         timeout = getattr(self.p, self._timeout_key, None)
         if timeout is not None and obs.t - self._t_state > timeout:
-            return self._fail("timeout", f"timeout in {self.state.value} after {timeout:g} s", obs)
+            reason = f"timeout in {self.state.value} after {timeout:g} s"
+            if self.PREFIX_END is not None and not self._z_acting and not self.fault:
+                self.fault = (f"{reason}, before {self.PREFIX_END} (the trial's impedance never acted): "
+                              "the trial did not run as specified")
+            return self._fail("timeout", reason, obs)
         out: list[Command] = self._handler(obs, force)
         return out
 
