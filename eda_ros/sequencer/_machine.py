@@ -166,7 +166,6 @@ class SequenceMachine:
         self.depth = 0.0
         self.final_depth = 0.0
         self._t_state = 0.0
-        self._z_acting = False  # PREFIX_END entered: the trial's Z has taken over
         self._timeout_key = ""
         self._handler: Handler = _no_handler
         self._busy_until = 0.0
@@ -188,7 +187,6 @@ class SequenceMachine:
         self.state = state
         self._t_state = t
         self.timeline.append((t, state.value))
-        self._z_acting = self._z_acting or state.value == self.PREFIX_END
         name = state.value.lower()
         self._timeout_key = f"timeout_{name}"
         self._handler = getattr(self, f"_on_{name}", _no_handler)
@@ -332,7 +330,9 @@ class SequenceMachine:
         timeout = getattr(self.p, self._timeout_key, None)
         if timeout is not None and obs.t - self._t_state > timeout:
             reason = f"timeout in {self.state.value} after {timeout:g} s"
-            if self.PREFIX_END is not None and not self._z_acting and not self.fault:
+            # before PREFIX_END was ever entered (the timeline says) the trial's Z has not acted
+            z_acted = any(s == self.PREFIX_END for _, s in self.timeline)
+            if self.PREFIX_END is not None and not z_acted and not self.fault:
                 self.fault = (f"{reason}, before {self.PREFIX_END} (the trial's impedance never acted): "
                               "the trial did not run as specified")
             return self._fail("timeout", reason, obs)
