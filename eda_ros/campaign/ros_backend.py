@@ -16,6 +16,8 @@ or driver restart), or no result in time.
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
 from collections import deque
 from pathlib import Path
@@ -104,6 +106,13 @@ class RosBackend:
         self._ctx = Context()
         # no rclpy signal handlers: Ctrl-C is a KeyboardInterrupt here, which ends the trial held
         rclpy.init(context=self._ctx, signal_handler_options=SignalHandlerOptions.NO)
+        # a KeyboardInterrupt raised inside rclpy's C++ (a message being converted) comes out as a
+        # RuntimeError; inside spin_once the interrupt waits until spin_once has returned (_spin)
+        self._in_rclpy = False
+        self._interrupt_pending = False
+        self._sigint_before: Any = None
+        if threading.current_thread() is threading.main_thread():
+            self._sigint_before = signal.signal(signal.SIGINT, self._on_sigint)
         # the nodes' topics, action and parameters are in ``namespace`` (robot.launch.py namespace:=NS)
         self.namespace = namespace
         self._node = rclpy.create_node("eda_ros_campaign", namespace=namespace or None, context=self._ctx)
@@ -204,8 +213,22 @@ class RosBackend:
         self._state = msg
         self._state_wall = time.monotonic()
 
+    def _on_sigint(self, signum: int, frame: Any) -> None:
+        """Ctrl-C: a KeyboardInterrupt, raised by :meth:`_spin` once rclpy has returned if it came
+        during a spin."""
+        if not self._in_rclpy:
+            raise KeyboardInterrupt
+        self._interrupt_pending = True
+
     def _spin(self, seconds: float) -> None:
-        self._executor.spin_once(timeout_sec=seconds)
+        self._in_rclpy = True
+        try:
+            self._executor.spin_once(timeout_sec=seconds)
+        finally:
+            self._in_rclpy = False
+        if self._interrupt_pending:
+            self._interrupt_pending = False
+            raise KeyboardInterrupt
 
     def _missing(self) -> str:
         if not self._client.server_is_ready():
@@ -354,6 +377,9 @@ class RosBackend:
             self.page.close()
             self.page = None
         self.operator.detach()
+        if self._sigint_before is not None:
+            signal.signal(signal.SIGINT, self._sigint_before)
+            self._sigint_before = None
         try:
             self._executor.shutdown()
             self._node.destroy_node()
