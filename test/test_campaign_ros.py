@@ -223,6 +223,9 @@ def test_a_campaign_on_the_robot_survives_kills_and_never_learns_a_fault(
                               timeout=600)
         text = done.stdout.decode(errors="replace") + done.stderr.decode(errors="replace")
         assert done.returncode == 0, text
+    except BaseException:
+        sys.stderr.write(f"\n----- ros2 launch -----\n{launch.output()[-200_000:]}\n")
+        raise
     finally:
         launch.stop()
         output = launch.output()
