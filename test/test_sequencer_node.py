@@ -3,8 +3,9 @@
 The probe publishes ``/eda/controller_state`` (TCP pose + clock) and ``/eda/external_wrench`` itself, so
 the goal handling is tested without a simulator: a goal sent before any state waits for it (a trial
 started right after the nodes must not fail), fails with a named reason when the inputs never come
-(a state, or a controller subscribed to the commands), and a bad override is rejected before anything
-moves.
+(a state, or a controller subscribed to the commands), a goal starts from a state received after it
+arrived (not from the last state of a controller that has died since), and a bad override is rejected
+before anything moves.
 """
 
 from __future__ import annotations
@@ -138,6 +139,29 @@ def test_a_goal_sent_before_the_first_state_waits_for_it(probe: FakeController) 
     res = result.result()
     assert res.status == GoalStatus.STATUS_CANCELED
     assert res.result.reason == "cancelled by the client"
+
+
+def test_a_goal_after_the_controller_fell_silent_waits_for_a_new_state(probe: FakeController) -> None:
+    """A controller killed and respawned: the sequencer has its last state, but a goal must start from
+    a state of the controller that runs now, not from that one."""
+    probe.publishing = True
+    heard = probe.pub_state.get_subscription_count
+    assert probe.spin_until(lambda: heard() > 0 and probe.client.server_is_ready(), 60.0)
+    t_heard = probe.t
+    assert probe.spin_until(lambda: probe.t > t_heard + 0.5, 30.0)
+    probe.publishing = False  # the controller died; the sequencer keeps its last state and wrench
+    probe.spin_until(lambda: False, 0.3)
+    handle = probe.send()
+    assert handle.accepted
+    probe.spin_until(lambda: False, 1.0)
+    assert probe.submovements == [], "a goal started from the state of a controller that is gone"
+    probe.publishing = True  # the respawned controller's states
+    assert probe.spin_until(lambda: len(probe.submovements) > 0, 30.0), "APPROACH never started"
+    result = handle.get_result_async()
+    cancel = handle.cancel_goal_async()
+    assert probe.spin_until(cancel.done, 30.0)
+    assert probe.spin_until(result.done, 30.0)
+    assert result.result().result.reason == "cancelled by the client"
 
 
 def test_a_bad_override_is_rejected_before_anything_moves(probe: FakeController) -> None:

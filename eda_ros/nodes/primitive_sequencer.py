@@ -52,6 +52,7 @@ from eda_ros_msgs.msg import Submovement as SubmovementMsg
 
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 WATCHDOG_PERIOD = 0.1  # [s] wall clock: checks for a pending cancel and a silent controller
+WAIT_NOTICE = 1.0  # [s] wall clock: a goal still waiting for its inputs after this says what it waits for
 LATEST_ONLY = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=qos_profile_sensor_data.durability
 )
@@ -170,6 +171,7 @@ class PrimitiveSequencerNode(Node):
         self._overrides: dict[str, Any] = {}
         self._ready: Future | None = None  # set when the inputs a goal needs have arrived
         self._state_wall = -math.inf  # monotonic [s] of the newest /eda/controller_state
+        self._goal_wall = -math.inf  # monotonic [s] at which the newest goal began to wait for its inputs
         self._pubs = {
             "/eda/submovement": self.create_publisher(SubmovementMsg, "eda/submovement", RELIABLE),
             "/eda/oscillation": self.create_publisher(OscillationMsg, "eda/oscillation", RELIABLE),
@@ -282,13 +284,17 @@ class PrimitiveSequencerNode(Node):
                 self._finish(seq, t)
 
     def _missing_inputs(self) -> str:
-        """What a goal still lacks before it can start ('' = nothing); lock held."""
+        """What a goal still lacks before it can start ('' = nothing); lock held. A goal starts from a
+        controller state received after it arrived: an older one may come from a controller that has
+        died since (its respawn not yet discovered here), on another clock."""
         for topic, pub in self._pubs.items():
             if pub.get_subscription_count() == 0:  # a command sent now would be lost
                 return f"no subscriber on {topic} (is impedance_controller running?)"
         obs = self._last_obs
         if obs is None:
             return "no /eda/controller_state received"
+        if self._state_wall < self._goal_wall:
+            return "no /eda/controller_state received since the goal arrived"
         age = obs.t - self._wrench_t
         if age > self.config.wrench_timeout:
             what = "received" if self._wrench_t < 0.0 else f"newer than {age:.3f} s"
@@ -298,18 +304,24 @@ class PrimitiveSequencerNode(Node):
     async def _wait_for_inputs(self) -> str:
         """Wait up to ``state_timeout`` [s] for what ``_missing_inputs`` lists; "" or what is missing."""
         with self._lock:
-            if not self._missing_inputs():
-                return ""
+            self._goal_wall = time.monotonic()
             self._ready = ready = Future()
-        self.get_logger().info(
-            "assemble: waiting for /eda/controller_state, /eda/external_wrench and the controller's "
-            "subscriptions"
-        )
+        said: list[bool] = []
+
+        def still_waiting() -> None:
+            if not ready.done() and not said:
+                said.append(True)
+                with self._lock:
+                    missing = self._missing_inputs()
+                self.get_logger().info(f"assemble: waiting up to {self.config.state_timeout:g} s: {missing}")
+
+        notice = self.create_timer(WAIT_NOTICE, still_waiting)
         timer = self.create_timer(
             max(self.config.state_timeout, 1e-3), lambda: ready.done() or ready.set_result(False)
         )
         await ready
         self.destroy_timer(timer)
+        self.destroy_timer(notice)
         with self._lock:
             self._ready = None
             missing = self._missing_inputs()
