@@ -87,8 +87,8 @@ class SequencerNodeConfig(Config):
     )
     state_timeout: float = param(
         30.0,
-        "a goal waits this long (wall clock) for /eda/controller_state, a fresh wrench estimate and the "
-        "controller's command subscriptions",
+        "a goal waits this long (wall clock) for an /eda/controller_state received after it arrived, a fresh "
+        "wrench estimate and the controller's command subscriptions",
         "s",
         0.0,
         600.0,
