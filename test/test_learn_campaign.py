@@ -424,6 +424,22 @@ def test_campaign_records_a_bag_per_trial_and_the_store_keeps_its_path(tmp_path:
 # the two-node cluster test: trials (more for the README's figure) and stored trials at the kill
 CLUSTER_TRIALS = int(os.environ.get("EDA_ROS_CLUSTER_TRIALS", "24"))
 KILL_AFTER = max(2, CLUSTER_TRIALS // 4)
+RUNNING_ACTOR = "ray::TrialActor.run"  # the title Ray gives an actor's process while it runs a trial
+
+
+def _runs_a_trial(node: subprocess.Popen[bytes]) -> bool:
+    """Whether a process of ``node`` is running a trial: its actor has started and holds jobs (while
+    jobs wait, every started actor is handed some), so killing the node now loses at least one."""
+    from eda_ros.processes import descendants
+
+    for pid in descendants(node.pid):
+        try:
+            title = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")[0]
+        except OSError:
+            continue  # ended meanwhile
+        if title.decode(errors="replace").startswith(RUNNING_ACTOR):
+            return True
+    return False
 
 
 @pytest.mark.slow
@@ -450,7 +466,9 @@ def test_campaign_on_two_nodes_survives_losing_one(tmp_path: Path) -> None:
             cmd, cwd=REPO, env=cluster.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )
         stored = 0
-        while stored < KILL_AFTER and time.monotonic() - t0 < 600:
+        # the node's actor may start after the head's has run KILL_AFTER trials (a loaded machine):
+        # then killing it would lose nothing, and nothing would be resubmitted
+        while (stored < KILL_AFTER or not _runs_a_trial(node)) and time.monotonic() - t0 < 600:
             assert proc.poll() is None, proc.communicate()
             try:
                 stored = len(_keys(db)) if db.exists() else 0
