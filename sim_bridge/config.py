@@ -83,6 +83,24 @@ class SimConfig(Config):
         0.0,
         10.0,
     )
+    # The printed parts' contact is not rigid: FDM layer ridges and the PLA under them give way. PLA's
+    # modulus (about 3.5 GPa, manufacturers' datasheets) makes a solid line contact stiffer than 1e7 N/m;
+    # the ridges' asperities are far softer, and nothing published measures them, so a value is an
+    # assumption (docs/benchmarks.md measures what it does). PyBullet's soft contact on the peg
+    # (changeDynamics contactStiffness, contactDamping): the contact force is this spring and damper
+    # on the penetration. 0 = Bullet's rigid contact.
+    contact_stiffness: float = param(
+        0.0,
+        "peg-fixture/table contact stiffness per contact point (a face on a flat rests on 4), 0 = rigid "
+        "(Bullet's default)",
+        "N/m",
+        0.0,
+        1e9,
+    )
+    contact_damping: float = param(
+        0.0, "peg-fixture/table contact damping, with contact_stiffness (e.g. 2 sqrt(k m) with the "
+        "peg's mass)", "N s/m", 0.0, 1e7
+    )
     torque_noise_std: float = param(
         0.0, "std of Gaussian joint torque sensor noise (seeded by reset(seed)), 0 = none", "Nm", 0.0, 100.0
     )
@@ -237,7 +255,10 @@ class SimConfig(Config):
         return super().replaced(overrides)
 
     def check(self) -> None:
-        """The drawn contact friction cannot be negative."""
+        """The drawn contact friction cannot be negative; a contact damping needs a contact stiffness."""
+        if self.contact_damping > 0.0 and self.contact_stiffness <= 0.0:
+            raise ValueError(f"contact_damping: needs contact_stiffness > 0 (a soft contact), got "
+                             f"{self.contact_damping:g} with a rigid contact")
         if self.lateral_friction_spread > self.lateral_friction:
             raise ValueError(f"lateral_friction_spread: at most lateral_friction "
                              f"({self.lateral_friction:g}), got {self.lateral_friction_spread:g}")

@@ -329,6 +329,9 @@ class SimWorld:
         self.lateral_friction = cfg.lateral_friction + _trial_draw(int(seed), 1, cfg.lateral_friction_spread)
         pb.changeDynamics(self._robot, self._peg_link, lateralFriction=self.lateral_friction,
                           spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, physicsClientId=cid)
+        if cfg.contact_stiffness > 0.0:
+            pb.changeDynamics(self._robot, self._peg_link, contactStiffness=cfg.contact_stiffness,
+                              contactDamping=cfg.contact_damping, physicsClientId=cid)
         if cfg.drive7_inertia_error != 0.0:
             self._add_drive7_inertia(cfg.drive7_inertia_error)
         margin = pb.getDynamicsInfo(self._robot, self._peg_link, physicsClientId=cid)[-1]

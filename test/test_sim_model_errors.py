@@ -1,6 +1,7 @@
 """What the real robot has that an ideal model leaves out, in SimWorld: the tool's load-data error, torque
 sensor offsets, the share of drive friction a joint torque loop leaves, the teaching errors of the hole's
-axis and of its orientation about it, drive 7's rotor inertia and drive friction that grows with the load.
+axis and of its orientation about it, drive 7's rotor inertia, drive friction that grows with the load and
+the printed parts' contact compliance.
 
 Each is off by default; each test checks its physical effect in PyBullet under the in-process controller.
 """
@@ -21,6 +22,7 @@ from eda_ros.core.control_law import LawConfig
 from eda_ros.core.impedance import CartesianImpedance, JointImpedance
 from eda_ros.core.realtime import single_threaded_blas
 from eda_ros.core.robot_model import RobotModel
+from eda_ros.primitives import Submovement
 from sim_bridge import SimConfig, SimWorld
 from sim_bridge.load_error import LoadError, ToolLoad, urdf_tool_load
 
@@ -276,3 +278,41 @@ def test_load_dependent_friction_costs_one_motor_call_per_step_only_when_on(
         assert len(counted) == 10 * calls
     with pytest.raises(ValueError, match="joint_friction_load_coefficient"):
         dataclasses.replace(SimConfig.from_yaml(), joint_friction_load_coefficient=(0.6,) * 7)
+
+
+def _press_on_top(config: SimConfig, force: float) -> tuple[float, int, float]:
+    """The square peg's tip pressed on the fixture's flat top by a vertical spring of K_TRANSLATION
+    stretched to about ``force`` [N]; after 3 s: (largest penetration [m], contact points, their normal
+    force [N])."""
+    single_threaded_blas()
+    with SimWorld(config) as world:
+        world.reset("square", hole_dy=0.05)  # the tip over the flat top beside the hole
+        robot = RobotModel.from_urdf(world.config.urdf_path())
+        z = CartesianImpedance(np.array([K_TRANSLATION] * 3 + [100.0] * 3), np.full(6, 0.7), frame="world")
+        ctrl = EdaController(robot, z, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
+        q, dq, _ = world.joint_state()
+        ctrl.activate(q, 0.0)
+        drop = float(world.peg_pose()[0][2] - world.hole_frame()[0][2]) + force / K_TRANSLATION
+        ctrl.add_submovement(Submovement(0.0, 1.0, np.array([0.0, 0.0, -drop])), 0.0)
+        for k in range(3000):
+            q, dq, _ = world.joint_state()
+            world.step(ctrl.step(q, dq, k * DT).law.tau)
+        points = world.contact_points()
+        return world.contact_penetration(), len(points), sum(pt[9] for pt in points)
+
+
+@pytest.mark.parametrize("k", [1e5, 3e5])
+def test_contact_stiffness_lets_the_peg_sink_by_force_over_the_points_stiffness(k: float) -> None:
+    """A soft contact of k per point: the peg's face pressed on a flat with F sinks F / (n k) deeper than
+    with the rigid contact, n the contact points sharing F."""
+    rigid = SimConfig.from_yaml()
+    soft = dataclasses.replace(rigid, contact_stiffness=k, contact_damping=2.0 * math.sqrt(k * 0.2))
+    pen_rigid, _, _ = _press_on_top(rigid, 10.0)
+    pen, n, force = _press_on_top(soft, 10.0)
+    assert n == 4 and force == pytest.approx(10.0, rel=0.05)
+    assert pen - pen_rigid == pytest.approx(force / (n * k), rel=0.1)
+
+
+def test_a_contact_damping_needs_a_contact_stiffness() -> None:
+    with pytest.raises(ValueError, match="contact_damping"):
+        SimConfig.from_yaml().replaced({"contact_damping": 100.0})
