@@ -306,11 +306,10 @@ class PrimitiveSequencerNode(Node):
         with self._lock:
             self._goal_wall = time.monotonic()
             self._ready = ready = Future()
-        said: list[bool] = []
 
         def still_waiting() -> None:
-            if not ready.done() and not said:
-                said.append(True)
+            notice.cancel()  # said once
+            if not ready.done():
                 with self._lock:
                     missing = self._missing_inputs()
                 self.get_logger().info(f"assemble: waiting up to {self.config.state_timeout:g} s: {missing}")
