@@ -16,6 +16,7 @@ from ros_helpers import alive
 from eda_ros.cli import main
 from eda_ros.learn import CampaignConfig, load_dataset
 from eda_ros.learn.space import overrides_for
+from eda_ros.processes import descendants
 
 REPO = Path(__file__).resolve().parents[1]
 # Algorithm 1 trials that end fast: no contact within a 4 mm search (~2 s of sim time)
@@ -430,8 +431,6 @@ RUNNING_ACTOR = "ray::TrialActor.run"  # the title Ray gives an actor's process 
 def _runs_a_trial(node: subprocess.Popen[bytes]) -> bool:
     """Whether a process of ``node`` is running a trial: its actor has started and holds jobs (while
     jobs wait, every started actor is handed some), so killing the node now loses at least one."""
-    from eda_ros.processes import descendants
-
     for pid in descendants(node.pid):
         try:
             title = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")[0]
@@ -511,8 +510,6 @@ def test_campaign_on_two_nodes_survives_losing_one(tmp_path: Path) -> None:
 def test_a_local_cluster_ends_with_its_killed_owner() -> None:
     """The owner of a LocalCluster SIGKILLed (no finally runs): its node's reaper ends the node."""
     import shutil
-
-    from eda_ros.processes import descendants
 
     code = (
         "import time\nfrom eda_ros.campaign.local_cluster import LocalCluster\n"

@@ -28,7 +28,27 @@ from sim_bridge.load_error import LoadError, ToolLoad, urdf_tool_load
 
 DT = 0.001
 K_TRANSLATION = 2000.0  # [N/m] stiff: the TCP stays put, the tool turns about it
+PEG_MASS = 0.2  # [kg] the URDF's peg (its load data)
 G = 9.81  # [m/s^2], SimConfig's default gravity
+
+
+def _control(world: SimWorld, k_rot: float, seconds: float, drop: float = 0.0) -> np.ndarray:
+    """Run the controller on ``world`` for ``seconds``: translational stiffness K_TRANSLATION, rotational
+    ``k_rot`` [Nm/rad] about every world axis, x0 from the peg's pose, moved ``drop`` [m] down in 1 s;
+    returns the last commanded joint torques [Nm]."""
+    robot = RobotModel.from_urdf(world.config.urdf_path())
+    z = CartesianImpedance(np.array([K_TRANSLATION] * 3 + [k_rot] * 3), np.full(6, 0.7), frame="world")
+    ctrl = EdaController(robot, z, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
+    q, dq, _ = world.joint_state()
+    ctrl.activate(q, 0.0)
+    if drop:
+        ctrl.add_submovement(Submovement(0.0, 1.0, np.array([0.0, 0.0, -drop])), 0.0)
+    tau = np.zeros(7)
+    for k in range(int(round(seconds / DT))):
+        q, dq, _ = world.joint_state()
+        tau = ctrl.step(q, dq, k * DT).law.tau
+        world.step(tau)
+    return tau
 
 
 def _hold(config: SimConfig, k_rot: float, seconds: float = 3.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -38,17 +58,8 @@ def _hold(config: SimConfig, k_rot: float, seconds: float = 3.0) -> tuple[np.nda
     single_threaded_blas()
     with SimWorld(config) as world:
         world.reset("square", hole_dy=0.05)  # the hole out of the way: no contact
-        robot = RobotModel.from_urdf(world.config.urdf_path())
-        z = CartesianImpedance(np.array([K_TRANSLATION] * 3 + [k_rot] * 3), np.full(6, 0.7), frame="world")
-        ctrl = EdaController(robot, z, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
-        q, dq, _ = world.joint_state()
-        ctrl.activate(q, 0.0)
         R0 = so3.quat_to_matrix(np.asarray(world.peg_pose()[1]))
-        tau = np.zeros(7)
-        for k in range(int(round(seconds / DT))):
-            q, dq, _ = world.joint_state()
-            tau = ctrl.step(q, dq, k * DT).law.tau
-            world.step(tau)
+        tau = _control(world, k_rot, seconds)
         R = so3.quat_to_matrix(np.asarray(world.peg_pose()[1]))
         return R @ R0.T, world.joint_state()[2], tau
 
@@ -287,16 +298,8 @@ def _press_on_top(config: SimConfig, force: float) -> tuple[float, int, float]:
     single_threaded_blas()
     with SimWorld(config) as world:
         world.reset("square", hole_dy=0.05)  # the tip over the flat top beside the hole
-        robot = RobotModel.from_urdf(world.config.urdf_path())
-        z = CartesianImpedance(np.array([K_TRANSLATION] * 3 + [100.0] * 3), np.full(6, 0.7), frame="world")
-        ctrl = EdaController(robot, z, LawConfig(nullspace=JointImpedance(5.0, 0.7)))
-        q, dq, _ = world.joint_state()
-        ctrl.activate(q, 0.0)
         drop = float(world.peg_pose()[0][2] - world.hole_frame()[0][2]) + force / K_TRANSLATION
-        ctrl.add_submovement(Submovement(0.0, 1.0, np.array([0.0, 0.0, -drop])), 0.0)
-        for k in range(3000):
-            q, dq, _ = world.joint_state()
-            world.step(ctrl.step(q, dq, k * DT).law.tau)
+        _control(world, 100.0, 3.0, drop)
         points = world.contact_points()
         return world.contact_penetration(), len(points), sum(pt[9] for pt in points)
 
@@ -306,7 +309,7 @@ def test_contact_stiffness_lets_the_peg_sink_by_force_over_the_points_stiffness(
     """A soft contact of k per point: the peg's face pressed on a flat with F sinks F / (n k) deeper than
     with the rigid contact, n the contact points sharing F."""
     rigid = SimConfig.from_yaml()
-    soft = dataclasses.replace(rigid, contact_stiffness=k, contact_damping=2.0 * math.sqrt(k * 0.2))
+    soft = dataclasses.replace(rigid, contact_stiffness=k, contact_damping=2.0 * math.sqrt(k * PEG_MASS))
     pen_rigid, _, _ = _press_on_top(rigid, 10.0)
     pen, n, force = _press_on_top(soft, 10.0)
     assert n == 4 and force == pytest.approx(10.0, rel=0.05)
